@@ -1,0 +1,242 @@
+"""The method's assumptions (paper assumptions 2 to 5), checked on the domain.
+
+Each check returns pass, warn or fail with a detail that says where.  The
+working domain is fixed here: the model's, or, where the model gives none
+for the actuated coordinate, the largest interval around 0 on which the
+assumptions hold.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Mapping
+
+import numpy as np
+import sympy
+
+from .model import Model
+from .regular_form import SEARCH_BOUND, X, RegularForm
+
+# Unactuated coordinate and velocities are sampled in +-DEFAULT_HALF_WIDTH
+# where the model's domain does not bound them.
+DEFAULT_HALF_WIDTH = 1.0
+GRID_POINTS = 2001
+ZERO_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class AssumptionResult:
+    id: str  # "A2".."A5"
+    status: str  # "pass", "warn" or "fail"
+    detail: str
+
+
+@dataclass(frozen=True)
+class Factorization:
+    """H1d = H10(x1,x2) + H11(x1,x2) H12(x3) (A4), or the acceleration-level path."""
+
+    kind: str  # "product" or "acceleration"
+    H10: sympy.Expr
+    H11: sympy.Expr
+    H12: sympy.Expr  # for "acceleration": H1d itself (H11 = 1, H10 = 0)
+    H12_inverse: sympy.Expr | None  # H12^-1 at the symbol W, where sympy finds it
+
+
+@dataclass(frozen=True)
+class Domain:
+    """Box in the physical coordinates and velocities, name -> (low, high)."""
+
+    box: Mapping[str, tuple[float, float]]
+    note: str
+
+
+W = sympy.Symbol("w", real=True)  # argument of H12^-1
+
+
+def _fn(expr: sympy.Expr, args, model: Model) -> Callable:
+    return sympy.lambdify(args, sympy.sympify(expr).subs(model.parameter_values()), modules="numpy")
+
+
+def _along_x3(expr: sympy.Expr, model: Model, grid: np.ndarray) -> np.ndarray:
+    """expr at (0, 0, x3, 0) for x3 on the grid."""
+    with np.errstate(all="ignore"):
+        values = _fn(expr, X, model)(0.0 * grid, 0.0 * grid, grid, 0.0 * grid)
+    return np.asarray(values, dtype=float) * np.ones_like(grid)
+
+
+def _first_bad(values: np.ndarray, grid: np.ndarray) -> float | None:
+    """First grid point (from 0 outwards) where values vanish, change sign or are not finite."""
+    order = np.argsort(np.abs(grid), kind="stable")
+    v, g = values[order], grid[order]
+    sign0 = np.sign(v[0])
+    bad = ~np.isfinite(v) | (np.abs(v) < ZERO_TOL) | (np.sign(v) != sign0)
+    idx = np.flatnonzero(bad)
+    return float(g[idx[0]]) if idx.size else None
+
+
+def _exact_zero_near(expr: sympy.Expr, model: Model, point: float) -> str:
+    """Name a zero of expr(x3) near a numerically found point exactly, where sympy can."""
+    x3 = X[2]
+    e = sympy.sympify(expr).subs({X[0]: 0, X[1]: 0, X[3]: 0})
+    if e.free_symbols - {x3} - set(model.parameter_symbols):
+        return f"{point:.6g}"
+    try:
+        e_num = e.subs(model.parameter_values())
+        root = sympy.nsolve(sympy.numer(sympy.together(e_num)), x3, point)
+        for cand in (sympy.pi / 2, -sympy.pi / 2, sympy.pi, -sympy.pi, 0):
+            if abs(float(cand) - float(root)) < 1e-9:
+                return f"{cand} ({float(cand):.6g})"
+        return f"{float(root):.6g}"
+    except (ValueError, TypeError, ZeroDivisionError):
+        return f"{point:.6g}"
+
+
+def check_equilibrium(model: Model, rf: RegularForm) -> AssumptionResult:
+    """A2: x = 0 with U = 0 is an equilibrium, H1(0) = H2(0) = 0."""
+    origin = {s: 0 for s in X}
+    values = {name: sympy.nsimplify(sympy.sympify(e).subs(origin).subs(model.parameter_values()))
+              for name, e in (("H1", rf.H1), ("H2", rf.H2))}
+    off = {k: float(v) for k, v in values.items() if abs(float(v)) > ZERO_TOL}
+    if off:
+        what = ", ".join(f"{k}(0) = {v:.6g}" for k, v in off.items())
+        return AssumptionResult("A2", "fail", f"the origin is not an equilibrium: {what}")
+    return AssumptionResult("A2", "pass", "H1(0) = H2(0) = 0: the origin is an equilibrium with U = 0")
+
+
+def check_velocity_free(rf: RegularForm) -> AssumptionResult:
+    """A3: H1 does not depend on x4; where it does, the design uses H1d = H1(x4 = 0)."""
+    if not rf.H1.has(X[3]):
+        return AssumptionResult("A3", "pass", "H1 does not depend on x4")
+    return AssumptionResult(
+        "A3", "warn",
+        f"H1 depends on x4; the design uses H1d = H1(x4 = 0) = {rf.H1d}, "
+        f"and delta2 = H1 - H1d = {rf.delta2} is left to the certificate (note section 3)")
+
+
+def factorize(rf: RegularForm) -> Factorization | None:
+    """H1d = H10(x1,x2) + H11(x1,x2) H12(x3) with H12(0) = 0 and no constant factor in H12."""
+    x1, x2, x3, _ = X
+    H10 = sympy.simplify(rf.H1d.subs(x3, 0))
+    rest = sympy.simplify(rf.H1d - H10)
+    if rest == 0 or not rest.has(x3):
+        return None
+    H12_raw = rest.subs({x1: 0, x2: 0})
+    if H12_raw == 0 or H12_raw.has(x1, x2):
+        return None
+    ratio = sympy.simplify(rest / H12_raw)
+    if ratio.has(x3):
+        return None
+    coeff, H12 = H12_raw.as_independent(x3, as_Add=False)
+    H11 = sympy.simplify(ratio * coeff)
+    inverse = None
+    try:
+        for sol in sympy.solve(sympy.Eq(H12, W), x3):
+            if sympy.simplify(sol.subs(W, 0)) == 0:
+                inverse = sol
+                break
+    except NotImplementedError:
+        inverse = None
+    return Factorization("product", H10, H11, H12, inverse)
+
+
+def working_domain(model: Model, rf: RegularForm, fact: Factorization | None) -> Domain:
+    """The model's domain, with the actuated coordinate's interval found where not given."""
+    box: dict[str, tuple[float, float]] = {}
+    for name in (model.unactuated.name, model.unactuated.velocity, model.actuated.velocity):
+        box[name] = tuple(model.domain.get(name, (-DEFAULT_HALF_WIDTH, DEFAULT_HALF_WIDTH)))
+    p2 = model.actuated.name
+    if p2 in model.domain:
+        box[p2] = tuple(model.domain[p2])
+        return Domain(box, f"{p2} in [{box[p2][0]:.6g}, {box[p2][1]:.6g}] as given")
+    grid = np.linspace(-SEARCH_BOUND, SEARCH_BOUND, 2 * GRID_POINTS + 1)
+    watched = [("G'", rf.G_prime.subs(rf.p2, X[2])), ("G2", rf.G2)]
+    if fact is not None:
+        watched.append(("dH12/dx3", sympy.diff(fact.H12, X[2])))
+    else:
+        watched.append(("dH1d/dx3", sympy.diff(rf.H1d, X[2])))
+    lo, hi, why = -SEARCH_BOUND, SEARCH_BOUND, []
+    for label, expr in watched:
+        values = _along_x3(expr, model, grid)
+        for side in (-1, 1):
+            half = grid[grid * side >= 0]
+            bad = _first_bad(values[np.isin(grid, half)], half)
+            if bad is not None:
+                edge = 0.98 * bad
+                if side < 0 and edge > lo:
+                    lo = edge
+                    why.append(f"{label} vanishes or is singular at {bad:.6g}")
+                if side > 0 and edge < hi:
+                    hi = edge
+                    why.append(f"{label} vanishes or is singular at {bad:.6g}")
+    box[p2] = (lo, hi)
+    reason = "; ".join(dict.fromkeys(why)) or f"no obstruction within +-{SEARCH_BOUND:.6g}"
+    return Domain(box, f"{p2} in [{lo:.6g}, {hi:.6g}], found: the largest interval around 0 "
+                       f"where the assumptions hold, 2% inside the first obstruction ({reason})")
+
+
+def check_factorization(model: Model, rf: RegularForm, fact: Factorization | None,
+                        domain: Domain) -> AssumptionResult:
+    """A4: H11 != 0 and H12 invertible on the domain, or the acceleration-level path."""
+    lo, hi = domain.box[model.actuated.name]
+    grid = np.linspace(lo, hi, GRID_POINTS)
+    if fact is None:
+        slope = sympy.diff(rf.H1d, X[2])
+        bad = _first_bad(_along_x3(slope, model, grid), grid)
+        if slope == 0 or bad is not None:
+            where = "everywhere" if slope == 0 else f"at x3 = {_exact_zero_near(slope, model, bad)}"
+            return AssumptionResult("A4", "fail",
+                                    f"H1d = {rf.H1d} does not factor and dH1d/dx3 = 0 {where}: "
+                                    "x3 cannot steer x2'")
+        return AssumptionResult(
+            "A4", "warn",
+            f"H1d = {rf.H1d} does not factor as H10(x1,x2) + H11(x1,x2) H12(x3); "
+            "the design takes the acceleration-level error e3 = H1d - v (note section 3)")
+    H11_at = _fn(fact.H11, X[:2], model)
+    pts = np.random.default_rng(0).uniform(-1, 1, size=(2, 500))
+    pts[0] *= max(abs(v) for v in domain.box[model.unactuated.name])
+    pts[1] *= max(abs(v) for v in domain.box[model.unactuated.velocity])
+    with np.errstate(all="ignore"):
+        h11 = np.asarray(H11_at(pts[0], pts[1]), dtype=float) * np.ones(pts.shape[1])
+    if fact.H11 == 0 or np.any(~np.isfinite(h11) | (np.abs(h11) < ZERO_TOL)) or np.ptp(np.sign(h11)) > 0:
+        return AssumptionResult("A4", "fail", f"H11 = {fact.H11} vanishes on the domain")
+    slope = sympy.diff(fact.H12, X[2])
+    bad = _first_bad(_along_x3(slope, model, grid), grid)
+    if bad is not None:
+        return AssumptionResult(
+            "A4", "fail",
+            f"H12 = {fact.H12} is not invertible on the domain: dH12/dx3 = {sympy.simplify(slope)} "
+            f"vanishes or is singular at x3 = {_exact_zero_near(slope, model, bad)}")
+    return AssumptionResult(
+        "A4", "pass",
+        f"H1d = H10 + H11 H12 with H10 = {fact.H10}, H11 = {fact.H11}, H12 = {fact.H12}; "
+        f"H12 is monotone on [{lo:.6g}, {hi:.6g}]")
+
+
+def check_input_channel(model: Model, rf: RegularForm, domain: Domain) -> AssumptionResult:
+    """A5, first part: G2 != 0 on the domain."""
+    lo, hi = domain.box[model.actuated.name]
+    if rf.G2 == 0:
+        return AssumptionResult("A5", "fail", "G2 is identically 0")
+    grid = np.linspace(lo, hi, GRID_POINTS)
+    bad = _first_bad(_along_x3(rf.G2, model, grid), grid)
+    if bad is not None:
+        return AssumptionResult(
+            "A5", "fail",
+            f"G2 = {rf.G2} vanishes at x3 = {model.actuated.name} = {_exact_zero_near(rf.G2, model, bad)}, "
+            f"inside the domain [{lo:.6g}, {hi:.6g}]")
+    return AssumptionResult("A5", "pass", f"G2 != 0 on [{lo:.6g}, {hi:.6g}]")
+
+
+def check_design_gain(model: Model, b: sympy.Expr, states: Mapping[sympy.Symbol, float],
+                      result: AssumptionResult) -> AssumptionResult:
+    """A5, second part: the coefficient b of U in sigma' is nonzero near the equilibrium."""
+    values = dict(model.parameter_values())
+    values.update({sympy.Symbol(f"kappa{i}", real=True): model.gains[f"kappa{i}"] for i in range(1, 6)})
+    values.update({sympy.Symbol(f"eta{i}", real=True): model.gains[f"eta{i}"] for i in range(1, 5)})
+    values.update(states)
+    b0 = complex(sympy.sympify(b).subs(values).evalf())
+    if not np.isfinite(b0.real) or abs(b0) < ZERO_TOL:
+        return AssumptionResult("A5", "fail", f"b = {b0.real:.6g} at the equilibrium: U does not enter sigma'")
+    if result.status == "fail":
+        return result
+    return AssumptionResult("A5", result.status, f"{result.detail}; b = {b0.real:.6g} at the equilibrium")

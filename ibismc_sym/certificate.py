@@ -1,0 +1,222 @@
+"""The certificate: the Lyapunov identities of note section 3, proved along the closed loop.
+
+Each identity lhs = rhs is checked symbolically first: the residual, with
+tan written as sin/cos, is brought over one denominator and its numerator,
+a polynomial in sin(a), cos(a) and the other atoms, is reduced modulo
+sin(a)^2 + cos(a)^2 - 1.  Where that does not finish inside the time budget,
+or is inconclusive, the residual is evaluated at random points of the domain.
+
+Numerical tolerance (relative): every term is a float64 evaluation of an
+expression of at most a few thousand operations; its rounding error is about
+(operations) * 2.2e-16 relative to the largest intermediate, below 1e-12 in
+practice.  RELATIVE_TOLERANCE = 1e-8 leaves four orders of margin for
+ill-conditioned points and still catches any design error whose size is more
+than 1e-8 of the terms it is compared with; a wrong sign or a missing term is
+of the order of those terms (relative residual ~ 1).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import pickle
+from dataclasses import dataclass
+from typing import Callable, Mapping
+
+import numpy as np
+import sympy
+
+from .assumptions import Domain
+from .design import CHI, ETA, KAPPA, R, SIGMA, U_SYM, Z, Design, augmented_field, lie
+from .model import Model
+from .regular_form import X, RegularForm
+
+RELATIVE_TOLERANCE = 1e-8
+NUMERIC_POINTS = 1000
+SYMBOLIC_BUDGET_S = 2.0
+
+
+@dataclass(frozen=True)
+class IdentityResult:
+    identity: str
+    holds: bool
+    method: str  # "symbolic" or "numeric (N points)"
+    max_residual: float  # 0 for a symbolic proof; largest relative residual otherwise
+
+
+@dataclass(frozen=True)
+class Identity:
+    name: str
+    lhs: sympy.Expr
+    rhs: sympy.Expr
+    abstract: bool = False  # in abstract symbols: proved by algebra alone, never sampled
+
+
+def identities(rf: RegularForm, d: Design) -> list[Identity]:
+    """The identities of note section 3 for the design d (Case I keeps those that apply)."""
+    e1, e2, e3, e4 = d.e
+    k1, k2, k3, k4, k5 = KAPPA
+    h1, h2, h3, h4 = ETA
+    closed = augmented_field(rf, (e1, e2, e3), d.U, d.z_dot)
+    sw = d.switch.subs(SIGMA, d.sigma)
+    sigma_rhs = -k4 * (d.sigma + k5 * sw)
+    on_surface = {Z: -e4}
+    e4_on_surface = lie(e4, closed).xreplace(on_surface)
+    ids = []
+    if d.case == "II":
+        ids += [
+            Identity("e1' = e2 - kappa1 e1 - eta1 chi1", lie(e1, closed), e2 - k1 * e1 - h1 * CHI[0]),
+            Identity("e2' = -e1 - kappa2 e2 - eta2 chi2 + H11 e3 + delta2", lie(e2, closed),
+                     -e1 - k2 * e2 - h2 * CHI[1] + d.H11 * e3 + rf.delta2),
+        ]
+    ids += [
+        Identity("e3' = -H11 e2 - kappa3 e3 - eta3 chi3 + H12'(x3) e4", lie(e3, closed),
+                 -d.H11 * e2 - k3 * e3 - h3 * CHI[2] + d.e3_slope * e4),
+        Identity("sigma' = -kappa4 (sigma + kappa5 sign(sigma))", lie(d.sigma, closed), sigma_rhs),
+        Identity("e4' = -eta4 e4 on sigma = 0", e4_on_surface, -h4 * e4),
+    ]
+    ids.append(lyapunov_identity(d.case))
+    return ids
+
+
+def lyapunov_identity(case: str) -> Identity:
+    """V' from the error identities, by the chain rule, in abstract symbols.
+
+    V = sum e_i^2/2 + sum eta_i chi_i^2/2 + sigma^2/2, so V' = sum e_i e_i' +
+    sum eta_i chi_i e_i + sigma sigma'; with e_i' and sigma' replaced by the
+    right-hand sides proved above, V' is a polynomial identity in e, chi,
+    sigma, H11, H12', delta2 and sign(sigma) as independent symbols.
+    """
+    E = sympy.symbols("e1:5", real=True)
+    H11, H12p, delta2, sw = sympy.symbols("H11 H12p delta2 sw", real=True)
+    k1, k2, k3, k4, k5 = KAPPA
+    h1, h2, h3, _ = ETA
+    e_dot = [E[1] - k1 * E[0] - h1 * CHI[0],
+             -E[0] - k2 * E[1] - h2 * CHI[1] + H11 * E[2] + delta2,
+             -H11 * E[1] - k3 * E[2] - h3 * CHI[2] + H12p * E[3]]
+    kept = range(3) if case == "II" else range(2, 3)
+    lhs = (sum(E[i] * e_dot[i] + (h1, h2, h3)[i] * CHI[i] * E[i] for i in kept)
+           + SIGMA * (-k4 * (SIGMA + k5 * sw)))
+    rhs = -sum((k1, k2, k3)[i] * E[i] ** 2 for i in kept) - k4 * SIGMA**2 - k4 * k5 * SIGMA * sw + H12p * E[2] * E[3]
+    if case == "II":
+        rhs += E[1] * delta2
+    return Identity("V' = -sum kappa_i e_i^2 - kappa4 sigma^2 - kappa4 kappa5 sigma sign(sigma) "
+                    "+ e2 delta2 + H12' e3 e4 (chain rule on the identities above)", lhs, rhs, abstract=True)
+
+
+def _trig_polynomial_is_zero(expr: sympy.Expr) -> bool:
+    """Exact zero test for rational expressions in trigonometric atoms of independent arguments."""
+    expr = expr.rewrite(sympy.tan, sympy.sin)  # tan(a) -> sin(a)/cos(a), keeps sin and cos
+    expr = expr.replace(lambda e: isinstance(e, sympy.tan), lambda e: sympy.sin(e.args[0]) / sympy.cos(e.args[0]))
+    atoms: dict[sympy.Expr, sympy.Symbol] = {}
+    relations = []
+    for k, arg in enumerate(sorted({f.args[0] for f in expr.atoms(sympy.sin, sympy.cos)}, key=sympy.default_sort_key)):
+        s, c = sympy.symbols(f"_s{k} _c{k}")
+        atoms[sympy.sin(arg)] = s
+        atoms[sympy.cos(arg)] = c
+        relations.append(s**2 + c**2 - 1)
+    for k, f in enumerate(sorted(expr.atoms(sympy.Function) - set(atoms), key=sympy.default_sort_key)):
+        atoms[f] = sympy.Symbol(f"_f{k}")
+    poly_expr = expr.xreplace(atoms)
+    if poly_expr.atoms(sympy.Function):
+        return False
+    numerator = sympy.numer(sympy.together(poly_expr))
+    numerator = sympy.expand(numerator)
+    if numerator == 0:
+        return True
+    if not relations:
+        return False
+    gens = sorted(numerator.free_symbols | {g for r in relations for g in r.free_symbols}, key=str)
+    _, remainder = sympy.reduced(numerator, relations, *gens, order="grevlex")
+    return sympy.expand(remainder) == 0
+
+
+def _symbolic_worker(payload: bytes, conn) -> None:
+    try:
+        conn.send(_trig_polynomial_is_zero(pickle.loads(payload)))
+    except Exception:  # noqa: BLE001 -- any failure just means "not proved symbolically"
+        conn.send(False)
+    finally:
+        conn.close()
+
+
+def prove_symbolically(residual: sympy.Expr, budget_s: float = SYMBOLIC_BUDGET_S) -> bool | None:
+    """True if the residual is exactly zero; None where the budget ran out or the test was inconclusive."""
+    if residual == 0:
+        return True
+    ctx = multiprocessing.get_context("fork")
+    parent, child = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=_symbolic_worker, args=(pickle.dumps(residual), child), daemon=True)
+    proc.start()
+    child.close()
+    result = parent.recv() if parent.poll(budget_s) else None
+    proc.kill()
+    proc.join()
+    return True if result else None
+
+
+def sample_points(model: Model, rf: RegularForm, domain: Domain, n: int,
+                  seed: int = 0) -> dict[sympy.Symbol, np.ndarray]:
+    """n random points: the state uniform in the domain box (mapped to x), integrators and
+    reference in [-1, 1], gains and parameters at the model's values."""
+    rng = np.random.default_rng(seed)
+    names = (model.unactuated.name, model.unactuated.velocity, model.actuated.name, model.actuated.velocity)
+    q = {model.symbol(nm): rng.uniform(*domain.box[nm], size=n) for nm in names}
+    points: dict[sympy.Symbol, np.ndarray] = {}
+    for xi, expr in zip(X, rf.q_to_x):
+        f = sympy.lambdify(list(q), expr.subs(model.parameter_values()), modules="numpy")
+        points[xi] = np.asarray(f(*q.values()), dtype=float) * np.ones(n)
+    for s in (*CHI, Z, *R[:5]):
+        points[s] = rng.uniform(-1.0, 1.0, size=n)
+    return points
+
+
+def _constants(model: Model) -> dict[sympy.Symbol, float]:
+    values = dict(model.parameter_values())
+    values.update({k: model.gains[str(k)] for k in KAPPA})
+    values.update({h: model.gains[str(h)] for h in ETA})
+    return values
+
+
+def _vectorized(expr: sympy.Expr, args: list[sympy.Symbol], constants: Mapping) -> Callable:
+    return sympy.lambdify(args, expr.subs(constants), modules="numpy", cse=True)
+
+
+def check_numerically(identity: Identity, model: Model, points: Mapping[sympy.Symbol, np.ndarray],
+                      valid: np.ndarray) -> float:
+    """Largest relative residual |lhs - rhs| / (1 + |lhs| + sum |rhs terms|) over the valid points."""
+    args = list(points)
+    constants = _constants(model)
+    n = valid.size
+    values = [np.asarray(_vectorized(e, args, constants)(*points.values()), dtype=float) * np.ones(n)
+              for e in (identity.lhs, *sympy.Add.make_args(identity.rhs))]
+    lhs, terms = values[0], values[1:]
+    scale = 1.0 + np.abs(lhs) + np.sum(np.abs(terms), axis=0)
+    rel = np.abs(lhs - np.sum(terms, axis=0)) / scale
+    rel = rel[valid]
+    return float(np.max(rel)) if np.all(np.isfinite(rel)) else float("inf")
+
+
+def certify(model: Model, rf: RegularForm, d: Design, domain: Domain,
+            budget_s: float = SYMBOLIC_BUDGET_S, points: int = NUMERIC_POINTS) -> list[IdentityResult]:
+    """Prove every identity; symbolic where it finishes in budget_s, else numerically."""
+    results = []
+    sample = None
+    valid = None
+    for identity in identities(rf, d):
+        if identity.abstract:
+            holds = sympy.expand(identity.lhs - identity.rhs) == 0
+            results.append(IdentityResult(identity.name, holds, "symbolic", 0.0 if holds else float("inf")))
+            continue
+        if prove_symbolically(identity.lhs - identity.rhs, budget_s):
+            results.append(IdentityResult(identity.name, True, "symbolic", 0.0))
+            continue
+        if sample is None:
+            sample = sample_points(model, rf, domain, points)
+            b = _vectorized(d.b, list(sample), _constants(model))(*sample.values())
+            b = np.asarray(b, dtype=float) * np.ones(points)
+            # b -> 0 is the design's singular set (A5): U is undefined there, not wrong.
+            valid = np.isfinite(b) & (np.abs(b) > 1e-6 * np.median(np.abs(b)))
+        worst = check_numerically(identity, model, sample, valid)
+        results.append(IdentityResult(identity.name, worst <= RELATIVE_TOLERANCE,
+                                      f"numeric ({int(valid.sum())} points, float64)", worst))
+    return results

@@ -1,0 +1,148 @@
+"""The IBISMC control law in closed form (paper eq. 7-36, note sections 3 and 4).
+
+Every time derivative is a Lie derivative along the augmented dynamics:
+plant (regular form, nominal), integrators chi1..chi3 and z, and the
+reference chain r_k' = r_(k+1).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Mapping
+
+import sympy
+
+from .assumptions import W, Factorization
+from .model import Model
+from .regular_form import X, RegularForm
+
+CHI = sympy.symbols("chi1:4", real=True)
+Z = sympy.Symbol("z", real=True)
+R = sympy.symbols("r0:6", real=True)  # r5 only closes the chain; the law never uses it
+KAPPA = sympy.symbols("kappa1:6", real=True)
+ETA = sympy.symbols("eta1:5", real=True)
+U_SYM = sympy.Symbol("U", real=True)
+SIGMA = sympy.Symbol("sigma", real=True)
+T = sympy.Symbol("t", real=True)
+
+
+@dataclass(frozen=True)
+class Design:
+    """The designed law and the quantities the certificate and code generation need."""
+
+    case: str  # "I" or "II"
+    path: str  # "product", "acceleration" or "case I"
+    e: tuple[sympy.Expr, sympy.Expr, sympy.Expr, sympy.Expr]  # e1..e4
+    x2_star: sympy.Expr
+    x3_star: sympy.Expr  # H12^-1(zeta*), for the report; x3r in case I
+    x4_star: sympy.Expr
+    sigma: sympy.Expr  # e4 + z
+    switch: sympy.Expr  # sign(sigma), sat or tanh, of the symbol SIGMA
+    a: sympy.Expr  # sigma' = a + b U + z'
+    b: sympy.Expr
+    U0: sympy.Expr
+    U1: sympy.Expr
+    U: sympy.Expr
+    z_dot: sympy.Expr  # eta4 e4 = -b U0
+    H11: sympy.Expr  # coupling coefficient of e3 in e2' (1 on the acceleration path)
+    e3_slope: sympy.Expr  # d e3 / d x3, H12'(x3) on the product path
+    reference_chain: tuple[sympy.Expr, ...]  # r0..r4 as functions of t
+
+
+def augmented_field(rf: RegularForm, e: tuple[sympy.Expr, ...], U: sympy.Expr,
+                    z_dot: sympy.Expr) -> dict[sympy.Symbol, sympy.Expr]:
+    """Right-hand side of the augmented nominal dynamics (Delta = 0)."""
+    x1, x2, x3, x4 = X
+    f = {x1: x2, x2: rf.H1, x3: x4, x4: rf.H2 + rf.G2 * U, Z: z_dot}
+    f.update({chi: err for chi, err in zip(CHI, e[:3])})
+    f.update({R[k]: R[k + 1] for k in range(5)})
+    return f
+
+
+def lie(expr: sympy.Expr, field: Mapping[sympy.Symbol, sympy.Expr]) -> sympy.Expr:
+    """Time derivative of expr along field."""
+    return sympy.Add(*[sympy.diff(expr, s) * f for s, f in field.items() if expr.has(s)])
+
+
+def switching_function(model: Model) -> sympy.Expr:
+    """sign(sigma), or its boundary-layer approximations sat(sigma/phi) and tanh(sigma/phi)."""
+    if model.switching == "sign":
+        return sympy.sign(SIGMA)
+    phi = sympy.nsimplify(model.boundary_layer)
+    if model.switching == "tanh":
+        return sympy.tanh(SIGMA / phi)
+    return sympy.Max(-1, sympy.Min(1, SIGMA / phi))
+
+
+def reference_chain(model: Model) -> tuple[sympy.Expr, ...]:
+    """r0..r4: the reference and its first four time derivatives, exactly."""
+    chain = [sympy.sympify(model.reference).subs(model.symbol("t"), T)]
+    for _ in range(4):
+        chain.append(sympy.diff(chain[-1], T))
+    return tuple(chain)
+
+
+def _outer_loops(rf: RegularForm, fact: Factorization | None):
+    """Case II, eq. 20-25: e1, x2*, e2, v, then zeta*, x3* and e3 (product or acceleration path)."""
+    x1, x2, x3, _ = X
+    k1, k2, *_ = KAPPA
+    h1, h2, *_ = ETA
+    e1 = x1 - R[0]
+    x2_star = R[1] - k1 * e1 - h1 * CHI[0]
+    e2 = x2 - x2_star
+    x2_star_dot = R[2] - k1 * (x2 - R[1]) - h1 * e1
+    v = x2_star_dot - e1 - k2 * e2 - h2 * CHI[1]
+    if fact is not None:
+        zeta_star = (v - fact.H10) / fact.H11
+        x3_star = fact.H12_inverse.subs(W, zeta_star) if fact.H12_inverse is not None \
+            else sympy.Function("H12_inverse")(zeta_star)
+        e3 = fact.H12 - zeta_star
+        return e1, x2_star, e2, e3, zeta_star, x3_star, fact.H11, sympy.diff(fact.H12, x3)
+    e3 = rf.H1d - v
+    return e1, x2_star, e2, e3, v, sympy.Symbol("x3_star_implicit"), sympy.Integer(1), sympy.diff(rf.H1d, x3)
+
+
+def virtual_velocity(zeta_star_dot: sympy.Expr, e2: sympy.Expr, e3: sympy.Expr,
+                     H11: sympy.Expr, slope: sympy.Expr) -> sympy.Expr:
+    """x4* of eq. 42 as corrected in note section 5 (errata 5 and 6):
+    x4* = (d/dt(zeta*) - H11 e2 - kappa3 e3 - eta3 chi3) / H12'(x3)."""
+    return (zeta_star_dot - H11 * e2 - KAPPA[2] * e3 - ETA[2] * CHI[2]) / slope
+
+
+def derive_design(model: Model, rf: RegularForm, fact: Factorization | None) -> Design:
+    """Derive x2*, x3*, x4*, sigma and U (Case II: eq. 20-36; Case I: eq. 7-18)."""
+    k3, k4, k5 = KAPPA[2], KAPPA[3], KAPPA[4]
+    h3, h4 = ETA[2], ETA[3]
+    x3, x4 = X[2], X[3]
+    if model.case == "II":
+        e1, x2_star, e2, e3, zeta_star, x3_star, H11, slope = _outer_loops(rf, fact)
+        field = augmented_field(rf, (e1, e2, e3), U_SYM, 0)
+        # e3 = E(x) - zeta*; E = H12(x3) on the product path (dE/dt = H12' x4), E = H1d(x1,x2,x3)
+        # on the acceleration path, whose x1, x2 terms x4* must also cancel.
+        E_dot_without_x4 = lie(e3 + zeta_star, field) - slope * x4
+        x4_star = virtual_velocity(lie(zeta_star, field) - E_dot_without_x4, e2, e3, H11, slope)
+        path = "product" if fact is not None else "acceleration"
+    else:
+        e1 = e2 = sympy.Integer(0)
+        x2_star = sympy.Integer(0)
+        x3_star = R[0]
+        e3 = x3 - R[0]
+        H11, slope = sympy.Integer(0), sympy.Integer(1)
+        x4_star = R[1] - k3 * e3 - h3 * CHI[2]  # eq. 9
+        path = "case I"
+    e4 = x4 - x4_star
+    field = augmented_field(rf, (e1, e2, e3), U_SYM, 0)
+    e4_dot = lie(e4, field)  # z' is added separately below
+    b = sympy.diff(e4_dot, U_SYM)
+    a = e4_dot.subs(U_SYM, 0)
+    sigma = e4 + Z
+    switch = switching_function(model)
+    U0 = -h4 * e4 / b
+    U1 = -(a + k4 * (SIGMA + k5 * switch)) / b
+    U = (U0 + U1).subs(SIGMA, sigma)
+    return Design(
+        case=model.case, path=path, e=(e1, e2, e3, e4),
+        x2_star=x2_star, x3_star=x3_star, x4_star=x4_star, sigma=sigma, switch=switch,
+        a=a, b=b, U0=U0, U1=U1.subs(SIGMA, sigma), U=U, z_dot=h4 * e4,
+        H11=H11, e3_slope=slope, reference_chain=reference_chain(model),
+    )

@@ -1,0 +1,168 @@
+"""The regular-form transformation (paper eq. 3-4, note section 2).
+
+    G'(p2) = M12/M22,  G(0) = 0,  x = (p1 - G(p2), p1' - G'(p2) p2', p2, p2')
+    x1' = x2,  x2' = H1(x),  x3' = x4,  x4' = H2(x) + G2(x) U
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.integrate
+import sympy
+
+from .errors import RegularFormError
+from .model import Model
+from .simplify import compact
+
+X = sympy.symbols("x1:5", real=True)
+
+# Where no domain is given, G is checked on the largest interval around 0 on
+# which G' stays finite, searched up to this bound.
+SEARCH_BOUND = 2 * np.pi
+
+
+@dataclass(frozen=True)
+class RegularForm:
+    """Regular form of a model, every expression in x1..x4 and the parameters."""
+
+    p2: sympy.Symbol  # the actuated coordinate G is a function of
+    G: sympy.Expr  # in p2, real on the domain, G(0) = 0
+    G_prime: sympy.Expr  # M12/M22, in p2
+    H1: sympy.Expr
+    H2: sympy.Expr
+    G2: sympy.Expr
+    H1d: sympy.Expr  # H1 at x4 = 0 (assumption 3)
+    delta2: sympy.Expr  # H1 - H1d
+    q_to_x: tuple[sympy.Expr, sympy.Expr, sympy.Expr, sympy.Expr]  # x in (p1, p1', p2, p2')
+    x_to_q: tuple[sympy.Expr, sympy.Expr, sympy.Expr, sympy.Expr]  # (p1, p1', p2, p2') in x
+    physical_input: sympy.Expr  # u in x, U and the parameters
+    G_check: str  # how G was checked real, and the largest deviation from quadrature
+    notes: tuple[str, ...]
+
+
+def _numeric(expr: sympy.Expr, arg: sympy.Symbol, model: Model):
+    return sympy.lambdify(arg, expr.subs(model.parameter_values()), modules="numpy")
+
+
+def g_prime_of(model: Model) -> sympy.Expr:
+    """M12/M22 as a function of p2 alone, or RegularFormError naming what it depends on."""
+    p2 = model.symbol(model.actuated.name)
+    if model.M22 == 0:
+        raise RegularFormError("M22 is identically 0: the actuated coordinate is not driven by U")
+    if model.M12 == 0:
+        return sympy.Integer(0)
+    ratio = sympy.simplify(model.M12 / model.M22)
+    offending = sorted(ratio.free_symbols - {p2} - set(model.parameter_symbols), key=str)
+    if offending:
+        names = ", ".join(f"'{s}'" for s in offending)
+        raise RegularFormError(
+            f"no regular form: M12/M22 = {ratio} depends on {names}, "
+            f"it may depend on the actuated coordinate '{p2}' alone (note section 2)")
+    return ratio
+
+
+def _log_pairs_to_atanh(expr: sympy.Expr) -> sympy.Expr:
+    """c log(k + s) - c log(k - s) -> 2 c atanh(s / k): the real form of a log difference."""
+    terms = list(sympy.Add.make_args(sympy.expand(expr)))
+    logs = [(t.as_independent(sympy.log)[0], t.as_independent(sympy.log)[1]) for t in terms]
+    used: set[int] = set()
+    out = []
+    for i, (ci, li) in enumerate(logs):
+        if i in used or not isinstance(li, sympy.log):
+            continue
+        for j in range(i + 1, len(logs)):
+            cj, lj = logs[j]
+            if j in used or not isinstance(lj, sympy.log) or sympy.simplify(ci + cj) != 0:
+                continue
+            a, b = li.args[0], lj.args[0]
+            k = sympy.simplify((a + b) / 2)
+            if k.free_symbols - expr.free_symbols == set() and k.is_positive:
+                s = sympy.simplify((a - b) / 2)
+                out.append(2 * ci * sympy.atanh(sympy.simplify(s / k)))
+                used.update((i, j))
+                break
+    rest = [t for i, t in enumerate(terms) if i not in used]
+    return sympy.Add(*out, *rest)
+
+
+def _realify_logs(expr: sympy.Expr, p2: sympy.Symbol, model: Model, grid: np.ndarray) -> sympy.Expr:
+    """Replace log(A) by log(-A) + i pi where A < 0 all over the grid (principal branch)."""
+    replacements = {}
+    for lg in expr.atoms(sympy.log):
+        values = np.asarray(_numeric(lg.args[0], p2, model)(grid), dtype=complex) * np.ones_like(grid)
+        if np.all(np.abs(values.imag) < 1e-12) and np.all(values.real < 0):
+            replacements[lg] = sympy.log(sympy.expand(-lg.args[0])) + sympy.I * sympy.pi
+    return sympy.expand(expr.xreplace(replacements)) if replacements else expr
+
+
+def _finite_interval(f, bound: float) -> tuple[float, float]:
+    """Largest interval around 0 on which f stays finite, found on a fine grid."""
+    def edge(direction: float) -> float:
+        grid = direction * np.linspace(0.0, bound, 4001)
+        with np.errstate(all="ignore"):
+            vals = np.asarray(f(grid), dtype=float) * np.ones_like(grid)
+        bad = np.flatnonzero(~np.isfinite(vals) | (np.abs(vals) > 1e8))
+        return float(grid[bad[0] - 1]) * 0.98 if bad.size else float(grid[-1])
+    return edge(-1.0), edge(1.0)
+
+
+def antiderivative(g_prime: sympy.Expr, p2: sympy.Symbol, model: Model) -> tuple[sympy.Expr, str]:
+    """Real G with G' = g_prime and G(0) = 0, checked against quadrature on the domain."""
+    if g_prime == 0:
+        return sympy.Integer(0), "G = 0 (M12 = 0: the model is already regular)"
+    F = sympy.integrate(g_prime, p2)
+    if F.has(sympy.Integral):
+        raise RegularFormError(f"no closed-form antiderivative G of M12/M22 = {g_prime}")
+    G = F - F.subs(p2, 0)
+    lo, hi = model.domain.get(model.actuated.name) or _finite_interval(_numeric(g_prime, p2, model), SEARCH_BOUND)
+    grid = np.linspace(lo, hi, 41)
+    if G.has(sympy.log):
+        G = _realify_logs(G, p2, model, grid)
+        G = _log_pairs_to_atanh(G)
+    G = compact(G)
+    gp = _numeric(g_prime, p2, model)
+    gf = _numeric(G, p2, model)
+    worst = 0.0
+    for p in grid:
+        exact, _ = scipy.integrate.quad(gp, 0.0, p, epsabs=1e-13, epsrel=1e-12)
+        value = complex(gf(p))
+        if abs(value.imag) > 1e-9 or not np.isfinite(value.real):
+            raise RegularFormError(
+                f"G = {G} is not real at {p2} = {p:.6g}; no real antiderivative of M12/M22 was found")
+        worst = max(worst, abs(value.real - exact) / max(1.0, abs(exact)))
+    if worst > 1e-8:
+        raise RegularFormError(f"G = {G} disagrees with quadrature of M12/M22 by {worst:.3g} on the domain")
+    return G, f"real on [{lo:.6g}, {hi:.6g}], largest deviation from quadrature {worst:.2g} at 41 points"
+
+
+def derive_regular_form(model: Model) -> RegularForm:
+    """Derive G, H1, H2, G2 (note section 2) and check that U has cancelled from H1."""
+    p1, dp1, p2, dp2 = model.state_symbols
+    U = model.symbol(model.transformed_input)
+    g_prime = g_prime_of(model)
+    G, G_check = antiderivative(g_prime, p2, model)
+    notes = ("M12 = 0: the model is already in regular form (G = 0)",) if g_prime == 0 else ()
+
+    x_to_q = (X[0] + G.subs(p2, X[2]), X[1] + g_prime.subs(p2, X[2]) * X[3], X[2], X[3])
+    q_to_x = (p1 - G, dp1 - g_prime * dp2, p2, dp2)
+    to_x = dict(zip((p1, dp1, p2, dp2), x_to_q))
+
+    # r'' = p1'' - G'' p2'^2 - G' p2'' along eq. 2 (note section 2)
+    r_ddot = (model.M11 + model.M12 * U - sympy.diff(g_prime, p2) * dp2**2
+              - g_prime * (model.M21 + model.M22 * U))
+    H1_with_U = r_ddot.xreplace(to_x) if to_x else r_ddot
+    if sympy.simplify(sympy.diff(H1_with_U, U)) != 0:
+        raise RegularFormError("U does not cancel from H1 = r'': M12/M22 is not G'")
+    H1 = compact(H1_with_U.subs(U, 0))
+    H1d = compact(H1.subs(X[3], 0))
+    delta2 = compact(H1 - H1d)
+    return RegularForm(
+        p2=p2, G=G, G_prime=g_prime,
+        H1=H1, H2=compact(model.M21.xreplace(to_x)), G2=compact(model.M22.xreplace(to_x)),
+        H1d=H1d, delta2=delta2,
+        q_to_x=q_to_x, x_to_q=x_to_q,
+        physical_input=model.physical_input_expr.xreplace(to_x),
+        G_check=G_check, notes=notes,
+    )

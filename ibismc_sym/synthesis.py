@@ -1,0 +1,84 @@
+"""The synthesis pipeline: model -> regular form -> assumptions -> design -> certificate."""
+
+from __future__ import annotations
+
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from typing import Callable, Iterator
+
+import sympy
+
+from . import assumptions as A
+from .certificate import IdentityResult, certify
+from .design import CHI, R, Z, Design, derive_design
+from .errors import AssumptionError, CertificateError
+from .model import Model
+from .regular_form import X, RegularForm, derive_regular_form
+
+Progress = Callable[[str], None]
+
+
+@dataclass
+class Synthesis:
+    model: Model
+    regular_form: RegularForm
+    factorization: A.Factorization | None
+    domain: A.Domain
+    assumptions: list[A.AssumptionResult]
+    design: Design
+    certificate: list[IdentityResult]
+    timings_s: dict[str, float] = field(default_factory=dict)
+
+    def operation_count_U(self) -> int:
+        """Operations of U after common-subexpression elimination."""
+        replacements, reduced = sympy.cse(self.design.U)
+        return int(sum(sympy.count_ops(v) for _, v in replacements) + sympy.count_ops(reduced[0]))
+
+
+@contextmanager
+def _timed(timings: dict[str, float], stage: str, progress: Progress | None) -> Iterator[None]:
+    if progress:
+        progress(stage)
+    start = time.perf_counter()
+    yield
+    timings[stage] = time.perf_counter() - start
+
+
+def _raise_on_failure(results: list[A.AssumptionResult]) -> None:
+    failed = [r for r in results if r.status == "fail"]
+    if failed:
+        raise AssumptionError("\n".join(f"assumption {r.id} fails: {r.detail}" for r in failed))
+
+
+def synthesize(model: Model, progress: Progress | None = None,
+               symbolic_budget_s: float | None = None) -> Synthesis:
+    """Run every stage; raises RegularFormError, AssumptionError or CertificateError."""
+    t: dict[str, float] = {}
+    with _timed(t, "regular form", progress):
+        rf = derive_regular_form(model)
+    with _timed(t, "assumptions", progress):
+        fact = A.factorize(rf)
+        domain = A.working_domain(model, rf, fact)
+        results = [A.check_equilibrium(model, rf), A.check_velocity_free(rf),
+                   A.check_factorization(model, rf, fact, domain),
+                   A.check_input_channel(model, rf, domain)]
+        _raise_on_failure(results)
+    with _timed(t, "design", progress):
+        design = derive_design(model, rf, fact)
+        at_rest = {s: 0.0 for s in (*X, *CHI, Z, *R)}
+        results[3] = A.check_design_gain(model, design.b, at_rest, results[3])
+        _raise_on_failure(results)
+    with _timed(t, "certificate", progress):
+        kwargs = {} if symbolic_budget_s is None else {"budget_s": symbolic_budget_s}
+        cert = certify(model, rf, design, domain, **kwargs)
+    synthesis = Synthesis(model, rf, fact, domain, results, design, cert, t)
+    failed = [c for c in cert if not c.holds]
+    if failed:
+        raise CertificateError(
+            "\n".join(f"certificate fails: {c.identity} (largest residual {c.max_residual:.3g}, {c.method})"
+                      for c in failed), synthesis)
+    return synthesis
+
+
+__all__ = ["Synthesis", "synthesize", "X"]
