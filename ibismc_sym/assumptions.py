@@ -44,9 +44,15 @@ class Factorization:
 
 @dataclass(frozen=True)
 class Domain:
-    """Box in the physical coordinates and velocities, name -> (low, high)."""
+    """Where the controller is valid, in the physical coordinates and velocities.
+
+    `limits` holds the real bounds: the model's, plus the actuated coordinate's
+    interval found where the model gives none.  `box` bounds every coordinate
+    and velocity for sampling: `limits`, else +-DEFAULT_HALF_WIDTH.
+    """
 
     box: Mapping[str, tuple[float, float]]
+    limits: Mapping[str, tuple[float, float]]
     note: str
 
 
@@ -147,7 +153,8 @@ def working_domain(model: Model, rf: RegularForm, fact: Factorization | None) ->
     p2 = model.actuated.name
     if p2 in model.domain:
         box[p2] = tuple(model.domain[p2])
-        return Domain(box, f"{p2} in [{box[p2][0]:.6g}, {box[p2][1]:.6g}] as given")
+        return Domain(box, {k: tuple(v) for k, v in model.domain.items()},
+                      f"{p2} in [{box[p2][0]:.6g}, {box[p2][1]:.6g}] as given")
     grid = np.linspace(-SEARCH_BOUND, SEARCH_BOUND, 2 * GRID_POINTS + 1)
     watched = [("G'", rf.G_prime.subs(rf.p2, X[2])), ("G2", rf.G2)]
     if fact is not None:
@@ -169,8 +176,10 @@ def working_domain(model: Model, rf: RegularForm, fact: Factorization | None) ->
                     hi = edge
                     why.append(f"{label} vanishes or is singular at {bad:.6g}")
     box[p2] = (lo, hi)
+    limits = {k: tuple(v) for k, v in model.domain.items()}
+    limits[p2] = (lo, hi)
     reason = "; ".join(dict.fromkeys(why)) or f"no obstruction within +-{SEARCH_BOUND:.6g}"
-    return Domain(box, f"{p2} in [{lo:.6g}, {hi:.6g}], found: the largest interval around 0 "
+    return Domain(box, limits, f"{p2} in [{lo:.6g}, {hi:.6g}], found: the largest interval around 0 "
                        f"where the assumptions hold, 2% inside the first obstruction ({reason})")
 
 

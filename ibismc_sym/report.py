@@ -48,7 +48,8 @@ def synthesis_dict(s: Synthesis) -> dict[str, Any]:
             "x_of_q": [_s(e) for e in rf.q_to_x],
             "G_check": rf.G_check, "notes": list(rf.notes),
         },
-        "domain": {"box": {k: list(v) for k, v in s.domain.box.items()}, "note": s.domain.note},
+        "domain": {"limits": {k: list(v) for k, v in s.domain.limits.items()},
+                   "sampling_box": {k: list(v) for k, v in s.domain.box.items()}, "note": s.domain.note},
         "assumptions": [{"id": r.id, "status": r.status, "detail": r.detail} for r in s.assumptions],
         "design": {
             "case": d.case, "path": d.path,
