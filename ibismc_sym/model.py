@@ -122,8 +122,8 @@ C_KEYWORDS = frozenset(
 C_COMMON_NAMES = frozenset(["main", "NULL", "NAN", "INFINITY", "errno"])
 
 _IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_]*")
-_STR, _INT, _FLOAT, _BOOL, _NULL, _MERGE = (
-    "tag:yaml.org,2002:" + kind for kind in ("str", "int", "float", "bool", "null", "merge"))
+_STR, _INT, _FLOAT, _BOOL, _NULL, _MERGE, _MAP, _SEQ = (
+    "tag:yaml.org,2002:" + kind for kind in ("str", "int", "float", "bool", "null", "merge", "map", "seq"))
 
 TOP_REQUIRED = ("name", "coordinates", "parameters", "dynamics", "input", "design")
 TOP_OPTIONAL = ("description", "definitions", "domain", "reference", "simulation")
@@ -244,6 +244,10 @@ class _Loader:
 
     def _convert(self, node: yaml.Node, where: str, depth: int) -> _Node:
         line, column = node.start_mark.line + 1, node.start_mark.column + 1
+        if isinstance(node, yaml.MappingNode) and node.tag != _MAP or \
+                isinstance(node, yaml.SequenceNode) and node.tag != _SEQ:
+            self.add((line, column), where, f"unsupported YAML value (tag {node.tag})")
+            return _Node("scalar", _BAD, line, column, tag=node.tag)
         if isinstance(node, yaml.MappingNode):
             result = _Node("map", {}, line, column, tag=node.tag)
             first_lines: dict[str, int] = {}

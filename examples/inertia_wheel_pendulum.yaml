@@ -1,0 +1,34 @@
+name: inertia_wheel_pendulum
+description: >
+  Inertia-wheel pendulum: a pendulum (unactuated angle q1) balanced by a motor
+  torque on a wheel (actuated angle q2). J1 is the inertia about the pivot with
+  the wheel, J2 the wheel's. H1 = (mgl/J1) sin(x1 - (J2/J1) x3) does not factor,
+  so the design takes the acceleration-level error (note section 3).
+coordinates:
+  unactuated: {name: q1, velocity: dq1}
+  actuated: {name: q2, velocity: dq2}
+parameters: {J1: 4.5e-3, J2: 2.4e-4, mgl: 0.3}
+definitions:
+  D: J1 - J2
+dynamics:
+  M11: mgl*sin(q1)/D
+  M12: -1/D
+  M21: -mgl*sin(q1)/D
+  M22: J1/(J2*D)
+input:
+  transformed: U
+  physical: tau
+  u: U
+  limit: 0.5
+domain: {q1: [-0.8, 0.8]}
+design:
+  case: II
+  gains: {kappa1: 1.0, kappa2: 1.0, kappa3: 2.0, kappa4: 4.0, kappa5: 0.05,
+          eta1: 0.01, eta2: 0.01, eta3: 0.01, eta4: 2.0}
+  switching: tanh
+  boundary_layer: 0.05
+reference: {q1: 0}
+simulation:
+  initial: {q1: 0.2}
+  duration: 10
+  controller_period: 0.001

@@ -1,0 +1,3 @@
+name: cart_pendulum
+coordinates: {unactuated: {name: x, velocity: dx}
+parameters: {}
