@@ -15,7 +15,8 @@ import numpy as np
 import sympy
 
 from .model import Model
-from .regular_form import SEARCH_BOUND, X, RegularForm
+from .simplify import tan_as_sin_cos
+from .regular_form import SEARCH_BOUND, X, RegularForm, singular_mask
 
 # Unactuated coordinate and velocities are sampled in +-DEFAULT_HALF_WIDTH
 # where the model's domain does not bound them.
@@ -71,30 +72,44 @@ def _along_x3(expr: sympy.Expr, model: Model, grid: np.ndarray) -> np.ndarray:
 
 
 def _first_bad(values: np.ndarray, grid: np.ndarray) -> float | None:
-    """First grid point (from 0 outwards) where values vanish, change sign or are not finite."""
-    order = np.argsort(np.abs(grid), kind="stable")
-    v, g = values[order], grid[order]
-    sign0 = np.sign(v[0])
-    bad = ~np.isfinite(v) | (np.abs(v) < ZERO_TOL) | (np.sign(v) != sign0)
-    idx = np.flatnonzero(bad)
-    return float(g[idx[0]]) if idx.size else None
+    """First grid point (from 0 outwards, positive side first) where values vanish,
+    change sign or have a pole."""
+    first = None
+    for side in (1, -1):
+        half = side * grid >= 0
+        g, v = grid[half], values[half]
+        order = np.argsort(np.abs(g), kind="stable")
+        g, v = g[order], v[order]
+        with np.errstate(invalid="ignore"):
+            bad = singular_mask(v) | (np.abs(v) < ZERO_TOL) | (np.sign(v) != np.sign(v[0]))
+        idx = np.flatnonzero(bad)
+        if idx.size and (first is None or abs(g[idx[0]]) < abs(first) - 1e-9):
+            first = float(g[idx[0]])
+    return first
 
 
 def _exact_zero_near(expr: sympy.Expr, model: Model, point: float) -> str:
-    """Name a zero of expr(x3) near a numerically found point exactly, where sympy can."""
+    """Name a zero or pole of expr(x3) near a numerically found point exactly, where sympy can."""
     x3 = X[2]
     e = sympy.sympify(expr).subs({X[0]: 0, X[1]: 0, X[3]: 0})
     if e.free_symbols - {x3} - set(model.parameter_symbols):
         return f"{point:.6g}"
-    try:
-        e_num = e.subs(model.parameter_values())
-        root = sympy.nsolve(sympy.numer(sympy.together(e_num)), x3, point)
-        for cand in (sympy.pi / 2, -sympy.pi / 2, sympy.pi, -sympy.pi, 0):
-            if abs(float(cand) - float(root)) < 1e-9:
-                return f"{cand} ({float(cand):.6g})"
-        return f"{float(root):.6g}"
-    except (ValueError, TypeError, ZeroDivisionError):
-        return f"{point:.6g}"
+    numerator, denominator = sympy.fraction(sympy.together(tan_as_sin_cos(e.subs(model.parameter_values()))))
+    factors = [base for part in (numerator, denominator)
+               for base in (sympy.Mul.make_args(part)) if base.has(x3)]
+    for part in (f.base if isinstance(f, sympy.Pow) else f for f in factors):
+        try:
+            root = float(sympy.nsolve(part, x3, point))
+        except (ValueError, TypeError, ZeroDivisionError):
+            continue
+        if abs(root - point) > 0.05:
+            continue
+        for k in range(-4, 5):
+            if k and abs(k * np.pi / 2 - root) < 1e-9:
+                exact = {1: "pi/2", -1: "-pi/2", 2: "pi", -2: "-pi"}.get(k, f"{k}*pi/2")
+                return f"{exact} ({root:.6g})"
+        return f"{root:.6g}"
+    return f"{point:.6g}"
 
 
 def check_equilibrium(model: Model, rf: RegularForm) -> AssumptionResult:

@@ -29,6 +29,7 @@ from .assumptions import Domain
 from .design import CHI, ETA, KAPPA, R, SIGMA, U_SYM, Z, Design, augmented_field, lie
 from .model import Model
 from .regular_form import X, RegularForm
+from .simplify import tan_as_sin_cos
 
 RELATIVE_TOLERANCE = 1e-8
 NUMERIC_POINTS = 1000
@@ -105,8 +106,7 @@ def lyapunov_identity(case: str) -> Identity:
 
 def _trig_polynomial_is_zero(expr: sympy.Expr) -> bool:
     """Exact zero test for rational expressions in trigonometric atoms of independent arguments."""
-    expr = expr.rewrite(sympy.tan, sympy.sin)  # tan(a) -> sin(a)/cos(a), keeps sin and cos
-    expr = expr.replace(lambda e: isinstance(e, sympy.tan), lambda e: sympy.sin(e.args[0]) / sympy.cos(e.args[0]))
+    expr = tan_as_sin_cos(expr)
     atoms: dict[sympy.Expr, sympy.Symbol] = {}
     relations = []
     for k, arg in enumerate(sorted({f.args[0] for f in expr.atoms(sympy.sin, sympy.cos)}, key=sympy.default_sort_key)):

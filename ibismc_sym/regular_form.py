@@ -97,15 +97,26 @@ def _realify_logs(expr: sympy.Expr, p2: sympy.Symbol, model: Model, grid: np.nda
     return sympy.expand(expr.xreplace(replacements)) if replacements else expr
 
 
-def _finite_interval(f, bound: float) -> tuple[float, float]:
-    """Largest interval around 0 on which f stays finite, found on a fine grid."""
-    def edge(direction: float) -> float:
-        grid = direction * np.linspace(0.0, bound, 4001)
+def singular_mask(values: np.ndarray) -> np.ndarray:
+    """Grid points at or next to a pole of a sampled function: not finite, far larger than at
+    the first point, or a sign change between two large values."""
+    scale = max(1.0, abs(values[0])) if np.isfinite(values[0]) else 1.0
+    with np.errstate(invalid="ignore"):
+        big = np.abs(values) > 100.0 * scale
+        flip = np.sign(values[1:]) != np.sign(values[:-1])
+        pole = np.append(flip & big[1:] & big[:-1], False)
+        return ~np.isfinite(values) | (np.abs(values) > 1e4 * scale) | pole
+
+
+def _finite_interval(f, lo: float, hi: float) -> tuple[float, float]:
+    """Largest interval around 0 inside [lo, hi] on which f has no pole, found on a fine grid."""
+    def edge(bound: float) -> float:
+        grid = np.linspace(0.0, bound, 4001)
         with np.errstate(all="ignore"):
             vals = np.asarray(f(grid), dtype=float) * np.ones_like(grid)
-        bad = np.flatnonzero(~np.isfinite(vals) | (np.abs(vals) > 1e8))
+        bad = np.flatnonzero(singular_mask(vals))
         return float(grid[bad[0] - 1]) * 0.98 if bad.size else float(grid[-1])
-    return edge(-1.0), edge(1.0)
+    return edge(lo), edge(hi)
 
 
 def antiderivative(g_prime: sympy.Expr, p2: sympy.Symbol, model: Model) -> tuple[sympy.Expr, str]:
@@ -116,7 +127,10 @@ def antiderivative(g_prime: sympy.Expr, p2: sympy.Symbol, model: Model) -> tuple
     if F.has(sympy.Integral):
         raise RegularFormError(f"no closed-form antiderivative G of M12/M22 = {g_prime}")
     G = F - F.subs(p2, 0)
-    lo, hi = model.domain.get(model.actuated.name) or _finite_interval(_numeric(g_prime, p2, model), SEARCH_BOUND)
+    # Checked where G' is finite; a domain reaching a singularity of G' is the
+    # assumption checks' to report (G2 or H12' vanish there too).
+    lo, hi = model.domain.get(model.actuated.name, (-SEARCH_BOUND, SEARCH_BOUND))
+    lo, hi = _finite_interval(_numeric(g_prime, p2, model), lo, hi)
     grid = np.linspace(lo, hi, 41)
     if G.has(sympy.log):
         G = _realify_logs(G, p2, model, grid)

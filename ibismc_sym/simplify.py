@@ -27,3 +27,9 @@ def compact(expr: sympy.Expr) -> sympy.Expr:
     if isinstance(simplified, sympy.Add):
         candidates += [_factored_by(simplified, f) for f in _trig_atoms(simplified)]
     return min(candidates, key=lambda e: (sympy.count_ops(e), len(str(e))))
+
+
+def tan_as_sin_cos(expr: sympy.Expr) -> sympy.Expr:
+    """tan(a) -> sin(a)/cos(a): exposes poles as zeros of a denominator."""
+    return expr.replace(lambda e: isinstance(e, sympy.tan),
+                        lambda e: sympy.sin(e.args[0]) / sympy.cos(e.args[0]))
