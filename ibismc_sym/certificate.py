@@ -100,6 +100,8 @@ def lyapunov_identity(case: str) -> Identity:
     rhs = -sum((k1, k2, k3)[i] * E[i] ** 2 for i in kept) - k4 * SIGMA**2 - k4 * k5 * SIGMA * sw + H12p * E[2] * E[3]
     if case == "II":
         rhs += E[1] * delta2
+    else:  # Case I has no outer loops: e2 = 0 and no coupling into e3'
+        lhs = lhs.subs(H11, 0)
     return Identity("V' = -sum kappa_i e_i^2 - kappa4 sigma^2 - kappa4 kappa5 sigma sign(sigma) "
                     "+ e2 delta2 + H12' e3 e4 (chain rule on the identities above)", lhs, rhs, abstract=True)
 
