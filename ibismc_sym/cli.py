@@ -28,6 +28,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--outdir", default="generated",
                    help="output folder; results go to OUTDIR/<name>/ (default: ./generated)")
     p.add_argument("-q", "--quiet", action="store_true", help="print errors only")
+    p.add_argument("--no-simulate", action="store_true", help="skip the closed-loop simulation and report")
     p.add_argument("--version", action="version", version=f"ibismc-synth {__version__}")
     return p
 
