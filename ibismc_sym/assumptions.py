@@ -15,7 +15,7 @@ import numpy as np
 import sympy
 
 from .model import Model
-from .simplify import tan_as_sin_cos
+from .simplify import compact, tan_as_sin_cos
 from .regular_form import SEARCH_BOUND, X, RegularForm, singular_mask
 
 # Unactuated coordinate and velocities are sampled in +-DEFAULT_HALF_WIDTH
@@ -148,7 +148,7 @@ def factorize(rf: RegularForm) -> Factorization | None:
     if ratio.has(x3):
         return None
     coeff, H12 = H12_raw.as_independent(x3, as_Add=False)
-    H11 = sympy.simplify(ratio * coeff)
+    H11 = compact(ratio * coeff)
     inverse = None
     try:
         for sol in sympy.solve(sympy.Eq(H12, W), x3):

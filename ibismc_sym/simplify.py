@@ -23,7 +23,7 @@ def _factored_by(expr: sympy.Expr, factor: sympy.Expr) -> sympy.Expr:
 def compact(expr: sympy.Expr) -> sympy.Expr:
     """Return an expression equal to `expr` with as few operations as the rewrites find."""
     simplified = sympy.simplify(expr)
-    candidates = [simplified, sympy.factor_terms(simplified), sympy.cancel(simplified), expr]
+    candidates = [simplified, sympy.factor_terms(simplified), sympy.factor(simplified), sympy.cancel(simplified), expr]
     if isinstance(simplified, sympy.Add):
         candidates += [_factored_by(simplified, f) for f in _trig_atoms(simplified)]
     return min(candidates, key=lambda e: (sympy.count_ops(e), len(str(e))))

@@ -253,3 +253,17 @@ def test_prove_symbolically_refuses_a_nonzero_residual():
 def test_identities_cover_the_note(cart):
     names = [i.name.split(" =")[0] for i in identities(cart.regular_form, cart.design)]
     assert names == ["e1'", "e2'", "e3'", "sigma'", "e4'", "V'"]
+
+
+@pytest.mark.parametrize("example", ["cart_pendulum", "inertia_wheel_pendulum", "tora", "ball_and_beam"])
+def test_every_bundled_example_synthesizes_with_a_symbolic_certificate(example):
+    from synth_models import ROOT
+    from ibismc_sym.model import load_model
+    s = synthesize(load_model(ROOT / "examples" / f"{example}.yaml"))
+    assert all(c.holds and c.method == "symbolic" for c in s.certificate)
+    assert not [r for r in s.assumptions if r.status == "fail"]
+    # the law is finite at the equilibrium with the model's gains
+    constants = dict(s.model.parameter_values())
+    constants.update({k: s.model.gains[str(k)] for k in (*KAPPA, *ETA)})
+    at_rest = {v: 0 for v in (*X, *CHI, Z, *R)}
+    assert float(s.design.U.subs(at_rest).subs(constants)) == 0.0

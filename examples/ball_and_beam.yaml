@@ -1,0 +1,31 @@
+name: ball_and_beam
+description: >
+  Ball rolling on a beam (unactuated ball position rb) tilted by a motor
+  (actuated beam angle al). Already in regular form (M12 = 0); H1 has the
+  centrifugal term rb al'^2, so assumption 3 holds only on H1d = H1(x4 = 0).
+coordinates:
+  unactuated: {name: rb, velocity: drb}
+  actuated: {name: al, velocity: dal}
+parameters: {mb: 0.05, Rb: 0.01, Jb: 2.0e-6, Jbeam: 0.02, g: 9.81}
+definitions:
+  B: mb/(Jb/Rb**2 + mb)
+  Jt: Jbeam + Jb + mb*rb**2
+dynamics:
+  M11: B*(rb*dal**2 - g*sin(al))
+  M12: 0
+  M21: -(2*mb*rb*drb*dal + mb*g*rb*cos(al))/Jt
+  M22: 1/Jt
+input:
+  transformed: U
+  physical: tau
+  u: U
+domain: {al: [-0.5, 0.5], rb: [-0.5, 0.5]}
+design:
+  case: II
+  gains: {kappa1: 0.5, kappa2: 0.5, kappa3: 2.0, kappa4: 5.0, kappa5: 0.05,
+          eta1: 0.01, eta2: 0.01, eta3: 0.01, eta4: 2.0}
+  switching: tanh
+  boundary_layer: 0.05
+simulation:
+  initial: {rb: 0.1}
+  duration: 10

@@ -1,0 +1,31 @@
+name: tora
+description: >
+  Translational oscillator with a rotational actuator (TORA): a cart on a spring
+  (unactuated position xc) driven by an eccentric rotor (actuated angle th).
+  H1 = -k/(M+m) x1 + k m e/(M+m)^2 sin(x3) factors with H12 = sin(x3).
+coordinates:
+  unactuated: {name: xc, velocity: dxc}
+  actuated: {name: th, velocity: dth}
+parameters: {M: 1.3608, m: 0.096, e: 0.0592, I: 2.175e-4, k: 186.3}
+definitions:
+  D: (M + m)*(I + m*e**2) - m**2*e**2*cos(th)**2
+  F: k*xc - m*e*dth**2*sin(th)
+dynamics:
+  M11: -(I + m*e**2)*F/D
+  M12: -m*e*cos(th)/D
+  M21: m*e*cos(th)*F/D
+  M22: (M + m)/D
+input:
+  transformed: U
+  physical: tau
+  u: U
+domain: {th: [-1.3, 1.3]}
+design:
+  case: II
+  gains: {kappa1: 1.0, kappa2: 1.0, kappa3: 2.0, kappa4: 5.0, kappa5: 0.1,
+          eta1: 0.01, eta2: 0.01, eta3: 0.01, eta4: 2.0}
+  switching: sat
+  boundary_layer: 0.02
+simulation:
+  initial: {xc: 0.02}
+  duration: 10
