@@ -71,21 +71,28 @@ def _along_x3(expr: sympy.Expr, model: Model, grid: np.ndarray) -> np.ndarray:
     return np.asarray(values, dtype=float) * np.ones_like(grid)
 
 
-def _first_bad(values: np.ndarray, grid: np.ndarray) -> float | None:
-    """First grid point (from 0 outwards, positive side first) where values vanish,
-    change sign or have a pole."""
-    first = None
+def _obstructions(values: np.ndarray, grid: np.ndarray, zeros_matter: bool = True) -> dict[int, float]:
+    """For each side of 0 (+1, -1), the first grid point outwards where values have a pole
+    or, where zeros matter, vanish or change sign."""
+    found = {}
     for side in (1, -1):
         half = side * grid >= 0
-        g, v = grid[half], values[half]
-        order = np.argsort(np.abs(g), kind="stable")
-        g, v = g[order], v[order]
-        with np.errstate(invalid="ignore"):
-            bad = singular_mask(v) | (np.abs(v) < ZERO_TOL) | (np.sign(v) != np.sign(v[0]))
+        order = np.argsort(np.abs(grid[half]), kind="stable")
+        g, v = grid[half][order], values[half][order]
+        bad = singular_mask(v)
+        if zeros_matter:
+            with np.errstate(invalid="ignore"):
+                bad |= (np.abs(v) < ZERO_TOL) | (np.sign(v) != np.sign(v[0]))
         idx = np.flatnonzero(bad)
-        if idx.size and (first is None or abs(g[idx[0]]) < abs(first) - 1e-9):
-            first = float(g[idx[0]])
-    return first
+        if idx.size:
+            found[side] = float(g[idx[0]])
+    return found
+
+
+def _first_bad(values: np.ndarray, grid: np.ndarray) -> float | None:
+    """The obstruction nearest to 0, the positive side first on a tie."""
+    found = _obstructions(values, grid)
+    return min(found.values(), key=lambda p: (round(abs(p), 9), -p)) if found else None
 
 
 def _exact_zero_near(expr: sympy.Expr, model: Model, point: float) -> str:
@@ -171,25 +178,19 @@ def working_domain(model: Model, rf: RegularForm, fact: Factorization | None) ->
         return Domain(box, {k: tuple(v) for k, v in model.domain.items()},
                       f"{p2} in [{box[p2][0]:.6g}, {box[p2][1]:.6g}] as given")
     grid = np.linspace(-SEARCH_BOUND, SEARCH_BOUND, 2 * GRID_POINTS + 1)
-    watched = [("G'", rf.G_prime.subs(rf.p2, X[2])), ("G2", rf.G2)]
+    watched = [("G'", rf.G_prime.subs(rf.p2, X[2]), False), ("G2", rf.G2, True)]
     if fact is not None:
-        watched.append(("dH12/dx3", sympy.diff(fact.H12, X[2])))
+        watched.append(("dH12/dx3", sympy.diff(fact.H12, X[2]), True))
     else:
-        watched.append(("dH1d/dx3", sympy.diff(rf.H1d, X[2])))
-    lo, hi, why = -SEARCH_BOUND, SEARCH_BOUND, []
-    for label, expr in watched:
-        values = _along_x3(expr, model, grid)
-        for side in (-1, 1):
-            half = grid[grid * side >= 0]
-            bad = _first_bad(values[np.isin(grid, half)], half)
-            if bad is not None:
-                edge = 0.98 * bad
-                if side < 0 and edge > lo:
-                    lo = edge
-                    why.append(f"{label} vanishes or is singular at {bad:.6g}")
-                if side > 0 and edge < hi:
-                    hi = edge
-                    why.append(f"{label} vanishes or is singular at {bad:.6g}")
+        watched.append(("dH1d/dx3", sympy.diff(rf.H1d, X[2]), True))
+    edges = {-1: -SEARCH_BOUND, 1: SEARCH_BOUND}
+    why = []
+    for label, expr, zeros_matter in watched:
+        for side, point in _obstructions(_along_x3(expr, model, grid), grid, zeros_matter).items():
+            if abs(0.98 * point) < abs(edges[side]):
+                edges[side] = 0.98 * point
+                why.append(f"{label} {'vanishes or ' if zeros_matter else ''}is singular at {point:.6g}")
+    lo, hi = edges[-1], edges[1]
     box[p2] = (lo, hi)
     limits = {k: tuple(v) for k, v in model.domain.items()}
     limits[p2] = (lo, hi)

@@ -267,3 +267,10 @@ def test_every_bundled_example_synthesizes_with_a_symbolic_certificate(example):
     constants.update({k: s.model.gains[str(k)] for k in (*KAPPA, *ETA)})
     at_rest = {v: 0 for v in (*X, *CHI, Z, *R)}
     assert float(s.design.U.subs(at_rest).subs(constants)) == 0.0
+
+
+def test_default_domain_of_an_already_regular_model_is_not_empty():
+    """G' = 0 everywhere is no obstruction: only G2 and H12' zeros and poles are."""
+    s = synthesize(load_model_text(variant(SINE_PLANT, ("domain: {theta: [-1, 1]}\n", ""))))
+    lo, hi = s.domain.limits["theta"]
+    assert hi == pytest.approx(0.98 * np.pi / 2, abs=5e-3) and lo == pytest.approx(-hi)
