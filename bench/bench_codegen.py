@@ -1,0 +1,150 @@
+"""Speed of the generated code (ratios measured in the same run).
+
+    .venv/bin/python bench/bench_codegen.py [--quick]
+
+1. C step/law in double at -O2, ns per call, against bench/hand_cart_pendulum.c and against
+   CasADi's own generated C of the same expressions.
+2. Python: Controller.step of the generated module and of the loaded C, against calling the
+   CasADi Function.
+3. Vectorized law: states per second over 1e6 states, against sympy.lambdify with numpy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+
+def best_of(fn, n: int, repeat: int = 5) -> float:
+    """Seconds per call: the best of `repeat` runs of n calls."""
+    best = float("inf")
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn(n)
+        best = min(best, (time.perf_counter() - t) / n)
+    return best
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true", help="fewer repetitions")
+    ap.add_argument("--cc", default=os.environ.get("CC", "cc"))
+    args = ap.parse_args()
+
+    import casadi as ca
+    import sympy
+
+    from ibismc_sym.codegen import write_code
+    from ibismc_sym.codegen.casadi_export import load
+    from ibismc_sym.codegen.cloader import import_module_from_path, load_c_controller
+    from ibismc_sym.codegen.expressions import build
+    from ibismc_sym.design import CHI, ETA, KAPPA, R, U_SYM, Z
+    from ibismc_sym.model import load_model
+    from ibismc_sym.regular_form import X
+    from ibismc_sym.synthesis import synthesize
+
+    s = synthesize(load_model(str(ROOT / "examples" / "cart_pendulum.yaml")))
+    le = build(s)
+    results: dict[str, float | str] = {"ops_after_cse": le.law_stage.ops_after + le.x_stage.ops_after,
+                                       "ops_before_cse": le.law_stage.ops_before + le.x_stage.ops_before}
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        gen = tmp / "cart_pendulum"
+        gen.mkdir()
+        write_code(s, gen)
+        fs = load(gen / "cart_pendulum.casadi")
+        law = fs["law"]
+        # CasADi's own C of the same law (renamed so its symbols are ca_law*)
+        ins = law.sx_in()
+        ca_fun = ca.Function("ca_law", ins, law.call(ins))
+        ca_fun.generate("casadi_law.c", {"with_header": False})
+        shutil.move("casadi_law.c", tmp / "casadi_law.c")
+
+        # --- 1. C in double, -O2 ---------------------------------------------------------
+        exe = tmp / "timing"
+        cmd = [args.cc, "-O2", "-std=c99", f"-I{gen}", str(ROOT / "bench" / "codegen_timing_main.c"),
+               str(gen / "cart_pendulum.c"), str(ROOT / "bench" / "hand_cart_pendulum.c"),
+               str(tmp / "casadi_law.c"), "-lm", "-o", str(exe)]
+        subprocess.run(cmd, check=True)
+        reps = "300" if args.quick else "3000"
+        runs = [json.loads(subprocess.run([str(exe), reps], check=True, capture_output=True,
+                                          text=True).stdout) for _ in range(3)]
+        c = {k: min(r[k] for r in runs) for k in ("step_ns", "law_ns", "hand_ns", "casadi_c_ns")}
+        c["max_rel_diff_hand_casadi_vs_generated"] = runs[0]["max_rel_diff"]
+        results.update({f"c_{k}": v for k, v in c.items()})
+        results["c_law_vs_hand"] = c["hand_ns"] / c["law_ns"]
+        results["c_law_vs_casadi_c"] = c["casadi_c_ns"] / c["law_ns"]
+        results["c_step_vs_hand"] = c["hand_ns"] / c["step_ns"]
+        results["c_step_vs_casadi_c"] = c["casadi_c_ns"] / c["step_ns"]
+
+        # --- 2. Python: Controller.step ------------------------------------------------------
+        mod = import_module_from_path(gen / "cart_pendulum.py")
+        pc = mod.Controller({"u_limit": 0.0})
+        cc = load_c_controller(gen, "cart_pendulum", params={"u_limit": 0.0})
+        q = [0.1, 0.0, 0.2, 0.0]
+        ref = [0.0] * 5
+        pc.reset(q)
+        cc.reset(q)
+        pv = np.array(mod.param_vector({"u_limit": 0.0}))
+        chi, z = np.zeros(3), 0.0
+        n = 2000 if args.quick else 20000
+
+        def py_step(k):
+            for _ in range(k):
+                pc.step(q, ref, 1e-3)
+
+        def c_step(k):
+            for _ in range(k):
+                cc.step(q, ref, 1e-3)
+
+        def ca_call(k):
+            for _ in range(k):
+                law(q, chi, z, ref, pv)
+
+        t_py, t_c, t_ca = best_of(py_step, n), best_of(c_step, n), best_of(ca_call, max(1, n // 4))
+        results.update({"py_generated_step_us": t_py * 1e6, "py_loaded_c_step_us": t_c * 1e6,
+                        "py_casadi_call_us": t_ca * 1e6, "loaded_c_vs_casadi_call": t_ca / t_c,
+                        "generated_py_vs_casadi_call": t_ca / t_py})
+
+        # --- 3. vectorized law over 1e6 states ------------------------------------------
+        N = 100_000 if args.quick else 1_000_000
+        rng = np.random.default_rng(0)
+        Q = rng.uniform([-1, -1, -1.2, -1], [1, 1, 1.2, 1], size=(N, 4)).T.copy()
+        CH = rng.uniform(-0.5, 0.5, size=(3, N))
+        ZZ = rng.uniform(-1, 1, size=N)
+        RF = np.zeros(5)
+        t = time.perf_counter()
+        out = mod.law(Q, CH, ZZ, RF)
+        t_vec = time.perf_counter() - t
+        m, d, rf = s.model, s.design, s.regular_form
+        u_expr = sympy.sympify(rf.physical_input).xreplace({U_SYM: d.U}).xreplace(dict(zip(X, rf.q_to_x)))
+        syms = (*m.state_symbols, *CHI, Z, *R[:5], *m.parameter_symbols, *KAPPA, *ETA)
+        f = sympy.lambdify(syms, u_expr, modules="numpy")
+        pvals = [*m.parameters.values(), *(m.gains[str(k)] for k in (*KAPPA, *ETA))]
+        t = time.perf_counter()
+        with np.errstate(all="ignore"):
+            u_l = f(*Q, *CH, ZZ, *RF, *pvals)
+        t_lam = time.perf_counter() - t
+        rel = np.max(np.abs(u_l - out["u_raw"]) / np.maximum(np.abs(u_l), 1e-12))
+        results.update({"vector_states_per_s": N / t_vec, "lambdify_states_per_s": N / t_lam,
+                        "vector_vs_lambdify": t_lam / t_vec, "vector_max_rel_diff_vs_lambdify": float(rel),
+                        "vector_N": N})
+    for k, v in results.items():
+        print(f"{k:42s} {v:.4g}" if isinstance(v, float) else f"{k:42s} {v}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

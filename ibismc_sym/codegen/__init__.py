@@ -1,0 +1,66 @@
+"""Code generation: the synthesized controller as C99, a Python module and CasADi Functions.
+
+    write_code(synthesis, folder) -> list of written paths
+
+writes into `folder` (OUTDIR/<name>, created by the caller):
+
+    <name>.h, <name>.c            C99, one source for double and -D<NAME>_SINGLE float
+    example_main.c, Makefile, CMakeLists.txt
+    <name>.py                     standard library + numpy only
+    <name>.casadi                 serialized CasADi Functions law, errors, du_dq
+
+Output is deterministic: the same synthesis gives byte-identical files.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+from .expressions import CodegenError, LawExpressions, build
+
+__all__ = ["write_code", "render_all", "build", "LawExpressions", "CodegenError"]
+
+
+def render_all(synthesis, casadi: bool = True) -> dict[str, bytes]:
+    """File name -> content of every generated file (nothing is written)."""
+    from .c import render_c
+    from .python import render_python
+
+    le = build(synthesis)
+    files: dict[str, bytes] = {}
+    for fname, text in {**render_c(le), **render_python(le)}.items():
+        files[fname] = text.encode("utf-8")
+    if casadi:
+        from .casadi_export import serialize
+        files[f"{le.name}.casadi"] = serialize(le)
+    return files
+
+
+def _write_atomic(path: Path, data: bytes) -> None:
+    if path.exists() and path.read_bytes() == data:
+        return  # unchanged: keep the timestamp, so make does not rebuild
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def write_code(synthesis, folder: Path) -> list[Path]:
+    """Write the generated files into folder (which must exist); return their paths, sorted."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise FileNotFoundError(f"output folder {folder} does not exist")
+    written = []
+    for fname, data in sorted(render_all(synthesis).items()):
+        path = folder / fname
+        _write_atomic(path, data)
+        written.append(path)
+    return written

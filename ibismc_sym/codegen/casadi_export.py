@@ -1,0 +1,172 @@
+"""CasADi export: SX Functions law, errors and du_dq built from the sympy trees, serialized.
+
+The sympy expressions (the same CSE'd stages the C and Python are printed
+from) are walked node by node into casadi.SX operations; no strings, no eval.
+
+    law(q[4], chi[3], z, ref[5], params[n]) -> (u, U, sigma, e[4], x[4], b, u_raw)
+    errors(q, chi, z, ref, params)          -> (e[4], sigma)
+    du_dq(q, chi, z, ref, params)           -> (J[1x4])   Jacobian of u_raw with respect to q
+
+params is the flat vector in LawExpressions.flat_param_names order (model parameters,
+kappa1..5, eta1..4, u_limit, b_min, state_limit).  u is u_raw clamped to +-u_limit where
+u_limit > 0; the status logic of the C step (non-finite input, singular) is not in the graph.
+
+The file holds the list [law, errors, du_dq]: `load(path)` returns them by name.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+from typing import Mapping
+
+import sympy
+
+from ..design import CHI, ETA, KAPPA, R, Z
+from ..regular_form import X
+from .expressions import LAW_OUTPUTS, LawExpressions
+
+FUNCTION_NAMES = ("law", "errors", "du_dq")
+
+
+def _unary(ca):
+    return {
+        sympy.sin: ca.sin, sympy.cos: ca.cos, sympy.tan: ca.tan,
+        sympy.asin: ca.asin, sympy.acos: ca.acos, sympy.atan: ca.atan,
+        sympy.sinh: ca.sinh, sympy.cosh: ca.cosh, sympy.tanh: ca.tanh,
+        sympy.asinh: ca.asinh, sympy.acosh: ca.acosh, sympy.atanh: ca.atanh,
+        sympy.exp: ca.exp, sympy.log: ca.log, sympy.Abs: ca.fabs, sympy.sign: ca.sign,
+    }
+
+
+class SympyToCasadi:
+    """Walks sympy trees into casadi SX; shared subtrees are converted once."""
+
+    def __init__(self, env: Mapping[sympy.Symbol, object]):
+        import casadi as ca
+        self.ca = ca
+        self.env = dict(env)
+        self.memo: dict[sympy.Basic, object] = {}
+        self.unary = _unary(ca)
+
+    def __call__(self, expr: sympy.Expr):
+        # iterative post-order traversal: no recursion limit on deep trees
+        ca = self.ca
+        stack = [(sympy.sympify(expr), False)]
+        while stack:
+            node, ready = stack.pop()
+            if node in self.memo:
+                continue
+            if node.is_Symbol:
+                try:
+                    self.memo[node] = self.env[node]
+                except KeyError:
+                    raise ValueError(f"no CasADi value for the symbol {node}") from None
+                continue
+            if node.is_Number or node.is_NumberSymbol:
+                if not node.is_real:
+                    raise ValueError(f"non-real constant {node}")
+                self.memo[node] = ca.SX(float(node))
+                continue
+            if not ready:
+                stack.append((node, True))
+                stack.extend((a, False) for a in node.args if a not in self.memo)
+                continue
+            args = [self.memo[a] for a in node.args]
+            self.memo[node] = self._apply(node, args)
+        return self.memo[sympy.sympify(expr)]
+
+    def _apply(self, node, args):
+        ca = self.ca
+        if node.is_Add:
+            out = args[0]
+            for a in args[1:]:
+                out = out + a
+            return out
+        if node.is_Mul:
+            out = args[0]
+            for a in args[1:]:
+                out = out * a
+            return out
+        if node.is_Pow:
+            base, exp = node.args
+            if exp.is_Integer:
+                n = int(exp)
+                if n == -1:
+                    return 1 / args[0]
+                return ca.constpow(args[0], n)
+            if exp == sympy.S.Half:
+                return ca.sqrt(args[0])
+            return ca.power(args[0], args[1])
+        func = type(node)
+        if func in self.unary:
+            return self.unary[func](args[0])
+        if func is sympy.atan2:
+            return ca.atan2(args[0], args[1])
+        if func is sympy.Max or func is sympy.Min:
+            op = ca.fmax if func is sympy.Max else ca.fmin
+            out = args[0]
+            for a in args[1:]:
+                out = op(out, a)
+            return out
+        raise ValueError(f"no CasADi operation for {func.__name__}")
+
+
+def functions(le: LawExpressions) -> dict[str, object]:
+    """The CasADi Functions law, errors and du_dq of the controller."""
+    import casadi as ca
+    q = ca.SX.sym("q", 4)
+    chi = ca.SX.sym("chi", 3)
+    z = ca.SX.sym("z")
+    ref = ca.SX.sym("ref", 5)
+    params = ca.SX.sym("params", len(le.flat_param_names))
+    env = {s: q[i] for i, s in enumerate(le.q_symbols)}
+    env.update({s: chi[i] for i, s in enumerate(CHI)})
+    env[Z] = z
+    env.update({s: ref[i] for i, s in enumerate(R[:5])})
+    names = le.flat_param_names
+    env.update({s: params[names.index(n)] for s, n in zip(le.param_symbols, le.param_names)})
+    env.update({s: params[names.index(f"kappa{i + 1}")] for i, s in enumerate(KAPPA)})
+    env.update({s: params[names.index(f"eta{i + 1}")] for i, s in enumerate(ETA)})
+    walk = SympyToCasadi(env)
+    for sym, e in le.x_stage.temps:
+        walk.env[sym] = walk(e)
+    for sym, e in le.law_stage.temps:
+        walk.env[sym] = walk(e)
+    x = [walk(e) for e in le.x_stage.reduced]  # q entries, or x1, x2 defined among the temporaries
+    y = dict(zip(LAW_OUTPUTS, (walk(e) for e in le.law_stage.reduced)))
+    u_limit = params[names.index("u_limit")]
+    u_raw = y["u"]
+    u = ca.if_else(u_limit > 0, ca.fmin(ca.fmax(u_raw, -u_limit), u_limit), u_raw)
+    e = ca.vertcat(y["e1"], y["e2"], y["e3"], y["e4"])
+    inputs = [q, chi, z, ref, params]
+    in_names = ["q", "chi", "z", "ref", "params"]
+    law = ca.Function("law", inputs, [u, y["U"], y["sigma"], e, ca.vertcat(*x), y["b"], u_raw],
+                      in_names, ["u", "U", "sigma", "e", "x", "b", "u_raw"])
+    errors = ca.Function("errors", inputs, [e, y["sigma"]], in_names, ["e", "sigma"])
+    du_dq = ca.Function("du_dq", inputs, [ca.jacobian(u_raw, q)], in_names, ["du_dq"])
+    return {"law": law, "errors": errors, "du_dq": du_dq}
+
+
+def serialize(le: LawExpressions) -> bytes:
+    """The bytes of <name>.casadi: the Function list [law, errors, du_dq]."""
+    import casadi as ca
+    fs = functions(le)
+    fd, tmp = tempfile.mkstemp(suffix=".casadi")
+    os.close(fd)
+    try:
+        s = ca.FileSerializer(tmp)
+        s.pack([fs[n] for n in FUNCTION_NAMES])
+        del s  # flushes and closes the file
+        return Path(tmp).read_bytes()
+    finally:
+        os.unlink(tmp)
+
+
+def load(path) -> dict[str, object]:
+    """The Functions of a <name>.casadi file, by name."""
+    import casadi as ca
+    d = ca.FileDeserializer(str(path))
+    fs = d.unpack()
+    return {f.name(): f for f in fs}

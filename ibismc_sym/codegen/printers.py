@@ -1,0 +1,265 @@
+"""sympy -> C99 and sympy -> Python printers for the controller expressions.
+
+The C printer emits precision-neutral code: every numeric constant goes
+through the `<NAME>_R(...)` macro (appends `f` under `-D<NAME>_SINGLE`) and
+every libm call through a `<NAME>_SIN`-style macro (`sinf` or `sin`), so one
+source file serves both precisions.  Symbols are mapped to the names of the
+generated function (`p->m`, `p->kappa[0]`, `q[2]`, `chi[1]`, `ref[0]`, locals).
+"""
+
+from __future__ import annotations
+
+from typing import Mapping
+
+import sympy
+from sympy.printing.c import C99CodePrinter
+from sympy.printing.precedence import PRECEDENCE, precedence
+from sympy.printing.pycode import PythonCodePrinter
+
+# Largest |integer exponent| printed as repeated multiplication.
+MAX_UNROLLED_POWER = 8
+
+# sympy function -> C libm base name (the single-precision variant appends f).
+C_FUNCTIONS = {
+    "sin": "sin", "cos": "cos", "tan": "tan", "asin": "asin", "acos": "acos", "atan": "atan",
+    "atan2": "atan2", "sinh": "sinh", "cosh": "cosh", "tanh": "tanh", "asinh": "asinh",
+    "acosh": "acosh", "atanh": "atanh", "exp": "exp", "log": "log", "Abs": "fabs",
+    "sqrt": "sqrt", "pow": "pow", "fmax": "fmax", "fmin": "fmin",
+}
+
+
+def float_literal(value) -> str:
+    """Shortest round-trip decimal of a double, always with a '.' or an exponent."""
+    text = repr(float(value))
+    if "inf" in text or "nan" in text:
+        raise ValueError(f"non-finite constant {value}")
+    return text
+
+
+class CPrinter(C99CodePrinter):
+    """C99 printer with precision-neutral constants and math macros."""
+
+    def __init__(self, prefix: str, names: Mapping[sympy.Symbol, str]):
+        super().__init__({"contract": False})
+        self.prefix = prefix.upper()
+        self.names = dict(names)
+        self.used_functions: set[str] = set()
+
+    # --- leaves -------------------------------------------------------------
+    def _print_Symbol(self, expr):
+        try:
+            return self.names[expr]
+        except KeyError:
+            raise ValueError(f"no C name for symbol {expr}") from None
+
+    def _constant(self, value) -> str:
+        return f"{self.prefix}_R({float_literal(value)})"
+
+    def _print_Integer(self, expr):
+        return self._constant(int(expr))
+
+    def _print_Rational(self, expr):
+        return self._constant(float(expr))
+
+    def _print_Float(self, expr):
+        return self._constant(float(expr))
+
+    def _print_NumberSymbol(self, expr):
+        return self._constant(float(expr))
+
+    _print_Pi = _print_E = _print_Exp1 = _print_NumberSymbol
+
+    def _print_Zero(self, expr):
+        return self._constant(0.0)
+
+    def _print_One(self, expr):
+        return self._constant(1.0)
+
+    def _print_NegativeOne(self, expr):
+        return "-" + self._constant(1.0)
+
+    def _print_Half(self, expr):
+        return self._constant(0.5)
+
+    # --- functions ----------------------------------------------------------
+    def _call(self, base: str, *args) -> str:
+        self.used_functions.add(base)
+        return f"{self.prefix}_{base.upper()}({', '.join(args)})"
+
+    def _print_math_func(self, expr, nest=False, known=None):
+        name = type(expr).__name__
+        if name not in C_FUNCTIONS:
+            raise ValueError(f"no C function for {name}")
+        return self._call(C_FUNCTIONS[name], *(self._print(a) for a in expr.args))
+
+    def _print_Function(self, expr):
+        if type(expr).__name__ in C_FUNCTIONS:
+            return self._print_math_func(expr)
+        raise ValueError(f"no C function for {type(expr).__name__}")
+
+    _print_sin = _print_cos = _print_tan = _print_asin = _print_acos = _print_atan = _print_math_func
+    _print_atan2 = _print_sinh = _print_cosh = _print_tanh = _print_asinh = _print_math_func
+    _print_acosh = _print_atanh = _print_exp = _print_log = _print_math_func
+
+    def _print_Abs(self, expr):
+        return self._call("fabs", self._print(expr.args[0]))
+
+    def _nested(self, base: str, args) -> str:
+        args = sorted(args, key=sympy.default_sort_key)
+        text = self._print(args[-1])
+        for a in reversed(args[:-1]):
+            text = self._call(base, self._print(a), text)
+        return text
+
+    def _print_Max(self, expr):
+        return self._nested("fmax", expr.args)
+
+    def _print_Min(self, expr):
+        return self._nested("fmin", expr.args)
+
+    def _print_sign(self, expr):
+        a = self.parenthesize(expr.args[0], PRECEDENCE["Relational"] + 1)
+        return f"(({self.prefix.lower()}_real)(({a} > 0) - ({a} < 0)))"
+
+    def _den(self, text: str) -> str:
+        """A denominator, guarded: exact 0 becomes NaN, so no division by zero ever executes."""
+        return f"{self.prefix}_DEN({text})"
+
+    def _power(self, base, n: int) -> str:
+        b = self.parenthesize(base, PRECEDENCE["Mul"], strict=True)
+        return "*".join([b] * n)
+
+    def _print_Pow(self, expr):
+        base, exp = expr.args
+        if exp.is_Integer and 0 < abs(int(exp)) <= MAX_UNROLLED_POWER:
+            product = self._power(base, abs(int(exp)))
+            if int(exp) > 0:
+                return product if int(exp) == 1 else f"({product})"
+            return f"{self._constant(1.0)}/{self._den(product)}"
+        if exp == sympy.S.Half:
+            return self._call("sqrt", self._print(base))
+        if exp == -sympy.S.Half:
+            return f"{self._constant(1.0)}/{self._den(self._call('sqrt', self._print(base)))}"
+        return self._call("pow", self._print(base), self._print(exp))
+
+    def _print_Mul(self, expr):
+        c, rest = expr.as_coeff_Mul()
+        sign = ""
+        if c.is_number and c < 0:
+            c, sign = -c, "-"
+        num, den = [], []
+        for f in rest.as_ordered_factors():
+            if f.is_Pow and f.exp.is_Rational and f.exp.is_negative and (
+                    f.exp.is_Integer and abs(int(f.exp)) <= MAX_UNROLLED_POWER or f.exp == -sympy.S.Half):
+                den.append(sympy.Pow(f.base, -f.exp, evaluate=False) if f.exp != -1 else f.base)
+            else:
+                num.append(f)
+        parts = [] if c == 1 else [self._print(c)]
+        parts += [self.parenthesize(f, PRECEDENCE["Mul"], strict=False) for f in num]
+        text = "*".join(parts) or self._constant(1.0)
+        if den:
+            d = "*".join(self.parenthesize(f, PRECEDENCE["Mul"], strict=False) for f in den)
+            text = f"{text}/{self._den(d)}"
+        return sign + text
+
+
+class PyPrinter(PythonCodePrinter):
+    """Python printer for scalars (`math`) or numpy arrays (`np`), the same numeric choices as the C."""
+
+    def __init__(self, names: Mapping[sympy.Symbol, str], numpy: bool):
+        super().__init__({"fully_qualified_modules": True, "standard": "python3"})
+        self.names = dict(names)
+        self.numpy = numpy
+        self.mod = "np" if numpy else "math"
+
+    def _print_Symbol(self, expr):
+        try:
+            return self.names[expr]
+        except KeyError:
+            raise ValueError(f"no Python name for symbol {expr}") from None
+
+    def _print_Integer(self, expr):
+        return float_literal(int(expr))
+
+    def _print_Rational(self, expr):
+        return float_literal(float(expr))
+
+    def _print_Float(self, expr):
+        return float_literal(float(expr))
+
+    def _print_NumberSymbol(self, expr):
+        return float_literal(float(expr))
+
+    _print_Pi = _print_E = _print_Exp1 = _print_NumberSymbol
+
+    def _print_Zero(self, expr):
+        return "0.0"
+
+    def _print_One(self, expr):
+        return "1.0"
+
+    def _print_NegativeOne(self, expr):
+        return "-1.0"
+
+    def _print_Half(self, expr):
+        return "0.5"
+
+    def _fn(self, name: str, *args) -> str:
+        if self.numpy:
+            npname = {"asin": "arcsin", "acos": "arccos", "atan": "arctan", "atan2": "arctan2",
+                      "asinh": "arcsinh", "acosh": "arccosh", "atanh": "arctanh", "fabs": "abs"}.get(name, name)
+            return f"np.{npname}({', '.join(args)})"
+        return f"math.{name}({', '.join(args)})"
+
+    def _print_Function(self, expr):
+        name = type(expr).__name__
+        if name not in C_FUNCTIONS:
+            raise ValueError(f"no Python function for {name}")
+        return self._fn(C_FUNCTIONS[name], *(self._print(a) for a in expr.args))
+
+    _print_sin = _print_cos = _print_tan = _print_asin = _print_acos = _print_atan = _print_Function
+    _print_atan2 = _print_sinh = _print_cosh = _print_tanh = _print_asinh = _print_Function
+    _print_acosh = _print_atanh = _print_exp = _print_log = _print_Function
+
+    def _print_Abs(self, expr):
+        return self._fn("fabs", self._print(expr.args[0]))
+
+    def _nested(self, base: str, args) -> str:
+        args = sorted(args, key=sympy.default_sort_key)
+        text = self._print(args[-1])
+        for a in reversed(args[:-1]):
+            text = (f"np.{base}({self._print(a)}, {text})" if self.numpy else f"_{base}({self._print(a)}, {text})")
+        return text
+
+    def _print_Max(self, expr):
+        return self._nested("fmax", expr.args)
+
+    def _print_Min(self, expr):
+        return self._nested("fmin", expr.args)
+
+    def _print_sign(self, expr):
+        a = self._print(expr.args[0])
+        return f"np.sign({a})" if self.numpy else f"_sign({a})"
+
+    def _print_Pow(self, expr, rational=False):
+        base, exp = expr.args
+        if exp.is_Integer and 0 < abs(int(exp)) <= MAX_UNROLLED_POWER:
+            b = self.parenthesize(base, PRECEDENCE["Mul"], strict=True)
+            product = "*".join([b] * abs(int(exp)))
+            if int(exp) > 0:
+                return product if int(exp) == 1 else f"({product})"
+            return f"1.0/{product if int(exp) == -1 else '(' + product + ')'}"
+        if exp == sympy.S.Half:
+            return self._fn("sqrt", self._print(base))
+        if exp == -sympy.S.Half:
+            return f"1.0/{self._fn('sqrt', self._print(base))}"
+        if self.numpy:
+            return f"np.power({self._print(base)}, {self._print(exp)})"
+        return f"math.pow({self._print(base)}, {self._print(exp)})"
+
+    def _print_Mul(self, expr):
+        c, rest = expr.as_coeff_Mul()
+        if c.is_Rational and not c.is_Integer and rest is not sympy.S.One:
+            sign = "-" if c < 0 else ""
+            return f"{sign}{float_literal(abs(float(c)))}*{self.parenthesize(rest, PRECEDENCE['Mul'])}"
+        return super()._print_Mul(expr)

@@ -1,0 +1,69 @@
+"""Shared fixtures: the cart-pendulum synthesis and its generated code, built once per session.
+
+`pytest --update-golden` rewrites tests/golden/ from the current generators.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def pytest_addoption(parser):
+    parser.addoption("--update-golden", action="store_true", default=False,
+                     help="regenerate the golden files in tests/golden/ instead of comparing with them")
+
+
+@pytest.fixture(scope="session")
+def update_golden(request) -> bool:
+    return bool(request.config.getoption("--update-golden"))
+
+
+@pytest.fixture(scope="session")
+def cart_synthesis():
+    from ibismc_sym.model import load_model
+    from ibismc_sym.synthesis import synthesize
+    return synthesize(load_model(str(ROOT / "examples" / "cart_pendulum.yaml")))
+
+
+@pytest.fixture(scope="session")
+def cart_expressions(cart_synthesis):
+    from ibismc_sym.codegen.expressions import build
+    return build(cart_synthesis)
+
+
+@pytest.fixture(scope="session")
+def cart_generated(cart_synthesis, tmp_path_factory) -> Path:
+    """A folder with every generated file of the cart-pendulum."""
+    from ibismc_sym.codegen import write_code
+    folder = tmp_path_factory.mktemp("generated") / "cart_pendulum"
+    folder.mkdir()
+    write_code(cart_synthesis, folder)
+    return folder
+
+
+@pytest.fixture(scope="session")
+def cart_py(cart_generated):
+    from ibismc_sym.codegen.cloader import import_module_from_path
+    return import_module_from_path(cart_generated / "cart_pendulum.py")
+
+
+@pytest.fixture(scope="session")
+def cart_c(cart_generated):
+    from ibismc_sym.codegen.cloader import load_c_controller
+    return load_c_controller(cart_generated, "cart_pendulum")
+
+
+@pytest.fixture(scope="session")
+def cart_c_single(cart_generated):
+    from ibismc_sym.codegen.cloader import load_c_controller
+    return load_c_controller(cart_generated, "cart_pendulum", single=True)
+
+
+@pytest.fixture(scope="session")
+def cart_casadi(cart_generated):
+    from ibismc_sym.codegen.casadi_export import load
+    return load(cart_generated / "cart_pendulum.casadi")
