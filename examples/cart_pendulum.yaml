@@ -19,8 +19,10 @@ input:
 domain: {theta: [-1.2, 1.2]}        # where the controller must be valid
 design:
   case: II
-  gains: {kappa1: 5.65, kappa2: 2.65, kappa3: 4.35, kappa4: 2.09, kappa5: 0.003,
-          eta1: 0.05, eta2: 0.05, eta3: 0.05, eta4: 5.0}
+  # Tuned by bench/tune_cart_pendulum.py (README, "The benchmark's gains"); the paper's
+  # published kappa = (5.65, 2.65, 4.35, 2.09, 0.003) make the exact design singular at 0.14 s.
+  gains: {kappa1: 3.5923, kappa2: 0.032794, kappa3: 20.193, kappa4: 0.66151, kappa5: 7.5775e-05,
+          eta1: 0.01677, eta2: 0.00097749, eta3: 0.00029778, eta4: 4.7203}
   switching: sign                   # sign | sat | tanh (with boundary_layer)
 reference: {x: 0}                   # number, or expression of t
 simulation:

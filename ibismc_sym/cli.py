@@ -17,19 +17,54 @@ from .errors import IbismcError, ModelError
 EXIT_INTERNAL = 1
 
 
-def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="ibismc-synth",
-        description="Derive, certify and write the integral backstepping integral sliding mode "
-                    "controller (IBISMC) of a 2-DOF underactuated model.",
-        epilog="Exit status: 0 ok, 1 internal error, 2 invalid model file, "
-               "3 regular form or assumption fails, 4 certificate fails.")
+BACKENDS = ("python", "c", "casadi")
+BASELINES = ("sosmc", "lqr")
+
+
+def _compare_list(text: str) -> tuple[str, ...]:
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    unknown = [n for n in names if n not in BASELINES]
+    if unknown:
+        raise argparse.ArgumentTypeError(f"unknown baseline {unknown[0]!r} (choose from {', '.join(BASELINES)})")
+    return names
+
+
+def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("model", help="model file (YAML), e.g. examples/cart_pendulum.yaml")
     p.add_argument("-o", "--outdir", default="generated",
                    help="output folder; results go to OUTDIR/<name>/ (default: ./generated)")
     p.add_argument("-q", "--quiet", action="store_true", help="print errors only")
-    p.add_argument("--no-simulate", action="store_true", help="skip the closed-loop simulation and report")
+    p.add_argument("--backend", choices=BACKENDS, default="python",
+                   help="controller code the simulation runs (default: python)")
+    p.add_argument("--compare", type=_compare_list, default=BASELINES, metavar="LIST",
+                   help="baselines beside the IBISMC, comma separated, from sosmc,lqr (default: sosmc,lqr; '' for none)")
     p.add_argument("--version", action="version", version=f"ibismc-synth {__version__}")
+
+
+EPILOG = ("Exit status: 0 ok, 1 internal error, 2 invalid model file, "
+          "3 regular form or assumption fails, 4 certificate fails.")
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="ibismc-synth",
+        description="Derive, certify and write the integral backstepping integral sliding mode "
+                    "controller (IBISMC) of a 2-DOF underactuated model: synthesis.json, derivation.md, "
+                    "C99, Python and CasADi code, then simulate it and write the report. "
+                    "'ibismc-synth simulate MODEL.yaml' runs the simulation alone.",
+        epilog=EPILOG)
+    _common(p)
+    p.add_argument("--no-simulate", action="store_true", help="skip the closed-loop simulation and report")
+    return p
+
+
+def _simulate_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="ibismc-synth simulate",
+        description="Simulate the closed loop of a model's IBISMC (synthesizing it first) beside "
+                    "the baselines; write metrics.json, report.md and plots.",
+        epilog=EPILOG)
+    _common(p)
     return p
 
 
@@ -49,29 +84,48 @@ class _Reporter:
             print(text, file=sys.stderr, flush=True)
 
 
-def run(args: argparse.Namespace) -> int:
+def _settling_summary(m: dict) -> str:
+    def num(v) -> str:
+        return "-" if v is None else f"{v:.3g}"
+    return (f", settling {num(m['p1']['settling_time'])} s (p1) / {num(m['p2']['settling_time'])} s (p2), "
+            f"peak |u| {num(m['u']['max_abs'])}")
+
+
+def run(args: argparse.Namespace, simulate_only: bool = False) -> int:
+    from .codegen import write_code
     from .model import load_model
     from .report import write_synthesis
+    from .simreport import simulate_and_report
     from .synthesis import synthesize
 
     report = _Reporter(args.quiet)
     report("reading model")
     model = load_model(args.model)
     synthesis = synthesize(model, progress=report)
-    report("writing")
+    report("writing synthesis")
     folder = write_synthesis(synthesis, args.outdir)
     for r in synthesis.assumptions:
         report.info(f"  {r.id} {r.status}: {r.detail}")
     proved = sum(c.holds for c in synthesis.certificate)
     report.info(f"  certificate: {proved}/{len(synthesis.certificate)} identities hold")
+    report("generating code")
+    write_code(synthesis, folder)
+    if simulate_only or not args.no_simulate:
+        report(f"simulating ({args.backend} backend)")
+        metrics = simulate_and_report(synthesis, folder, backend=args.backend, compare=args.compare,
+                                      progress=not args.quiet)
+        for name, m in metrics["controllers"].items():
+            report.info(f"  {name}: {m['status']}" + (_settling_summary(m) if m["stable"] else ""))
     report.info(f"wrote {folder}")
     return 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    simulate_only = bool(argv) and argv[0] == "simulate"
+    args = (_simulate_parser().parse_args(argv[1:]) if simulate_only else _parser().parse_args(argv))
     try:
-        return run(args)
+        return run(args, simulate_only)
     except ModelError as err:
         for problem in err.problems:
             print(problem, file=sys.stderr)

@@ -5,7 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-CART = (ROOT / "examples" / "cart_pendulum.yaml").read_text()
+# The model file with the paper's published gains, frozen: tests edit it line by line.
+CART = (ROOT / "tests" / "models" / "paper_cart_pendulum.yaml").read_text()
 IWP = (ROOT / "examples" / "inertia_wheel_pendulum.yaml").read_text()
 
 

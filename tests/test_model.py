@@ -12,7 +12,7 @@ from ibismc_sym.errors import ModelError, Problem
 from ibismc_sym.model import GAIN_NAMES, Model, load_model, load_model_text
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-EXAMPLE = ROOT / "examples" / "cart_pendulum.yaml"
+EXAMPLE = ROOT / "tests" / "models" / "paper_cart_pendulum.yaml"
 MODELS = pathlib.Path(__file__).resolve().parent / "models"
 BASE = EXAMPLE.read_text(encoding="utf-8")
 

@@ -1,0 +1,242 @@
+"""Baseline controllers with the Controller interface of ibismc_sym.simulate.
+
+SOSMC -- a stand-in for Riachy et al. (2008), whose exact law is not available:
+Levant's twisting algorithm on the linear sliding surface of the regular-form state
+
+    s = c1 (x1 - r0) + c2 (x2 - r1) + c3 x3 + x4.
+
+s has relative degree 1 in U, so the twisting acts on the derivative of the
+equivalent-control-compensated input (a second-order sliding mode on s):
+
+    U = (v - c1 x2 - c2 H1(x) - c3 x4 - H2(x)) / G2(x),
+    v' = -r1 sign(s) - r2 sign(s'),        s' estimated by the backward difference of s,
+
+so that, nominally, s' = v and s'' = v' + phi with phi the time derivative of the
+disturbance as it enters s'.  With |phi| <= C and the input gain of v' equal to 1
+(Km = KM = 1), Levant's sufficient conditions for finite-time convergence of s = s' = 0
+are r1 > r2 + C and r2 > C.  On s = 0 the regular-form linearization x1''' + c3 x1''
++ g c2 x1' + g c1 x1 = 0 (H1 ~ g x3 near 0) has its three poles where the design puts them:
+c3 = 3 p, c2 = 3 p^2 / a, c1 = p^3 / a with a = dH1/dx3 at the equilibrium.
+
+LQR -- on the linearization of the nominal plant (physical state, physical input u)
+at the reference equilibrium, Riccati solution by python-control.  u = -K (q - q_ref).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Mapping, Sequence
+
+import numpy as np
+import sympy
+
+from .regular_form import X
+from .simulate import (STATUS_NONFINITE, STATUS_OK, STATUS_SATURATED, _parameter_values, _ref_tuple,
+                       input_maps, plant_accelerations, reference_function)
+
+
+def _limit(synthesis, params) -> float:
+    limit = (params or {}).get("u_limit", synthesis.model.input_limit)
+    return math.inf if limit is None else float(limit)
+
+
+# ---------------------------------------------------------------------------------------
+# SOSMC (twisting)
+# ---------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class TwistingGains:
+    pole: float = 2.5  # rad/s, the sliding surface's triple pole
+    r1: float = 60.0
+    r2: float = 30.0
+
+
+class TwistingSOSMC:
+    """Second-order sliding mode (twisting) on a linear sliding surface of the regular form."""
+
+    saturated_code = STATUS_SATURATED
+    name = "SOSMC (twisting, stand-in for Riachy et al. 2008)"
+
+    def __init__(self, synthesis, gains: TwistingGains | None = None, params: Mapping[str, float] | None = None):
+        self.synthesis = synthesis
+        self.gains = gains or TwistingGains()
+        rf, m = synthesis.regular_form, synthesis.model
+        pv = _parameter_values(synthesis, params)
+        subs = {sym: pv[str(sym)] for sym in m.parameter_symbols}
+        a = float(sympy.diff(rf.H1, X[2]).subs({X[0]: 0, X[1]: 0, X[2]: 0, X[3]: 0}).subs(subs))
+        if a == 0:
+            raise ValueError("dH1/dx3 vanishes at the equilibrium: no linear sliding surface of this form")
+        p = self.gains.pole
+        self.c = (p ** 3 / a, 3 * p ** 2 / a, 3 * p)
+        self.a_lin = a
+        qs = list(m.state_symbols)
+        self._f = sympy.lambdify(list(X), [e.subs(subs) for e in (rf.H1, rf.H2, rf.G2)], modules="math")
+        self._q_to_x = sympy.lambdify(qs, [e.subs(subs) for e in rf.q_to_x], modules="math")
+        u_of_U, U_of_u, Usym, usym = input_maps(synthesis)
+        self._u_of_U = sympy.lambdify([Usym, *qs], u_of_U.subs(subs), modules="math")
+        self._U_of_u = sympy.lambdify([usym, *qs], U_of_u.subs(subs), modules="math")
+        self.u_limit = _limit(synthesis, params)
+        self._default_ref = reference_function(synthesis)(0.0)
+        self.v = 0.0
+        self.s_prev = None
+        self.u = self.U = self.sigma = 0.0
+        self.e = (0.0, 0.0, 0.0, 0.0)
+        self.x = (0.0, 0.0, 0.0, 0.0)
+        self.status = STATUS_OK
+
+    def surface(self, x, ref) -> float:
+        c1, c2, c3 = self.c
+        return c1 * (x[0] - ref[0]) + c2 * (x[1] - ref[1]) + c3 * x[2] + x[3]
+
+    def reset(self, q, ref=None) -> None:
+        ref = _ref_tuple(ref, self._default_ref)
+        x = tuple(float(v) for v in self._q_to_x(*q))
+        self.v = 0.0
+        self.s_prev = None
+        self.x = x
+        self.sigma = self.surface(x, ref)
+        self.status = STATUS_OK
+
+    def step(self, q, ref=None, dt: float = 0.0) -> float:
+        ref = _ref_tuple(ref, self._default_ref)
+        x = tuple(float(v) for v in self._q_to_x(*q))
+        H1, H2, G2 = (float(v) for v in self._f(*x))
+        c1, c2, c3 = self.c
+        s = self.surface(x, ref)
+        U = (self.v - c1 * x[1] - c2 * H1 - c3 * x[3] - H2) / G2
+        status = STATUS_OK
+        if not math.isfinite(U):
+            status, U, u = STATUS_NONFINITE, 0.0, 0.0
+        else:
+            u = float(self._u_of_U(U, *q))
+            if abs(u) > self.u_limit:
+                u = math.copysign(self.u_limit, u)
+                U = float(self._U_of_u(u, *q))
+                status = STATUS_SATURATED
+        self.x, self.U, self.u, self.sigma, self.status = x, U, u, s, status
+        self.e = (x[0] - ref[0], x[1] - ref[1], x[2], x[3])
+        if dt:
+            s_dot = self.v if self.s_prev is None else (s - self.s_prev) / dt
+            self.s_prev = s
+            if status == STATUS_OK:  # no windup while saturated
+                self.v += dt * (-self.gains.r1 * _sign(s) - self.gains.r2 * _sign(s_dot))
+        return u
+
+    def gain_conditions(self, C: float) -> dict:
+        g = self.gains
+        return {"C": C, "r1": g.r1, "r2": g.r2, "r1 > r2 + C": bool(g.r1 > g.r2 + C), "r2 > C": bool(g.r2 > C)}
+
+
+def _sign(v: float) -> float:
+    return 1.0 if v > 0 else (-1.0 if v < 0 else 0.0)
+
+
+def twisting_disturbance_rate(synthesis, sosmc: TwistingSOSMC, result) -> float:
+    """C estimated along a run: max |d/dt| of the disturbance as it enters s' (finite differences)."""
+    m = synthesis.model
+    to_q = dict(zip(X, synthesis.regular_form.q_to_x))
+    qs = list(m.state_symbols)
+    subs = m.parameter_values()
+    c1, c2, c3 = sosmc.c
+    # disturbance in x-space accelerations: x2' gets -G' d (p2 channel) or d (p1 channel); x4' gets d (p2)
+    gp = synthesis.regular_form.G_prime
+    expr = sympy.Integer(0)
+    for name, d in m.simulation.disturbance.items():
+        d = sympy.sympify(d).xreplace(to_q)
+        if name == m.unactuated.name:
+            expr += c2 * d
+        else:
+            expr += (1 - c2 * gp) * d
+    if expr == 0:
+        return 0.0
+    from .design import T
+    f = sympy.lambdify([*qs, T], expr.subs(subs).xreplace({m.symbol("t"): T}), modules="numpy")
+    q = result.q
+    vals = np.asarray(f(q[:, 0], q[:, 1], q[:, 2], q[:, 3], result.t), dtype=float) * np.ones(len(result.t))
+    rate = np.abs(np.diff(vals) / np.diff(result.t))
+    return float(np.nanmax(rate)) if rate.size else 0.0
+
+
+# ---------------------------------------------------------------------------------------
+# LQR
+# ---------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class LQRWeights:
+    Q: tuple[float, float, float, float] = (10.0, 1.0, 100.0, 1.0)  # p1, p1', p2, p2'
+    R: float = 0.01
+
+
+def linearization(synthesis, params: Mapping[str, float] | None = None, q_eq: Sequence[float] | None = None):
+    """(A, B) of q' = f(q, u) of the nominal plant at q_eq (default 0) and u = 0."""
+    m = synthesis.model
+    pv = _parameter_values(synthesis, params)
+    subs = {sym: pv[str(sym)] for sym in m.parameter_symbols}
+    a1, a2 = plant_accelerations(synthesis, with_disturbance=False)
+    qs = list(m.state_symbols)
+    usym = m.symbol(m.physical_input)
+    f = sympy.Matrix([qs[1], a1, qs[3], a2]).subs(subs)
+    at = dict(zip(qs, q_eq or (0.0, 0.0, 0.0, 0.0)))
+    at[usym] = 0.0
+    A = np.array(f.jacobian(qs).subs(at), dtype=float)
+    B = np.array(f.jacobian([usym]).subs(at), dtype=float)
+    return A, B
+
+
+class LQRController:
+    """u = -K (q - q_ref), K from the continuous-time Riccati equation (python-control)."""
+
+    saturated_code = STATUS_SATURATED
+    name = "LQR (linearization at the equilibrium)"
+
+    def __init__(self, synthesis, weights: LQRWeights | None = None, params: Mapping[str, float] | None = None):
+        import control
+        self.weights = weights or LQRWeights()
+        A, B = linearization(synthesis, params)
+        K, _, poles = control.lqr(A, B, np.diag(self.weights.Q), np.array([[self.weights.R]]))
+        self.K = np.asarray(K, dtype=float).ravel()
+        self.poles = np.asarray(poles)
+        self.A, self.B = A, B
+        m = synthesis.model
+        pv = _parameter_values(synthesis, params)
+        subs = {sym: pv[str(sym)] for sym in m.parameter_symbols}
+        qs = list(m.state_symbols)
+        u_of_U, U_of_u, Usym, usym = input_maps(synthesis)
+        self._U_of_u = sympy.lambdify([usym, *qs], U_of_u.subs(subs), modules="math")
+        self._q_to_x = sympy.lambdify(qs, [e.subs(subs) for e in synthesis.regular_form.q_to_x], modules="math")
+        self.u_limit = _limit(synthesis, params)
+        self._default_ref = reference_function(synthesis)(0.0)
+        self.u = self.U = self.sigma = 0.0
+        self.e = (0.0, 0.0, 0.0, 0.0)
+        self.x = (0.0, 0.0, 0.0, 0.0)
+        self.status = STATUS_OK
+
+    def reset(self, q, ref=None) -> None:
+        self.status = STATUS_OK
+
+    def step(self, q, ref=None, dt: float = 0.0) -> float:
+        ref = _ref_tuple(ref, self._default_ref)
+        dq = (q[0] - ref[0], q[1] - ref[1], q[2], q[3])
+        u = -float(sum(k * d for k, d in zip(self.K, dq)))
+        status = STATUS_OK
+        if not math.isfinite(u):
+            u, status = 0.0, STATUS_NONFINITE
+        elif abs(u) > self.u_limit:
+            u, status = math.copysign(self.u_limit, u), STATUS_SATURATED
+        self.u, self.status = u, status
+        self.U = float(self._U_of_u(u, *q))
+        self.x = tuple(float(v) for v in self._q_to_x(*q))
+        self.e = dq
+        return u
+
+
+def make_baseline(name: str, synthesis, params: Mapping[str, float] | None = None):
+    if name == "sosmc":
+        return TwistingSOSMC(synthesis, params=params)
+    if name == "lqr":
+        return LQRController(synthesis, params=params)
+    raise ValueError(f"unknown baseline {name!r}; choose sosmc or lqr")
+
+
+BASELINES = ("sosmc", "lqr")

@@ -1,0 +1,150 @@
+"""The paper's Table 1 metrics, for regulation from y0 != r to the reference r.
+
+Definitions (stated in the report too), e(t) = y(t) - r, e0 = y(0) - r:
+
+- settling time: the first T with |e(t)| <= 2% |e0| for all t >= T (MATLAB's
+  stepinfo(y, t, yfinal, yinit) convention with yfinal = r, yinit = y0); the
+  crossing is interpolated linearly between samples. None if the signal is
+  outside the band at the end of the run.
+- rise time: from the first time e/e0 <= 0.9 to the first time e/e0 <= 0.1
+  (90% to 10% of the initial error, i.e. 10% to 90% of the way), interpolated.
+  None if e/e0 never reaches 0.1.
+- peak time: the time at which |e| is largest (the first such sample).
+- overshoot, undershoot: the largest and the smallest value of y, in signal
+  units (metres, and degrees for angles, as the paper's table).
+- IAE = integral |e| dt, ITAE = integral t |e| dt (trapezoidal), in signal units.
+- final_abs_error: |e| at the end of the run.
+- for u: max_abs = max |u|, total_variation = sum |u_k+1 - u_k| over the
+  controller samples (the chattering measure), rms = sqrt(mean u^2).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+SETTLING_BAND = 0.02
+
+
+def _crossing(t: np.ndarray, f: np.ndarray, i: int) -> float:
+    """Linear interpolation of the zero of f between samples i and i + 1."""
+    if i + 1 >= len(t):
+        return float(t[i])
+    f0, f1 = f[i], f[i + 1]
+    if f0 == f1:
+        return float(t[i + 1])
+    return float(t[i] + (t[i + 1] - t[i]) * f0 / (f0 - f1))
+
+
+def settling_time(t, y, r: float = 0.0, band: float = SETTLING_BAND, y0: float | None = None) -> float | None:
+    t, y = np.asarray(t, float), np.asarray(y, float)
+    e0 = abs((y[0] if y0 is None else y0) - r)
+    if e0 == 0:
+        return 0.0
+    f = np.abs(y - r) - band * e0  # > 0 outside the band
+    outside = np.flatnonzero(~(f <= 0))  # nan counts as outside
+    if outside.size == 0:
+        return float(t[0])
+    last = int(outside[-1])
+    if last == len(t) - 1:
+        return None
+    return _crossing(t, f, last)
+
+
+def rise_time(t, y, r: float = 0.0, y0: float | None = None, hi: float = 0.9, lo: float = 0.1) -> float | None:
+    t, y = np.asarray(t, float), np.asarray(y, float)
+    e0 = (y[0] if y0 is None else y0) - r
+    if e0 == 0:
+        return 0.0
+    p = (y - r) / e0  # 1 at the start, 0 at the reference
+
+    def first_below(level: float) -> float | None:
+        idx = np.flatnonzero(p <= level)
+        if idx.size == 0:
+            return None
+        i = int(idx[0])
+        if i == 0:
+            return float(t[0])
+        return _crossing(t, p - level, i - 1)
+
+    t_hi, t_lo = first_below(hi), first_below(lo)
+    if t_hi is None or t_lo is None:
+        return None
+    return t_lo - t_hi
+
+
+def peak_time(t, y, r: float = 0.0) -> float:
+    t, y = np.asarray(t, float), np.asarray(y, float)
+    a = np.abs(y - r)
+    return float(t[int(np.nanargmax(a))])
+
+
+def _integrals(t, y, r):
+    t, y = np.asarray(t, float), np.asarray(y, float)
+    a = np.abs(y - r)
+    return float(np.trapezoid(a, t)), float(np.trapezoid(t * a, t))
+
+
+def signal_metrics(t, y, r: float = 0.0, scale: float = 1.0) -> dict[str, Any]:
+    """Metrics of one output; `scale` converts to display units (180/pi for angles in degrees)."""
+    t = np.asarray(t, float)
+    y = np.asarray(y, float)
+    finite = np.isfinite(y)
+    t, y = t[finite], y[finite]
+    ys, rs = y * scale, r * scale
+    iae, itae = _integrals(t, ys, rs)
+    return {
+        "rise_time": rise_time(t, ys, rs),
+        "settling_time": settling_time(t, ys, rs),
+        "peak_time": peak_time(t, ys, rs),
+        "overshoot": float(np.max(ys)),
+        "undershoot": float(np.min(ys)),
+        "iae": iae,
+        "itae": itae,
+        "final_abs_error": float(abs(ys[-1] - rs)),
+    }
+
+
+def input_metrics(u) -> dict[str, float]:
+    u = np.asarray(u, float)
+    u = u[np.isfinite(u)]
+    if u.size == 0:
+        return {"max_abs": math.nan, "total_variation": math.nan, "rms": math.nan}
+    return {"max_abs": float(np.max(np.abs(u))),
+            "total_variation": float(np.sum(np.abs(np.diff(u)))),
+            "rms": float(np.sqrt(np.mean(u * u)))}
+
+
+def run_metrics(result, p1_ref: float = 0.0, p2_ref: float = 0.0, p2_is_angle: bool = True,
+                p1_is_angle: bool = False) -> dict[str, Any]:
+    """Metrics of a SimResult: stable, status, p1, p2, u.
+
+    stable: the run completed (no divergence, domain kept, no controller fault) and both
+    outputs settled within the 2% band before the end.
+    """
+    deg = 180.0 / math.pi
+    p1 = signal_metrics(result.t, result.q[:, 0], p1_ref, deg if p1_is_angle else 1.0)
+    p2 = signal_metrics(result.t, result.q[:, 2], p2_ref, deg if p2_is_angle else 1.0)
+    stable = bool(result.status == "ok" and p1["settling_time"] is not None and p2["settling_time"] is not None)
+    return {"stable": stable, "status": result.status, "end_time": float(result.end_time),
+            "message": result.message, "p1": p1, "p2": p2, "u": input_metrics(result.u)}
+
+
+def json_clean(obj):
+    """Replace nan/inf by None, numpy scalars by Python ones, round floats to 10 significant digits."""
+    if isinstance(obj, dict):
+        return {str(k): json_clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_clean(v) for v in obj]
+    if isinstance(obj, (np.bool_, bool)):
+        return bool(obj)
+    if isinstance(obj, (np.integer, int)):
+        return int(obj)
+    if isinstance(obj, (np.floating, float)):
+        v = float(obj)
+        if not math.isfinite(v):
+            return None
+        return float(f"{v:.10g}")
+    return obj

@@ -1,0 +1,129 @@
+"""PNG plots of closed-loop runs (matplotlib, Agg backend), like the paper's Fig. 2 to 4."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Mapping
+
+import numpy as np
+
+STYLES = {
+    "ibismc": {"color": "#1f4e9c", "lw": 1.8, "ls": "-"},
+    "sosmc": {"color": "#d1495b", "lw": 1.4, "ls": "--"},
+    "lqr": {"color": "#2e8b57", "lw": 1.4, "ls": "-."},
+    "published": {"color": "#8c6d1f", "lw": 1.4, "ls": ":"},
+}
+LABELS = {"ibismc": "IBISMC (this tool)", "sosmc": "SOSMC (twisting stand-in)", "lqr": "LQR",
+          "published": "IBISMC, published gains"}
+
+
+def _pyplot():
+    import matplotlib
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+    plt.rcParams.update({"font.size": 11, "axes.grid": True, "grid.alpha": 0.3,
+                         "savefig.dpi": 110, "figure.dpi": 110, "svg.hashsalt": "ibismc",
+                         "axes.titlesize": 12})
+    return plt
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, metadata={"Software": None})
+    import matplotlib.pyplot as plt
+    plt.close(fig)
+    return path
+
+
+def _style(name: str) -> dict:
+    return STYLES.get(name, {"lw": 1.2})
+
+
+def _ended(ax, res, y_at_end: float, name: str) -> None:
+    if res.status != "ok":
+        ax.plot([res.end_time], [y_at_end], "x", color=_style(name).get("color", "k"), ms=9, mew=2)
+
+
+def plot_outputs(runs: Mapping[str, object], folder: Path, names: Mapping[str, str], units: Mapping[str, str],
+                 scales: Mapping[str, float], reference: float = 0.0) -> list[Path]:
+    """Cart position, pendulum angle and control input, every controller on one axis each."""
+    plt = _pyplot()
+    paths = []
+    specs = [("p1", 0, f"{names['p1']}_position.png", f"{names['p1']} [{units['p1']}]"),
+             ("p2", 2, f"{names['p2']}_angle.png", f"{names['p2']} [{units['p2']}]")]
+    for key, col, fname, ylabel in specs:
+        fig, ax = plt.subplots(figsize=(8, 4))
+        for name, res in runs.items():
+            y = res.q[:, col] * scales[key]
+            ax.plot(res.t, y, label=LABELS.get(name, name), **_style(name))
+            _ended(ax, res, y[-1], name)
+        ref = reference * scales[key] if key == "p1" else 0.0
+        ax.axhline(ref, color="0.4", lw=0.8)
+        ax.set_xlabel("time t [s]")
+        ax.set_ylabel(ylabel)
+        early = any(r.status != "ok" for r in runs.values())
+        ax.set_title(f"{names[key]} over time" + (" (x: where a run ended early)" if early else ""))
+        ax.legend(loc="best", fontsize=9)
+        paths.append(_save(fig, folder / fname))
+    # input: full run and a zoom on the first second
+    fig, (ax, az) = plt.subplots(1, 2, figsize=(11, 4), gridspec_kw={"width_ratios": [2, 1]})
+    for name, res in runs.items():
+        for a in (ax, az):
+            a.plot(res.t, res.u, label=LABELS.get(name, name), **{**_style(name), "lw": 1.0})
+    ax.set_xlabel("time t [s]")
+    ax.set_ylabel(f"{names['u']} [{units['u']}]")
+    ax.set_title("control input")
+    ax.legend(loc="best", fontsize=9)
+    az.set_xlim(0, min(1.0, max(r.t[-1] for r in runs.values())))
+    az.set_xlabel("time t [s]")
+    az.set_ylabel(f"{names['u']} [{units['u']}]")
+    az.set_title("first second")
+    paths.append(_save(fig, folder / "control_input.png"))
+    return paths
+
+
+def plot_errors(res, folder: Path, fname: str = "sliding_and_errors.png", title: str = "IBISMC") -> Path:
+    """sigma and e1..e4 over time (one run)."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(5, 1, figsize=(8, 9), sharex=True)
+    series = [("sigma", res.sigma, "sliding variable σ"), ("e1", res.e[:, 0], "e1 = x1 − r"),
+              ("e2", res.e[:, 1], "e2 = x2 − x2*"), ("e3", res.e[:, 2], "e3"), ("e4", res.e[:, 3], "e4 = x4 − x4*")]
+    for ax, (key, y, label) in zip(axes, series):
+        ax.plot(res.t, y, color="#1f4e9c", lw=1.0)
+        ax.set_ylabel(label, fontsize=9)
+        finite = np.asarray(y)[np.isfinite(y)]
+        if finite.size and key != "sigma":
+            lim = float(np.max(np.abs(finite)))
+            ax.set_ylim(-1.1 * lim if np.min(finite) < 0 else -0.05 * lim, 1.1 * lim if lim > 0 else 1)
+    axes[0].set_title(f"{title}: sliding variable and backstepping errors (regular-form units)")
+    axes[-1].set_xlabel("time t [s]")
+    return _save(fig, folder / fname)
+
+
+def angle_scale(is_angle: bool) -> float:
+    return 180.0 / math.pi if is_angle else 1.0
+
+
+def plot_outputs_single(published, reference_run, folder: Path, names, units, scales,
+                        fname: str = "published_gains.png") -> Path:
+    """The published-gain run (until it ended) beside the shipped gains: p1, p2 and u."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    horizon = max(2.0, min(reference_run.t[-1], 3.0 * published.end_time))
+    for res, name in ((reference_run, "ibismc"), (published, "published")):
+        sel = res.t <= horizon
+        label = LABELS[name] + (f" ({res.status} at {res.end_time:.3f} s)" if res.status != "ok" else "")
+        axes[0].plot(res.t[sel], res.q[sel, 0] * scales["p1"], label=label, **_style(name))
+        axes[1].plot(res.t[sel], res.q[sel, 2] * scales["p2"], label=label, **_style(name))
+        axes[2].plot(res.t[sel], res.u[sel], label=label, **{**_style(name), "lw": 1.0})
+        if res.status != "ok":
+            for ax, col, sc in ((axes[0], 0, scales["p1"]), (axes[1], 2, scales["p2"])):
+                ax.plot([res.end_time], [res.q[-1, col] * sc], "x", color=_style(name)["color"], ms=9, mew=2)
+    axes[0].set_ylabel(f"{names['p1']} [{units['p1']}]")
+    axes[1].set_ylabel(f"{names['p2']} [{units['p2']}]")
+    axes[2].set_ylabel(f"{names['u']} [{units['u']}]")
+    axes[2].set_xlabel("time t [s]")
+    axes[0].set_title("published gains vs shipped gains (x: where a run ended)")
+    axes[0].legend(loc="best", fontsize=9)
+    return _save(fig, folder / fname)

@@ -1,0 +1,299 @@
+"""Gain search: many candidate gain sets simulated at once (numpy, batched), then ranked.
+
+The batched closed loop is the scalar one of ibismc_sym.simulate written on
+arrays: the same sampling, zero-order hold, input limit with U recomputed
+from the saturated u, no windup while saturated, RK4 plant with the
+disturbance, and the validity domain.  Each candidate is one column.
+
+The search is a seeded random search in log-scaled bounds followed by
+scipy's differential evolution (vectorized, deferred updating) started from
+the best random samples.  The objective is lexicographic in effect:
+
+    dead (non-finite or out of the domain)  -> 1e4 + 1e3 (1 - t_dead / T)
+    alive                                    -> A (shortfall on the settling targets and the TV cap)
+                                                + TV(u) / tv_scale + peak|u| / peak_scale
+                                                + a small pull towards short settling times
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Mapping, Sequence
+
+import numpy as np
+import scipy.optimize
+import sympy
+
+from .design import CHI, ETA, KAPPA, R, Z
+from .model import GAIN_NAMES
+from .regular_form import X
+from .simulate import (B_MIN_FRACTION, _parameter_values, initial_state, input_maps, plant_accelerations,
+                       reference_function)
+
+# log10 bounds per gain
+DEFAULT_BOUNDS: dict[str, tuple[float, float]] = {
+    "kappa1": (1e-2, 3e1), "kappa2": (1e-2, 3e1), "kappa3": (1e-1, 1e2),
+    "kappa4": (1e-1, 3e2), "kappa5": (1e-5, 1e0),
+    "eta1": (1e-5, 1e0), "eta2": (1e-5, 1e0), "eta3": (1e-5, 1e1), "eta4": (1e-3, 1e2),
+}
+
+
+@dataclass
+class BatchResult:
+    gains: np.ndarray  # (K, 9) in GAIN_NAMES order
+    alive: np.ndarray  # bool: never left the domain, always finite
+    t_end: np.ndarray  # time each run ended (duration when alive)
+    settle: np.ndarray  # (K, 2) settling times of p1, p2 (nan: not settled by the end)
+    tv: np.ndarray  # total variation of u
+    peak: np.ndarray  # max |u|
+    final_err: np.ndarray  # (K, 2) |p - r| at the end
+    wall_s: float = 0.0
+
+
+class BatchSimulator:
+    """Closed loops of many gain sets at once (vectorized over the candidates)."""
+
+    def __init__(self, synthesis, duration: float | None = None, period: float | None = None,
+                 substeps: int = 2, initial: Mapping[str, float] | None = None,
+                 params: Mapping[str, float] | None = None, settle_band: float = 0.02):
+        m, d = synthesis.model, synthesis.design
+        self.synthesis = synthesis
+        self.duration = float(m.simulation.duration if duration is None else duration)
+        self.h = float(m.simulation.controller_period if period is None else period)
+        self.substeps = int(substeps)
+        self.band = settle_band
+        pv = _parameter_values(synthesis, params)
+        ps = list(m.parameter_symbols)
+        self._p = [pv[str(p)] for p in ps]
+        self.u_limit = math.inf if m.input_limit is None else float(m.input_limit)
+        qs = list(m.state_symbols)
+        self._law = sympy.lambdify([*X, *CHI, Z, *R[:5], *ps, *KAPPA, *ETA], [*d.e, d.U, d.b],
+                                   modules="numpy", cse=True)
+        rest = self._law(*([0.0] * 13), *self._p, *([1.0] * 9))
+        self.b_min = B_MIN_FRACTION * abs(float(rest[5]))  # as the generated code: singular below
+        self._q_to_x = sympy.lambdify([*qs, *ps], list(synthesis.regular_form.q_to_x), modules="numpy", cse=True)
+        u_of_U, U_of_u, Usym, usym = input_maps(synthesis)
+        self._u_of_U = sympy.lambdify([Usym, *qs, *ps], u_of_U, modules="numpy")
+        self._U_of_u = sympy.lambdify([usym, *qs, *ps], U_of_u, modules="numpy")
+        from .design import T
+        a1, a2 = plant_accelerations(synthesis)
+        self._acc = sympy.lambdify([*qs, usym, T, *ps], [a1, a2], modules="numpy", cse=True)
+        self.q0 = np.array(initial_state(synthesis, initial), dtype=float)
+        self.ref = reference_function(synthesis)
+        self.limits = []
+        names = (m.unactuated.name, m.unactuated.velocity, m.actuated.name, m.actuated.velocity)
+        for i, n in enumerate(names):
+            if n in synthesis.domain.limits:
+                lo, hi = synthesis.domain.limits[n]
+                self.limits.append((i, float(lo), float(hi)))
+
+    def _rhs(self, q, u, t):
+        a = self._acc(q[0], q[1], q[2], q[3], u, t, *self._p)
+        return np.stack([q[1], np.broadcast_to(a[0], q[1].shape), q[3], np.broadcast_to(a[1], q[3].shape)])
+
+    def run(self, gains: np.ndarray) -> BatchResult:
+        """gains: (K, 9) in GAIN_NAMES order."""
+        start = time.perf_counter()
+        G = np.atleast_2d(np.asarray(gains, dtype=float))
+        K = G.shape[0]
+        n_steps = int(round(self.duration / self.h))
+        h, p = self.h, self._p
+        idx = np.arange(K)  # active candidates -> original index
+        q = np.repeat(self.q0[:, None], K, axis=1)
+        g = [G[:, j].copy() for j in range(9)]
+        chi = np.zeros((3, K))
+        z = np.zeros(K)
+        r0 = self.ref(0.0)
+        ref_const = getattr(self.ref, "constant", False)
+        # targets for settling: the reference of p1; p2 -> its value at the reference equilibrium (0)
+        e0 = np.abs(self.q0[[0, 2]] - np.array([r0[0], 0.0]))
+        band = self.band * np.maximum(e0, 1e-12)
+        alive = np.ones(K, bool)
+        t_end = np.full(K, self.duration)
+        last_out = np.zeros((K, 2))
+        tv = np.zeros(K)
+        peak = np.zeros(K)
+        u_prev = np.full(K, np.nan)
+        final_err = np.full((K, 2), np.nan)
+        with np.errstate(all="ignore"):
+            x = self._q_to_x(*q, *p)
+            out = self._law(*x, *chi, z, *r0, *p, *g)
+            z = -np.asarray(out[3]) * np.ones(K)
+            for k in range(n_steps + 1):
+                t = k * h
+                rk = r0 if ref_const else self.ref(t)
+                x = self._q_to_x(*q, *p)
+                out = self._law(*x, *chi, z, *rk, *p, *g)
+                e = [np.asarray(v) * np.ones(len(idx)) for v in out[:4]]
+                U = np.asarray(out[4]) * np.ones(len(idx))
+                singular = ~(np.abs(np.asarray(out[5]) * np.ones(len(idx))) >= self.b_min)
+                u = self._u_of_U(U, *q, *p) * np.ones(len(idx))
+                sat = np.abs(u) > self.u_limit
+                if sat.any():
+                    u = np.clip(u, -self.u_limit, self.u_limit)
+                bad = ~np.isfinite(u) | ~np.isfinite(U) | singular
+                # metrics (on the sample)
+                err = np.stack([q[0] - rk[0], q[2]])
+                outb = np.abs(err.T) > band
+                lo = last_out[idx]
+                last_out[idx] = np.where(outb, t, lo)
+                a = np.abs(u)
+                peak[idx] = np.maximum(peak[idx], np.where(np.isfinite(a), a, 0.0))
+                up = u_prev[idx]
+                dv = np.abs(u - up)
+                tv[idx] += np.where(np.isfinite(dv), dv, 0.0)
+                u_prev[idx] = u
+                if k == n_steps:
+                    final_err[idx] = np.abs(err.T)
+                    break
+                # controller integrators (forward Euler, frozen while saturated)
+                adv = (~sat) * h
+                chi[0] += adv * e[0]
+                chi[1] += adv * e[1]
+                chi[2] += adv * e[2]
+                z = z + adv * g[8] * e[3]
+                # plant, RK4 with the held u
+                dt = h / self.substeps
+                for s in range(self.substeps):
+                    ts = t + s * dt
+                    k1 = self._rhs(q, u, ts)
+                    k2 = self._rhs(q + 0.5 * dt * k1, u, ts + 0.5 * dt)
+                    k3 = self._rhs(q + 0.5 * dt * k2, u, ts + 0.5 * dt)
+                    k4 = self._rhs(q + dt * k3, u, ts + dt)
+                    q = q + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+                dead = bad | ~np.all(np.isfinite(q), axis=0)
+                for i, lo_, hi_ in self.limits:
+                    dead |= (q[i] < lo_) | (q[i] > hi_)
+                if dead.any():
+                    gone = idx[dead]
+                    alive[gone] = False
+                    t_end[gone] = t + h
+                    keep = ~dead
+                    idx = idx[keep]
+                    if idx.size == 0:
+                        break
+                    q = q[:, keep]
+                    chi = chi[:, keep]
+                    z = z[keep]
+                    g = [gi[keep] for gi in g]
+        settle = np.where(last_out >= self.duration - 1.5 * h, np.nan, last_out)
+        settle[~alive] = np.nan
+        return BatchResult(G, alive, t_end, settle, tv, peak, final_err, time.perf_counter() - start)
+
+
+ALIVE_CEILING = 9e3
+
+
+@dataclass
+class Objective:
+    """Weights of the search objective (see the module docstring)."""
+
+    targets: tuple[float, float] = (3.0, 1.95)  # settling targets with margin (paper: 3.1214, 2.0427)
+    shortfall_weight: float = 100.0
+    tv_scale: float = 500.0  # N
+    peak_scale: float = 20.0  # N
+    settle_pull: float = 0.05
+    tv_cap: float | None = 700.0  # N; above it the excess counts like a settling shortfall (relative)
+
+    def __call__(self, r: BatchResult, duration: float) -> np.ndarray:
+        J = np.empty(len(r.alive))
+        dead = ~r.alive
+        J[dead] = 1e4 + 1e3 * (1.0 - r.t_end[dead] / duration)
+        s = np.where(np.isnan(r.settle), 2.0 * duration, r.settle)
+        short = np.maximum(0.0, s[:, 0] - self.targets[0]) + np.maximum(0.0, s[:, 1] - self.targets[1])
+        if self.tv_cap is not None:
+            short = short + np.maximum(0.0, r.tv - self.tv_cap) / self.tv_cap
+        a = r.alive
+        raw = (self.shortfall_weight * short[a] + r.tv[a] / self.tv_scale + r.peak[a] / self.peak_scale
+               + self.settle_pull * (s[a, 0] + s[a, 1]))
+        J[a] = ALIVE_CEILING * -np.expm1(-raw / ALIVE_CEILING)  # monotone, below every dead candidate
+        return J
+
+
+@dataclass
+class TuneResult:
+    gains: dict[str, float]
+    objective: float
+    batch: BatchResult  # of the best candidate
+    history: list[str] = field(default_factory=list)
+    evaluations: int = 0
+    wall_s: float = 0.0
+
+
+def _to_gains(logv: np.ndarray, names: Sequence[str], fixed: Mapping[str, float]) -> np.ndarray:
+    K = logv.shape[0]
+    G = np.empty((K, 9))
+    for j, n in enumerate(GAIN_NAMES):
+        G[:, j] = 10.0 ** logv[:, names.index(n)] if n in names else fixed[n]
+    return G
+
+
+def tune(synthesis, *, seed: int = 0, n_random: int = 2000, de_popsize: int = 8, de_maxiter: int = 25,
+         bounds: Mapping[str, tuple[float, float]] | None = None, fixed: Mapping[str, float] | None = None,
+         objective: Objective | None = None, duration: float | None = None, substeps: int = 2,
+         batch_size: int = 4000, log=print) -> TuneResult:
+    """Search the gains of the model's design; reproducible for a given seed."""
+    start = time.perf_counter()
+    bounds = dict(DEFAULT_BOUNDS if bounds is None else bounds)
+    fixed = dict(fixed or {})
+    names = [n for n in GAIN_NAMES if n in bounds and n not in fixed]
+    lb = np.log10([bounds[n][0] for n in names])
+    ub = np.log10([bounds[n][1] for n in names])
+    sim = BatchSimulator(synthesis, duration=duration, substeps=substeps)
+    obj = objective or Objective()
+    rng = np.random.default_rng(seed)
+    history: list[str] = []
+    evals = 0
+
+    def evaluate(logv: np.ndarray) -> tuple[np.ndarray, BatchResult]:
+        nonlocal evals
+        Js, parts = [], []
+        for i in range(0, logv.shape[0], batch_size):
+            r = sim.run(_to_gains(logv[i:i + batch_size], names, fixed))
+            Js.append(obj(r, sim.duration))
+            parts.append(r)
+        evals += logv.shape[0]
+        return np.concatenate(Js), parts[0] if len(parts) == 1 else _concat(parts)
+
+    samples = lb + (ub - lb) * rng.random((n_random, len(names)))
+    J, r = evaluate(samples)
+    n_alive = int(r.alive.sum())
+    msg = f"random search: {n_random} candidates, {n_alive} stay in the domain, best objective {J.min():.4g}"
+    history.append(msg)
+    log(msg)
+    pop = de_popsize * len(names)
+    order = np.argsort(J)
+    init = samples[order[:pop]]
+
+    best = {"J": float(J.min()), "x": samples[int(np.argmin(J))]}
+
+    def f(xT: np.ndarray) -> np.ndarray:  # vectorized: (n_params, S)
+        Jv, _ = evaluate(np.asarray(xT).T)
+        i = int(np.argmin(Jv))
+        if Jv[i] < best["J"]:
+            best["J"], best["x"] = float(Jv[i]), np.asarray(xT).T[i].copy()
+        return Jv
+
+    generation = [0]
+
+    def callback(*_args, **_kw):
+        generation[0] += 1
+        m = f"differential evolution: generation {generation[0]}, best objective {best['J']:.4g}"
+        history.append(m)
+        log(m)
+
+    scipy.optimize.differential_evolution(
+        f, list(zip(lb, ub)), init=init, maxiter=de_maxiter, popsize=de_popsize, seed=seed,
+        vectorized=True, updating="deferred", polish=False, tol=0.0, atol=0.0, callback=callback)
+    xbest = best["x"][None, :]
+    Jb, rb = evaluate(xbest)
+    gains = dict(zip(GAIN_NAMES, (float(v) for v in _to_gains(xbest, names, fixed)[0])))
+    return TuneResult(gains, float(Jb[0]), rb, history, evals, time.perf_counter() - start)
+
+
+def _concat(parts: list[BatchResult]) -> BatchResult:
+    return BatchResult(*(np.concatenate([getattr(p, f) for p in parts]) for f in
+                         ("gains", "alive", "t_end", "settle", "tv", "peak", "final_err")),
+                       wall_s=sum(p.wall_s for p in parts))

@@ -1,0 +1,25 @@
+name: sim_diverging
+description: The linear chain with a destabilizing disturbance (50 x3 on a'') the law does not see; it must be reported as diverged
+coordinates:
+  unactuated: {name: y, velocity: dy}
+  actuated: {name: a, velocity: da}
+parameters: {g: 2.0}
+dynamics:
+  M11: g*a
+  M12: 0
+  M21: 0
+  M22: 1
+input: {transformed: U, physical: u, u: U}
+domain: {a: [-1e12, 1e12]}   # no practical bound: the run must end as diverged
+design:
+  case: II
+  gains: {kappa1: 1.0, kappa2: 1.5, kappa3: 2.0, kappa4: 3.0, kappa5: 1.0,
+          eta1: 0.1, eta2: 0.2, eta3: 0.3, eta4: 0.5}
+  switching: sat
+  boundary_layer: 1000
+reference: {y: 0}
+simulation:
+  initial: {y: 0.5, dy: 0, a: 0.1, da: 0}
+  duration: 10
+  controller_period: 0.01
+  disturbance: {a: 5000*x3}
