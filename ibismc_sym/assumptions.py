@@ -23,6 +23,9 @@ from .regular_form import SEARCH_BOUND, X, RegularForm, singular_mask
 DEFAULT_HALF_WIDTH = 1.0
 GRID_POINTS = 2001
 ZERO_TOL = 1e-9
+# The sign of b is scanned with velocities up to VELOCITY_SCAN times the sampling box where
+# the model does not bound them: a pendulum swinging at a few rad/s is ordinary.
+VELOCITY_SCAN = 10.0
 
 
 @dataclass(frozen=True)
@@ -252,16 +255,40 @@ def check_input_channel(model: Model, rf: RegularForm, domain: Domain) -> Assump
     return AssumptionResult("A5", "pass", f"G2 != 0 on [{lo:.6g}, {hi:.6g}]")
 
 
-def check_design_gain(model: Model, b: sympy.Expr, states: Mapping[sympy.Symbol, float],
-                      result: AssumptionResult) -> AssumptionResult:
-    """A5, second part: the coefficient b of U in sigma' is nonzero near the equilibrium."""
+def check_design_gain(model: Model, rf: RegularForm, b: sympy.Expr, domain: Domain,
+                      result: AssumptionResult, points: int = 2000) -> AssumptionResult:
+    """A5, second part: the coefficient b of U in sigma' is nonzero at the equilibrium;
+    a warning names the point nearest to it, in the domain box, where b changes sign.
+
+    Integrators and reference are 0 for this check (b does not depend on them for the
+    bundled models; where it does, the law checks |b| at run time)."""
     values = dict(model.parameter_values())
     values.update({sympy.Symbol(f"kappa{i}", real=True): model.gains[f"kappa{i}"] for i in range(1, 6)})
     values.update({sympy.Symbol(f"eta{i}", real=True): model.gains[f"eta{i}"] for i in range(1, 5)})
-    values.update(states)
-    b0 = complex(sympy.sympify(b).subs(values).evalf())
+    b_num = sympy.sympify(b).subs(values)
+    b_num = b_num.subs({s: 0 for s in b_num.free_symbols - set(X)})
+    b0 = complex(b_num.subs({x: 0 for x in X}).evalf())
     if not np.isfinite(b0.real) or abs(b0) < ZERO_TOL:
         return AssumptionResult("A5", "fail", f"b = {b0.real:.6g} at the equilibrium: U does not enter sigma'")
     if result.status == "fail":
         return result
-    return AssumptionResult("A5", result.status, f"{result.detail}; b = {b0.real:.6g} at the equilibrium")
+    detail = f"{result.detail}; b = {b0.real:.6g} at the equilibrium"
+    names = (model.unactuated.name, model.unactuated.velocity, model.actuated.name, model.actuated.velocity)
+    box = {n: domain.limits.get(n, tuple(VELOCITY_SCAN * v for v in domain.box[n])
+                                if n in names[1::2] else domain.box[n]) for n in names}
+    rng = np.random.default_rng(1)
+    q = np.array([rng.uniform(*box[n], size=points) for n in names])
+    with np.errstate(all="ignore"):
+        x = [np.asarray(_fn(e, model.state_symbols, model)(*q), dtype=float) * np.ones(points) for e in rf.q_to_x]
+        bv = np.asarray(_fn(b_num, X, model)(*x), dtype=float) * np.ones(points)
+    flipped = np.flatnonzero(~np.isfinite(bv) | (np.sign(bv) != np.sign(b0.real)))
+    if flipped.size == 0:
+        return AssumptionResult("A5", result.status, f"{detail}, and keeps its sign on the scanned box")
+    half = np.array([max(abs(lo), abs(hi)) for lo, hi in (box[n] for n in names)])
+    nearest = flipped[np.argmin(np.linalg.norm(q[:, flipped] / half[:, None], axis=0))]
+    where = ", ".join(f"{n} = {q[i, nearest]:.3g}" for i, n in enumerate(names))
+    return AssumptionResult(
+        "A5", "warn",
+        f"{detail}, but b changes sign in the scanned box ({flipped.size} of {points} sampled "
+        f"points, the nearest at {where}): the law is singular there and the controller reports it; "
+        "bound the velocities in `domain` or change the gains")

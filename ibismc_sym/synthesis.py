@@ -11,7 +11,7 @@ import sympy
 
 from . import assumptions as A
 from .certificate import IdentityResult, certify
-from .design import CHI, R, Z, Design, derive_design
+from .design import Design, derive_design
 from .errors import AssumptionError, CertificateError
 from .model import Model
 from .regular_form import X, RegularForm, derive_regular_form
@@ -66,8 +66,7 @@ def synthesize(model: Model, progress: Progress | None = None,
         _raise_on_failure(results)
     with _timed(t, "design", progress):
         design = derive_design(model, rf, fact)
-        at_rest = {s: 0.0 for s in (*X, *CHI, Z, *R)}
-        results[3] = A.check_design_gain(model, design.b, at_rest, results[3])
+        results[3] = A.check_design_gain(model, rf, design.b, domain, results[3])
         _raise_on_failure(results)
     with _timed(t, "certificate", progress):
         kwargs = {} if symbolic_budget_s is None else {"budget_s": symbolic_budget_s}

@@ -110,8 +110,22 @@ def test_cart_assumptions(cart):
     assert a3.status == "warn" and "delta2" in a3.detail
     a4 = status(cart, "A4")
     assert a4.status == "pass" and "H11 = g" in a4.detail and "H12 = tan(x3)" in a4.detail
-    assert status(cart, "A5").status == "pass"
+    a5 = status(cart, "A5")
+    assert a5.status == "warn" and "b = -0.814598 at the equilibrium" in a5.detail
     assert cart.design.path == "product"
+
+
+def test_A5_warns_where_b_changes_sign(cart):
+    """With the published gains b = G2 (1 + 8 l (kappa1 + kappa2) x4 tan x3 / (3 g sec x3 ...))
+    vanishes at moderate pendulum speeds: the warning must name such a point."""
+    detail = status(cart, "A5").detail
+    assert "b changes sign" in detail
+    import re
+    point = dict(re.findall(r"(\w+) = (-?[\d.]+)", detail.split("nearest at ")[1]))
+    theta, dtheta = float(point["theta"]), float(point["dtheta"])
+    g, l, k12 = 9.81, 0.36, 5.65 + 2.65
+    # the sign change lies on the far side of x4 sin x3 = -3 g / (8 l (kappa1 + kappa2))
+    assert dtheta * np.sin(theta) < -3 * g / (8 * l * k12)
 
 
 def test_A2_fails_when_the_origin_is_no_equilibrium():
@@ -150,6 +164,7 @@ def test_non_factorable_H1d_takes_the_acceleration_path():
     assert status(s, "A4").status == "warn" and "acceleration-level" in status(s, "A4").detail
     assert s.design.path == "acceleration"
     assert all(c.holds for c in s.certificate)
+    assert status(s, "A5").status == "pass" and "keeps its sign" in status(s, "A5").detail
 
 
 # --- design ---------------------------------------------------------------------------------
