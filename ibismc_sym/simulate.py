@@ -172,7 +172,7 @@ class Plant:
     """
 
     def __init__(self, synthesis, substeps: int = DEFAULT_SUBSTEPS, params: Mapping[str, float] | None = None,
-                 kernel: str = "auto", with_disturbance: bool = True, cache_dir: str | os.PathLike | None = None):
+                 kernel: str = "auto", with_disturbance: bool = True):
         self.substeps = int(substeps)
         qs, usym, ps = _plant_symbols(synthesis)
         a1, a2 = plant_accelerations(synthesis, with_disturbance)
@@ -188,9 +188,9 @@ class Plant:
         self.kernel = None
         if kernel in ("auto", "c"):
             try:
-                self._build_c(cache_dir)
+                self._build_c()
                 self.kernel = "c"
-            except (OSError, subprocess.SubprocessError, FileNotFoundError) as err:
+            except (OSError, subprocess.SubprocessError, RuntimeError) as err:
                 if kernel == "c":
                     raise RuntimeError(f"cannot compile the plant kernel: {err}") from err
         if self.kernel is None:
@@ -243,26 +243,10 @@ class Plant:
                 cache[key] = None
         return cache[key]
 
-    def _build_c(self, cache_dir) -> None:
+    def _build_c(self) -> None:
+        from .codegen.cloader import build_shared
         src = self._c_source()
-        digest = hashlib.sha256(src.encode()).hexdigest()[:16]
-        folder = Path(cache_dir) if cache_dir else Path(tempfile.gettempdir()) / "ibismc_sym_plants"
-        folder.mkdir(parents=True, exist_ok=True)
-        lib = folder / f"plant_{digest}.so"
-        if not lib.exists():
-            cc = os.environ.get("CC", "cc")
-            fd, tmp_src = tempfile.mkstemp(suffix=".c", dir=folder)
-            with os.fdopen(fd, "w") as fh:
-                fh.write(src)
-            tmp_lib = f"{tmp_src[:-2]}.so"
-            try:
-                subprocess.run([cc, "-O2", "-std=c99", "-shared", "-fPIC", "-o", tmp_lib, tmp_src, "-lm"],
-                               check=True, capture_output=True, timeout=120)
-                os.replace(tmp_lib, lib)
-            finally:
-                for f in (tmp_src, tmp_lib):
-                    if os.path.exists(f):
-                        os.remove(f)
+        lib = build_shared({"plant.c": src}, ["plant.c"], "plant")
         dll = ctypes.CDLL(str(lib))
         fn = dll.plant_period
         fn.restype = None
@@ -279,7 +263,6 @@ class Plant:
             return (qbuf[0], qbuf[1], qbuf[2], qbuf[3])
         self.period = period
         self.c_source = src
-        self._cache_dir = folder
 
     # -- Python kernel ----------------------------------------------------------------
     def _build_python(self) -> None:
@@ -373,23 +356,10 @@ class _FusedLoop:
     def __init__(self, plant: "Plant", folder: Path, name: str):
         if plant.kernel != "c":
             raise RuntimeError("the fused loop needs the C plant kernel")
-        c_src = (folder / f"{name}.c").read_text()
-        h_src = (folder / f"{name}.h").read_text()
-        loop = _LOOP_C.format(name=name)
-        digest = hashlib.sha256("\\0".join((plant.c_source, c_src, h_src, loop)).encode()).hexdigest()[:16]
-        cache = Path(plant._cache_dir)
-        lib = cache / f"loop_{name}_{digest}.so"
-        if not lib.exists():
-            with tempfile.TemporaryDirectory(dir=cache) as tmp:
-                for fname, text in ((f"{name}.c", c_src), (f"{name}.h", h_src), ("loop.c", loop),
-                                    ("plant.c", plant.c_source.replace("static void rhs", "static void rhs"))):
-                    Path(tmp, fname).write_text(text)
-                out = Path(tmp, "lib.so")
-                cc = os.environ.get("CC", "cc")
-                subprocess.run([cc, "-O2", "-std=c99", "-shared", "-fPIC", "-o", str(out),
-                                str(Path(tmp, f"{name}.c")), str(Path(tmp, "loop.c")), str(Path(tmp, "plant.c")),
-                                "-lm"], check=True, capture_output=True, timeout=300)
-                os.replace(out, lib)
+        from .codegen.cloader import build_shared
+        sources = {f"{name}.c": (folder / f"{name}.c").read_bytes(), f"{name}.h": (folder / f"{name}.h").read_bytes(),
+                   "loop.c": _LOOP_C.format(name=name), "plant.c": plant.c_source}
+        lib = build_shared(sources, [f"{name}.c", "loop.c", "plant.c"], f"loop_{name}")
         self._dll = ctypes.CDLL(str(lib))
         self.fn = self._dll.closed_loop
         self.fn.restype = ctypes.c_int

@@ -66,34 +66,41 @@ def _compiler_version(cc: str) -> str:
         return ""
 
 
-def compile_shared(folder_or_sources, name: str, single: bool = False,
-                   extra_flags: Sequence[str] = (), cc: str | None = None) -> Path:
-    """Path of the cached shared library of the generated C (built if absent)."""
+def build_shared(sources: Mapping[str, bytes | str], compile_files: Sequence[str], tag: str,
+                 flags: Sequence[str] = BASE_FLAGS, cc: str | None = None) -> Path:
+    """Path of the cached shared library built from `sources` (file name -> text), compiling
+    `compile_files` of them; the cache key is a hash of the sources, flags and compiler."""
     cc = cc or os.environ.get("CC", "cc")
-    src = _sources(folder_or_sources, name)
-    flags = [*BASE_FLAGS, *( [f"-D{name.upper()}_SINGLE"] if single else []), *extra_flags]
+    src = {k: (v.encode() if isinstance(v, str) else bytes(v)) for k, v in sources.items()}
     h = hashlib.sha256()
-    for part in (cc, _compiler_version(cc), *flags):
+    for part in (cc, _compiler_version(cc), *flags, *compile_files):
         h.update(part.encode() + b"\0")
-    for fname, data in src.items():
-        h.update(fname.encode() + b"\0" + data + b"\0")
-    key = h.hexdigest()[:32]
+    for fname in sorted(src):
+        h.update(fname.encode() + b"\0" + src[fname] + b"\0")
     cache = cache_dir()
     cache.mkdir(parents=True, exist_ok=True)
     suffix = ".dylib" if sys.platform == "darwin" else ".so"
-    lib = cache / f"lib{name}-{'f32' if single else 'f64'}-{key}{suffix}"
+    lib = cache / f"{tag}-{h.hexdigest()[:32]}{suffix}"
     if lib.exists():
         return lib
-    with tempfile.TemporaryDirectory(prefix=f"build-{name}-", dir=cache) as tmp:
+    with tempfile.TemporaryDirectory(prefix=f"build-{tag}-", dir=cache) as tmp:
         for fname, data in src.items():
             Path(tmp, fname).write_bytes(data)
         out = Path(tmp, "lib" + suffix)
-        cmd = [*shlex.split(cc), *flags, "-o", str(out), str(Path(tmp, f"{name}.c")), "-lm"]
-        proc = subprocess.run(cmd, capture_output=True, text=True)
+        cmd = [*shlex.split(cc), *flags, "-o", str(out), *(str(Path(tmp, f)) for f in compile_files), "-lm"]
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
         if proc.returncode != 0:
-            raise RuntimeError(f"compiling {name}.c failed ({' '.join(cmd)}):\n{proc.stderr}")
+            raise RuntimeError(f"compiling {', '.join(compile_files)} failed ({' '.join(cmd)}):\n{proc.stderr}")
         os.replace(out, lib)  # atomic: a parallel build replaces an identical file
     return lib
+
+
+def compile_shared(folder_or_sources, name: str, single: bool = False,
+                   extra_flags: Sequence[str] = (), cc: str | None = None) -> Path:
+    """Path of the cached shared library of the generated C (built if absent)."""
+    flags = [*BASE_FLAGS, *([f"-D{name.upper()}_SINGLE"] if single else []), *extra_flags]
+    return build_shared(_sources(folder_or_sources, name), [f"{name}.c"],
+                        f"lib{name}-{'f32' if single else 'f64'}", flags, cc)
 
 
 _MEMBER = re.compile(r"^\s*\w+_real\s+(\w+)(?:\[(\d+)\])?;")
