@@ -27,7 +27,7 @@ sys.path.insert(0, str(ROOT))
 
 from ibismc_sym import simulate as S  # noqa: E402
 from ibismc_sym.design import CHI, ETA, KAPPA, R, T, Z  # noqa: E402
-from ibismc_sym.model import GAIN_NAMES, load_model  # noqa: E402
+from ibismc_sym.model import load_model  # noqa: E402
 from ibismc_sym.regular_form import X  # noqa: E402
 from ibismc_sym.synthesis import synthesize  # noqa: E402
 

@@ -26,7 +26,7 @@ import numpy as np
 import sympy
 
 from .assumptions import Domain
-from .design import CHI, ETA, KAPPA, R, SIGMA, U_SYM, Z, Design, augmented_field, lie
+from .design import CHI, ETA, KAPPA, R, SIGMA, Z, Design, augmented_field, lie
 from .model import Model
 from .regular_form import X, RegularForm
 from .simplify import tan_as_sin_cos

@@ -20,7 +20,6 @@ reports a fault ("controller_fault").
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import math
 import os
 import subprocess
@@ -529,13 +528,10 @@ def make_controller(synthesis, backend: str = "python", workdir: str | os.PathLi
 def _codegen_controller(codegen, synthesis, backend: str, folder: Path, params):
     folder.mkdir(parents=True, exist_ok=True)
     name = synthesis.model.name
-    expected = {"python": f"{name}.py", "casadi": f"{name}.casadi"}.get(backend)
-    if expected is None or not (folder / expected).exists():
-        codegen.write_code(synthesis, folder)
-    if backend == "python":
-        return GeneratedPythonController(folder / f"{name}.py", params)
-    if backend == "casadi":
-        return CasadiController(synthesis, folder / f"{name}.casadi", params)
+    codegen.write_code(synthesis, folder)  # rewrites only what changed: never runs stale code
+    if backend in ("python", "casadi"):
+        casadi_file = folder / f"{name}.casadi" if backend == "casadi" else None
+        return GeneratedPythonController(folder / f"{name}.py", params, casadi_file)
     try:
         from .codegen import cloader  # type: ignore[attr-defined]
     except ImportError as err:
@@ -562,22 +558,16 @@ def _known(params: Mapping[str, float] | None, names: Sequence[str]) -> dict[str
     return {k: float(v) for k, v in params.items() if k in names}
 
 
-def _import_file(path: Path):
-    import importlib.util
-    digest = hashlib.sha256(str(path.resolve()).encode()).hexdigest()[:12]
-    spec = importlib.util.spec_from_file_location(f"_ibismc_generated_{path.stem}_{digest}", path)
-    module = importlib.util.module_from_spec(spec)
-    assert spec.loader is not None
-    spec.loader.exec_module(module)
-    return module
-
-
 class GeneratedPythonController:
-    """The generated <name>.py module's Controller, with the saturation code it uses."""
+    """The generated <name>.py module's Controller; with a CasADi file, its law is the CasADi
+    `law` Function under the module's own checks, saturation and integrator updates."""
 
-    def __init__(self, path: Path, params: Mapping[str, float] | None = None):
-        self.module = _import_file(Path(path))
-        self._c = self.module.Controller(_known(params, self.module.PARAM_NAMES))
+    def __init__(self, path: Path, params: Mapping[str, float] | None = None,
+                 casadi_file: Path | None = None):
+        from .codegen.cloader import import_module_from_path
+        self.module = import_module_from_path(Path(path))
+        raw_law = _casadi_raw_law(casadi_file, self.module) if casadi_file else None
+        self._c = self.module.Controller(_known(params, self.module.PARAM_NAMES), raw_law=raw_law)
         self.saturated_code = int(self.module.STATUS_SATURATED)
 
     def reset(self, q, ref=None):
@@ -590,72 +580,18 @@ class GeneratedPythonController:
         return getattr(self.__dict__["_c"], item)
 
 
-class CasadiController:
-    """The CasADi `law` Function with the step logic of the generated code (integrators, limits)."""
+def _casadi_raw_law(path: Path, module) -> Callable:
+    """The generated module's raw law (the tuple module.OUTPUTS) evaluated by CasADi."""
+    from .codegen.casadi_export import load
+    law = load(path)["law"]
+    eta4 = list(module.PARAM_NAMES).index("eta4")
 
-    def __init__(self, synthesis, path: Path, params: Mapping[str, float] | None = None):
-        from .codegen import build
-        from .codegen.casadi_export import load
-        le = build(synthesis)
-        self._law = load(path)["law"]
-        names = list(le.flat_param_names)
-        values = dict(zip(names, (float(v) for v in le.flat_param_defaults)))
-        values.update(_known(params, names) or {})
-        self._P = [values[n] for n in names]
-        self._eta4 = values["eta4"]
-        self.u_limit = values["u_limit"]
-        self.b_min = values["b_min"]
-        self.state_limit = values["state_limit"]
-        self.saturated_code = STATUS_SATURATED
-        self.chi = [0.0, 0.0, 0.0]
-        self.z = 0.0
-        self.u = self.U = self.sigma = self.b = 0.0
-        self.e = [0.0] * 4
-        self.x = [0.0] * 4
-        self.status = STATUS_OK
-
-    def _eval(self, q, ref):
-        out = self._law(list(q), self.chi, self.z, list(ref), self._P)
-        u, U, sigma = float(out[0]), float(out[1]), float(out[2])
-        e = [float(v) for v in np.asarray(out[3]).ravel()]
-        x = [float(v) for v in np.asarray(out[4]).ravel()]
-        return u, U, sigma, e, x, float(out[5]), float(out[6])
-
-    def reset(self, q, ref=None):
-        ref = (0.0,) * 5 if ref is None else tuple(float(v) for v in ref)
-        self.chi = [0.0, 0.0, 0.0]
-        self.z = 0.0
-        e4 = self._eval(q, ref)[3][3]
-        z = -e4
-        self.z = max(-self.state_limit, min(self.state_limit, z))
-        return 0
-
-    def step(self, q, ref=None, dt: float = 0.0) -> float:
-        ref = (0.0,) * 5 if ref is None else tuple(float(v) for v in ref)
-        if not all(math.isfinite(v) for v in (*q, *ref)):
-            self.status = STATUS_NONFINITE
-            self.u = self.U = 0.0
-            return 0.0
-        u, U, sigma, e, x, b, u_raw = self._eval(q, ref)
-        self.x, self.e, self.sigma, self.b = x, e, sigma, b
-        status = 0
-        if not all(math.isfinite(v) for v in (u_raw, U, sigma, b, *e, *x)) or not abs(b) >= self.b_min:
-            self.u = self.U = 0.0
-            self.status = STATUS_SINGULAR
-            return 0.0
-        if self.u_limit > 0 and not abs(u_raw) <= self.u_limit:
-            status |= STATUS_SATURATED
-        self.u, self.U = u, U
-        if not status & STATUS_SATURATED:
-            lim = self.state_limit
-            new = [self.chi[0] + dt * e[0], self.chi[1] + dt * e[1], self.chi[2] + dt * e[2],
-                   self.z + dt * self._eta4 * e[3]]
-            clamped = [max(-lim, min(lim, v)) for v in new]
-            if clamped != new:
-                status |= STATUS_STATE_LIMIT
-            self.chi, self.z = clamped[:3], clamped[3]
-        self.status = status
-        return u
+    def raw_law(P, q, chi, z, ref):
+        _, U, sigma, e, x, b, u_raw = law(q, chi, z, ref, P)
+        e = [float(v) for v in np.asarray(e).ravel()]
+        x = [float(v) for v in np.asarray(x).ravel()]
+        return (*x, *e, float(sigma), float(b), float(U), float(u_raw), e[0], e[1], e[2], P[eta4] * e[3])
+    return raw_law
 
 
 # ---------------------------------------------------------------------------------------

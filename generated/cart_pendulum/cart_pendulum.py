@@ -283,9 +283,14 @@ def _floats(v, n, what):
 
 
 class Controller:
-    """The controller with its integrators; the same behaviour as <name>_init/<name>_step in C."""
+    """The controller with its integrators; the same behaviour as <name>_init/<name>_step in C.
 
-    def __init__(self, params=None):
+    raw_law(P, q, chi, z, ref) -> the tuple OUTPUTS replaces this module's law (for
+    instance by the CasADi Function of <name>.casadi) under the same checks and updates.
+    """
+
+    def __init__(self, params=None, raw_law=None):
+        self._raw_law = raw_law or _safe_law
         self.params = dict(zip(PARAM_NAMES, param_vector(params)))
         self._P = tuple(self.params[n] for n in PARAM_NAMES)
         self.chi = [0.0, 0.0, 0.0]
@@ -311,7 +316,7 @@ class Controller:
         status = _input_status(q, r)
         if status & STATUS_NONFINITE_INPUT:
             return status
-        e4 = _safe_law(P, q, self.chi, 0.0, r)[7]
+        e4 = self._raw_law(P, q, self.chi, 0.0, r)[7]
         if not _ISFINITE(e4):
             return status | STATUS_SINGULAR
         self.z, clamped = _clamp(-e4, P[-1])
@@ -336,7 +341,7 @@ class Controller:
         if status & STATUS_NONFINITE_INPUT:
             self.status = status
             return 0.0
-        y = _safe_law(P, q, chi, self.z, r)
+        y = self._raw_law(P, q, chi, self.z, r)
         bad = not all(_ISFINITE(v) for v in y)
         fin = [v if _ISFINITE(v) else 0.0 for v in y]
         self.x = fin[0:4]

@@ -24,7 +24,6 @@ from typing import Mapping
 import sympy
 
 from ..design import CHI, ETA, KAPPA, R, Z
-from ..regular_form import X
 from .expressions import LAW_OUTPUTS, LawExpressions
 
 FUNCTION_NAMES = ("law", "errors", "du_dq")

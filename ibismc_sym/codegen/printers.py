@@ -13,7 +13,7 @@ from typing import Mapping
 
 import sympy
 from sympy.printing.c import C99CodePrinter
-from sympy.printing.precedence import PRECEDENCE, precedence
+from sympy.printing.precedence import PRECEDENCE
 from sympy.printing.pycode import PythonCodePrinter
 
 # Largest |integer exponent| printed as repeated multiplication.
