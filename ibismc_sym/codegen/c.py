@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import sympy
 
-from ..design import CHI, ETA, KAPPA, R, Z
 from ..regular_form import X
 from .expressions import LAW_OUTPUTS, LawExpressions
 from .printers import CPrinter, float_literal
@@ -20,24 +18,8 @@ Y_ENTRIES = (
 )
 
 
-def symbol_names(le: LawExpressions) -> dict[sympy.Symbol, str]:
-    names: dict[sympy.Symbol, str] = {}
-    names.update({s: f"q[{i}]" for i, s in enumerate(le.q_symbols)})
-    names.update({s: f"x{i + 1}" for i, s in enumerate(X)})
-    names.update({s: f"chi[{i}]" for i, s in enumerate(CHI)})
-    names[Z] = "z"
-    names.update({s: f"ref[{i}]" for i, s in enumerate(R[:5])})
-    names.update({s: f"p->{n}" for s, n in zip(le.param_symbols, le.param_names)})
-    names.update({s: f"p->kappa[{i}]" for i, s in enumerate(KAPPA)})
-    names.update({s: f"p->eta[{i}]" for i, s in enumerate(ETA)})
-    return names
-
-
 def body_lines(le: LawExpressions, printer: CPrinter) -> tuple[list[str], list[str]]:
     real = f"{le.name}_real"
-    for stage in (le.x_stage, le.law_stage):
-        for sym, _ in stage.temps:
-            printer.names[sym] = str(sym)
     x_lines = [f"const {real} {sym} = {printer.doprint(e)};" for sym, e in le.x_stage.temps]
     x_lines += [f"const {real} x{i + 1} = {printer.doprint(e)};" for i, e in enumerate(le.x_stage.reduced)
                 if e != X[i]]  # the others are temporaries of the law stage
@@ -49,7 +31,8 @@ def body_lines(le: LawExpressions, printer: CPrinter) -> tuple[list[str], list[s
 
 
 def context(le: LawExpressions) -> dict:
-    printer = CPrinter(le.name, symbol_names(le))
+    printer = CPrinter(le.name, le.symbol_names(q="q[{i}]", chi="chi[{i}]", ref="ref[{i}]", param="p->{n}",
+                                                kappa="p->kappa[{i}]", eta="p->eta[{i}]"))
     x_lines, law_lines = body_lines(le, printer)
     width = max(len(n) for n in le.param_names) if le.param_names else 0
     functions = sorted(printer.used_functions | {"fabs"})

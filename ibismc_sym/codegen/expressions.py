@@ -141,6 +141,20 @@ class LawExpressions:
     def upper(self) -> str:
         return self.name.upper()
 
+    def symbol_names(self, q: str, chi: str, ref: str, param: str, kappa: str, eta: str) -> dict[sympy.Symbol, str]:
+        """The printed name of every input symbol and temporary, from one format per group:
+        {i} is the 0-based index, {j} the 1-based one, {n} a parameter's name."""
+        names = {s: q.format(i=i, j=i + 1) for i, s in enumerate(self.q_symbols)}
+        names.update({s: f"x{i + 1}" for i, s in enumerate(X)})
+        names.update({s: chi.format(i=i, j=i + 1) for i, s in enumerate(CHI)})
+        names[Z] = "z"
+        names.update({s: ref.format(i=i, j=i + 1) for i, s in enumerate(R[:5])})
+        names.update({s: param.format(n=n) for s, n in zip(self.param_symbols, self.param_names)})
+        names.update({s: kappa.format(i=i, j=i + 1) for i, s in enumerate(KAPPA)})
+        names.update({s: eta.format(i=i, j=i + 1) for i, s in enumerate(ETA)})
+        names.update({sym: str(sym) for stage in (self.x_stage, self.law_stage) for sym, _ in stage.temps})
+        return names
+
     @property
     def flat_param_names(self) -> tuple[str, ...]:
         """The flat parameter vector (Python dicts, the CasADi `params` input), in struct order."""

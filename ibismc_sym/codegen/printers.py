@@ -36,24 +36,24 @@ def float_literal(value) -> str:
     return text
 
 
-class CPrinter(C99CodePrinter):
-    """C99 printer with precision-neutral constants and math macros."""
+class _ControllerPrinting:
+    """What the C and Python printers share: symbol names, constants through `_constant`,
+    functions through `_call(base, *args)` with libm base names, nested fmax/fmin."""
 
-    def __init__(self, prefix: str, names: Mapping[sympy.Symbol, str]):
-        super().__init__({"contract": False})
-        self.prefix = prefix.upper()
-        self.names = dict(names)
-        self.used_functions: set[str] = set()
+    language = ""
+    names: dict[sympy.Symbol, str]
 
-    # --- leaves -------------------------------------------------------------
+    def _constant(self, value) -> str:
+        raise NotImplementedError
+
+    def _call(self, base: str, *args: str) -> str:
+        raise NotImplementedError
+
     def _print_Symbol(self, expr):
         try:
             return self.names[expr]
         except KeyError:
-            raise ValueError(f"no C name for symbol {expr}") from None
-
-    def _constant(self, value) -> str:
-        return f"{self.prefix}_R({float_literal(value)})"
+            raise ValueError(f"no {self.language} name for symbol {expr}") from None
 
     def _print_Integer(self, expr):
         return self._constant(int(expr))
@@ -61,12 +61,7 @@ class CPrinter(C99CodePrinter):
     def _print_Rational(self, expr):
         return self._constant(float(expr))
 
-    def _print_Float(self, expr):
-        return self._constant(float(expr))
-
-    def _print_NumberSymbol(self, expr):
-        return self._constant(float(expr))
-
+    _print_Float = _print_NumberSymbol = _print_Rational
     _print_Pi = _print_E = _print_Exp1 = _print_NumberSymbol
 
     def _print_Zero(self, expr):
@@ -81,28 +76,15 @@ class CPrinter(C99CodePrinter):
     def _print_Half(self, expr):
         return self._constant(0.5)
 
-    # --- functions ----------------------------------------------------------
-    def _call(self, base: str, *args) -> str:
-        self.used_functions.add(base)
-        return f"{self.prefix}_{base.upper()}({', '.join(args)})"
-
-    def _print_math_func(self, expr, nest=False, known=None):
+    def _print_Function(self, expr):
         name = type(expr).__name__
         if name not in C_FUNCTIONS:
-            raise ValueError(f"no C function for {name}")
+            raise ValueError(f"no {self.language} function for {name}")
         return self._call(C_FUNCTIONS[name], *(self._print(a) for a in expr.args))
 
-    def _print_Function(self, expr):
-        if type(expr).__name__ in C_FUNCTIONS:
-            return self._print_math_func(expr)
-        raise ValueError(f"no C function for {type(expr).__name__}")
-
-    _print_sin = _print_cos = _print_tan = _print_asin = _print_acos = _print_atan = _print_math_func
-    _print_atan2 = _print_sinh = _print_cosh = _print_tanh = _print_asinh = _print_math_func
-    _print_acosh = _print_atanh = _print_exp = _print_log = _print_math_func
-
-    def _print_Abs(self, expr):
-        return self._call("fabs", self._print(expr.args[0]))
+    _print_sin = _print_cos = _print_tan = _print_asin = _print_acos = _print_atan = _print_Function
+    _print_atan2 = _print_sinh = _print_cosh = _print_tanh = _print_asinh = _print_Function
+    _print_acosh = _print_atanh = _print_exp = _print_log = _print_Abs = _print_Function
 
     def _nested(self, base: str, args) -> str:
         args = sorted(args, key=sympy.default_sort_key)
@@ -116,6 +98,26 @@ class CPrinter(C99CodePrinter):
 
     def _print_Min(self, expr):
         return self._nested("fmin", expr.args)
+
+
+class CPrinter(_ControllerPrinting, C99CodePrinter):
+    """C99 printer with precision-neutral constants and math macros."""
+
+    language = "C"
+
+    def __init__(self, prefix: str, names: Mapping[sympy.Symbol, str]):
+        super().__init__({"contract": False})
+        self.prefix = prefix.upper()
+        self.names = dict(names)
+        self.used_functions: set[str] = set()
+
+    def _constant(self, value) -> str:
+        return f"{self.prefix}_R({float_literal(value)})"
+
+    # --- functions ----------------------------------------------------------
+    def _call(self, base: str, *args) -> str:
+        self.used_functions.add(base)
+        return f"{self.prefix}_{base.upper()}({', '.join(args)})"
 
     def _print_sign(self, expr):
         a = self.parenthesize(expr.args[0], PRECEDENCE["Relational"] + 1)
@@ -163,8 +165,10 @@ class CPrinter(C99CodePrinter):
         return sign + text
 
 
-class PyPrinter(PythonCodePrinter):
+class PyPrinter(_ControllerPrinting, PythonCodePrinter):
     """Python printer for scalars (`math`) or numpy arrays (`np`), the same numeric choices as the C."""
+
+    language = "Python"
 
     def __init__(self, names: Mapping[sympy.Symbol, str], numpy: bool):
         super().__init__({"fully_qualified_modules": True, "standard": "python3"})
@@ -172,37 +176,13 @@ class PyPrinter(PythonCodePrinter):
         self.numpy = numpy
         self.mod = "np" if numpy else "math"
 
-    def _print_Symbol(self, expr):
-        try:
-            return self.names[expr]
-        except KeyError:
-            raise ValueError(f"no Python name for symbol {expr}") from None
+    def _constant(self, value) -> str:
+        return float_literal(value)
 
-    def _print_Integer(self, expr):
-        return float_literal(int(expr))
-
-    def _print_Rational(self, expr):
-        return float_literal(float(expr))
-
-    def _print_Float(self, expr):
-        return float_literal(float(expr))
-
-    def _print_NumberSymbol(self, expr):
-        return float_literal(float(expr))
-
-    _print_Pi = _print_E = _print_Exp1 = _print_NumberSymbol
-
-    def _print_Zero(self, expr):
-        return "0.0"
-
-    def _print_One(self, expr):
-        return "1.0"
-
-    def _print_NegativeOne(self, expr):
-        return "-1.0"
-
-    def _print_Half(self, expr):
-        return "0.5"
+    def _call(self, base: str, *args: str) -> str:
+        if base in ("fmax", "fmin") and not self.numpy:
+            return f"_{base}({', '.join(args)})"  # math has no fmax: the module defines _fmax
+        return self._fn(base, *args)
 
     def _fn(self, name: str, *args) -> str:
         if self.numpy:
@@ -210,32 +190,6 @@ class PyPrinter(PythonCodePrinter):
                       "asinh": "arcsinh", "acosh": "arccosh", "atanh": "arctanh", "fabs": "abs"}.get(name, name)
             return f"np.{npname}({', '.join(args)})"
         return f"math.{name}({', '.join(args)})"
-
-    def _print_Function(self, expr):
-        name = type(expr).__name__
-        if name not in C_FUNCTIONS:
-            raise ValueError(f"no Python function for {name}")
-        return self._fn(C_FUNCTIONS[name], *(self._print(a) for a in expr.args))
-
-    _print_sin = _print_cos = _print_tan = _print_asin = _print_acos = _print_atan = _print_Function
-    _print_atan2 = _print_sinh = _print_cosh = _print_tanh = _print_asinh = _print_Function
-    _print_acosh = _print_atanh = _print_exp = _print_log = _print_Function
-
-    def _print_Abs(self, expr):
-        return self._fn("fabs", self._print(expr.args[0]))
-
-    def _nested(self, base: str, args) -> str:
-        args = sorted(args, key=sympy.default_sort_key)
-        text = self._print(args[-1])
-        for a in reversed(args[:-1]):
-            text = (f"np.{base}({self._print(a)}, {text})" if self.numpy else f"_{base}({self._print(a)}, {text})")
-        return text
-
-    def _print_Max(self, expr):
-        return self._nested("fmax", expr.args)
-
-    def _print_Min(self, expr):
-        return self._nested("fmin", expr.args)
 
     def _print_sign(self, expr):
         a = self._print(expr.args[0])

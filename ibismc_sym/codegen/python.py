@@ -2,33 +2,16 @@
 
 from __future__ import annotations
 
-import sympy
 
-from ..design import CHI, ETA, KAPPA, R, Z
 from ..regular_form import X
 from .expressions import LAW_OUTPUTS, LawExpressions
 from .printers import PyPrinter, float_literal
 from .render import preamble, render
 
 
-def symbol_names(le: LawExpressions) -> dict[sympy.Symbol, str]:
-    names: dict[sympy.Symbol, str] = {}
-    names.update({s: f"q{i}" for i, s in enumerate(le.q_symbols)})
-    names.update({s: f"x{i + 1}" for i, s in enumerate(X)})
-    names.update({s: f"chi{i + 1}" for i, s in enumerate(CHI)})
-    names[Z] = "z"
-    names.update({s: f"r{i}" for i, s in enumerate(R[:5])})
-    names.update({s: f"p_{n}" for s, n in zip(le.param_symbols, le.param_names)})
-    names.update({s: f"kappa{i + 1}" for i, s in enumerate(KAPPA)})
-    names.update({s: f"eta{i + 1}" for i, s in enumerate(ETA)})
-    for stage in (le.x_stage, le.law_stage):
-        for sym, _ in stage.temps:
-            names[sym] = str(sym)
-    return names
-
-
 def body(le: LawExpressions, numpy: bool) -> list[str]:
-    printer = PyPrinter(symbol_names(le), numpy=numpy)
+    printer = PyPrinter(le.symbol_names(q="q{i}", chi="chi{j}", ref="r{i}", param="p_{n}",
+                                        kappa="kappa{j}", eta="eta{j}"), numpy=numpy)
     lines = [f"{sym} = {printer.doprint(e)}" for sym, e in le.x_stage.temps]
     lines += [f"x{i + 1} = {printer.doprint(e)}" for i, e in enumerate(le.x_stage.reduced) if e != X[i]]
     lines += [f"{sym} = {printer.doprint(e)}" for sym, e in le.law_stage.temps]
