@@ -1,7 +1,8 @@
-"""Golden files of the generated cart-pendulum code.
+"""Golden files of the generated cart-pendulum code: the committed generated/cart_pendulum/.
 
-A template or printer change shows up as a readable diff; when the change is intended,
-regenerate with `pytest tests/test_codegen_golden.py --update-golden` and review `git diff tests/golden`.
+A template, printer or synthesis change, or a retuned example, shows up as a readable diff
+against what the repository ships; when the change is intended, regenerate with `make demo`
+(or `pytest tests/test_codegen_golden.py --update-golden`) and review `git diff generated`.
 """
 
 from __future__ import annotations
@@ -11,18 +12,17 @@ from pathlib import Path
 
 import pytest
 
-GOLDEN = Path(__file__).resolve().parent / "golden" / "cart_pendulum"
+ROOT = Path(__file__).resolve().parents[1]
+GOLDEN = ROOT / "generated" / "cart_pendulum"
 TEXT_FILES = ("cart_pendulum.h", "cart_pendulum.c", "cart_pendulum.py", "example_main.c", "Makefile",
               "CMakeLists.txt")
 
 
-MODEL = Path(__file__).resolve().parent / "golden" / "cart_pendulum.yaml"  # frozen copy of the example
+MODEL = ROOT / "examples" / "cart_pendulum.yaml"
 
 
 @pytest.fixture(scope="module")
 def golden_synthesis():
-    """From a frozen copy of examples/cart_pendulum.yaml: the golden files change with the generators
-    (templates, printers, CSE) and the synthesis core, not when someone retunes the example."""
     from ibismc_sym.model import load_model
     from ibismc_sym.synthesis import synthesize
     return synthesize(load_model(str(MODEL)))
@@ -47,7 +47,7 @@ def test_golden(rendered, fname, update_golden):
     old = path.read_text()
     if old != new:
         diff = "".join(difflib.unified_diff(old.splitlines(True), new.splitlines(True),
-                                            f"golden/{fname}", f"generated/{fname}", n=2))
+                                            f"committed generated/cart_pendulum/{fname}", f"rendered now/{fname}", n=2))
         lines = diff.splitlines()
         shown = "\n".join(lines[:120]) + (f"\n... ({len(lines) - 120} more diff lines)" if len(lines) > 120 else "")
         pytest.fail(f"{fname} differs from its golden file (rerun with --update-golden if intended):\n{shown}",
