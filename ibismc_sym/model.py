@@ -8,7 +8,7 @@ as one ModelError.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Mapping
+from typing import Mapping, Sequence
 
 import sympy
 
@@ -308,6 +308,17 @@ class _Loader:
         return {key: value for key, value in node.value.items()
                 if free or key in tuple(required) + tuple(optional)}
 
+    def named_entries(self, node: _Node | None, where: str, names: Sequence[str], what: str) -> dict[str, _Node]:
+        """The entries of a mapping keyed by declared names; a key that is not one of them
+        is a problem (`'{key}' is not a {what}`, with a suggestion)."""
+        kept = {}
+        for key, value in (self.mapping(node, where, free=True) or {}).items():
+            if names and key not in names:
+                self.add(node.keys[key], f"{where}.{key}", f"'{key}' is not a {what}" + _suggestion(key, names))
+            else:
+                kept[key] = value
+        return kept
+
     def string(self, node: _Node, where: str, what: str = "a string") -> str | None:
         if node.kind == "scalar" and node.value is _BAD:
             return None
@@ -594,13 +605,8 @@ def _build(ld: _Loader, root: _Node) -> Model | None:
     # domain
     domain: dict[str, tuple[float, float]] = {}
     if "domain" in top:
-        section = ld.mapping(top["domain"], "domain", free=True)
-        for key, node in (section or {}).items():
+        for key, node in ld.named_entries(top["domain"], "domain", state_names, "coordinate or velocity").items():
             where = f"domain.{key}"
-            if state_names and key not in state_names:
-                ld.add(_key_node(top["domain"], key), where,
-                       f"'{key}' is not a coordinate or velocity" + _suggestion(key, state_names))
-                continue
             if node.kind != "seq" or len(node.value) != 2:
                 ld.add(node, where, f"expected [low, high], got {_describe(node)}"
                        if node.kind != "seq" else f"expected [low, high], got {len(node.value)} items")
@@ -690,13 +696,10 @@ def _build(ld: _Loader, root: _Node) -> Model | None:
                              ("initial", "duration", "controller_period", "disturbance"))
         if section:
             if "initial" in section:
-                entries = ld.mapping(section["initial"], "simulation.initial", free=True)
-                for key, node in (entries or {}).items():
+                entries = ld.named_entries(section["initial"], "simulation.initial", state_names,
+                                           "coordinate or velocity")
+                for key, node in entries.items():
                     where = f"simulation.initial.{key}"
-                    if state_names and key not in state_names:
-                        ld.add(_key_node(section["initial"], key), where,
-                               f"'{key}' is not a coordinate or velocity" + _suggestion(key, state_names))
-                        continue
                     value = ld.number(node, where)
                     if value is not None:
                         initial[key] = value
@@ -708,16 +711,13 @@ def _build(ld: _Loader, root: _Node) -> Model | None:
                     ld.add(section["controller_period"], "simulation.controller_period",
                            f"the controller period ({period:g}) is longer than the duration ({duration:g})")
             if "disturbance" in section:
-                entries = ld.mapping(section["disturbance"], "simulation.disturbance", free=True)
+                entries = ld.named_entries(section["disturbance"], "simulation.disturbance", coordinate_names,
+                                           "coordinate")
                 names = {f"x{i}": sympy.Symbol(f"x{i}", real=True) for i in range(1, 5)}
                 names.update({n: symbols[n] for n in state_names + parameter_names})
                 names["t"] = t
-                for key, node in (entries or {}).items():
+                for key, node in entries.items():
                     where = f"simulation.disturbance.{key}"
-                    if coordinate_names and key not in coordinate_names:
-                        ld.add(_key_node(section["disturbance"], key), where,
-                               f"'{key}' is not a coordinate" + _suggestion(key, coordinate_names))
-                        continue
                     value = ld.expression(node, where, names)
                     if value is not None:
                         disturbance[key] = value
