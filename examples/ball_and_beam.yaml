@@ -22,8 +22,9 @@ input:
 domain: {al: [-0.5, 0.5], rb: [-0.5, 0.5]}
 design:
   case: II
-  gains: {kappa1: 0.5, kappa2: 0.5, kappa3: 2.0, kappa4: 5.0, kappa5: 0.05,
-          eta1: 0.01, eta2: 0.01, eta3: 0.01, eta4: 2.0}
+  # gains found by a seeded search with ibismc_sym.tuning (tune, seed 1; custom objective in a scratch script)
+  gains: {kappa1: 0.6416, kappa2: 0.06899, kappa3: 31.01, kappa4: 10.43, kappa5: 0.02816,
+          eta1: 0.0003852, eta2: 0.6216, eta3: 0.00341, eta4: 2.384}
   switching: tanh
   boundary_layer: 0.05
 simulation:

@@ -23,8 +23,9 @@ input:
 domain: {q1: [-0.8, 0.8]}
 design:
   case: II
-  gains: {kappa1: 1.0, kappa2: 1.0, kappa3: 2.0, kappa4: 4.0, kappa5: 0.05,
-          eta1: 0.01, eta2: 0.01, eta3: 0.01, eta4: 2.0}
+  # gains found by a seeded search with ibismc_sym.tuning (tune, seed 2; custom objective in a scratch script)
+  gains: {kappa1: 0.5253, kappa2: 18.04, kappa3: 20.1, kappa4: 6.713, kappa5: 3.949e-05,
+          eta1: 0.0007038, eta2: 4.476e-05, eta3: 0.001722, eta4: 32.16}
   switching: tanh
   boundary_layer: 0.05
 reference: {q1: 0}

@@ -22,8 +22,9 @@ input:
 domain: {th: [-1.3, 1.3]}
 design:
   case: II
-  gains: {kappa1: 1.0, kappa2: 1.0, kappa3: 2.0, kappa4: 5.0, kappa5: 0.1,
-          eta1: 0.01, eta2: 0.01, eta3: 0.01, eta4: 2.0}
+  # gains found by a seeded search with ibismc_sym.tuning (tune, seed 3; custom objective in a scratch script)
+  gains: {kappa1: 3.468, kappa2: 3.92, kappa3: 0.8626, kappa4: 0.8975, kappa5: 0.0006583,
+          eta1: 157.8, eta2: 112, eta3: 1.003, eta4: 27.35}
   switching: sat
   boundary_layer: 0.02
 simulation:

@@ -5,10 +5,13 @@ Definitions (stated in the report too), e(t) = y(t) - r, e0 = y(0) - r:
 - settling time: the first T with |e(t)| <= 2% |e0| for all t >= T (MATLAB's
   stepinfo(y, t, yfinal, yinit) convention with yfinal = r, yinit = y0); the
   crossing is interpolated linearly between samples. None if the signal is
-  outside the band at the end of the run.
+  outside the band at the end of the run. A signal that starts on its
+  reference (e0 = 0, e.g. a pendulum angle pushed away by the cart's motion)
+  has no initial error to measure against: its band is 2% of its largest
+  |e| instead (the disturbance-rejection reading of the same definition).
 - rise time: from the first time e/e0 <= 0.9 to the first time e/e0 <= 0.1
   (90% to 10% of the initial error, i.e. 10% to 90% of the way), interpolated.
-  None if e/e0 never reaches 0.1.
+  None if e/e0 never reaches 0.1, or if e0 = 0.
 - peak time: the time at which |e| is largest (the first such sample).
 - overshoot, undershoot: the largest and the smallest value of y, in signal
   units (metres, and degrees for angles, as the paper's table).
@@ -42,7 +45,9 @@ def settling_time(t, y, r: float = 0.0, band: float = SETTLING_BAND, y0: float |
     t, y = np.asarray(t, float), np.asarray(y, float)
     e0 = abs((y[0] if y0 is None else y0) - r)
     if e0 == 0:
-        return 0.0
+        e0 = float(np.max(np.abs(y - r))) if np.all(np.isfinite(y)) else math.inf
+        if e0 == 0:
+            return float(t[0])
     f = np.abs(y - r) - band * e0  # > 0 outside the band
     outside = np.flatnonzero(~(f <= 0))  # nan counts as outside
     if outside.size == 0:
@@ -57,7 +62,7 @@ def rise_time(t, y, r: float = 0.0, y0: float | None = None, hi: float = 0.9, lo
     t, y = np.asarray(t, float), np.asarray(y, float)
     e0 = (y[0] if y0 is None else y0) - r
     if e0 == 0:
-        return 0.0
+        return None  # no initial error to rise from
     p = (y - r) / e0  # 1 at the start, 0 at the reference
 
     def first_below(level: float) -> float | None:

@@ -327,9 +327,10 @@ def _report(synthesis, out, runs, published, pngs, benchmark) -> str:
           "For regulation from y0 != r to the reference r, e(t) = y(t) - r, e0 = y0 - r, on the controller "
           "samples:", "",
           "- **settling time**: the first T with |e(t)| <= 2% |e0| for all t >= T (MATLAB's "
-          "stepinfo(y, t, yfinal, yinit) convention), crossing interpolated linearly; — if not settled by the end",
+          "stepinfo(y, t, yfinal, yinit) convention), crossing interpolated linearly; — if not settled by the end; "
+          "for a signal that starts on its reference (e0 = 0) the band is 2% of its largest |e|",
           "- **rise time**: from the first time e/e0 <= 0.9 to the first time e/e0 <= 0.1 (90% to 10% of the "
-          "initial error)",
+          "initial error); — when e0 = 0",
           "- **peak time**: when |e| is largest",
           "- **overshoot / undershoot**: the largest / smallest value of y in signal units "
           "(angles in degrees, as the paper's table)",

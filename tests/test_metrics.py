@@ -32,6 +32,15 @@ def test_settling_time_counts_the_last_exit_from_the_band():
     assert np.any(np.abs(y[before]) > 0.02)
 
 
+def test_settling_of_a_signal_that_starts_on_its_reference():
+    """e0 = 0: the band is 2% of the largest error; y = t e^-t peaks at 1/e (t = 1)."""
+    y = T * np.exp(-T)
+    ts = M.settling_time(T, y)
+    peak = 1.0 / math.e
+    assert abs(ts * math.exp(-ts) - 0.02 * peak) < 1e-4 and ts > 1.0
+    assert M.settling_time(T, np.zeros_like(T)) == 0.0
+
+
 def test_not_settled_is_none():
     assert M.settling_time(T, np.exp(-T / 10.0)) is None  # 2% only at 39 s
 

@@ -199,3 +199,16 @@ def test_simulate_and_report_writes_deterministic_outputs(cart, tmp_path):
     report = (a / "report.md").read_text()
     assert "Table 1" in report and "| settling time (s) | 8.752 | 3.1214 |" in report
     assert "stepinfo" in report and "SOSMC" in report
+
+
+@pytest.mark.parametrize("name", ["tora", "ball_and_beam", "inertia_wheel_pendulum"])
+def test_every_other_bundled_example_is_stable_with_its_shipped_gains(name):
+    """The examples a user copies from must work: stable, both outputs settled (2% band)."""
+    from ibismc_sym.metrics import run_metrics
+    s = synthesize(load_model(str(Path(__file__).resolve().parents[1] / "examples" / f"{name}.yaml")))
+    res = S.simulate(s, S.SympyController(s))
+    assert res.status == "ok", res.message
+    out = run_metrics(res)
+    assert out["stable"]
+    assert out["p1"]["settling_time"] < s.model.simulation.duration
+    assert out["p2"]["settling_time"] < s.model.simulation.duration
