@@ -50,6 +50,9 @@ class BatchResult:
     peak: np.ndarray  # max |u|
     final_err: np.ndarray  # (K, 2) |p - r| at the end
     wall_s: float = 0.0
+    excursion: np.ndarray | None = None  # max |p1 - r| over the samples (the cart's swing-out)
+    demand: np.ndarray | None = None  # max |u| the law asked for, before the input limit
+    sat_time: np.ndarray | None = None  # time spent at the input limit, s
 
 
 class BatchSimulator:
@@ -115,6 +118,9 @@ class BatchSimulator:
         last_out = np.zeros((K, 2))
         tv = np.zeros(K)
         peak = np.zeros(K)
+        excursion = np.zeros(K)
+        demand = np.zeros(K)
+        sat_time = np.zeros(K)
         u_prev = np.full(K, np.nan)
         final_err = np.full((K, 2), np.nan)
         with np.errstate(all="ignore"):
@@ -130,7 +136,10 @@ class BatchSimulator:
                 U = np.asarray(out[4]) * np.ones(len(idx))
                 singular = ~(np.abs(np.asarray(out[5]) * np.ones(len(idx))) >= self.b_min)
                 u = self._u_of_U(U, *q, *p) * np.ones(len(idx))
-                sat = np.abs(u) > self.u_limit
+                au = np.abs(u)
+                demand[idx] = np.maximum(demand[idx], np.where(np.isfinite(au), au, 0.0))
+                sat = au > self.u_limit
+                sat_time[idx] += h * sat
                 if sat.any():
                     u = np.clip(u, -self.u_limit, self.u_limit)
                 bad = ~np.isfinite(u) | ~np.isfinite(U) | singular
@@ -138,6 +147,7 @@ class BatchSimulator:
                 err = np.stack([q[0] - rk[0], q[2]])
                 outb = np.abs(err.T) > band
                 lo = last_out[idx]
+                excursion[idx] = np.maximum(excursion[idx], np.abs(err[0]))
                 last_out[idx] = np.where(outb, t, lo)
                 a = np.abs(u)
                 peak[idx] = np.maximum(peak[idx], np.where(np.isfinite(a), a, 0.0))
@@ -180,7 +190,8 @@ class BatchSimulator:
                     g = [gi[keep] for gi in g]
         settle = np.where(last_out >= self.duration - 1.5 * h, np.nan, last_out)
         settle[~alive] = np.nan
-        return BatchResult(G, alive, t_end, settle, tv, peak, final_err, time.perf_counter() - start)
+        return BatchResult(G, alive, t_end, settle, tv, peak, final_err, time.perf_counter() - start,
+                           excursion=excursion, demand=demand, sat_time=sat_time)
 
 
 ALIVE_CEILING = 9e3
@@ -213,6 +224,58 @@ class Objective:
 
 
 @dataclass
+class PeakObjective:
+    """Peak |u| first, subject to the settling targets and the TV cap (hard-constraint penalty).
+
+    alive -> shortfall_weight x (shortfall in s on the targets + relative TV excess over tv_cap)
+             + peak|u| / peak_scale + max|p1 - r| / excursion_scale + TV / tv_scale
+             + settle_pull x settling times
+             + (min(demand, demand_cap) - peak|u|) / peak_scale + sat_weight x time at the limit
+    The last line is zero unless the input saturates: peak|u| is flat at the limit, so the
+    demand of the law before the limit and the time spent at it lead the search below it.
+    With the defaults a 0.01 s settling shortfall costs as much as 30 N of peak |u|, and a
+    feasible candidate is ranked by its peak |u| (1 per N), then (weakly) its cart excursion
+    (0.5 per 0.1 m) and TV (0.1 per 100 N).
+    """
+
+    targets: tuple[float, float] = (3.0, 1.95)
+    shortfall_weight: float = 3000.0
+    peak_scale: float = 1.0  # N
+    excursion_scale: float = 0.2  # m
+    tv_scale: float = 1000.0  # N
+    settle_pull: float = 0.0
+    tv_cap: float | None = 800.0  # N (the SOSMC baseline: 827.9 N)
+    sat_weight: float = 100.0  # per s at the input limit
+    demand_cap: float = 300.0  # N
+
+    def constraint_shortfall(self, r: BatchResult, duration: float) -> np.ndarray:
+        s = np.where(np.isnan(r.settle), 2.0 * duration, r.settle)
+        short = np.maximum(0.0, s[:, 0] - self.targets[0]) + np.maximum(0.0, s[:, 1] - self.targets[1])
+        if self.tv_cap is not None:
+            short = short + np.maximum(0.0, r.tv - self.tv_cap) / self.tv_cap
+        return np.where(r.alive, short, np.inf)
+
+    def __call__(self, r: BatchResult, duration: float) -> np.ndarray:
+        J = np.empty(len(r.alive))
+        dead = ~r.alive
+        J[dead] = 1e4 + 1e3 * (1.0 - r.t_end[dead] / duration)
+        a = r.alive
+        s = np.where(np.isnan(r.settle), 2.0 * duration, r.settle)
+        exc = np.zeros(len(a)) if r.excursion is None else r.excursion
+        over = np.zeros(len(a))
+        if r.demand is not None:
+            over = over + np.maximum(0.0, np.minimum(r.demand, self.demand_cap) - r.peak) / self.peak_scale
+        if r.sat_time is not None:
+            over = over + self.sat_weight * r.sat_time
+        raw = (self.shortfall_weight * self.constraint_shortfall(r, duration)[a] + r.peak[a] / self.peak_scale
+               + over[a]
+               + exc[a] / self.excursion_scale + r.tv[a] / self.tv_scale
+               + self.settle_pull * (s[a, 0] + s[a, 1]))
+        J[a] = ALIVE_CEILING * -np.expm1(-raw / ALIVE_CEILING)
+        return J
+
+
+@dataclass
 class TuneResult:
     gains: dict[str, float]
     objective: float
@@ -233,8 +296,13 @@ def _to_gains(logv: np.ndarray, names: Sequence[str], fixed: Mapping[str, float]
 def tune(synthesis, *, seed: int = 0, n_random: int = 2000, de_popsize: int = 8, de_maxiter: int = 25,
          bounds: Mapping[str, tuple[float, float]] | None = None, fixed: Mapping[str, float] | None = None,
          objective: Objective | None = None, duration: float | None = None, substeps: int = 2,
-         batch_size: int = 4000, log=print) -> TuneResult:
-    """Search the gains of the model's design; reproducible for a given seed."""
+         batch_size: int = 4000, log=print,
+         init_gains: Sequence[Mapping[str, float]] | None = None) -> TuneResult:
+    """Search the gains of the model's design; reproducible for a given seed.
+
+    init_gains: gain sets added to the random candidates (e.g. the shipped ones, to start
+    differential evolution from a feasible point); values are clipped to the bounds.
+    """
     start = time.perf_counter()
     bounds = dict(DEFAULT_BOUNDS if bounds is None else bounds)
     fixed = dict(fixed or {})
@@ -258,6 +326,10 @@ def tune(synthesis, *, seed: int = 0, n_random: int = 2000, de_popsize: int = 8,
         return np.concatenate(Js), parts[0] if len(parts) == 1 else _concat(parts)
 
     samples = lb + (ub - lb) * rng.random((n_random, len(names)))
+    if init_gains:
+        extra = np.clip(np.log10([[float(g[n]) for n in names] for g in init_gains]), lb, ub)
+        samples = np.vstack([samples, extra])
+        n_random = samples.shape[0]
     J, r = evaluate(samples)
     n_alive = int(r.alive.sum())
     msg = f"random search: {n_random} candidates, {n_alive} stay in the domain, best objective {J.min():.4g}"
@@ -294,6 +366,8 @@ def tune(synthesis, *, seed: int = 0, n_random: int = 2000, de_popsize: int = 8,
 
 
 def _concat(parts: list[BatchResult]) -> BatchResult:
+    opt = {f: None if any(getattr(p, f) is None for p in parts) else np.concatenate([getattr(p, f) for p in parts])
+           for f in ("excursion", "demand", "sat_time")}
     return BatchResult(*(np.concatenate([getattr(p, f) for p in parts]) for f in
                          ("gains", "alive", "t_end", "settle", "tv", "peak", "final_err")),
-                       wall_s=sum(p.wall_s for p in parts))
+                       wall_s=sum(p.wall_s for p in parts), **opt)

@@ -33,6 +33,10 @@ def test_batch_agrees_with_the_scalar_simulation(cart):
         assert res.status == "ok"
         assert batch.tv[i] == pytest.approx(input_metrics(res.u)["total_variation"], rel=1e-9)
         assert batch.peak[i] == pytest.approx(np.max(np.abs(res.u)), rel=1e-12)
+        assert batch.excursion[i] == pytest.approx(np.max(np.abs(res.q[:, 0])), rel=1e-6)
+        assert batch.demand[i] >= batch.peak[i]
+        at_limit = np.sum(np.abs(res.u) >= 100.0) * 1e-3
+        assert batch.sat_time[i] == pytest.approx(at_limit, abs=1.5e-3)
         assert batch.final_err[i, 0] == pytest.approx(abs(res.q[-1, 0]), rel=1e-6, abs=1e-12)
         ts = settling_time(res.t, res.q[:, 2])
         # the batch records the last sample outside the band (no interpolation)
@@ -56,3 +60,25 @@ def test_search_is_reproducible_with_a_seed(cart):
     assert a.gains == b.gains and a.objective == b.objective
     assert a.evaluations > 40
     assert all(TU.DEFAULT_BOUNDS[n][0] <= v <= TU.DEFAULT_BOUNDS[n][1] * (1 + 1e-12) for n, v in a.gains.items())
+
+
+def test_peak_objective_ranks_peak_only_among_feasible_candidates():
+    # 0: feasible, peak 60 N; 1: feasible, peak 90 N; 2: pendulum 0.1 s late, peak 20 N;
+    # 3: feasible by settling but TV over the cap, peak 20 N; 4: dead
+    r = TU.BatchResult(gains=np.zeros((5, 9)), alive=np.array([True, True, True, True, False]),
+                       t_end=np.array([10.0, 10.0, 10.0, 10.0, 2.0]),
+                       settle=np.array([[2.9, 1.9], [2.0, 1.0], [2.9, 2.05], [2.9, 1.9], [np.nan] * 2]),
+                       tv=np.array([700.0, 300.0, 300.0, 900.0, 0.0]), peak=np.array([60.0, 90.0, 20.0, 20.0, 0.0]),
+                       final_err=np.zeros((5, 2)), excursion=np.array([1.0, 0.5, 0.5, 0.5, 0.0]))
+    obj = TU.PeakObjective(targets=(3.0, 1.95), tv_cap=800.0)
+    J = obj(r, 10.0)
+    assert J[0] < J[1] < min(J[2], J[3]) and max(J[2], J[3]) < J[4]
+    short = obj.constraint_shortfall(r, 10.0)
+    assert short[0] == short[1] == 0.0 and short[2] == pytest.approx(0.1) and short[3] == pytest.approx(0.125)
+    assert short[4] == np.inf
+    # the excursion breaks ties between equal peaks
+    r2 = TU.BatchResult(gains=np.zeros((2, 9)), alive=np.array([True, True]), t_end=np.full(2, 10.0),
+                        settle=np.array([[2.0, 1.0], [2.0, 1.0]]), tv=np.full(2, 500.0), peak=np.full(2, 50.0),
+                        final_err=np.zeros((2, 2)), excursion=np.array([1.2, 0.4]))
+    J2 = obj(r2, 10.0)
+    assert J2[1] < J2[0]
