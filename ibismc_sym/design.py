@@ -35,6 +35,7 @@ class Design:
     e: tuple[sympy.Expr, sympy.Expr, sympy.Expr, sympy.Expr]  # e1..e4
     x2_star: sympy.Expr
     x3_star: sympy.Expr  # H12^-1(zeta*), for the report; x3r in case I
+    zeta_star: sympy.Expr  # (v - H10)/H11, the target of H12(x3); v on the acceleration path; x3r in case I
     x4_star: sympy.Expr
     sigma: sympy.Expr  # e4 + z
     switch: sympy.Expr  # sign(sigma), sat or tanh, of the symbol SIGMA
@@ -125,7 +126,7 @@ def derive_design(model: Model, rf: RegularForm, fact: Factorization | None) -> 
     else:
         e1 = e2 = sympy.Integer(0)
         x2_star = sympy.Integer(0)
-        x3_star = R[0]
+        x3_star = zeta_star = R[0]
         e3 = x3 - R[0]
         H11, slope = sympy.Integer(0), sympy.Integer(1)
         x4_star = R[1] - k3 * e3 - h3 * CHI[2]  # eq. 9
@@ -142,7 +143,7 @@ def derive_design(model: Model, rf: RegularForm, fact: Factorization | None) -> 
     U = (U0 + U1).subs(SIGMA, sigma)
     return Design(
         case=model.case, path=path, e=(e1, e2, e3, e4),
-        x2_star=x2_star, x3_star=x3_star, x4_star=x4_star, sigma=sigma, switch=switch,
+        x2_star=x2_star, x3_star=x3_star, zeta_star=zeta_star, x4_star=x4_star, sigma=sigma, switch=switch,
         a=a, b=b, U0=U0, U1=U1.subs(SIGMA, sigma), U=U, z_dot=h4 * e4,
         H11=H11, e3_slope=slope, reference_chain=reference_chain(model),
     )

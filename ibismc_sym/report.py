@@ -53,7 +53,8 @@ def synthesis_dict(s: Synthesis) -> dict[str, Any]:
         "assumptions": [{"id": r.id, "status": r.status, "detail": r.detail} for r in s.assumptions],
         "design": {
             "case": d.case, "path": d.path,
-            "x2_star": _s(d.x2_star), "x3_star": _s(d.x3_star), "x4_star": _s(d.x4_star),
+            "x2_star": _s(d.x2_star), "x3_star": _s(d.x3_star), "zeta_star": _s(d.zeta_star),
+            "x4_star": _s(d.x4_star),
             "e": [_s(e) for e in d.e], "sigma": _s(d.sigma), "b": _s(d.b), "U": _s(d.U),
             "z0": _s(-d.e[3]),
             "reference_chain": [_s(r) for r in d.reference_chain],
@@ -126,7 +127,10 @@ def derivation_markdown(s: Synthesis) -> str:
             f"$$e_2 = x_2 - x_2^* = {_tex(d.e[1])},\\qquad \\dot\\chi_2 = e_2 \\quad (22\\text{{-}}23)$$", "",
             "$$v = \\dot x_2^* - e_1 - \\kappa_2 e_2 - \\eta_2 \\chi_2,\\quad "
             "\\dot x_2^* = r_2 - \\kappa_1 (x_2 - r_1) - \\eta_1 e_1 \\quad (24\\text{, erratum 5})$$", "",
-            f"$$x_3^* = H_{{12}}^{{-1}}(\\zeta^*) = {_tex(d.x3_star)} \\quad (25, 41)$$", "",
+            (f"$$\\zeta^* = \\frac{{v - H_{{10}}}}{{H_{{11}}}} = {_tex(d.zeta_star)}$$" if d.path == "product"
+             else f"$$v = {_tex(d.zeta_star)}$$"), "",
+            f"$$x_3^* = H_{{12}}^{{-1}}(\\zeta^*) = {_tex(d.x3_star)} \\quad (25, 41)$$" if d.path == "product"
+            else "On the acceleration-level path x3* is implicit: $H_{1d}(x_1, x_2, x_3^*) = v$.", "",
             f"$$e_3 = {_tex(d.e[2])},\\qquad \\dot\\chi_3 = e_3$$", "",
             "$$x_4^* = \\frac{\\dot\\zeta^* - H_{11} e_2 - \\kappa_3 e_3 - \\eta_3\\chi_3}{H_{12}'(x_3)}"
             " \\quad (42\\text{, erratum 6})$$", "",
