@@ -7,14 +7,8 @@
 #include <time.h>
 
 #include "cart_pendulum.h"
+#include "hand_cart_pendulum.h"
 
-typedef struct {
-    double m, M, l, g;
-    double kappa[5];
-    double eta[4];
-} hand_params;
-double hand_cart_pendulum_u(const hand_params *p, const double q[4], const double chi[3], double z,
-                            const double r[5], double *U_out, double *sigma_out);
 
 /* CasADi's generated C (casadi_law.c) */
 typedef long long int casadi_int;

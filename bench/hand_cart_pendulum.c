@@ -8,15 +8,7 @@
  *   e4' = a + b U, U = (-h4 e4 - a - k4 (sigma + k5 sign sigma)) / b, u = U - m l x4^2 sin x3.
  */
 #include <math.h>
-
-typedef struct {
-    double m, M, l, g;
-    double kappa[5];
-    double eta[4];
-} hand_params;
-
-double hand_cart_pendulum_u(const hand_params *p, const double q[4], const double chi[3], double z,
-                            const double r[5], double *U_out, double *sigma_out);
+#include "hand_cart_pendulum.h"
 
 double hand_cart_pendulum_u(const hand_params *p, const double q[4], const double chi[3], double z,
                             const double r[5], double *U_out, double *sigma_out)
