@@ -85,11 +85,6 @@ def describe_status(status: int) -> str:
     return ", ".join(names) if names else "ok"
 
 
-def status_is_fault(status: int, saturated_code: int = STATUS_SATURATED) -> bool:
-    """True for a controller status other than ok or saturated."""
-    return int(status) != 0 and (int(status) & ~int(saturated_code)) != 0
-
-
 # ---------------------------------------------------------------------------------------
 # Helpers on the synthesis
 # ---------------------------------------------------------------------------------------
@@ -183,7 +178,7 @@ class Plant:
         usub, tsub = sympy.Symbol("u", real=True), sympy.Symbol("t", real=True)
         rename = {**dict(zip(qs, Q)), usym: usub, T: tsub, **dict(zip(ps, P))}
         self._exprs = [sympy.sympify(a1).xreplace(rename), sympy.sympify(a2).xreplace(rename)]
-        self._Q, self._P, self._u, self._t = Q, P[:len(ps)], usub, tsub
+        self._Q, self._P = Q, P[:len(ps)]
         self.kernel = None
         if kernel in ("auto", "c"):
             try:

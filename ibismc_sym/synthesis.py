@@ -14,7 +14,7 @@ from .certificate import IdentityResult, certify
 from .design import Design, derive_design
 from .errors import AssumptionError, CertificateError
 from .model import Model
-from .regular_form import X, RegularForm, derive_regular_form
+from .regular_form import RegularForm, derive_regular_form
 
 Progress = Callable[[str], None]
 
@@ -80,4 +80,4 @@ def synthesize(model: Model, progress: Progress | None = None,
     return synthesis
 
 
-__all__ = ["Synthesis", "synthesize", "X"]
+__all__ = ["Synthesis", "synthesize"]

@@ -166,22 +166,6 @@ class LawExpressions:
         return (*self.param_values, *(self.gain_values[f"kappa{i}"] for i in range(1, 6)),
                 *(self.gain_values[f"eta{i}"] for i in range(1, 5)), self.u_limit, self.b_min, self.state_limit)
 
-    def law_symbols(self) -> tuple[sympy.Symbol, ...]:
-        """Every free symbol the law stage may use."""
-        return (*X, *CHI, Z, *R[:5], *self.param_symbols, *KAPPA, *ETA)
-
-    def output(self, name: str) -> sympy.Expr:
-        """The law stage output `name` (before CSE), in x, chi, z, ref, parameters and gains."""
-        return self.law_stage.exprs[self.law_stage.outputs.index(name)]
-
-    def op_count(self) -> dict[str, int]:
-        return {"x before cse": self.x_stage.ops_before, "x after cse": self.x_stage.ops_after,
-                "law before cse": self.law_stage.ops_before, "law after cse": self.law_stage.ops_after}
-
-    def in_q(self, expr: sympy.Expr) -> sympy.Expr:
-        """expr with x replaced by q_to_x(q)."""
-        return expr.xreplace(dict(zip(X, self.x_stage.exprs)))
-
 
 def _tan_to_sin_cos(expr: sympy.Expr, context: Sequence[sympy.Expr]) -> sympy.Expr:
     """tan(a) -> sin(a)/cos(a) where sin(a) or cos(a) is computed anyway: one libm call less."""

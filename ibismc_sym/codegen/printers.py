@@ -174,7 +174,6 @@ class PyPrinter(_ControllerPrinting, PythonCodePrinter):
         super().__init__({"fully_qualified_modules": True, "standard": "python3"})
         self.names = dict(names)
         self.numpy = numpy
-        self.mod = "np" if numpy else "math"
 
     def _constant(self, value) -> str:
         return float_literal(value)
