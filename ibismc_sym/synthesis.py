@@ -19,7 +19,7 @@ from .regular_form import RegularForm, derive_regular_form
 Progress = Callable[[str], None]
 
 
-@dataclass
+@dataclass(eq=False)  # identity, so derived artefacts can be cached per synthesis
 class Synthesis:
     model: Model
     regular_form: RegularForm

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import keyword
 import math
+import weakref
 from dataclasses import dataclass
 from typing import Mapping, Sequence
 
@@ -395,7 +396,19 @@ SUPPORTED_FUNCTIONS = (sympy.sin, sympy.cos, sympy.tan, sympy.asin, sympy.acos, 
                        sympy.exp, sympy.log, sympy.Abs, sympy.sign, sympy.Max, sympy.Min)
 
 
+# One LawExpressions per synthesis: the CLI writes the code, then the simulation loads
+# it and the published-gain run loads it again; the CSE (a third of a second) runs once.
+_BUILT: "weakref.WeakKeyDictionary[object, LawExpressions]" = weakref.WeakKeyDictionary()
+
+
 def build(synthesis) -> LawExpressions:
+    """The expressions of a synthesis after CSE, computed once per synthesis object."""
+    if synthesis not in _BUILT:
+        _BUILT[synthesis] = _build(synthesis)
+    return _BUILT[synthesis]
+
+
+def _build(synthesis) -> LawExpressions:
     """Collect the expressions of a synthesis and run the CSE."""
     model, rf, design = synthesis.model, synthesis.regular_form, synthesis.design
     _check_names(model)
