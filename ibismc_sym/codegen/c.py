@@ -4,15 +4,16 @@ from __future__ import annotations
 
 
 from .. import interface
-from ..symbols import X
-from .law import LAW_OUTPUTS, LawExpressions
+from ..symbols import CHI, ETA, KAPPA, R, X, Z
+from .finite_guard import finite_guard
+from .law import B_MIN, LAW_OUTPUTS, LawExpressions
 from .printers import CPrinter, float_literal
 from .render import preamble, render
 
-__all__ = ["body_lines", "context", "render_c"]
+__all__ = ["body_lines", "guard_terms", "context", "render_c"]
 
-def body_lines(le: LawExpressions, printer: CPrinter) -> tuple[list[str], list[str]]:
-    """The C statements of <name>_law: the regular-form state, then the law's outputs.
+def body_lines(le: LawExpressions, printer: CPrinter) -> tuple[list[str], list[str], list[dict]]:
+    """The C statements of the law, shared by <name>_law and the fast path of <name>_step.
 
     Parameters
     ----------
@@ -27,19 +28,56 @@ def body_lines(le: LawExpressions, printer: CPrinter) -> tuple[list[str], list[s
     x_lines : list of str
         ``const <name>_real`` declarations of the x stage's temporaries and of the x_i that are
         not a copy of q (x1, x2 are then temporaries of the law stage).
-    law_lines : list of str
-        The law stage's temporaries, then ``y[<NAME>_Y_...] = ...;`` for x1..x4 and for every
-        output of the law stage (commented with the output's name).
+    temp_lines : list of str
+        ``const <name>_real`` declarations of the law stage's temporaries.
+    outputs : list of dict
+        One per law output, in `interface.LAW_OUTPUTS` order: ``macro`` (of `<NAME>_Y_<macro>`),
+        ``local`` (the step's name for the value, ``y_<macro in lower case>``), ``text`` (its C
+        expression) and ``comment`` (its name, for the outputs of the law stage; empty for x1..x4).
     """
     real = f"{le.name}_real"
     x_lines = [f"const {real} {printer.doprint(sym)} = {printer.doprint(e)};" for sym, e in le.x_stage.temps]
     x_lines += [f"const {real} x{i + 1} = {printer.doprint(e)};" for i, e in enumerate(le.x_stage.reduced)
                 if e != X[i]]  # the others are temporaries of the law stage
-    law_lines = [f"const {real} {printer.doprint(sym)} = {printer.doprint(e)};" for sym, e in le.law_stage.temps]
-    law_lines += [f"y[{le.upper}_Y_{o.macro}] = x{i + 1};" for i, o in enumerate(interface.LAW_OUTPUTS[:4])]
-    for o, name, e in zip(interface.LAW_OUTPUTS[4:], LAW_OUTPUTS, le.law_stage.reduced):
-        law_lines.append(f"y[{le.upper}_Y_{o.macro}] = {printer.doprint(e)};  /* {name} */")
-    return x_lines, law_lines
+    temp_lines = [f"const {real} {printer.doprint(sym)} = {printer.doprint(e)};" for sym, e in le.law_stage.temps]
+    texts = [f"x{i + 1}" for i in range(4)] + [printer.doprint(e) for e in le.law_stage.reduced]
+    comments = [""] * 4 + list(LAW_OUTPUTS)
+    outputs = [{"macro": o.macro, "local": f"y_{o.macro.lower()}", "text": text, "comment": comment}
+               for o, text, comment in zip(interface.LAW_OUTPUTS, texts, comments)]
+    return x_lines, temp_lines, outputs
+
+
+def guard_terms(le: LawExpressions, printer: CPrinter) -> list[str]:
+    """The C terms of the step's one isfinite() (`finite_guard`): the law's sink values, the inputs
+    and gains they do not cover, the parameters the law does not read, and dt.
+
+    Parameters
+    ----------
+    le : LawExpressions
+        The controller's CSE'd stages.
+    printer : CPrinter
+        The law's printer (the step names its inputs as the law does).
+
+    Returns
+    -------
+    list of str
+    """
+    guard = finite_guard(le)
+    local = {o.name: f"y_{o.macro.lower()}" for o in interface.LAW_OUTPUTS}
+    terms = [local[name] for name in guard.outputs]
+    inputs = [*le.q_symbols, *CHI, Z, *R[:5], *le.param_symbols]
+    terms += [printer.doprint(s) for s in inputs if s not in guard.covered]
+    law_symbols = {"kappa": KAPPA, "eta": ETA, "b_min": (B_MIN,)}
+    for f in interface.TUNING_FIELDS:
+        if f.name in law_symbols:
+            terms += [printer.doprint(s) for s in law_symbols[f.name][:f.length] if s not in guard.covered]
+        else:
+            terms += [f"p->{n}" for n in _member_names(f)]
+    return terms + ["dt"]
+
+
+def _member_names(field) -> list[str]:
+    return [f"{field.name}[{i}]" for i in range(field.length)] if field.length > 1 else [field.name]
 
 
 def context(le: LawExpressions) -> dict:
@@ -57,12 +95,13 @@ def context(le: LawExpressions) -> dict:
     dict
         name and NAME, the preambles, the parameter struct (params, tuning_defaults), the
         limits, the domain checks, the output indices and status bits of the interface, the
-        bodies x_lines and law_lines (`body_lines`), the libm functions used (fabs always) and
+        bodies x_lines, temp_lines and law_outputs (`body_lines`), the terms of the step's
+        finiteness test (`guard_terms`), the libm functions used (fabs always) and
         the operation counts after and before CSE.
     """
     printer = CPrinter(le.name, le.symbol_names(q="q[{i}]", chi="chi[{i}]", ref="ref[{i}]", param="p->{n}",
                                                 kappa="p->kappa[{i}]", eta="p->eta[{i}]"))
-    x_lines, law_lines = body_lines(le, printer)
+    x_lines, temp_lines, outputs = body_lines(le, printer)
     width = max(len(n) for n in le.param_names) if le.param_names else 0
     functions = sorted(printer.used_functions | {"fabs"})
     defaults = dict(zip(le.flat_param_names, le.flat_param_defaults))
@@ -85,7 +124,8 @@ def context(le: LawExpressions) -> dict:
                         for s in interface.STATUS_MEMBERS],
         "tuning_fields": interface.TUNING_FIELDS, "state_fields": interface.STATE_FIELDS,
         "output_fields": interface.OUTPUT_FIELDS,
-        "x_lines": x_lines, "law_lines": law_lines, "functions": functions,
+        "x_lines": x_lines, "temp_lines": temp_lines, "law_outputs": outputs,
+        "guard_terms": guard_terms(le, printer), "functions": functions,
         "x_ops": le.x_stage.ops_after, "law_ops": le.law_stage.ops_after,
         "law_ops_before": le.law_stage.ops_before, "param_width": width, "singular": le.singular,
     }
