@@ -30,7 +30,7 @@ from ibismc_sym.symbols import GAIN_NAMES  # noqa: E402
 from ibismc_sym.synthesis import synthesize  # noqa: E402
 from ibismc_sym.tuning import Evaluator  # noqa: E402
 
-EXAMPLES = ("cart_pendulum", "cart_pendulum_robust", "cart_pendulum_friction", "cart_pendulum_dc_motor", "tora",
+EXAMPLES = ("cart_pendulum", "cart_pendulum_robust", "cart_pendulum_quiet", "cart_pendulum_friction", "cart_pendulum_dc_motor", "tora",
             "tora_friction", "ball_and_beam", "ball_and_beam_friction", "inertia_wheel_pendulum",
             "inertia_wheel_pendulum_friction")
 

@@ -34,7 +34,7 @@ from .distributed import run_batch
 from .scenarios import ScenarioSet, Scenarios, scenario_runs, settle_bands
 from .symbols import GAIN_NAMES
 
-__all__ = ["BOUNDS", "MARGIN_AIM", "NOISE_RMS_FRACTION", "E1_BAND_FRACTION", "LOCAL_SPREAD", "integral_time_constants", "scenario_settled", "Objective", "Evaluation", "TuneResult", "Evaluator", "tune",
+__all__ = ["BOUNDS", "MARGIN_AIM", "NOISE_RMS_FRACTION", "E1_BAND_FRACTION", "LOCAL_SPREAD", "integral_time_constants", "noise_limits", "scenario_settled", "Objective", "Evaluation", "TuneResult", "Evaluator", "tune",
            "summarize"]
 
 # log-uniform search bounds per gain
@@ -44,7 +44,9 @@ BOUNDS: dict[str, tuple[float, float]] = {
     "eta1": (1e-4, 3e0), "eta2": (1e-4, 3e0), "eta3": (1e-4, 1e1), "eta4": (1e-3, 1e2),
 }
 MARGIN_AIM = 10.0  # min |b| / b_min below this costs
-NOISE_RMS_FRACTION = 0.1  # a noisy scenario settles only with RMS u at most this share of the input scale
+# A noisy scenario settles only with RMS u at most this share of the input scale, and no more
+# than the LQR baseline's on the same run where LQR settles it (`noise_limits`).
+NOISE_RMS_FRACTION = 0.1
 E1_BAND_FRACTION = 0.05  # a disturbed scenario settles only with |e1| at the end within this share of p1's band
 LOCAL_SPREAD = 0.3  # decades: the spread of the random phase's draws around the best so far
 
@@ -181,9 +183,50 @@ class Objective:
                 + self.effort * (np.log1p(ev.tv / (u_scale * duration)) + ev.peak / u_scale))
 
 
+def noise_limits(synthesis, runs, bands: np.ndarray, u_scale: float, noisy: np.ndarray) -> np.ndarray:
+    """The RMS u a candidate may reach on each noisy scenario and still count it as settled.
+
+    `NOISE_RMS_FRACTION` of `u_scale` (no chattering), and no more than the LQR baseline's
+    RMS u on the same run (the same noise draw, the same velocity estimator) where LQR settles
+    it: the nonlinear law must be as quiet as the linear one it replaces.
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+    runs : Runs
+        The scenario runs (S rows).
+    bands : numpy.ndarray
+        (4,) absolute settling bands.
+    u_scale : float
+    noisy : numpy.ndarray
+        (S,) bool.
+
+    Returns
+    -------
+    numpy.ndarray
+        (S,) bounds of RMS u (inf for a scenario without noise).
+    """
+    limits = np.full(len(noisy), np.inf)
+    if not noisy.any():
+        return limits
+    limits[noisy] = NOISE_RMS_FRACTION * u_scale
+    try:
+        from .baselines import LQRController
+        LQRController(synthesis)
+    except Exception:  # no LQR for this linearization (python-control raises several types)
+        return limits
+    from .robustness import lqr_batch
+    idx = np.flatnonzero(noisy)
+    lqr = lqr_batch(synthesis, runs.take(idx), bands)
+    rms = np.asarray(lqr["u_rms"], dtype=float)
+    ok = np.asarray(lqr["settled"], dtype=bool) & np.isfinite(rms)
+    limits[idx[ok]] = np.minimum(limits[idx[ok]], rms[ok])
+    return limits
+
+
 def scenario_settled(result, n_candidates: int, n_scenarios: int, bands: np.ndarray, u_scale: float,
-                     noisy: np.ndarray | None = None, disturbed: np.ndarray | None = None
-                     ) -> tuple[np.ndarray, np.ndarray]:
+                     noisy: np.ndarray | None = None, disturbed: np.ndarray | None = None,
+                     noise_limit: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Which runs of candidates x scenarios settle, and when, as the tuner judges them.
 
     Parameters
@@ -194,9 +237,12 @@ def scenario_settled(result, n_candidates: int, n_scenarios: int, bands: np.ndar
     bands : numpy.ndarray
         (4,) absolute settling bands.
     u_scale : float
-        The input scale of the noise criterion.
+        The input scale of the noise criterion where `noise_limit` is not given.
     noisy, disturbed : numpy.ndarray, optional
         (S,) bool, as for `summarize`.
+    noise_limit : numpy.ndarray, optional
+        (S,) RMS u bounds of the noisy scenarios (`noise_limits`); default `NOISE_RMS_FRACTION`
+        of `u_scale`.
 
     Returns
     -------
@@ -209,7 +255,8 @@ def scenario_settled(result, n_candidates: int, n_scenarios: int, bands: np.ndar
     settled = result.settled.reshape(G, S)
     latest = np.max(np.nan_to_num(result.settling_time, nan=0.0), axis=1).reshape(G, S)  # all 4 coordinates
     if noisy is not None and noisy.any():
-        calm = np.nan_to_num(result.u_rms, nan=np.inf).reshape(G, S) <= NOISE_RMS_FRACTION * u_scale
+        limit = NOISE_RMS_FRACTION * u_scale if noise_limit is None else np.asarray(noise_limit)[None, :]
+        calm = np.nan_to_num(result.u_rms, nan=np.inf).reshape(G, S) <= limit
         settled = settled & (calm | ~noisy[None, :])
     if disturbed is not None and disturbed.any():
         # Under a constant disturbance the loop rests at a disturbed equilibrium: p2 tilted to hold
@@ -227,7 +274,8 @@ def scenario_settled(result, n_candidates: int, n_scenarios: int, bands: np.ndar
 
 def summarize(result, n_candidates: int, n_scenarios: int, bands: np.ndarray, duration: float,
               objective: Objective, u_scale: float, noisy: np.ndarray | None = None,
-              tau_slow: np.ndarray | None = None, disturbed: np.ndarray | None = None) -> Evaluation:
+              tau_slow: np.ndarray | None = None, disturbed: np.ndarray | None = None,
+              noise_limit: np.ndarray | None = None) -> Evaluation:
     """Measures per candidate from the batch result of candidates x scenarios.
 
     Parameters
@@ -242,8 +290,8 @@ def summarize(result, n_candidates: int, n_scenarios: int, bands: np.ndarray, du
     u_scale : float
     noisy : numpy.ndarray, optional
         (S,) bool: the scenarios with measurement noise; they count as settled only when the
-        RMS of u over their second half is at most `NOISE_RMS_FRACTION` of `u_scale` (the
-        chattering a noisy sensor causes is part of "settled").
+        RMS of u over their second half is at most `noise_limit` (the chattering a noisy sensor
+        causes is part of "settled").
     tau_slow : numpy.ndarray, optional
         (G,) the slowest integral time constant of each candidate.
     disturbed : numpy.ndarray, optional
@@ -251,13 +299,16 @@ def summarize(result, n_candidates: int, n_scenarios: int, bands: np.ndarray, du
         settled when they complete, their velocities settle and e1 = x1 - r ends within
         `E1_BAND_FRACTION` of p1's band.  The positions rest at the disturbed equilibrium (p2
         tilted to hold the disturbance, p1 off by its structural offset), not at the reference.
+    noise_limit : numpy.ndarray, optional
+        (S,) RMS u bounds of the noisy scenarios (`noise_limits`); default `NOISE_RMS_FRACTION`
+        of `u_scale`.
 
     Returns
     -------
     Evaluation
     """
     G, S = n_candidates, n_scenarios
-    settled, latest = scenario_settled(result, G, S, bands, u_scale, noisy, disturbed)
+    settled, latest = scenario_settled(result, G, S, bands, u_scale, noisy, disturbed, noise_limit)
     ts = np.where(settled, latest, 2.0 * duration)
     itae = result.itae / np.maximum(np.array([bands[0], bands[2]]) * duration ** 2, 1e-12)
     itae = np.where(result.ok[:, None], itae, 1e3).sum(axis=1).reshape(G, S)
@@ -296,6 +347,7 @@ class Evaluator:
         self.duration = float(m.simulation.duration if scenarios.duration is None else scenarios.duration)
         self.objective = objective or Objective()
         self.u_scale = float(m.input_limit) if m.input_limit else 100.0
+        self.noise_limit = noise_limits(synthesis, self.set.runs, self.bands, self.u_scale, self.set.kind == "noise")
         self.gain_index = [self.engine.param_names.index(n) for n in GAIN_NAMES]
         self.base = np.array(self.engine.runs().ctrl_params[0], dtype=float)
         self.scheduler = scheduler
@@ -336,7 +388,7 @@ class Evaluator:
         return summarize(result, gains.shape[0], len(self.set.runs), self.bands, self.duration, self.objective,
                          self.u_scale, noisy=self.set.kind == "noise",
                          tau_slow=integral_time_constants(self.synthesis, gains),
-                         disturbed=self.set.kind == "disturbance")
+                         disturbed=self.set.kind == "disturbance", noise_limit=self.noise_limit)
 
 @dataclass
 class TuneResult:

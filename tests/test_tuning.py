@@ -125,3 +125,38 @@ def test_a_disturbance_runs_from_rest_and_is_judged_at_its_disturbed_equilibrium
     # the same runs judged as an undisturbed scenario: the tilted pendulum is not settled
     plain, _ = scenario_settled(result, 4, 1, bands, 100.0, disturbed=np.array([False]))
     assert plain[:, 0].tolist() == [False, False, False, False]
+
+
+def test_a_noisy_scenario_settles_only_as_quiet_as_lqr_on_the_same_run(cart):
+    """The noise bound is LQR's RMS u on the same noisy run (same draw, same velocity estimator),
+    capped at NOISE_RMS_FRACTION of the input scale; a candidate between the two is not settled."""
+    from types import SimpleNamespace
+
+    from ibismc_sym.batch import BatchEngine
+    from ibismc_sym.robustness import lqr_batch
+    from ibismc_sym.scenarios import scenario_runs
+    from ibismc_sym.tuning import NOISE_RMS_FRACTION, noise_limits, scenario_settled
+    sc = Scenarios(count=0, draws=0, noise={"x": 1e-3, "theta": 1.745e-3})
+    s = scenario_runs(BatchEngine(cart), cart, sc)
+    noisy = s.kind == "noise"
+    assert noisy.sum() == 1
+    bands = np.array([0.02, 0.05, 0.0175, 0.05])
+    limits = noise_limits(cart, s.runs, bands, 100.0, noisy)
+    assert np.all(np.isinf(limits[~noisy]))
+    lqr = lqr_batch(cart, s.runs.take(np.flatnonzero(noisy)), bands)
+    assert lqr["settled"][0] and 0 < lqr["u_rms"][0] < NOISE_RMS_FRACTION * 100.0
+    assert limits[noisy][0] == pytest.approx(lqr["u_rms"][0], rel=1e-12)
+    # with a looser LQR the cap applies: a tenth of the input scale
+    assert noise_limits(cart, s.runs, bands, 1.0, noisy)[noisy][0] == pytest.approx(NOISE_RMS_FRACTION)
+    S = len(s.runs)
+    row = int(np.flatnonzero(noisy)[0])
+    rms = np.zeros((3, S))
+    cap = NOISE_RMS_FRACTION * 100.0
+    rms[:, row] = [0.5 * limits[row], 0.5 * (limits[row] + cap), 0.99 * cap]  # quiet; louder than LQR, twice
+    result = SimpleNamespace(settled=np.ones(3 * S, bool), settling_time=np.ones((3 * S, 4)),
+                             ok=np.ones(3 * S, bool), e1_final=np.zeros(3 * S), u_rms=rms.ravel())
+    settled, _ = scenario_settled(result, 3, S, bands, 100.0, noisy=noisy, noise_limit=limits)
+    assert settled[:, row].tolist() == [True, False, False]
+    # without the LQR bound the old criterion (a tenth of the input scale) passes the third
+    loose, _ = scenario_settled(result, 3, S, bands, 100.0, noisy=noisy)
+    assert loose[:, row].tolist() == [True, True, True]

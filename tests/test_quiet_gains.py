@@ -1,0 +1,52 @@
+"""examples/cart_pendulum_quiet.yaml: gains as quiet as LQR under the noisy sensor (issue 9's noise
+aim) that still settle at 100 Hz; their region of attraction and parameter error are measured
+by `ibismc-synth robustness` (README)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ibismc_sym import closed_loop
+from ibismc_sym.model import load_model
+from ibismc_sym.synthesis import synthesize
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def quiet():
+    return synthesize(load_model(str(ROOT / "examples" / "cart_pendulum_quiet.yaml")))
+
+
+def test_no_louder_than_lqr_on_the_same_noisy_run(quiet):
+    from ibismc_sym.batch import BatchEngine
+    from ibismc_sym.distributed import run_batch
+    from ibismc_sym.robustness import lqr_batch
+    from ibismc_sym.scenarios import settle_bands
+    m = quiet.model
+    engine = BatchEngine(quiet)
+    bands = settle_bands(quiet, m.scenarios)
+    std = m.scenarios.noise_std(closed_loop.state_names(m))
+    runs = engine.runs(noise_std=std, seed=1, filtered_velocity=True, tau=m.scenarios.velocity_tau)
+    ib = run_batch(engine, runs, bands, None)
+    lqr = lqr_batch(quiet, runs, bands)
+    assert ib.settled[0] and lqr["settled"][0]
+    assert ib.u_rms[0] <= lqr["u_rms"][0]
+    # and it settles at the 100 Hz the robustness report holds it to
+    slow = run_batch(engine, engine.runs(period=1e-2), bands, None)
+    assert slow.settled[0]
+
+
+def test_velocity_gains_at_rest_are_lqrs(quiet):
+    """Noise reaches u through du/dp1' and du/dp2' at rest: here no larger than LQR's |K|."""
+    from ibismc_sym.baselines import LQRController
+    from ibismc_sym.batch import BatchEngine
+    from ibismc_sym.codegen.casadi_export import functions
+    from ibismc_sym.codegen.law import law_expressions
+    P = np.array(BatchEngine(quiet).runs().ctrl_params[0])
+    J = np.array(functions(law_expressions(quiet))["du_dq"]([0.0] * 4, [0.0] * 3, 0.0, [0.0] * 5, P)).ravel()
+    K = np.abs(LQRController(quiet).K)
+    assert abs(J[1]) <= K[1] and abs(J[3]) <= K[3]
