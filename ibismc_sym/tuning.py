@@ -41,7 +41,7 @@ __all__ = ["BOUNDS", "MARGIN_AIM", "NOISE_RMS_FRACTION", "E1_BAND_FRACTION", "LO
 BOUNDS: dict[str, tuple[float, float]] = {
     "kappa1": (1e-2, 3e1), "kappa2": (1e-2, 3e1), "kappa3": (1e-1, 1e2),
     "kappa4": (1e-1, 3e2), "kappa5": (1e-5, 1e0),
-    "eta1": (1e-4, 3e0), "eta2": (1e-4, 3e0), "eta3": (1e-4, 1e1), "eta4": (1e-3, 1e2),
+    "eta1": (1e-4, 3e2), "eta2": (1e-4, 3e2), "eta3": (1e-4, 3e2), "eta4": (1e-3, 3e2),
 }
 MARGIN_AIM = 10.0  # min |b| / b_min below this costs
 # A noisy scenario settles only with RMS u at most this share of the input scale, and no more
