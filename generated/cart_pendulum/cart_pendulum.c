@@ -284,18 +284,22 @@ static int cart_pendulum_singular(const cart_pendulum_real y[CART_PENDULUM_N_LAW
     return out->status;
 }
 
-/* The fast path tests the arguments with one isfinite() over their sum, and the law's values with
-   another: a sum of finite values is finite or, on overflow, +-Inf, and a NaN or an Inf term makes it
-   NaN or +-Inf.  Only a failed test takes the slower paths above, which find out what failed.  Each
-   output member is written once on every path. */
+/* The fast path evaluates the law and tests it and the arguments with one isfinite() over a sum: of
+   the law's values that no other value of the law is computed from, of the inputs none of those is
+   computed from and of the parameters the law does not read.  A NaN or an Inf propagates through
+   +, -, *, a numerator, sin, cos, ... (finite_guard.py of ibismc-sym follows it through the
+   expressions below), so it reaches one of the tested values; a sum of finite values is finite or,
+   on overflow, +-Inf.  A finite sum proves every input and every value of the law finite; a failed
+   test takes the slower paths above, which find out what failed.  The law runs on whatever came in:
+   it is arithmetic only, and no division by zero executes.  Each output member is written once on
+   every path. */
 int cart_pendulum_step(cart_pendulum_state *s, const cart_pendulum_params *p, const cart_pendulum_real q[4],
                         const cart_pendulum_real ref[5], cart_pendulum_real dt, cart_pendulum_output *out)
 {
     cart_pendulum_real y[CART_PENDULUM_N_LAW];
     cart_pendulum_real zero_ref[5];
-    const cart_pendulum_real *r = ref;
-    cart_pendulum_real u, limit, chi0, chi1, chi2, z;
-    int status = 0;
+    cart_pendulum_real u, limit, chi0, chi1, chi2, z_next;
+    int status;
     int clamped = 0;
     if (out == NULL) {
         return CART_PENDULUM_STATUS_NULL_ARGUMENT;
@@ -305,59 +309,134 @@ int cart_pendulum_step(cart_pendulum_state *s, const cart_pendulum_params *p, co
         out->status = CART_PENDULUM_STATUS_NULL_ARGUMENT;
         return out->status;
     }
-    if (r == NULL) {
+    if (ref == NULL) {
         zero_ref[0] = zero_ref[1] = zero_ref[2] = zero_ref[3] = zero_ref[4] = CART_PENDULUM_R(0.0);
-        r = zero_ref;
+        ref = zero_ref;
     }
-    if (!(isfinite((((((p->m + p->M) + (p->l + p->g))
-                   + ((p->kappa[0] + p->kappa[1]) + (p->kappa[2] + p->kappa[3])))
-                   + (((p->kappa[4] + p->eta[0]) + (p->eta[1] + p->eta[2]))
-                   + ((p->eta[3] + p->u_limit)
-                   + (p->b_min + (p->state_limit + p->lqr_k[0])))))
-                   + ((((p->lqr_k[1] + p->lqr_k[2]) + (p->lqr_k[3] + q[0]))
-                   + ((q[1] + q[2]) + (q[3] + r[0])))
-                   + (((r[1] + r[2]) + (r[3] + r[4]))
-                   + ((s->chi[0] + s->chi[1])
-                   + (s->chi[2] + (s->z + dt)))))))
-          && dt >= 0 && p->b_min >= 0 && p->state_limit > 0)) {
-        status = cart_pendulum_refusal(s, p, q, r, dt);
-        if (status != 0) {
-            cart_pendulum_zero_output(out);
-            out->status = status;
-            return status;
+    {
+        const cart_pendulum_real *chi = s->chi;
+        const cart_pendulum_real z = s->z;
+        /* regular-form state x = q_to_x(q); what is not a copy of q is computed with the law */
+        const cart_pendulum_real x3 = q[2];
+        const cart_pendulum_real x4 = q[3];
+        /* x, e1..e4, sigma, b, U, u, integrator rates: 154 operations after CSE (1600 before) */
+        const cart_pendulum_real t0 = CART_PENDULUM_SIN(q[2]);
+        const cart_pendulum_real t1 = CART_PENDULUM_COS(q[2]);
+        const cart_pendulum_real t13 = CART_PENDULUM_R(1.3333333333333333)*p->l;
+        const cart_pendulum_real x1 = t13*CART_PENDULUM_ATANH(t0) + q[0];
+        const cart_pendulum_real t2 = CART_PENDULUM_R(1.0)/CART_PENDULUM_DEN(t1);
+        const cart_pendulum_real t3 = t0*t2;
+        const cart_pendulum_real t4 = CART_PENDULUM_R(1.0)/CART_PENDULUM_DEN(p->g);
+        const cart_pendulum_real t7 = p->eta[0] + CART_PENDULUM_R(1.0);
+        const cart_pendulum_real t12 = (q[3]*q[3]);
+        const cart_pendulum_real t14 = t12*t13;
+        const cart_pendulum_real t15 = p->g + t14*t2;
+        const cart_pendulum_real t16 = p->kappa[0] + p->kappa[1];
+        const cart_pendulum_real t37 = t16*t4;
+        const cart_pendulum_real t18 = t15*t37;
+        const cart_pendulum_real t20 = p->kappa[0]*p->kappa[1] + t7;
+        const cart_pendulum_real t21 = ref[1]*t4;
+        const cart_pendulum_real t24 = p->eta[1]*t4;
+        const cart_pendulum_real t25 = p->g + t24;
+        const cart_pendulum_real t26 = p->eta[0]*p->kappa[1]*t4;
+        const cart_pendulum_real t28 = p->l*t0;
+        const cart_pendulum_real t29 = CART_PENDULUM_R(2.6666666666666665)*q[3]*t28;
+        const cart_pendulum_real t30 = CART_PENDULUM_R(1.0)/CART_PENDULUM_DEN(p->l);
+        const cart_pendulum_real t31 = CART_PENDULUM_R(1.0)/CART_PENDULUM_DEN((CART_PENDULUM_R(4.0)*p->M + p->m*(CART_PENDULUM_R(3.0)*(t0*t0) + CART_PENDULUM_R(1.0))));
+        const cart_pendulum_real t39 = CART_PENDULUM_R(3.0)*t30*t31;
+        const cart_pendulum_real t33 = t20*t4;
+        const cart_pendulum_real t34 = p->kappa[2]*t4;
+        const cart_pendulum_real t35 = t16*t34 + t25 + t33;
+        const cart_pendulum_real x2 = q[3]*t13*t2 + q[1];
+        const cart_pendulum_real e1 = -ref[0] + x1;
+        const cart_pendulum_real t5 = e1*p->kappa[0] + chi[0]*p->eta[0];
+        const cart_pendulum_real e2 = -ref[1] + t5 + x2;
+        const cart_pendulum_real t6 = -e2 + t5;
+        const cart_pendulum_real t8 = e2*p->kappa[1] + chi[1]*p->eta[1] - ref[2];
+        const cart_pendulum_real t36 = e1*t7 + t8;
+        const cart_pendulum_real t19 = -p->kappa[0]*t6;
+        const cart_pendulum_real t40 = t4*(t19 + t36);
+        const cart_pendulum_real t11 = t3 + t40;
+        const cart_pendulum_real t23 = -ref[1] + t6;
+        const cart_pendulum_real t38 = t21 + t23*t4;
+        const cart_pendulum_real t27 = e1*t26 + e2*t25 + chi[2]*p->eta[2] - ref[2]*t37 - ref[3]*t4;
+        const cart_pendulum_real t41 = -t20*t38 + t27;
+        const cart_pendulum_real t42 = t1*(p->kappa[2]*t11 + t41);
+        const cart_pendulum_real e4 = q[3] + t1*(t0*t18 + t42);
+        const cart_pendulum_real t32 = e4*p->eta[3];
+        const cart_pendulum_real sigma = e4 + z;
+        const cart_pendulum_real b = -t1*t39*(t29*t37 + CART_PENDULUM_R(1.0));
+        const cart_pendulum_real U = -(q[3]*(p->kappa[2] - t0*(t37*(CART_PENDULUM_R(2.0)*t0*t15 - t14*t3) + CART_PENDULUM_R(2.0)*t42) + t18) + p->kappa[3]*(p->kappa[4]*((cart_pendulum_real)((sigma > 0) - (sigma < 0))) + sigma) + t0*(t35*(p->g*t1 + t14) + t39*(p->M + p->m)*(p->g + t16*t29)) + t1*(p->eta[2]*(t0 + t1*t40) - t1*(-e1*p->eta[0]*(p->kappa[1]*t34 + t25) - e2*p->kappa[2]*t24 + ref[2]*t35 + ref[3]*(t34 + t37) + ref[4]*t4 + t6*(p->kappa[0]*t25 + p->kappa[2]*t33 + t26))) + t32)/CART_PENDULUM_DEN(CART_PENDULUM_FLOOR_B(b, p->b_min));
+        const cart_pendulum_real y_x1 = x1;
+        const cart_pendulum_real y_x2 = x2;
+        const cart_pendulum_real y_x3 = x3;
+        const cart_pendulum_real y_x4 = x4;
+        const cart_pendulum_real y_e1 = e1;
+        const cart_pendulum_real y_e2 = e2;
+        const cart_pendulum_real y_e3 = t11;
+        const cart_pendulum_real y_e4 = e4;
+        const cart_pendulum_real y_sigma = sigma;
+        const cart_pendulum_real y_b = b;
+        const cart_pendulum_real y_u_transformed = U;
+        const cart_pendulum_real y_u_physical = U - p->m*t12*t28;
+        const cart_pendulum_real y_chi1_dot = e1;
+        const cart_pendulum_real y_chi2_dot = e2;
+        const cart_pendulum_real y_chi3_dot = t11;
+        const cart_pendulum_real y_z_dot = t32;
+        if (!(isfinite((((y_b + y_u_physical)
+                       + (p->u_limit + (p->b_min + p->state_limit)))
+                       + ((p->lqr_k[0] + p->lqr_k[1])
+                       + (p->lqr_k[2] + (p->lqr_k[3] + dt)))))
+              && dt >= 0 && p->b_min >= 0 && p->state_limit > 0)) {
+            status = cart_pendulum_refusal(s, p, q, ref, dt);
+            if (status != 0) {
+                cart_pendulum_zero_output(out);
+                out->status = status;
+                return status;
+            }
+            y[CART_PENDULUM_Y_X1] = y_x1;
+            y[CART_PENDULUM_Y_X2] = y_x2;
+            y[CART_PENDULUM_Y_X3] = y_x3;
+            y[CART_PENDULUM_Y_X4] = y_x4;
+            y[CART_PENDULUM_Y_E1] = y_e1;
+            y[CART_PENDULUM_Y_E2] = y_e2;
+            y[CART_PENDULUM_Y_E3] = y_e3;
+            y[CART_PENDULUM_Y_E4] = y_e4;
+            y[CART_PENDULUM_Y_SIGMA] = y_sigma;
+            y[CART_PENDULUM_Y_B] = y_b;
+            y[CART_PENDULUM_Y_U_TRANSFORMED] = y_u_transformed;
+            y[CART_PENDULUM_Y_U_PHYSICAL] = y_u_physical;
+            y[CART_PENDULUM_Y_CHI1_DOT] = y_chi1_dot;
+            y[CART_PENDULUM_Y_CHI2_DOT] = y_chi2_dot;
+            y[CART_PENDULUM_Y_CHI3_DOT] = y_chi3_dot;
+            y[CART_PENDULUM_Y_Z_DOT] = y_z_dot;
+            if (cart_pendulum_law_failed(y)) {
+                return cart_pendulum_singular(y, ((!(q[2] >= CART_PENDULUM_R(-1.2) && q[2] <= CART_PENDULUM_R(1.2))) ? CART_PENDULUM_STATUS_OUT_OF_DOMAIN : 0), out);
+            }
         }
+        status = ((!(q[2] >= CART_PENDULUM_R(-1.2) && q[2] <= CART_PENDULUM_R(1.2))) ? CART_PENDULUM_STATUS_OUT_OF_DOMAIN : 0);
+        if (!(CART_PENDULUM_FABS(y_b) >= p->b_min)) {
+            status |= CART_PENDULUM_STATUS_B_FLOORED;
+        }
+        /* the integrators first: out may alias the state, as the compiler must assume */
+        limit = p->state_limit;
+        chi0 = chi[0] + dt * y_chi1_dot;
+        chi1 = chi[1] + dt * y_chi2_dot;
+        chi2 = chi[2] + dt * y_chi3_dot;
+        z_next = z + dt * y_z_dot;
+        u = y_u_physical;
+        out->x[0] = y_x1;
+        out->x[1] = y_x2;
+        out->x[2] = y_x3;
+        out->x[3] = y_x4;
+        out->e[0] = y_e1;
+        out->e[1] = y_e2;
+        out->e[2] = y_e3;
+        out->e[3] = y_e4;
+        out->sigma = y_sigma;
+        out->b = y_b;
+        out->U = y_u_transformed;
     }
-    if (!(q[2] >= CART_PENDULUM_R(-1.2) && q[2] <= CART_PENDULUM_R(1.2))) {
-        status = CART_PENDULUM_STATUS_OUT_OF_DOMAIN;
-    }
-    cart_pendulum_law(p, q, s->chi, s->z, r, y);
-    if (!isfinite(((((y[CART_PENDULUM_Y_X1] + y[CART_PENDULUM_Y_X2]) + (y[CART_PENDULUM_Y_X3] + y[CART_PENDULUM_Y_X4]))
-                  + ((y[CART_PENDULUM_Y_E1] + y[CART_PENDULUM_Y_E2]) + (y[CART_PENDULUM_Y_E3] + y[CART_PENDULUM_Y_E4])))
-                  + (((y[CART_PENDULUM_Y_SIGMA] + y[CART_PENDULUM_Y_B]) + (y[CART_PENDULUM_Y_U_TRANSFORMED] + y[CART_PENDULUM_Y_U_PHYSICAL]))
-                  + ((y[CART_PENDULUM_Y_CHI1_DOT] + y[CART_PENDULUM_Y_CHI2_DOT]) + (y[CART_PENDULUM_Y_CHI3_DOT] + y[CART_PENDULUM_Y_Z_DOT]))))) && cart_pendulum_law_failed(y)) {
-        return cart_pendulum_singular(y, status, out);
-    }
-    if (!(CART_PENDULUM_FABS(y[CART_PENDULUM_Y_B]) >= p->b_min)) {
-        status |= CART_PENDULUM_STATUS_B_FLOORED;
-    }
-    /* the integrators first: out may alias the state, as the compiler must assume */
-    limit = p->state_limit;
-    chi0 = s->chi[0] + dt * y[CART_PENDULUM_Y_CHI1_DOT];
-    chi1 = s->chi[1] + dt * y[CART_PENDULUM_Y_CHI2_DOT];
-    chi2 = s->chi[2] + dt * y[CART_PENDULUM_Y_CHI3_DOT];
-    z = s->z + dt * y[CART_PENDULUM_Y_Z_DOT];
-    u = y[CART_PENDULUM_Y_U_PHYSICAL];
-    out->x[0] = y[CART_PENDULUM_Y_X1];
-    out->x[1] = y[CART_PENDULUM_Y_X2];
-    out->x[2] = y[CART_PENDULUM_Y_X3];
-    out->x[3] = y[CART_PENDULUM_Y_X4];
-    out->e[0] = y[CART_PENDULUM_Y_E1];
-    out->e[1] = y[CART_PENDULUM_Y_E2];
-    out->e[2] = y[CART_PENDULUM_Y_E3];
-    out->e[3] = y[CART_PENDULUM_Y_E4];
-    out->sigma = y[CART_PENDULUM_Y_SIGMA];
-    out->b = y[CART_PENDULUM_Y_B];
-    out->U = y[CART_PENDULUM_Y_U_TRANSFORMED];
     if (p->u_limit > 0 && !(CART_PENDULUM_FABS(u) <= p->u_limit)) {
         /* saturated: the integrators are frozen (no windup) */
         out->u = u > 0 ? p->u_limit : -p->u_limit;
@@ -365,17 +444,17 @@ int cart_pendulum_step(cart_pendulum_state *s, const cart_pendulum_params *p, co
         return out->status;
     }
     out->u = u;
-    if (!(CART_PENDULUM_FABS(chi0) <= limit && CART_PENDULUM_FABS(chi1) <= limit && CART_PENDULUM_FABS(chi2) <= limit
-          && CART_PENDULUM_FABS(z) <= limit)) {
+    /* one comparison: the sum of the magnitudes bounds each; the clamp tests each one */
+    if (!((CART_PENDULUM_FABS(chi0) + CART_PENDULUM_FABS(chi1)) + (CART_PENDULUM_FABS(chi2) + CART_PENDULUM_FABS(z_next)) <= limit)) {
         chi0 = cart_pendulum_clamp(chi0, limit, &clamped);
         chi1 = cart_pendulum_clamp(chi1, limit, &clamped);
         chi2 = cart_pendulum_clamp(chi2, limit, &clamped);
-        z = cart_pendulum_clamp(z, limit, &clamped);
+        z_next = cart_pendulum_clamp(z_next, limit, &clamped);
     }
     s->chi[0] = chi0;
     s->chi[1] = chi1;
     s->chi[2] = chi2;
-    s->z = z;
+    s->z = z_next;
     out->status = status | (clamped ? CART_PENDULUM_STATUS_STATE_LIMIT : 0);
     return out->status;
 }
