@@ -57,11 +57,16 @@ input:
 domain: {theta: [-1.2, 1.2]}
 design:
   case: II
-  # Tuned by `ibismc-synth tune examples/cart_pendulum_dc_motor.yaml --budget 300 --seed 0` (from the
-  # gains then in this file) on the `scenarios` below (25 runs): 24 settle (15 with the earlier
-  # gains), all but the noisy encoders'; the slowest integral mode 2.8 s (3.2 h before).
-  gains: {kappa1: 0.89971, kappa2: 0.012782, kappa3: 42.292, kappa4: 3.812, kappa5: 3.8952e-05,
-          eta1: 2.5401, eta2: 2.1743, eta3: 9.7832, eta4: 73.317}
+  # From `.venv/bin/python bench/quiet_gains.py examples/cart_pendulum_dc_motor.yaml --seed 0`,
+  # which started from the gains `ibismc-synth tune examples/cart_pendulum_dc_motor.yaml --budget 300
+  # --seed 0` gave: the largest region of attraction among gain sets no louder than LQR with the
+  # noisy encoders below, settling 95 % of the parameter draws and at 100 Hz.  RMS V under that
+  # noise 1.69 V (the tuned gains 8.97 V, chattering against the +-10 V limit; LQR 4.32 V), region
+  # of attraction 30.7 % (29.7 %; LQR 31.0 %), every parameter draw; 24 of the 25 scenarios settle,
+  # as with the tuned gains, which settle twice as fast from the model's start; slowest integral
+  # mode 3.6 s (2.8 s).
+  gains: {kappa1: 0.63107, kappa2: 0.015801, kappa3: 13.128, kappa4: 1.0119, kappa5: 5.1496e-05,
+          eta1: 0.18301, eta2: 8.2063, eta3: 21.522, eta4: 1.997}
   switching: sign
 reference: {x: 0}
 simulation:
