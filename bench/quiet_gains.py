@@ -23,7 +23,6 @@ gains line for the model file.  A few minutes on 2 cores.
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 
@@ -39,7 +38,7 @@ from ibismc_sym.codegen.casadi_export import functions  # noqa: E402
 from ibismc_sym.codegen.law import law_expressions  # noqa: E402
 from ibismc_sym.distributed import run_batch  # noqa: E402
 from ibismc_sym.model import load_model  # noqa: E402
-from ibismc_sym.robustness import _grid, classify, lqr_batch  # noqa: E402
+from ibismc_sym.robustness import classify, lqr_batch, noise_sensor, parameter_draws, roa_starts  # noqa: E402
 from ibismc_sym.scenarios import Scenarios, settle_bands  # noqa: E402
 from ibismc_sym.symbols import GAIN_NAMES  # noqa: E402
 from ibismc_sym.synthesis import synthesize  # noqa: E402
@@ -59,15 +58,13 @@ def main() -> int:
     s = synthesize(load_model(args.model))
     m = s.model
     engine = BatchEngine(s)
-    scen = m.scenarios or Scenarios()
-    bands = settle_bands(s, scen)
-    names = closed_loop.state_names(m)
+    bands = settle_bands(s, m.scenarios or Scenarios())
     q0 = np.array(closed_loop.initial_state(s), dtype=float)
     gain_index = [engine.param_names.index(n) for n in GAIN_NAMES]
     base = np.array(engine.runs().ctrl_params[0])
     du_dq = functions(law_expressions(s))["du_dq"]
-    std = np.array(scen.noise_std(names)) if scen.noise else np.array([1e-3, math.radians(0.1)])
-    noisy = engine.runs(q0=q0, noise_std=std, seed=1, filtered_velocity=True, tau=float(scen.velocity_tau))
+    std, tau = noise_sensor(s)  # the robustness report's noise test, run for run
+    noisy = engine.runs(q0=q0, noise_std=std, seed=1, filtered_velocity=True, tau=tau)
     lqr_noise = float(lqr_batch(s, noisy, bands)["u_rms"][0])
     k_lqr = np.abs(LQRController(s).K)
     rng = np.random.default_rng(args.seed)
@@ -103,13 +100,10 @@ def main() -> int:
     X = seeds[rng.integers(len(seeds), size=n2)] + rng.normal(0.0, 0.12, (n2, len(GAIN_NAMES)))
     G2, r2 = screen(10 ** X, VEL_NARROW * max(k_lqr[1], k_lqr[3]))
     print(f"pass 2: {len(G2)} settle; quietest {r2[:3].round(2).tolist()}")
-    g1, g2 = _grid(s, False)
-    starts = np.array([[a, 0.0, b, 0.0] for a in g1 for b in g2])
-    nominal = np.array([m.parameters[n] for n in engine.plant_param_names])
-    rel = np.array([0.0 if n == "g" else 0.2 for n in engine.plant_param_names])
-    draws = nominal * (1.0 + rel * np.random.default_rng(0).uniform(-1, 1, (200, len(nominal))))
-    lqr_roa = float(np.mean(classify(*(lambda r: (r["outcome"], r["status"], r["settled"]))(
-        lqr_batch(s, engine.runs(q0=starts), bands))) == 0))
+    _, _, starts = roa_starts(s)
+    draws, _ = parameter_draws(engine, 200)
+    lqr = lqr_batch(s, engine.runs(q0=starts), bands)
+    lqr_roa = float(np.mean(classify(lqr["outcome"], lqr["status"], lqr["settled"]) == 0))
     print(f"LQR: region of attraction {100 * lqr_roa:.1f} %")
     rows = []
     for g, rms in zip(G2[:40], r2[:40]):

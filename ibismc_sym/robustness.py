@@ -16,6 +16,7 @@ from . import interface
 from .symbols import CHI, ETA, GAIN_NAMES, KAPPA, R, X, Z
 
 __all__ = ["disturbance_in_sigma", "robustness_check", "OUTCOME_CLASSES", "classify", "lqr_batch",
+           "roa_starts", "parameter_draws", "noise_sensor",
            "robustness_report"]
 
 
@@ -239,6 +240,83 @@ def _grid(synthesis, quick: bool) -> tuple[np.ndarray, np.ndarray]:
     return np.linspace(-p1, p1, n1), np.linspace(-p2, p2, n2)
 
 
+def roa_starts(synthesis, quick: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The region-of-attraction grid of the report: its p1 and p2 values and the starts.
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+    quick : bool, optional
+        The smaller grid.
+
+    Returns
+    -------
+    g1, g2 : numpy.ndarray
+        The grid's p1(0) and p2(0) values.
+    starts : numpy.ndarray
+        (len(g1) * len(g2), 4) starts, p1 major, zero velocities.
+    """
+    g1, g2 = _grid(synthesis, quick)
+    return g1, g2, np.array([[a, 0.0, b, 0.0] for a in g1 for b in g2])
+
+
+def parameter_draws(engine, n: int, relative: float = 0.2, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """The report's Monte Carlo: every plant parameter but g within +-`relative`, uniformly.
+
+    Parameters
+    ----------
+    engine : BatchEngine
+        Gives the plant parameters' names and order.
+    n : int
+        Number of draws.
+    relative : float, optional
+    seed : int, optional
+
+    Returns
+    -------
+    draws : numpy.ndarray
+        (n, n_plant_params) plant parameter vectors.
+    rel : numpy.ndarray
+        The relative spread of each parameter (0 for g).
+    """
+    m = engine.synthesis.model
+    nominal = np.array([m.parameters[k] for k in engine.plant_param_names])
+    rel = np.array([0.0 if k == "g" else relative for k in engine.plant_param_names])
+    rng = np.random.default_rng(seed)
+    return nominal * (1.0 + rel * rng.uniform(-1, 1, (n, len(nominal)))), rel
+
+
+def _p2_is_angle(m, names) -> bool:
+    return any(f.has(m.symbol(names[2])) for f in sympy.sympify(m.M21).atoms(sympy.sin, sympy.cos))
+
+
+def noise_sensor(synthesis) -> tuple[np.ndarray, float]:
+    """The report's noisy sensor: the model's own (its scenarios' noise) where it names one, else
+    1 mm on p1 and 0.1 deg on p2 (1e-3 where p2 is not an angle); velocities by a filtered
+    difference with the scenarios' time constant.
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+
+    Returns
+    -------
+    std : numpy.ndarray
+        (2,) standard deviations on (p1, p2).
+    tau : float
+        The velocity filter's time constant, s.
+    """
+    from .scenarios import Scenarios
+    m = synthesis.model
+    names = closed_loop.state_names(m)
+    scen = getattr(m, "scenarios", None) or Scenarios()
+    if scen.noise:
+        std = np.array(scen.noise_std(names))
+    else:
+        std = np.array([1e-3, (0.1 * math.pi / 180.0) if _p2_is_angle(m, names) else 1e-3])
+    return std, float(scen.velocity_tau)
+
+
 def _heat_maps(g1, g2, classes: dict[str, np.ndarray], names, scale2: float, path) -> None:
     import matplotlib
     matplotlib.use("Agg")
@@ -306,8 +384,7 @@ def robustness_report(synthesis, folder, *, scheduler: str | None = None, quick:
     engine = BatchEngine(synthesis)
     scen = getattr(m, "scenarios", None) or Scenarios()
     bands = settle_bands(synthesis, scen)
-    angle2 = any(f.has(m.symbol(names[2])) for f in sympy.sympify(m.M21).atoms(sympy.sin, sympy.cos))
-    scale2 = 180.0 / math.pi if angle2 else 1.0
+    scale2 = 180.0 / math.pi if _p2_is_angle(m, names) else 1.0
     q0 = np.array(closed_loop.initial_state(synthesis), dtype=float)
     tests: dict[str, dict] = {}
 
@@ -317,8 +394,7 @@ def robustness_report(synthesis, folder, *, scheduler: str | None = None, quick:
         return ib, lq
 
     # 1. region of attraction
-    g1, g2 = _grid(synthesis, quick)
-    starts = np.array([[a, 0.0, b, 0.0] for a in g1 for b in g2])
+    g1, g2, starts = roa_starts(synthesis, quick)
     ib, lq = both(engine.runs(q0=starts), "roa")
     c_ib = classify(ib.outcome, ib.status, ib.settled)
     c_lq = classify(lq["outcome"], lq["status"], lq["settled"])
@@ -341,11 +417,8 @@ def robustness_report(synthesis, folder, *, scheduler: str | None = None, quick:
                                                "lqr": largest_settling(c_lq, q0[0])},
     }
     # 2. Monte Carlo of parameter errors
-    rng = np.random.default_rng(0)
     n_draws = 40 if quick else 200
-    nominal = np.array([m.parameters[n] for n in engine.plant_param_names])
-    rel = np.array([0.0 if n == "g" else 0.2 for n in engine.plant_param_names])
-    draws = nominal * (1.0 + rel * rng.uniform(-1, 1, (n_draws, len(nominal))))
+    draws, rel = parameter_draws(engine, n_draws)
     ib, lq = both(engine.runs(q0=q0, plant_params=draws), "mc")
     tests["parameter_error"] = {"draws": n_draws, "relative": 0.2,
                                 "parameters": [n for n, r in zip(engine.plant_param_names, rel) if r > 0],
@@ -360,11 +433,7 @@ def robustness_report(synthesis, folder, *, scheduler: str | None = None, quick:
                       "lqr_settled": [bool(v) for v in lq["settled"]],
                       "ibismc_outcome": [ib.describe(i) for i in range(len(rates))]}
     # 4. noise with the velocity estimator
-    # the model's own sensor (its scenarios' noise) where it names one, else 1 mm / 0.1 deg
-    std = np.array([1e-3, (0.1 * math.pi / 180.0) if angle2 else 1e-3])
-    if scen.noise:
-        std = np.array(scen.noise_std(names))
-    tau = float(scen.velocity_tau)
+    std, tau = noise_sensor(synthesis)
     runs = engine.runs(q0=q0, noise_std=std, seed=1, filtered_velocity=True, tau=tau)
     ib, lq = both(runs, "noise")
     tests["noise"] = {"std": std.tolist(), "tau_s": tau, "rms_after_s": float(0.5 * m.simulation.duration),

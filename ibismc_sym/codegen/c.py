@@ -10,7 +10,7 @@ from .law import B_MIN, LAW_OUTPUTS, LawExpressions
 from .printers import CPrinter, float_literal
 from .render import preamble, render
 
-__all__ = ["body_lines", "guard_terms", "context", "render_c"]
+__all__ = ["body_lines", "guard_terms", "param_members", "context", "render_c"]
 
 def body_lines(le: LawExpressions, printer: CPrinter) -> tuple[list[str], list[str], list[dict]]:
     """The C statements of the law, shared by <name>_law and the fast path of <name>_step.
@@ -42,7 +42,7 @@ def body_lines(le: LawExpressions, printer: CPrinter) -> tuple[list[str], list[s
     temp_lines = [f"const {real} {printer.doprint(sym)} = {printer.doprint(e)};" for sym, e in le.law_stage.temps]
     texts = [f"x{i + 1}" for i in range(4)] + [printer.doprint(e) for e in le.law_stage.reduced]
     comments = [""] * 4 + list(LAW_OUTPUTS)
-    outputs = [{"macro": o.macro, "local": f"y_{o.macro.lower()}", "text": text, "comment": comment}
+    outputs = [{"macro": o.macro, "local": _step_local(o), "text": text, "comment": comment}
                for o, text, comment in zip(interface.LAW_OUTPUTS, texts, comments)]
     return x_lines, temp_lines, outputs
 
@@ -63,8 +63,7 @@ def guard_terms(le: LawExpressions, printer: CPrinter) -> list[str]:
     list of str
     """
     guard = finite_guard(le)
-    local = {o.name: f"y_{o.macro.lower()}" for o in interface.LAW_OUTPUTS}
-    terms = [local[name] for name in guard.outputs]
+    terms = [_step_local(o) for o in interface.LAW_OUTPUTS if o.name in guard.outputs]
     inputs = [*le.q_symbols, *CHI, Z, *R[:5], *le.param_symbols]
     terms += [printer.doprint(s) for s in inputs if s not in guard.covered]
     law_symbols = {"kappa": KAPPA, "eta": ETA, "b_min": (B_MIN,)}
@@ -72,12 +71,35 @@ def guard_terms(le: LawExpressions, printer: CPrinter) -> list[str]:
         if f.name in law_symbols:
             terms += [printer.doprint(s) for s in law_symbols[f.name][:f.length] if s not in guard.covered]
         else:
-            terms += [f"p->{n}" for n in _member_names(f)]
+            terms += _field_members(f)
     return terms + ["dt"]
 
 
-def _member_names(field) -> list[str]:
-    return [f"{field.name}[{i}]" for i in range(field.length)] if field.length > 1 else [field.name]
+def _step_local(o: interface.LawOutput) -> str:
+    """The name of a law output's value inside <name>_step (the template names them alike)."""
+    return f"y_{o.macro.lower()}"
+
+
+def _field_members(field: interface.Field) -> list[str]:
+    """The C expressions of a parameter struct field's entries: p->name or p->name[i]."""
+    if field.length == 1:
+        return [f"p->{field.name}"]
+    return [f"p->{field.name}[{i}]" for i in range(field.length)]
+
+
+def param_members(le: LawExpressions) -> list[str]:
+    """Every entry of <name>_params as a C expression, in struct order.
+
+    Parameters
+    ----------
+    le : LawExpressions
+
+    Returns
+    -------
+    list of str
+        p->m, ..., p->kappa[0], ..., p->lqr_k[3].
+    """
+    return [f"p->{n}" for n in le.param_names] + [m for f in interface.TUNING_FIELDS for m in _field_members(f)]
 
 
 def context(le: LawExpressions) -> dict:
@@ -96,7 +118,7 @@ def context(le: LawExpressions) -> dict:
         name and NAME, the preambles, the parameter struct (params, tuning_defaults), the
         limits, the domain checks, the output indices and status bits of the interface, the
         bodies x_lines, temp_lines and law_outputs (`body_lines`), the terms of the step's
-        finiteness test (`guard_terms`), the libm functions used (fabs always) and
+        finiteness test (`guard_terms`), every parameter entry (`param_members`), the libm functions used (fabs always) and
         the operation counts after and before CSE.
     """
     printer = CPrinter(le.name, le.symbol_names(q="q[{i}]", chi="chi[{i}]", ref="ref[{i}]", param="p->{n}",
@@ -125,7 +147,7 @@ def context(le: LawExpressions) -> dict:
         "tuning_fields": interface.TUNING_FIELDS, "state_fields": interface.STATE_FIELDS,
         "output_fields": interface.OUTPUT_FIELDS,
         "x_lines": x_lines, "temp_lines": temp_lines, "law_outputs": outputs,
-        "guard_terms": guard_terms(le, printer), "functions": functions,
+        "guard_terms": guard_terms(le, printer), "param_values": param_members(le), "functions": functions,
         "x_ops": le.x_stage.ops_after, "law_ops": le.law_stage.ops_after,
         "law_ops_before": le.law_stage.ops_before, "param_width": width, "singular": le.singular,
     }
