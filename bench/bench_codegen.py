@@ -4,7 +4,8 @@
 
 1. C step/law in double at -O2, ns per call, against bench/hand_cart_pendulum.c and against
    CasADi's own generated C of the same expressions (bench/codegen_timing_main.c: the variants
-   interleaved, on the thread's CPU clock, best round of each); c_step_vs_law is the step's cost
+   interleaved, on the thread's CPU clock, best round of each); each ratio is the median over nine
+   processes of the ratio within the process (and its range); c_step_vs_law is the step's cost
    over the law's (the target is <= 1.15).
 2. Python: Controller.step(q, ref, dt) of the loaded C through the CPython extension (the default
    path of cloader) and through ctypes, of the generated module, and a call of the CasADi Function;
@@ -82,17 +83,20 @@ def main() -> int:
                str(gen / "cart_pendulum.c"), str(ROOT / "bench" / "hand_cart_pendulum.c"),
                str(tmp / "casadi_law.c"), "-lm", "-o", str(exe)]
         subprocess.run(cmd, check=True)
-        reps = "300" if args.quick else "3000"
+        reps = "300" if args.quick else "1500"
+        # A process keeps its speed for its life (which core, which sibling thread, the VM's share):
+        # the times of one process differ from another's by up to 10 %, their ratios by 1 %.  So
+        # each ratio is taken within a process and the median over processes is reported.
         runs = [json.loads(subprocess.run([str(exe), reps], check=True, capture_output=True,
-                                          text=True).stdout) for _ in range(3)]
-        c = {k: min(r[k] for r in runs) for k in ("step_ns", "law_ns", "hand_ns", "casadi_c_ns")}
+                                          text=True).stdout) for _ in range(3 if args.quick else 9)]
+        c = {k: float(np.median([r[k] for r in runs])) for k in ("step_ns", "law_ns", "hand_ns", "casadi_c_ns")}
         c["max_rel_diff_hand_casadi_vs_generated"] = runs[0]["max_rel_diff"]
         results.update({f"c_{k}": v for k, v in c.items()})
-        # ratios within one run of the harness (the variants share the machine's state)
-        best = min(runs, key=lambda r: r["law_ns"])
-        results["c_step_vs_law"] = best["step_ns"] / best["law_ns"]
-        results["c_law_vs_hand"] = best["law_ns"] / best["hand_ns"]
-        results["c_law_vs_casadi_c"] = best["law_ns"] / best["casadi_c_ns"]
+        for key, num, den in (("c_step_vs_law", "step_ns", "law_ns"), ("c_law_vs_hand", "law_ns", "hand_ns"),
+                              ("c_law_vs_casadi_c", "law_ns", "casadi_c_ns")):
+            ratios = [r[num] / r[den] for r in runs]
+            results[key] = float(np.median(ratios))
+            results[f"{key}_range"] = f"{min(ratios):.3f}-{max(ratios):.3f}"
 
         # --- 2. Python: Controller.step ------------------------------------------------------
         mod = import_module_from_path(gen / "cart_pendulum.py")

@@ -55,7 +55,8 @@ def test_pil_trajectory_matches_the_host(run, cart_synthesis, cart_generated):
     assert np.max(np.abs(run.mcu.u - sim.u)) <= 1e-2 * np.max(np.abs(sim.u))
     assert abs(run.mcu.q[-1, 2]) < 1e-2 and abs(run.mcu.q[0, 2] - np.pi / 4) < 1e-7  # it stabilized
     # the premise of TOL_HOST: newlib and the host's libm differ by an ulp at most, where they differ
-    assert set(f["libm"]) == {"atanh", "cos", "sin"}
+    # log: the controller's own atanh, compiled in where <NAME>_OWN_ATANH is 1 (not the single default)
+    assert set(f["libm"]) == {"atanh", "cos", "log", "sin"}
     assert all(r["n"] == fw.LIBM_GRID and r["max_ulp"] <= 1 for r in f["libm"].values())
 
 

@@ -138,7 +138,11 @@ def test_status_and_output_where_b_is_small(generated):
         elif option == "floor":
             assert c.status & ~(Status.OUT_OF_DOMAIN | Status.SATURATED) == Status.B_FLOORED
             # U b_eff = U_plain b: the law with b, evaluated by the zero option's module
-            y = zero_law.law_scalar(zero_law.param_vector(), q, chi, z, ref)
+            # after reset sigma = e4 + z = 0 exactly in each backend; the other backend's own e4
+            # (a few ulps from the C's) gives it the same sigma, so that sign(sigma) agrees
+            e4 = zero_law.law_scalar(zero_law.param_vector(), q, chi, 0.0, ref)[zero_law.Y_E4]
+            assert z == pytest.approx(-e4, rel=1e-12)
+            y = zero_law.law_scalar(zero_law.param_vector(), q, chi, -e4, ref)
             b_eff = math.copysign(b_min, c.b)
             assert c.U * b_eff == pytest.approx(y[zero_law.Y_U_TRANSFORMED] * y[zero_law.Y_B], rel=1e-9)
             assert (c.chi, c.z) == (chi, z) if c.status & Status.SATURATED else c.chi != chi

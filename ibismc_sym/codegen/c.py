@@ -122,7 +122,7 @@ def context(le: LawExpressions) -> dict:
         the operation counts after and before CSE.
     """
     printer = CPrinter(le.name, le.symbol_names(q="q[{i}]", chi="chi[{i}]", ref="ref[{i}]", param="p->{n}",
-                                                kappa="p->kappa[{i}]", eta="p->eta[{i}]"))
+                                                kappa="p->kappa[{i}]", eta="p->eta[{i}]"), own_atanh=True)
     x_lines, temp_lines, outputs = body_lines(le, printer)
     width = max(len(n) for n in le.param_names) if le.param_names else 0
     functions = sorted(printer.used_functions | {"fabs"})
@@ -147,7 +147,7 @@ def context(le: LawExpressions) -> dict:
         "tuning_fields": interface.TUNING_FIELDS, "state_fields": interface.STATE_FIELDS,
         "output_fields": interface.OUTPUT_FIELDS,
         "x_lines": x_lines, "temp_lines": temp_lines, "law_outputs": outputs,
-        "guard_terms": guard_terms(le, printer), "param_values": param_members(le), "functions": functions,
+        "guard_terms": guard_terms(le, printer), "param_values": param_members(le), "functions": functions, "helpers": sorted(printer.helpers),
         "x_ops": le.x_stage.ops_after, "law_ops": le.law_stage.ops_after,
         "law_ops_before": le.law_stage.ops_before, "param_width": width, "singular": le.singular,
     }

@@ -125,11 +125,13 @@ class CPrinter(_ControllerPrinting, C99CodePrinter):
 
     language = "C"
 
-    def __init__(self, prefix: str, names: Mapping[sympy.Symbol, str]):
+    def __init__(self, prefix: str, names: Mapping[sympy.Symbol, str], own_atanh: bool = False):
         super().__init__({"contract": False})
+        self.own_atanh = own_atanh  # atanh as the controller template's <prefix>_atanh (see _print_atanh)
         self.prefix = prefix.upper()
         self.names = dict(names)
         self.used_functions: set[str] = set()
+        self.helpers: set[str] = set()  # the template's static inline functions this code calls
 
     def _constant(self, value) -> str:
         return f"{self.prefix}_R({float_literal(value)})"
@@ -142,6 +144,16 @@ class CPrinter(_ControllerPrinting, C99CodePrinter):
     def _print_sign(self, expr):
         a = self.parenthesize(expr.args[0], PRECEDENCE["Relational"] + 1)
         return f"(({self.prefix.lower()}_real)(({a} > 0) - ({a} < 0)))"
+
+    def _print_atanh(self, expr):
+        if not self.own_atanh:
+            return self._print_Function(expr)
+        # the template's <name>_atanh: log1p(2|x|/(1 - |x|))/2 with log1p through log (Goldberg's
+        # log(w) v/(w - 1)), 2 ulps from libm's atanh at half its cost on glibc (whose atanh and
+        # log1p are slow paths; its log is fast), or libm's atanh (<NAME>_OWN_ATANH 0)
+        self.used_functions.update({"atanh", "log", "fabs", "copysign"})
+        self.helpers.add("atanh")
+        return f"{self.prefix.lower()}_atanh({self._print(expr.args[0])})"
 
     def _print_FloorB(self, expr):
         # the template defines the macro (design.singular floor): b, or +-b_min where |b| < b_min
