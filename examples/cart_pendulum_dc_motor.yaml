@@ -57,16 +57,16 @@ input:
 domain: {theta: [-1.2, 1.2]}
 design:
   case: II
-  # From `.venv/bin/python bench/quiet_gains.py examples/cart_pendulum_dc_motor.yaml --seed 0`,
-  # which started from the gains `ibismc-synth tune examples/cart_pendulum_dc_motor.yaml --budget 300
-  # --seed 0` gave: the largest region of attraction among gain sets no louder than LQR with the
-  # noisy encoders below, settling 95 % of the parameter draws and at 100 Hz.  RMS V under that
-  # noise 1.69 V (the tuned gains 8.97 V, chattering against the +-10 V limit; LQR 4.32 V), region
-  # of attraction 30.7 % (29.7 %; LQR 31.0 %), every parameter draw; 24 of the 25 scenarios settle,
-  # as with the tuned gains, which settle twice as fast from the model's start; slowest integral
-  # mode 3.6 s (2.8 s).
-  gains: {kappa1: 0.63107, kappa2: 0.015801, kappa3: 13.128, kappa4: 1.0119, kappa5: 5.1496e-05,
-          eta1: 0.18301, eta2: 8.2063, eta3: 21.522, eta4: 1.997}
+  # From `ibismc-synth tune cart_pendulum_dc_motor.yaml --budget 240 --seed 0 --low-noise`, started
+  # from gains of `.venv/bin/python bench/quiet_gains.py`: the most robust gains on the scenarios
+  # below whose gain from the encoders' noise to u is no higher than LQR's.  Beside LQR
+  # (`ibismc-synth robustness`): region of attraction 31.0 % (31.0 %: the same 189 starts settle, the
+  # other 420 leave the domain for both, the +-10 V limit cannot catch them), 98.5 % of the
+  # parameter draws (100 %), RMS V under the encoders' noise 4.13 V (4.32 V), down to 50 Hz.
+  # 22 of the 25 scenarios settle: two edge starts with parameter error leave the domain, and the
+  # noisy run does not stay inside the velocity bands (nor does LQR's).
+  gains: {kappa1: 0.81104, kappa2: 4.9493, kappa3: 9.374, kappa4: 7.749, kappa5: 0.0001006,
+          eta1: 0.40814, eta2: 9.1595, eta3: 25.241, eta4: 0.6005}
   switching: sign
 reference: {x: 0}
 simulation:
@@ -74,7 +74,7 @@ simulation:
   duration: 15
   controller_period: 0.001
 scenarios:                          # what `ibismc-synth tune` and `robustness` judge the gains on
-  box: {x: [-0.2, 0.2], theta: [-0.35, 0.35]}
+  box: {x: [-0.5, 0.5], theta: [-0.38, 0.38]}   # to the edge of what +-10 V can catch
   count: 6
   uncertainty: {Meq: 0.2, m: 0.2, l: 0.2, Jp: 0.2, bc: 0.3, bp: 0.3, Kt: 0.1, Km: 0.1, Rm: 0.1,
                 Kg: 0, r: 0, eta_g: 0, eta_m: 0, g: 0}

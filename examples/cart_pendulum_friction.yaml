@@ -32,13 +32,16 @@ input:
 domain: {theta: [-1.2, 1.2]}
 design:
   case: II
-  # Tuned by `ibismc-synth tune examples/cart_pendulum_friction.yaml --budget 240 --seed 0` on the
+  # From `ibismc-synth tune cart_pendulum_friction.yaml --budget 240 --seed 0 --low-noise` on the
   # default scenarios (39 runs: starts up to 1.25x the model's in x and theta, +-10 % on every
-  # parameter, 2 draws per start): 100 % settle (67 % with the earlier single-start gains), the
-  # slowest integral mode 32 s instead of hours. From the model's start: cart 8.7 s, pendulum 3.8 s
+  # parameter, 2 draws per start), started from the gains of the same command without --low-noise:
+  # all 39 settle, as before, with the law's gain from sensor noise to u at LQR's (it was 1.37x) and
+  # the slowest integral mode 2.8 s (it was 32 s).  Beside LQR (`ibismc-synth robustness`): region of
+  # attraction 86.9 % (79.3 %), 98.5 % of +-20 % parameter draws (100 %), RMS u under 1 mm / 0.1 deg
+  # of noise 7.90 N (7.88 N), down to 100 Hz.  From the model's start: cart 9.4 s, pendulum 5.0 s
   # in the 2 % band, peak |u| 100 N (the limit).
-  gains: {kappa1: 2.3967, kappa2: 0.21132, kappa3: 10.93, kappa4: 1.0242, kappa5: 1.1432e-05,
-          eta1: 1.3046, eta2: 0.56505, eta3: 0.31458, eta4: 1.0059}
+  gains: {kappa1: 1.3131, kappa2: 0.4797, kappa3: 8.928, kappa4: 0.39203, kappa5: 0.016925,
+          eta1: 5.2076, eta2: 8.3267, eta3: 1.7631, eta4: 0.48145}
   switching: sign
 reference: {x: 0}
 simulation:

@@ -19,14 +19,15 @@ input:
 domain: {theta: [-1.2, 1.2]}        # where the controller must be valid
 design:
   case: II
-  # Quiet gains, from `.venv/bin/python bench/quiet_gains.py examples/cart_pendulum_robust.yaml --seed 0`:
-  # the gain set with the largest region of attraction among those whose RMS u under the noisy
-  # sensor below is no higher than LQR's and that settle 95 % of +-20 % parameter draws and at
-  # 100 Hz.  Noise reaches u through the law's velocity gains; these are 34 N s/m and 34 N s/rad
-  # (LQR 36, 42; the robust gains 103, 134).  They trade integral speed (slowest mode 4.7 s, the
-  # robust gains 2.5 s) and 50 Hz for it: README, "The cart-pendulum: three points of the trade-off".
-  gains: {kappa1: 0.80211, kappa2: 0.018295, kappa3: 12.596, kappa4: 0.31139, kappa5: 0.017521,
-          eta1: 3.9069, eta2: 3.8837, eta3: 8.7034, eta4: 0.32991}
+  # Quiet gains, from `ibismc-synth tune cart_pendulum_quiet.yaml --budget 240 --seed 0 --low-noise`
+  # (started from gains of bench/quiet_gains.py): the most robust gains on the scenarios below whose
+  # gain from sensor noise to u (through the law's velocity gains) is no higher than LQR's.  Beside
+  # LQR (`ibismc-synth robustness`): region of attraction 88.8 % (79.6 %), 97 % of +-20 % parameter
+  # draws (100 %), RMS u under the noisy sensor 7.26 N (7.87 N), down to 50 Hz.  They trade integral
+  # speed (slowest mode 6.8 s, the robust gains 2.5 s) for it: README, "The cart-pendulum: three
+  # points of the trade-off".
+  gains: {kappa1: 0.71079, kappa2: 0.017475, kappa3: 17.055, kappa4: 0.37471, kappa5: 0.0053846,
+          eta1: 3.7231, eta2: 1.6484, eta3: 1.7164, eta4: 0.31608}
   switching: sign                   # sign | sat | tanh (with boundary_layer)
 reference: {x: 0}                   # number, or expression of t
 simulation:

@@ -234,6 +234,9 @@ def _tune_parser() -> argparse.ArgumentParser:
                    help="wall-time budget of the search (default 240 s), kept within 10%%")
     p.add_argument("--seed", type=int, default=0, help="seed of the search (default 0)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on a dask.distributed scheduler (tcp://host:port)")
+    p.add_argument("--low-noise", action="store_true",
+                   help="rank first that the law amplifies sensor noise no more than the LQR baseline "
+                        "(its gains on the estimated velocities), then robustness as usual")
     return p
 
 
@@ -256,11 +259,11 @@ def run_tune(args: argparse.Namespace) -> int:
         raise UsageError("--budget must be a positive number of seconds")
     report = _Reporter(args.quiet)
     synthesis = _synthesize(args, report)
-    report(f"tuning (budget {args.budget:g} s, seed {args.seed})")
+    report(f"tuning (budget {args.budget:g} s, seed {args.seed}{', low noise' if args.low_noise else ''})")
     bar = _tune_bar(args.budget, args.quiet)
     try:
         result = tune(synthesis, budget_s=args.budget, seed=args.seed, scheduler=args.scheduler,
-                      progress=bar.update if bar else None)
+                      progress=bar.update if bar else None, low_noise=args.low_noise)
     finally:
         if bar:
             bar.close()

@@ -116,8 +116,10 @@ def write_tune_outputs(synthesis, result: TuneResult, folder: Path, args: argpar
     m = synthesis.model
     written = write_tuned_yaml(m.path, result.gains, folder / "tuned.yaml")
     png = plot_convergence(result, folder / "tune_convergence.png")
-    command = f"ibismc-synth tune {Path(m.path).name} --budget {args.budget:g} --seed {args.seed}"
-    data = {"model": m.name, "command": command, "budget_s": args.budget, "seed": args.seed,
+    low_noise = getattr(args, "low_noise", False)
+    command = (f"ibismc-synth tune {Path(m.path).name} --budget {args.budget:g} --seed {args.seed}"
+               + (" --low-noise" if low_noise else ""))
+    data = {"model": m.name, "command": command, "budget_s": args.budget, "seed": args.seed, "low_noise": low_noise,
             "wall_s": result.wall_s, "evaluations": result.evaluations, "scenarios": result.n_scenarios,
             "gains_before": {n: float(m.gains[n]) for n in GAIN_NAMES}, "gains_after": written,
             "before": result.before, "after": result.after}
@@ -126,6 +128,7 @@ def write_tune_outputs(synthesis, result: TuneResult, folder: Path, args: argpar
             ("median settling time [s]", "median_settle", 1.0), ("ITAE (normalized, mean)", "itae", 1.0),
             ("min \\|b\\| / b_min", "margin", 1.0), ("median TV(u)", "tv", 1.0), ("median peak \\|u\\|", "peak", 1.0),
             ("slowest integral time constant [s]", "tau_slow", 1.0),
+            ("noise gain / LQR's", "noise_ratio", 1.0),
             ("objective", "J", 1.0)]
     rows = [r for r in rows if r[1] in result.before and r[1] in result.after]
     text = render("reports/tune.md.j2", name=m.name, description=markdown_text(m.description or ""),

@@ -14,6 +14,11 @@ lexicographically, in this order of importance:
    singularity): min |b| / b_min below `MARGIN_AIM` costs,
 4. the effort: total variation and peak of u.
 
+With ``low_noise`` (``ibismc-synth tune --low-noise``) a constraint ranks above all of them:
+the law's gain from sensor noise to u at the equilibrium (`noise_gains`: sensor noise reaches
+u through the gains on the estimated velocities) at most the LQR baseline's.  The search then
+finds the most robust gains among those as quiet as the linear controller.
+
 The order is enforced by weights that separate the terms by orders of magnitude
 (`Objective`).  The search is seeded: random candidates, half log-uniform within `BOUNDS`
 and half log-normal around the best so far, then scipy's differential evolution from the
@@ -31,10 +36,11 @@ import numpy as np
 import scipy.optimize
 
 from .distributed import run_batch
+from .errors import IbismcError
 from .scenarios import ScenarioSet, Scenarios, scenario_runs, settle_bands
 from .symbols import GAIN_NAMES
 
-__all__ = ["BOUNDS", "MARGIN_AIM", "NOISE_RMS_FRACTION", "E1_BAND_FRACTION", "LOCAL_SPREAD", "integral_time_constants", "noise_limits", "scenario_settled", "Objective", "Evaluation", "TuneResult", "Evaluator", "tune",
+__all__ = ["BOUNDS", "MARGIN_AIM", "TuningError", "noise_gains", "lqr_noise_gain", "NOISE_RMS_FRACTION", "E1_BAND_FRACTION", "LOCAL_SPREAD", "integral_time_constants", "noise_limits", "scenario_settled", "Objective", "Evaluation", "TuneResult", "Evaluator", "tune",
            "summarize"]
 
 # log-uniform search bounds per gain
@@ -49,6 +55,77 @@ MARGIN_AIM = 10.0  # min |b| / b_min below this costs
 NOISE_RMS_FRACTION = 0.1
 E1_BAND_FRACTION = 0.05  # a disturbed scenario settles only with |e1| at the end within this share of p1's band
 LOCAL_SPREAD = 0.3  # decades: the spread of the random phase's draws around the best so far
+
+
+class TuningError(IbismcError):
+    """The search cannot run as asked (e.g. --low-noise without an LQR baseline)."""
+
+    exit_status = 1
+
+
+def noise_gains(synthesis, gains: np.ndarray, std: Sequence[float], du_dq=None) -> np.ndarray:
+    """The law's gain from position noise to u through the estimated velocities, per gain set.
+
+    At the equilibrium, sqrt((du/dp1' s1)^2 + (du/dp2' s2)^2) with s1, s2 the noise's standard
+    deviations on p1 and p2: a filtered difference of noisy positions feeds each velocity
+    noise proportional to its position's, and u takes it through the law's velocity gains
+    (the positions' own gains pass the noise unamplified and are left out).  du/dq is the
+    CasADi Jacobian of the generated law, evaluated for all gain sets at once.
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+    gains : numpy.ndarray
+        (G, 9) in GAIN_NAMES order.
+    std : sequence of float
+        (2,) noise standard deviations on (p1, p2).
+    du_dq : casadi.Function, optional
+        The law's ``du_dq`` (`ibismc_sym.codegen.casadi_export.functions`), built if not given.
+
+    Returns
+    -------
+    numpy.ndarray
+        (G,)
+    """
+    from .codegen.casadi_export import functions
+    from .codegen.law import law_expressions
+    from .interface import flat_param_names
+    le = law_expressions(synthesis)
+    du_dq = functions(le)["du_dq"] if du_dq is None else du_dq
+    names = flat_param_names(le.param_names)
+    P = np.tile(np.array(le.flat_param_defaults, dtype=float), (gains.shape[0], 1))
+    P[:, [names.index(n) for n in GAIN_NAMES]] = gains
+    G = gains.shape[0]
+    J = np.array(du_dq.map(G)(np.zeros((4, G)), np.zeros((3, G)), np.zeros((1, G)), np.zeros((5, G)),
+                              P.T)).reshape(G, 4)
+    return np.hypot(J[:, 1] * std[0], J[:, 3] * std[1])
+
+
+def lqr_noise_gain(synthesis, std: Sequence[float]) -> float:
+    """`noise_gains` of the LQR baseline: the same measure of its gain K.
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+    std : sequence of float
+        (2,) noise standard deviations on (p1, p2).
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    TuningError
+        The linearization has no LQR (python-control fails on it).
+    """
+    try:
+        from .baselines import LQRController
+        K = LQRController(synthesis).K
+    except Exception as exc:  # python-control raises several types
+        raise TuningError(f"--low-noise compares the law with the LQR baseline, and there is none for "
+                          f"this linearization: {exc}") from None
+    return float(np.hypot(K[1] * std[0], K[3] * std[1]))
 
 
 def integral_time_constants(synthesis, gains: np.ndarray) -> np.ndarray | None:
@@ -110,6 +187,8 @@ class Evaluation:
         (G,) the objective (smaller is better).
     tau_slow : numpy.ndarray, optional
         (G,) the slowest time constant of the integral loops at the equilibrium, s.
+    noise_ratio : numpy.ndarray, optional
+        (G,) `noise_gains` over the LQR baseline's (only with ``low_noise``).
     """
 
     settled: np.ndarray
@@ -121,6 +200,7 @@ class Evaluation:
     peak: np.ndarray
     J: np.ndarray
     tau_slow: np.ndarray | None = None
+    noise_ratio: np.ndarray | None = None
 
     def row(self, g: int) -> dict[str, float]:
         """Candidate g's measures as plain numbers.
@@ -133,7 +213,8 @@ class Evaluation:
         -------
         dict
         """
-        keys = ("settled", "worst_settle", "median_settle", "itae", "margin", "tv", "peak", "J", "tau_slow")
+        keys = ("settled", "worst_settle", "median_settle", "itae", "margin", "tv", "peak", "J", "tau_slow",
+                "noise_ratio")
         return {k: float(getattr(self, k)[g]) for k in keys if getattr(self, k) is not None}
 
 
@@ -143,13 +224,15 @@ class Objective:
 
     Attributes
     ----------
-    settled, integral, worst, median, itae, margin, effort : float
-        Weights of 1 - settled share, the decades by which the slowest integral mode is slower
+    quiet, settled, integral, worst, median, itae, margin, effort : float
+        Weights of the decades by which the noise gain exceeds the LQR baseline's (``low_noise``:
+        a constraint: 1 % above outweighs every scenario), 1 - settled share, the decades by which the slowest integral mode is slower
         than `tau_cap_fraction` of the run (integral action that acts), worst and median settling
         time over the run length, normalized ITAE, the margin shortfall and the normalized effort.
     tau_cap_fraction : float
     """
 
+    quiet: float = 1e7
     settled: float = 1e4
     integral: float = 1e3  # per decade of the slowest time constant above `tau_cap_fraction` of the run
     worst: float = 1e2
@@ -177,7 +260,8 @@ class Objective:
         short = np.maximum(0.0, np.log10(MARGIN_AIM) - np.log10(np.maximum(ev.margin, 1e-12)))
         slow = 0.0 if ev.tau_slow is None else np.maximum(
             0.0, np.log10(np.maximum(ev.tau_slow, 1e-12) / (self.tau_cap_fraction * duration)))
-        return (self.settled * (1.0 - ev.settled) + self.integral * slow + self.worst * ev.worst_settle / duration
+        loud = 0.0 if ev.noise_ratio is None else np.maximum(0.0, np.log10(np.maximum(ev.noise_ratio, 1e-12)))
+        return (self.quiet * loud + self.settled * (1.0 - ev.settled) + self.integral * slow + self.worst * ev.worst_settle / duration
                 + self.median * ev.median_settle / duration + self.itae * np.log1p(ev.itae)
                 + self.margin * short
                 + self.effort * (np.log1p(ev.tv / (u_scale * duration)) + ev.peak / u_scale))
@@ -275,7 +359,7 @@ def scenario_settled(result, n_candidates: int, n_scenarios: int, bands: np.ndar
 def summarize(result, n_candidates: int, n_scenarios: int, bands: np.ndarray, duration: float,
               objective: Objective, u_scale: float, noisy: np.ndarray | None = None,
               tau_slow: np.ndarray | None = None, disturbed: np.ndarray | None = None,
-              noise_limit: np.ndarray | None = None) -> Evaluation:
+              noise_limit: np.ndarray | None = None, noise_ratio: np.ndarray | None = None) -> Evaluation:
     """Measures per candidate from the batch result of candidates x scenarios.
 
     Parameters
@@ -302,6 +386,8 @@ def summarize(result, n_candidates: int, n_scenarios: int, bands: np.ndarray, du
     noise_limit : numpy.ndarray, optional
         (S,) RMS u bounds of the noisy scenarios (`noise_limits`); default `NOISE_RMS_FRACTION`
         of `u_scale`.
+    noise_ratio : numpy.ndarray, optional
+        (G,) each candidate's `noise_gains` over the LQR baseline's (the ``low_noise`` constraint).
 
     Returns
     -------
@@ -317,7 +403,7 @@ def summarize(result, n_candidates: int, n_scenarios: int, bands: np.ndarray, du
     peak = np.nan_to_num(result.u_peak, nan=np.inf).reshape(G, S)
     ev = Evaluation(settled=settled.mean(axis=1), worst_settle=ts.max(axis=1), median_settle=np.median(ts, axis=1),
                     itae=itae.mean(axis=1), margin=np.nanmin(margin, axis=1), tv=np.median(tv, axis=1),
-                    peak=np.median(peak, axis=1), J=np.zeros(G), tau_slow=tau_slow)
+                    peak=np.median(peak, axis=1), J=np.zeros(G), tau_slow=tau_slow, noise_ratio=noise_ratio)
     ev.J = objective(ev, duration, u_scale)
     return ev
 
@@ -334,10 +420,18 @@ class Evaluator:
     scheduler : str, optional
         A dask.distributed scheduler address: runs are sharded by candidate over its workers.
     objective : Objective, optional
+    low_noise : bool, optional
+        Rank first that the law's `noise_gains` is at most the LQR baseline's (for the robustness
+        report's sensor noise: the model's own, or 1 mm and 0.1 deg).
+
+    Raises
+    ------
+    TuningError
+        ``low_noise`` for a model without an LQR baseline.
     """
 
     def __init__(self, synthesis, scenarios: Scenarios, backend: str = "auto", scheduler: str | None = None,
-                 objective: Objective | None = None):
+                 objective: Objective | None = None, low_noise: bool = False):
         from .batch import BatchEngine
         self.synthesis = synthesis
         self.engine = BatchEngine(synthesis, backend)
@@ -350,6 +444,15 @@ class Evaluator:
         self.noise_limit = noise_limits(synthesis, self.set.runs, self.bands, self.u_scale, self.set.kind == "noise")
         self.gain_index = [self.engine.param_names.index(n) for n in GAIN_NAMES]
         self.base = np.array(self.engine.runs().ctrl_params[0], dtype=float)
+        self.noise_std: np.ndarray | None = None
+        self.lqr_noise_gain = math.nan
+        if low_noise:
+            from .robustness import noise_sensor
+            self.noise_std = noise_sensor(synthesis)[0]
+            self.lqr_noise_gain = lqr_noise_gain(synthesis, self.noise_std)
+            from .codegen.casadi_export import functions
+            from .codegen.law import law_expressions
+            self._du_dq = functions(law_expressions(synthesis))["du_dq"]
         self.scheduler = scheduler
         self._client = None
         self.evaluations = 0
@@ -388,7 +491,9 @@ class Evaluator:
         return summarize(result, gains.shape[0], len(self.set.runs), self.bands, self.duration, self.objective,
                          self.u_scale, noisy=self.set.kind == "noise",
                          tau_slow=integral_time_constants(self.synthesis, gains),
-                         disturbed=self.set.kind == "disturbance", noise_limit=self.noise_limit)
+                         disturbed=self.set.kind == "disturbance", noise_limit=self.noise_limit,
+                         noise_ratio=None if self.noise_std is None
+                         else noise_gains(self.synthesis, gains, self.noise_std, self._du_dq) / self.lqr_noise_gain)
 
 @dataclass
 class TuneResult:
@@ -420,7 +525,7 @@ def tune(synthesis, scenarios: Scenarios | None = None, *, budget_s: float = 240
          population: int = 32, backend: str = "auto", scheduler: str | None = None,
          bounds: Mapping[str, tuple[float, float]] | None = None,
          progress: Callable[[dict], None] | None = None, init: Sequence[Mapping[str, float]] = (),
-         max_evaluations: int | None = None) -> TuneResult:
+         max_evaluations: int | None = None, low_noise: bool = False) -> TuneResult:
     """Search the gains of the model's design on its scenarios within a time budget.
 
     Parameters
@@ -449,15 +554,22 @@ def tune(synthesis, scenarios: Scenarios | None = None, *, budget_s: float = 240
     max_evaluations : int, optional
         Stop after this many gain sets as well (a search that does not depend on the
         machine's speed: reproducible for a given seed).
+    low_noise : bool, optional
+        Rank first a noise gain at most the LQR baseline's (`Evaluator`).
 
     Returns
     -------
     TuneResult
+
+    Raises
+    ------
+    TuningError
+        ``low_noise`` for a model without an LQR baseline.
     """
     start = time.perf_counter()
     if scenarios is None:
         scenarios = getattr(synthesis.model, "scenarios", None) or Scenarios()
-    ev = Evaluator(synthesis, scenarios, backend, scheduler)
+    ev = Evaluator(synthesis, scenarios, backend, scheduler, low_noise=low_noise)
     explicit = bounds is not None
     bounds = dict(BOUNDS if bounds is None else bounds)
     shipped = np.array([[synthesis.model.gains[n] for n in GAIN_NAMES]])

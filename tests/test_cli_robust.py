@@ -27,6 +27,28 @@ def test_tune_writes_its_files_and_keeps_the_budget(tmp_path, capsys):
     assert capsys.readouterr().err == ""  # -q: errors only
 
 
+def test_tune_low_noise_records_the_constraint_and_meets_it(tmp_path):
+    assert main(["tune", str(MODELS / "sim_linear.yaml"), "-o", str(tmp_path), "--budget", "8", "--low-noise",
+                 "-q"]) == 0
+    folder = tmp_path / "sim_linear"
+    data = json.loads((folder / "tune.json").read_text())
+    assert data["low_noise"] is True and data["command"].endswith("--low-noise")
+    assert 0 < data["after"]["noise_ratio"] <= 1.0 or data["after"]["noise_ratio"] <= data["before"]["noise_ratio"]
+    assert "noise gain / LQR's" in (folder / "tune.md").read_text()
+
+
+def test_tune_low_noise_without_an_lqr_is_a_clear_error(tmp_path, capsys, monkeypatch):
+    from ibismc_sym import baselines
+
+    def no_lqr(*a, **k):
+        raise ValueError("not stabilizable")
+    monkeypatch.setattr(baselines, "LQRController", no_lqr)
+    assert main(["tune", str(MODELS / "sim_linear.yaml"), "-o", str(tmp_path), "--budget", "5", "--low-noise"]) == 1
+    err = capsys.readouterr().err
+    assert "LQR baseline" in err and "Traceback" not in err
+    assert not (tmp_path / "sim_linear").exists()
+
+
 def test_tune_refuses_a_bad_budget(tmp_path, capsys):
     assert main(["tune", str(MODELS / "sim_linear.yaml"), "-o", str(tmp_path), "--budget", "-1"]) == 2
     assert "--budget" in capsys.readouterr().err

@@ -1,6 +1,6 @@
-"""examples/cart_pendulum_quiet.yaml: gains as quiet as LQR under the noisy sensor (issue 9's noise
-aim) that still settle at 100 Hz; their region of attraction and parameter error are measured
-by `ibismc-synth robustness` (README)."""
+"""examples/cart_pendulum_quiet.yaml (from `ibismc-synth tune --low-noise`): gains as quiet as LQR
+under the noisy sensor (issue 9's noise aim) that still settle at 100 Hz and 50 Hz; their region
+of attraction and parameter error are measured by `ibismc-synth robustness` (README)."""
 
 from __future__ import annotations
 
@@ -36,8 +36,8 @@ def test_no_louder_than_lqr_on_the_same_noisy_run(quiet):
     assert ib.settled[0] and lqr["settled"][0]
     assert ib.u_rms[0] <= lqr["u_rms"][0]
     # and it settles at the 100 Hz the robustness report holds it to
-    slow = run_batch(engine, engine.runs(period=1e-2), bands, None)
-    assert slow.settled[0]
+    slow = run_batch(engine, engine.runs(period=np.array([1e-2, 2e-2])), bands, None)
+    assert slow.settled.all()
 
 
 def test_velocity_gains_at_rest_are_lqrs(quiet):
@@ -50,3 +50,10 @@ def test_velocity_gains_at_rest_are_lqrs(quiet):
     J = np.array(functions(law_expressions(quiet))["du_dq"]([0.0] * 4, [0.0] * 3, 0.0, [0.0] * 5, P)).ravel()
     K = np.abs(LQRController(quiet).K)
     assert abs(J[1]) <= K[1] and abs(J[3]) <= K[3]
+    # the measure `tune --low-noise` ranks first says the same
+    from ibismc_sym.robustness import noise_sensor
+    from ibismc_sym.symbols import GAIN_NAMES
+    from ibismc_sym.tuning import lqr_noise_gain, noise_gains
+    std = noise_sensor(quiet)[0]
+    g = np.array([[quiet.model.gains[n] for n in GAIN_NAMES]])
+    assert noise_gains(quiet, g, std)[0] <= lqr_noise_gain(quiet, std)

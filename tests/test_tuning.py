@@ -160,3 +160,83 @@ def test_a_noisy_scenario_settles_only_as_quiet_as_lqr_on_the_same_run(cart):
     # without the LQR bound the old criterion (a tenth of the input scale) passes the third
     loose, _ = scenario_settled(result, 3, S, bands, 100.0, noisy=noisy)
     assert loose[:, row].tolist() == [True, True, True]
+
+
+def _sympy_velocity_gains(s) -> tuple[float, float]:
+    """du/dp1', du/dp2' at the equilibrium from the design's sympy expressions (no CasADi, no CSE):
+    sign(sigma) is held constant, its derivative being 0 away from sigma = 0."""
+    import sympy
+    from ibismc_sym.symbols import CHI, ETA, KAPPA, R, U_SYM, X, Z
+    m, d, rf = s.model, s.design, s.regular_form
+    u = sympy.sympify(rf.physical_input).xreplace({U_SYM: d.U}).xreplace(dict(zip(X, rf.q_to_x)))
+    u = u.replace(lambda e: isinstance(e, sympy.sign), lambda e: sympy.Symbol("held_sign"))
+    values = {**{q: 0 for q in m.state_symbols}, **{c: 0 for c in CHI}, Z: 0, **{r: 0 for r in R[:5]},
+              **dict(zip(m.parameter_symbols, m.parameters.values())), sympy.Symbol("held_sign"): 0,
+              **{k: m.gains[str(k)] for k in (*KAPPA, *ETA)}}
+    return tuple(float(sympy.diff(u, m.state_symbols[i]).subs(values)) for i in (1, 3))
+
+
+def test_noise_gain_is_the_laws_velocity_gains_weighted_by_the_noise(cart):
+    from ibismc_sym.tuning import noise_gains
+    k1, k2 = _sympy_velocity_gains(cart)
+    g = np.array([[cart.model.gains[n] for n in GAIN_NAMES]])
+    std = (1e-3, 2e-3)
+    assert noise_gains(cart, g, std)[0] == pytest.approx(np.hypot(k1 * std[0], k2 * std[1]), rel=1e-9)
+    # a second gain set in the same call is evaluated with its own gains
+    g2 = np.vstack([g, g * 2.0])
+    out = noise_gains(cart, g2, std)
+    assert out[0] == pytest.approx(noise_gains(cart, g, std)[0], rel=1e-12) and out[1] != pytest.approx(out[0])
+
+
+def test_lqr_noise_gain_is_the_same_measure_of_K(cart):
+    from ibismc_sym.baselines import LQRController
+    from ibismc_sym.tuning import lqr_noise_gain
+    K = LQRController(cart).K
+    assert lqr_noise_gain(cart, (1e-3, 2e-3)) == pytest.approx(np.hypot(K[1] * 1e-3, K[3] * 2e-3), rel=1e-12)
+
+
+def test_noise_gain_predicts_the_rms_of_u_under_noise():
+    """The measure ranks as the simulation does: the robust gains' RMS u under the report's noisy
+    sensor is about 3x LQR's, the quiet gains' below it, and their noise gains say the same."""
+    from ibismc_sym.robustness import lqr_batch, noise_sensor
+    from ibismc_sym.batch import BatchEngine
+    from ibismc_sym import closed_loop
+    from ibismc_sym.scenarios import settle_bands
+    from ibismc_sym.tuning import lqr_noise_gain, noise_gains
+    for name in ("cart_pendulum_robust", "cart_pendulum_quiet"):
+        s = synthesize(load_model(str(ROOT / "examples" / f"{name}.yaml")))
+        std, tau = noise_sensor(s)
+        engine = BatchEngine(s)
+        runs = engine.runs(q0=np.array(closed_loop.initial_state(s), dtype=float), noise_std=std, seed=1,
+                           filtered_velocity=True, tau=tau)
+        bands = settle_bands(s, s.model.scenarios)
+        rms = float(engine.run(runs, settle_band=bands).u_rms[0]) / float(lqr_batch(s, runs, bands)["u_rms"][0])
+        gain = noise_gains(s, np.array([[s.model.gains[n] for n in GAIN_NAMES]]), std)[0] / lqr_noise_gain(s, std)
+        assert gain == pytest.approx(rms, rel=0.15), name
+
+
+def test_low_noise_ranks_the_noise_constraint_before_the_settled_share():
+    obj = Objective()
+    J = lambda e: obj(e, 10.0, 100.0)[0]  # noqa: E731
+    quiet = _ev(settled=0.2, noise_ratio=0.9)
+    loud = _ev(settled=1.0, worst_settle=0.1, median_settle=0.1, noise_ratio=1.01)
+    assert J(quiet) < J(loud)
+    # below the cap the noise gain does not count: the settled share ranks again
+    assert J(_ev(settled=1.0, noise_ratio=0.99)) < J(_ev(settled=0.9, noise_ratio=0.5))
+
+
+def test_low_noise_evaluator_reports_the_ratio_and_refuses_without_lqr(cart, monkeypatch):
+    from ibismc_sym import baselines
+    from ibismc_sym.tuning import Evaluator, TuningError, lqr_noise_gain, noise_gains
+    ev = Evaluator(cart, SMALL, low_noise=True)
+    g = np.array([[cart.model.gains[n] for n in GAIN_NAMES]])
+    e = ev(g)
+    assert e.noise_ratio[0] == pytest.approx(noise_gains(cart, g, ev.noise_std)[0]
+                                             / lqr_noise_gain(cart, ev.noise_std), rel=1e-12)
+    assert Evaluator(cart, SMALL)(g).noise_ratio is None
+
+    def no_lqr(*a, **k):
+        raise ValueError("not stabilizable")
+    monkeypatch.setattr(baselines, "LQRController", no_lqr)
+    with pytest.raises(TuningError, match="LQR baseline"):
+        Evaluator(cart, SMALL, low_noise=True)
