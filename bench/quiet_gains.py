@@ -42,7 +42,7 @@ from ibismc_sym.robustness import classify, lqr_batch, noise_sensor, parameter_d
 from ibismc_sym.scenarios import Scenarios, settle_bands  # noqa: E402
 from ibismc_sym.symbols import GAIN_NAMES  # noqa: E402
 from ibismc_sym.synthesis import synthesize  # noqa: E402
-from ibismc_sym.tuning import integral_time_constants  # noqa: E402
+from ibismc_sym.tuning import integral_time_constants, velocity_gains  # noqa: E402
 
 TAU_MAX = 5.0  # s, the slowest integral time constant allowed
 VEL_WIDE = 60.0  # first pass: |du/dp1'|, |du/dp2'| at most this
@@ -76,12 +76,9 @@ def main() -> int:
 
     def screen(G, vel_cap):
         """Gain sets that pass the linear filters and settle at 1 kHz, 100 Hz and with noise."""
-        N = len(G)
         P = params(G)
-        J = np.array(du_dq.map(N)(np.zeros((4, N)), np.zeros((3, N)), np.zeros((1, N)), np.zeros((5, N)),
-                                  P.T)).reshape(N, 4)
         tau = integral_time_constants(s, G)
-        keep = np.isfinite(tau) & (tau <= TAU_MAX) & np.all(np.abs(J[:, [1, 3]]) <= vel_cap, axis=1)
+        keep = np.isfinite(tau) & (tau <= TAU_MAX) & np.all(np.abs(velocity_gains(s, G, du_dq)) <= vel_cap, axis=1)
         G, P = G[keep], P[keep]
         rn = run_batch(engine, noisy.cross(P), bands, None)
         rr = run_batch(engine, engine.runs(q0=q0, period=np.array([m.simulation.controller_period, 1e-2])).cross(P),

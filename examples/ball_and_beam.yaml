@@ -22,20 +22,23 @@ input:
 domain: {al: [-0.5, 0.5], rb: [-0.5, 0.5]}
 design:
   case: II
-  # Tuned by `ibismc-synth tune examples/ball_and_beam.yaml --budget 300 --seed 0` (from the gains then
-  # in this file) on the `scenarios` below (25 runs): 20 settle with these gains as written (7 with
-  # the earlier ones; the search scored its unrounded best at 24, and changes of 1e-6 in the gains
-  # move the count between 20 and 23: some runs end at the edge of their bands); the slowest
-  # integral mode 5.7 s (2.5 h before).
-  gains: {kappa1: 0.75316, kappa2: 3.8742, kappa3: 17.448, kappa4: 1.5902, kappa5: 0.05381,
-          eta1: 2.8943, eta2: 0.43579, eta3: 9.0729, eta4: 0.25233}
+  # Tuned by `ibismc-synth tune ball_and_beam.yaml --budget 240 --seed 0` (from the gains then in
+  # this file, tuned on a box of +-0.3) on the `scenarios` below, whose box reaches the edge of what
+  # LQR catches: 20 of the 25 runs settle; the others are the four starts and draws at the box's
+  # opposite corners (ball at one end, beam tilted away), which LQR cannot catch either, and the
+  # noisy run (its velocities stay outside their bands).  Beside LQR (`ibismc-synth robustness`):
+  # region of attraction 83.6 % (88.5 %; 81.3 % with the earlier gains), every +-20 % parameter
+  # draw (100 %), down to 50 Hz (LQR 500 Hz), RMS tau under noise 0.30 N m (LQR 4.46, not settled);
+  # slowest integral mode 2.3 s.
+  gains: {kappa1: 1.7781, kappa2: 0.094301, kappa3: 39.979, kappa4: 1.2054, kappa5: 0.0048611,
+          eta1: 1.1922, eta2: 4.9949, eta3: 15.612, eta4: 2.752}
   switching: tanh
   boundary_layer: 0.05
 simulation:
   initial: {rb: 0.1}
   duration: 10
 scenarios:                          # what `ibismc-synth tune` and `robustness` judge the gains on
-  box: {rb: [-0.3, 0.3], al: [-0.3, 0.3]}
+  box: {rb: [-0.45, 0.45], al: [-0.45, 0.45]}   # to the edge of what LQR catches
   count: 6
   uncertainty: {mb: 0.2, Rb: 0.2, Jb: 0.2, Jbeam: 0.2, g: 0}
   draws: 1

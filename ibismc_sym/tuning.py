@@ -40,7 +40,7 @@ from .errors import IbismcError
 from .scenarios import ScenarioSet, Scenarios, scenario_runs, settle_bands
 from .symbols import GAIN_NAMES
 
-__all__ = ["BOUNDS", "MARGIN_AIM", "TuningError", "noise_gains", "lqr_noise_gain", "NOISE_RMS_FRACTION", "E1_BAND_FRACTION", "LOCAL_SPREAD", "integral_time_constants", "noise_limits", "scenario_settled", "Objective", "Evaluation", "TuneResult", "Evaluator", "tune",
+__all__ = ["BOUNDS", "MARGIN_AIM", "TuningError", "velocity_gains", "noise_gains", "lqr_noise_gain", "NOISE_RMS_FRACTION", "E1_BAND_FRACTION", "LOCAL_SPREAD", "integral_time_constants", "noise_limits", "scenario_settled", "Objective", "Evaluation", "TuneResult", "Evaluator", "tune",
            "summarize"]
 
 # log-uniform search bounds per gain
@@ -63,29 +63,24 @@ class TuningError(IbismcError):
     exit_status = 1
 
 
-def noise_gains(synthesis, gains: np.ndarray, std: Sequence[float], du_dq=None) -> np.ndarray:
-    """The law's gain from position noise to u through the estimated velocities, per gain set.
+def velocity_gains(synthesis, gains: np.ndarray, du_dq=None) -> np.ndarray:
+    """The law's gains du/dp1' and du/dp2' at the equilibrium, per gain set.
 
-    At the equilibrium, sqrt((du/dp1' s1)^2 + (du/dp2' s2)^2) with s1, s2 the noise's standard
-    deviations on p1 and p2: a filtered difference of noisy positions feeds each velocity
-    noise proportional to its position's, and u takes it through the law's velocity gains
-    (the positions' own gains pass the noise unamplified and are left out).  du/dq is the
-    CasADi Jacobian of the generated law, evaluated for all gain sets at once.
+    The CasADi Jacobian ``du_dq`` of the generated law at rest (q, chi, z and the reference 0),
+    evaluated for all gain sets at once.
 
     Parameters
     ----------
     synthesis : Synthesis
     gains : numpy.ndarray
         (G, 9) in GAIN_NAMES order.
-    std : sequence of float
-        (2,) noise standard deviations on (p1, p2).
     du_dq : casadi.Function, optional
         The law's ``du_dq`` (`ibismc_sym.codegen.casadi_export.functions`), built if not given.
 
     Returns
     -------
     numpy.ndarray
-        (G,)
+        (G, 2)
     """
     from .codegen.casadi_export import functions
     from .codegen.law import law_expressions
@@ -98,7 +93,34 @@ def noise_gains(synthesis, gains: np.ndarray, std: Sequence[float], du_dq=None) 
     G = gains.shape[0]
     J = np.array(du_dq.map(G)(np.zeros((4, G)), np.zeros((3, G)), np.zeros((1, G)), np.zeros((5, G)),
                               P.T)).reshape(G, 4)
-    return np.hypot(J[:, 1] * std[0], J[:, 3] * std[1])
+    return J[:, [1, 3]]
+
+
+def noise_gains(synthesis, gains: np.ndarray, std: Sequence[float], du_dq=None) -> np.ndarray:
+    """The law's gain from position noise to u through the estimated velocities, per gain set.
+
+    At the equilibrium, sqrt((du/dp1' s1)^2 + (du/dp2' s2)^2) with s1, s2 the noise's standard
+    deviations on p1 and p2: a filtered difference of noisy positions feeds each velocity
+    noise proportional to its position's, and u takes it through the law's velocity gains
+    (`velocity_gains`; the positions' own gains pass the noise unamplified and are left out).
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+    gains : numpy.ndarray
+        (G, 9) in GAIN_NAMES order.
+    std : sequence of float
+        (2,) noise standard deviations on (p1, p2).
+    du_dq : casadi.Function, optional
+        The law's ``du_dq``, built if not given.
+
+    Returns
+    -------
+    numpy.ndarray
+        (G,)
+    """
+    k = velocity_gains(synthesis, gains, du_dq)
+    return np.hypot(k[:, 0] * std[0], k[:, 1] * std[1])
 
 
 def lqr_noise_gain(synthesis, std: Sequence[float]) -> float:
