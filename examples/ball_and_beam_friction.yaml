@@ -29,17 +29,22 @@ input:
 domain: {al: [-0.5, 0.5], rb: [-0.5, 0.5]}
 design:
   case: II
-  # Tuned by `ibismc-synth tune examples/ball_and_beam_friction.yaml --budget 300 --seed 0` (from the
-  # ball-and-beam's earlier gains) on the `scenarios` below (25 runs): 24 settle (8 before).
-  gains: {kappa1: 0.97846, kappa2: 0.17297, kappa3: 26.869, kappa4: 90.658, kappa5: 0.015932,
-          eta1: 2.9649, eta2: 2.3808, eta3: 7.5158, eta4: 4.0268}
+  # Tuned by `ibismc-synth tune ball_and_beam_friction.yaml --budget 240 --seed 0` (from the gains
+  # then in this file, tuned on a box of +-0.3) on the `scenarios` below, whose box reaches the edge
+  # of what LQR catches: 20 of the 25 runs settle; the others are the four starts and draws at the
+  # box's opposite corners (ball at one end, beam tilted away), which LQR cannot catch either, and
+  # the noisy run.  Beside LQR (`ibismc-synth robustness`): region of attraction 85.9 % (88.8 %;
+  # 82.3 % with the earlier gains), every +-20 % parameter draw (100 %), down to 50 Hz (LQR 500 Hz),
+  # RMS tau under noise 0.37 N m (LQR 4.23, not settled); slowest integral mode 1.5 s.
+  gains: {kappa1: 1.6028, kappa2: 0.51074, kappa3: 41.985, kappa4: 3.6275, kappa5: 0.02123,
+          eta1: 0.9986, eta2: 5.657, eta3: 50.596, eta4: 1.2297}
   switching: tanh
   boundary_layer: 0.05
 simulation:
   initial: {rb: 0.1}
   duration: 10
 scenarios:                          # what `ibismc-synth tune` and `robustness` judge the gains on
-  box: {rb: [-0.3, 0.3], al: [-0.3, 0.3]}
+  box: {rb: [-0.45, 0.45], al: [-0.45, 0.45]}   # to the edge of what LQR catches
   count: 6
   uncertainty: {mb: 0.2, Rb: 0.2, Jb: 0.2, Jbeam: 0.2, g: 0, cb: 0.3, cp: 0.3}
   draws: 1
