@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from ibismc_sym.model import load_model  # noqa: E402
-from ibismc_sym.robustness import robustness_report  # noqa: E402
+from ibismc_sym.robustness import robustness_report, slowest_settling_rate  # noqa: E402
 from ibismc_sym.scenarios import Scenarios  # noqa: E402
 from ibismc_sym.symbols import GAIN_NAMES  # noqa: E402
 from ibismc_sym.synthesis import synthesize  # noqa: E402
@@ -36,14 +36,9 @@ EXAMPLES = ("cart_pendulum", "cart_pendulum_robust", "cart_pendulum_quiet", "car
 
 
 def slowest(rates: list[float], settled: list[bool]) -> str:
-    """The slowest rate from which every faster one settles too."""
-    order = np.argsort(rates)[::-1]
-    ok = None
-    for i in order:
-        if not settled[i]:
-            break
-        ok = rates[i]
-    return "none" if ok is None else f"{ok:g} Hz"
+    """`slowest_settling_rate` as the table prints it."""
+    rate = slowest_settling_rate(rates, settled)
+    return "none" if rate is None else f"{rate:g} Hz"
 
 
 def main() -> int:

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import json
 import math
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 import sympy
@@ -15,7 +15,7 @@ from . import closed_loop
 from . import interface
 from .symbols import CHI, ETA, GAIN_NAMES, KAPPA, R, X, Z
 
-__all__ = ["disturbance_in_sigma", "robustness_check", "OUTCOME_CLASSES", "classify", "lqr_batch",
+__all__ = ["disturbance_in_sigma", "slowest_settling_rate", "robustness_check", "OUTCOME_CLASSES", "classify", "lqr_batch",
            "roa_starts", "parameter_draws", "noise_sensor",
            "robustness_report"]
 
@@ -240,6 +240,28 @@ def _grid(synthesis, quick: bool) -> tuple[np.ndarray, np.ndarray]:
     return np.linspace(-p1, p1, n1), np.linspace(-p2, p2, n2)
 
 
+def slowest_settling_rate(rates: Sequence[float], settled: Sequence[bool]) -> float | None:
+    """The slowest controller rate from which every faster one settles too (None: not the fastest).
+
+    Parameters
+    ----------
+    rates : sequence of float
+        Hz, in any order.
+    settled : sequence of bool
+        Whether the run at each rate settled.
+
+    Returns
+    -------
+    float or None
+    """
+    slowest = None
+    for i in np.argsort(rates)[::-1]:
+        if not settled[i]:
+            break
+        slowest = float(rates[i])
+    return slowest
+
+
 def roa_starts(synthesis, quick: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The region-of-attraction grid of the report: its p1 and p2 values and the starts.
 
@@ -449,8 +471,8 @@ def robustness_report(synthesis, folder, *, scheduler: str | None = None, quick:
     roa = tests["region_of_attraction"]
 
     def slowest(c: str) -> str:
-        settled = [r for r, ok in zip(rates, tests["rates"][f"{c}_settled"]) if ok]
-        return f"{min(settled):g} Hz" if settled else "none"
+        rate = slowest_settling_rate(rates, tests["rates"][f"{c}_settled"])
+        return "none" if rate is None else f"{rate:g} Hz"
 
     def quiet(c: str) -> str:
         n = tests["noise"][c]

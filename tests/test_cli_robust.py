@@ -65,3 +65,13 @@ def test_robustness_report(tmp_path):
     assert (folder / "robustness_roa.png").stat().st_size > 1000
     text = (folder / "robustness.md").read_text()
     assert "| region of attraction" in text and "LQR" in text
+
+
+def test_slowest_settling_rate_needs_every_faster_rate_to_settle():
+    from ibismc_sym.robustness import slowest_settling_rate
+    rates = [1000, 500, 250, 100, 50]
+    assert slowest_settling_rate(rates, [True] * 5) == 50
+    # a slower rate that settles after a faster one that does not is no guarantee
+    assert slowest_settling_rate(rates, [True, True, False, True, True]) == 500
+    assert slowest_settling_rate(rates[::-1], [True, True, False, True, True][::-1]) == 500  # any order
+    assert slowest_settling_rate(rates, [False, True, True, True, True]) is None
