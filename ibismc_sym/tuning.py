@@ -248,9 +248,10 @@ class Objective:
     ----------
     quiet, settled, integral, worst, median, itae, margin, effort : float
         Weights of the decades by which the noise gain exceeds the LQR baseline's (``low_noise``:
-        a constraint: 1 % above outweighs every scenario), 1 - settled share, the decades by which the slowest integral mode is slower
-        than `tau_cap_fraction` of the run (integral action that acts), worst and median settling
-        time over the run length, normalized ITAE, the margin shortfall and the normalized effort.
+        a constraint: 1 % above outweighs every scenario), 1 - settled share, the decades by
+        which the slowest integral mode is slower than `tau_cap_fraction` of the run (integral
+        action that acts), worst and median settling time over the run length, normalized ITAE,
+        the margin shortfall and the normalized effort.
     tau_cap_fraction : float
     """
 
@@ -283,8 +284,8 @@ class Objective:
         slow = 0.0 if ev.tau_slow is None else np.maximum(
             0.0, np.log10(np.maximum(ev.tau_slow, 1e-12) / (self.tau_cap_fraction * duration)))
         loud = 0.0 if ev.noise_ratio is None else np.maximum(0.0, np.log10(np.maximum(ev.noise_ratio, 1e-12)))
-        return (self.quiet * loud + self.settled * (1.0 - ev.settled) + self.integral * slow + self.worst * ev.worst_settle / duration
-                + self.median * ev.median_settle / duration + self.itae * np.log1p(ev.itae)
+        return (self.quiet * loud + self.settled * (1.0 - ev.settled) + self.integral * slow
+                + self.worst * ev.worst_settle / duration + self.median * ev.median_settle / duration + self.itae * np.log1p(ev.itae)
                 + self.margin * short
                 + self.effort * (np.log1p(ev.tv / (u_scale * duration)) + ev.peak / u_scale))
 

@@ -32,8 +32,8 @@
 
 /* atanh: the controller's own (below) or libm's, by CART_PENDULUM_OWN_ATANH (1 or 0).  The default follows
    the libm each precision usually meets: glibc's atanh is a slow path next to its log (own: the
-   double law 13 % faster on x86-64), newlib's atanhf is not (libm's: 43 instructions and two
-   divisions less per step on a Cortex-M4). */
+   cart-pendulum's double law 8 % faster on x86-64), newlib's atanhf is not (libm's: 19
+   instructions and two divisions less per step on a Cortex-M4). */
 #ifndef CART_PENDULUM_OWN_ATANH
 #ifdef CART_PENDULUM_SINGLE
 #define CART_PENDULUM_OWN_ATANH 0

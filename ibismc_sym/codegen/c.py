@@ -147,7 +147,7 @@ def context(le: LawExpressions) -> dict:
         "tuning_fields": interface.TUNING_FIELDS, "state_fields": interface.STATE_FIELDS,
         "output_fields": interface.OUTPUT_FIELDS,
         "x_lines": x_lines, "temp_lines": temp_lines, "law_outputs": outputs,
-        "guard_terms": guard_terms(le, printer), "param_values": param_members(le), "functions": functions, "helpers": sorted(printer.helpers),
+        "guard_terms": guard_terms(le, printer), "param_values": param_members(le), "functions": functions,
         "x_ops": le.x_stage.ops_after, "law_ops": le.law_stage.ops_after,
         "law_ops_before": le.law_stage.ops_before, "param_width": width, "singular": le.singular,
     }

@@ -131,7 +131,6 @@ class CPrinter(_ControllerPrinting, C99CodePrinter):
         self.prefix = prefix.upper()
         self.names = dict(names)
         self.used_functions: set[str] = set()
-        self.helpers: set[str] = set()  # the template's static inline functions this code calls
 
     def _constant(self, value) -> str:
         return f"{self.prefix}_R({float_literal(value)})"
@@ -148,11 +147,9 @@ class CPrinter(_ControllerPrinting, C99CodePrinter):
     def _print_atanh(self, expr):
         if not self.own_atanh:
             return self._print_Function(expr)
-        # the template's <name>_atanh: log1p(2|x|/(1 - |x|))/2 with log1p through log (Goldberg's
-        # log(w) v/(w - 1)), 2 ulps from libm's atanh at half its cost on glibc (whose atanh and
-        # log1p are slow paths; its log is fast), or libm's atanh (<NAME>_OWN_ATANH 0)
+        # the controller template's <name>_atanh: its own through log (the default in double) or
+        # libm's, by <NAME>_OWN_ATANH; the template defines it wherever "atanh" is a used function
         self.used_functions.update({"atanh", "log", "fabs", "copysign"})
-        self.helpers.add("atanh")
         return f"{self.prefix.lower()}_atanh({self._print(expr.args[0])})"
 
     def _print_FloorB(self, expr):
