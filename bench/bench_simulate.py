@@ -27,7 +27,8 @@ sys.path.insert(0, str(ROOT))
 
 from ibismc_sym import closed_loop as S  # noqa: E402
 from ibismc_sym.controllers import make_controller  # noqa: E402
-from ibismc_sym.plant import Plant, input_maps, plant_accelerations  # noqa: E402
+from ibismc_sym.dynamics import input_maps, plant_accelerations  # noqa: E402
+from ibismc_sym.plant import Plant  # noqa: E402
 sys.path.insert(0, str(ROOT / "tests"))
 from sympy_oracle import SympyController  # noqa: E402
 from ibismc_sym.symbols import CHI, ETA, KAPPA, R, T, Z  # noqa: E402

@@ -34,7 +34,7 @@ def main() -> int:
     args = ap.parse_args()
     s = synthesize(load_model(args.model))
     duration = s.model.simulation.duration
-    for lin in (L.closed_loop_linearization(s), L.lqr_linearization(s)):
+    for lin in (L.closed_loop_linearization(s, check=True), L.lqr_linearization(s, check=True)):
         print(f"{lin.controller}: eigenvalues (1/s) {_modes(lin)}")
         print(f"  slowest time constant {lin.slowest_time_constant:.4g} s (mostly {lin.slowest_mode()[1]}), "
               f"smallest damping ratio {lin.smallest_damping_ratio:.3g}, check {lin.check_error:.1e}")

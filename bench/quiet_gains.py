@@ -32,13 +32,13 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from ibismc_sym import closed_loop  # noqa: E402
-from ibismc_sym.baselines import LQRController  # noqa: E402
 from ibismc_sym.batch import BatchEngine  # noqa: E402
 from ibismc_sym.codegen.casadi_export import functions  # noqa: E402
 from ibismc_sym.codegen.law import law_expressions  # noqa: E402
 from ibismc_sym.distributed import run_batch  # noqa: E402
+from ibismc_sym.lqr import lqr_design  # noqa: E402
 from ibismc_sym.model import load_model  # noqa: E402
-from ibismc_sym.robustness import classify, lqr_batch, noise_sensor, parameter_draws, roa_starts  # noqa: E402
+from ibismc_sym.robustness import classify, noise_sensor, parameter_draws, roa_starts  # noqa: E402
 from ibismc_sym.scenarios import Scenarios, settle_bands  # noqa: E402
 from ibismc_sym.symbols import GAIN_NAMES  # noqa: E402
 from ibismc_sym.synthesis import synthesize  # noqa: E402
@@ -65,8 +65,9 @@ def main() -> int:
     du_dq = functions(law_expressions(s))["du_dq"]
     std, tau = noise_sensor(s)  # the robustness report's noise test, run for run
     noisy = engine.runs(q0=q0, noise_std=std, seed=1, filtered_velocity=True, tau=tau)
-    lqr_noise = float(lqr_batch(s, noisy, bands)["u_rms"][0])
-    k_lqr = np.abs(LQRController(s).K)
+    lqr_engine = BatchEngine(s, controller="lqr")
+    lqr_noise = float(lqr_engine.run(lqr_engine.own(noisy), settle_band=bands).u_rms[0])
+    k_lqr = np.abs(lqr_design(s).K)
     rng = np.random.default_rng(args.seed)
 
     def params(G):
@@ -99,8 +100,8 @@ def main() -> int:
     print(f"pass 2: {len(G2)} settle; quietest {r2[:3].round(2).tolist()}")
     _, _, starts = roa_starts(s)
     draws, _ = parameter_draws(engine, 200)
-    lqr = lqr_batch(s, engine.runs(q0=starts), bands)
-    lqr_roa = float(np.mean(classify(lqr["outcome"], lqr["status"], lqr["settled"]) == 0))
+    lqr = lqr_engine.run(lqr_engine.runs(q0=starts), settle_band=bands)
+    lqr_roa = float(np.mean(classify(lqr.outcome, lqr.status, lqr.settled) == 0))
     print(f"LQR: region of attraction {100 * lqr_roa:.1f} %")
     rows = []
     for g, rms in zip(G2[:40], r2[:40]):

@@ -27,7 +27,7 @@ sys.path.insert(0, str(ROOT))
 
 from ibismc_sym.distributed import run_batch  # noqa: E402
 from ibismc_sym.model import load_model  # noqa: E402
-from ibismc_sym.robustness import lqr_batch  # noqa: E402
+from ibismc_sym.batch import BatchEngine  # noqa: E402
 from ibismc_sym.symbols import GAIN_NAMES  # noqa: E402
 from ibismc_sym.synthesis import synthesize  # noqa: E402
 from ibismc_sym.tuning import Evaluator, integral_time_constants, scenario_settled  # noqa: E402
@@ -79,10 +79,11 @@ def main() -> int:
     ts0 = np.array([r[2] for r in rows])
     tau = np.array([r[3] for r in rows])
     full = (share >= 1.0) & np.isfinite(ts0) & np.isfinite(rms)
-    lq = lqr_batch(robust, ev.set.runs, ev.bands)
-    lq_rms = float(lq["u_rms"][kinds == "noise"][0])
-    lq_share = float(np.mean(lq["settled"][kinds != "noise"]))
-    lq_ts0 = float(np.nanmax(lq["settling_time"][0, [0, 2]])) if lq["settled"][0] else float("nan")
+    lqr = BatchEngine(robust, controller="lqr")
+    lq = lqr.run(lqr.own(ev.set.runs), settle_band=ev.bands)
+    lq_rms = float(lq.u_rms[kinds == "noise"][0])
+    lq_share = float(np.mean(lq.settled[kinds != "noise"]))
+    lq_ts0 = float(np.nanmax(lq.settling_time[0, [0, 2]])) if lq.settled[0] else float("nan")
 
     import matplotlib
     matplotlib.use("Agg")

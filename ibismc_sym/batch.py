@@ -1,33 +1,35 @@
 """The batch closed-loop engine: many runs of `simulate`'s sampled loop at once, metrics only.
 
-    engine = BatchEngine(synthesis)                  # backend "auto": C where a compiler works
+    engine = BatchEngine(synthesis)                  # the IBISMC; backend "auto": C where a compiler works
+    lqr = BatchEngine(synthesis, controller="lqr")   # a baseline, through the same engine
     runs = engine.runs(ctrl_params=G, q0=starts)     # one row per run; scalars and rows broadcast
     res = engine.run(runs, settle_band=(0.02, 0.05, 0.0175, 0.05))
-    res.outcome, res.settling_time, res.itae, res.u_tv, res.b_margin, ...
+    res.outcome, res.settled, res.settling_time, res.itae, res.u_tv, res.b_margin, ...
 
-Each run has exactly the semantics of ibismc_sym.closed_loop.simulate: the controller
-sampled every period (its output from the state at t_k, then its integrators advanced),
-u held over the period (zero-order hold) while the plant integrates the model with RK4
-(ibismc_sym.plant, the model's disturbance included), the run ending on a non-finite or
-huge state ("diverged"), on leaving the validity domain ("left_domain", after the state
-that left is evaluated once) or on a controller fault ("controller_fault").
+Every controller runs here with one semantics, that of ibismc_sym.closed_loop.simulate: the
+controller sampled every period (its output from the state at t_k, then its state
+advanced), u held over the period (zero-order hold) while the plant integrates the model
+with RK4 (the model's disturbance included), the run ending on a non-finite or huge state
+("diverged"), on leaving the validity domain ("left_domain", after the state that left is
+evaluated once) or on a controller fault ("controller_fault").  The controller is generated
+code with the contract of ibismc_sym.interface: the IBISMC's law, or a baseline's (LQR,
+SOSMC; ibismc_sym.codegen.baselines).  An `EngineSpec` says what to run; it pickles, so a
+dask worker builds the same engine from it (ibismc_sym.distributed).
 
 A run adds to `simulate`: its own plant parameters (parameter error), constant extra
 accelerations on p1'', on p2'' and a matched one (added to U), switched on at a step
-time (ibismc_sym.plant.ExtraAcceleration), and measurement noise on the positions with
-velocities either exact or from a first-order filtered backward difference of the
-noisy positions,
+time, and measurement noise on the positions with velocities either exact or from a
+first-order filtered backward difference of the noisy positions,
 
     v_k = (tau v_(k-1) + y_k - y_(k-1)) / (tau + h),   v_0 = the true initial velocity.
 
 The noise of a run is drawn with numpy from its seed (standard normals, (n_steps + 1) x 2,
 scaled by the run's std) and passed to the C loop, so both paths see the same numbers.
 
-Two paths run the one generated step: "c" links the generated <name>.c with the batch loop
+Two paths run the one generated step: "c" links the controller's C with the batch loop
 (templates/batch_loop.c.j2) and the plant kernel, and runs chunks of runs on threads
-(ctypes releases the GIL during the call); "numpy" runs the generated module's
-`step_arrays`/`reset_arrays` and `plant.rk4_period` over arrays, runs with the same
-period, length and substeps as one group.
+(ctypes releases the GIL during the call); "numpy" runs the controller's numpy module over
+arrays (ibismc_sym.batch_numpy), runs with the same period, length and substeps as one group.
 
 Metrics, accumulated sample by sample over the samples `simulate` records (the state that
 left the domain included; the non-finite state of a diverged run excluded), with the errors
@@ -35,16 +37,20 @@ left the domain included; the non-finite state of a diverged run excluded), with
 
 - settling_time per coordinate: the first time from which the error stays within the
   absolute band of the batch, the crossing interpolated linearly between samples
-  (0 if always inside); NaN if the run is not "ok" or ends outside the band;
+  (0 if always inside); NaN if the run is not "ok" or ends outside the band.  A run is
+  *settled* (`EngineResult.settled`) when every coordinate entered its band at least the
+  dwell `ibismc_sym.metrics.settle_dwell` before the end (ibismc_sym.batch_runs);
 - itae, iae of p1 - r and of p2 (trapezoidal), u_tv (sum |u_k - u_(k-1)|), u_peak (max |u|),
   u_rms (RMS of u over the samples at t >= rms_after), b_abs_min (min |b|) and b_margin
-  (min |b| / b_min), sat_time (h times the held samples that were at the input limit),
-  peak_error per coordinate, and the last sample's q, e1 and status.
+  (min |b| / b_min; NaN for a controller without b_min), sat_time (h times the held samples
+  that were at the input limit), peak_error per coordinate, and the last sample's q, e1 and
+  status.
 """
 
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import os
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -54,18 +60,19 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from . import interface
+from .batch_numpy import ArrayController, NumpyGroup
+from .batch_runs import OUTCOMES, RUN_DTYPE, RUN_WIDTH, EngineResult, Runs, empty_result, run_noise
 from .cbuild import CompileError, build_shared, compiler_available
-from .closed_loop import (DIVERGENCE_BOUND, FAULT_MASK, RUN_DIVERGED, RUN_FAULT, RUN_LEFT_DOMAIN, RUN_OK,
-                          domain_checker, initial_state, reference_function, state_names)
+from .closed_loop import DIVERGENCE_BOUND, FAULT_MASK, reference_from_chain
 from .codegen.render import render
+from .controllers import module_from_source
+from .engine_spec import EngineSpec, engine_spec
 from .errors import IbismcError
-from .plant import DEFAULT_SUBSTEPS, EXTRA_NAMES, acceleration_function, plant_c_source, rk4_period
+from .plant import DEFAULT_SUBSTEPS
 
 __all__ = ["OUTCOMES", "BACKENDS", "DEFAULT_SETTLE_BAND", "BatchError", "Runs", "EngineResult", "BatchEngine",
            "run_noise"]
 
-# outcome codes: the index in this tuple (the run statuses of ibismc_sym.closed_loop)
-OUTCOMES = (RUN_OK, RUN_DIVERGED, RUN_LEFT_DOMAIN, RUN_FAULT)
 BACKENDS = ("auto", "c", "numpy")
 # Absolute settling band per coordinate (p1, p1', p2, p2') in model units, when a batch names none.
 DEFAULT_SETTLE_BAND = (0.01, 0.01, 0.01, 0.01)
@@ -77,268 +84,6 @@ class BatchError(IbismcError):
 
     exit_status = 1
 
-
-# --- the runs -------------------------------------------------------------------------------
-
-@dataclass
-class Runs:
-    """One row per run; build it with `BatchEngine.runs`, which fills the defaults and broadcasts.
-
-    Attributes
-    ----------
-    ctrl_params : numpy.ndarray
-        (R, n_param) the controller's flat parameter vectors (`BatchEngine.param_names`:
-        model parameters, kappa1..5, eta1..4, u_limit, b_min, state_limit).
-    plant_params : numpy.ndarray
-        (R, n_model) the plant's model parameter values (`BatchEngine.plant_param_names`);
-        they may differ from the controller's (parameter error).
-    q0 : numpy.ndarray
-        (R, 4) initial state (p1, p1', p2, p2').
-    period, duration : numpy.ndarray
-        (R,) controller period and run length, s.
-    substeps : numpy.ndarray
-        (R,) int, RK4 steps per period.
-    accel_p1, accel_p2, accel_matched, accel_t_on : numpy.ndarray
-        (R,) extra accelerations on p1'', on p2'', added to U (matched), and their step time.
-    noise_std : numpy.ndarray
-        (R, 2) standard deviation of the measurement noise on p1 and p2.
-    seed : numpy.ndarray
-        (R,) int, the seed of the run's noise.
-    filtered_velocity : numpy.ndarray
-        (R,) bool: velocities by filtered backward difference (else exact).
-    tau : numpy.ndarray
-        (R,) the filter's time constant, s (0: plain backward difference).
-    """
-
-    ctrl_params: np.ndarray
-    plant_params: np.ndarray
-    q0: np.ndarray
-    period: np.ndarray
-    duration: np.ndarray
-    substeps: np.ndarray
-    accel_p1: np.ndarray
-    accel_p2: np.ndarray
-    accel_matched: np.ndarray
-    accel_t_on: np.ndarray
-    noise_std: np.ndarray
-    seed: np.ndarray
-    filtered_velocity: np.ndarray
-    tau: np.ndarray
-
-    def __len__(self) -> int:
-        return int(self.period.shape[0])
-
-    def take(self, index: Any) -> "Runs":
-        """The runs at `index` (an index array, a mask or a slice).
-
-        Parameters
-        ----------
-        index : array_like or slice
-
-        Returns
-        -------
-        Runs
-        """
-        return Runs(**{f.name: getattr(self, f.name)[index] for f in fields(self)})
-
-    def cross(self, ctrl_params: np.ndarray) -> "Runs":
-        """Every parameter set on every run of this set: (G x R) runs, parameter set major.
-
-        Parameters
-        ----------
-        ctrl_params : numpy.ndarray
-            (G, n_param) controller parameter vectors.
-
-        Returns
-        -------
-        Runs
-            Run g * R + i is run i of this set with parameter set g.
-        """
-        G = np.atleast_2d(np.asarray(ctrl_params, dtype=float))
-        R = len(self)
-        out = {f.name: np.tile(getattr(self, f.name), (G.shape[0],) + (1,) * (getattr(self, f.name).ndim - 1))
-               for f in fields(self)}
-        out["ctrl_params"] = np.repeat(G, R, axis=0)
-        return Runs(**out)
-
-    @staticmethod
-    def concat(parts: Sequence["Runs"]) -> "Runs":
-        """The runs of `parts`, one after the other.
-
-        Parameters
-        ----------
-        parts : sequence of Runs
-
-        Returns
-        -------
-        Runs
-        """
-        return Runs(**{f.name: np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(Runs)})
-
-
-_RUN_WIDTH = {"q0": 4, "noise_std": 2}
-_RUN_DTYPE = {"substeps": np.intc, "seed": np.int64, "filtered_velocity": bool}
-
-
-def run_noise(runs: Runs, i: int) -> np.ndarray | None:
-    """The measurement noise of run i: (n_steps + 1, 2) on (p1, p2), or None when it has none.
-
-    Parameters
-    ----------
-    runs : Runs
-    i : int
-        The run's row.
-
-    Returns
-    -------
-    numpy.ndarray or None
-    """
-    std = runs.noise_std[i]
-    if not np.any(std > 0):
-        return None
-    n = int(np.rint(runs.duration[i] / runs.period[i]))
-    return np.random.default_rng(int(runs.seed[i])).standard_normal((n + 1, 2)) * std
-
-
-# --- the result -----------------------------------------------------------------------------
-
-@dataclass
-class EngineResult:
-    """The metrics of every run (row i is run i); see the module docstring for the definitions.
-
-    Attributes
-    ----------
-    outcome : numpy.ndarray
-        (R,) int: the index in `OUTCOMES` (0 ok, 1 diverged, 2 left_domain, 3 controller_fault).
-    status : numpy.ndarray
-        (R,) int: the controller status bits of the last sample (the faulting bits of a
-        controller fault; -1 for a diverged run).
-    left : numpy.ndarray
-        (R,) int: the index in q of the coordinate that left the domain, else -1.
-    end_time : numpy.ndarray
-    n_samples : numpy.ndarray
-        (R,) int: samples recorded (as ``len(simulate(...).t)``).
-    settling_time : numpy.ndarray
-        (R, 4) per coordinate, NaN where not settled.
-    itae, iae : numpy.ndarray
-        (R, 2) of p1 - r and of p2.
-    u_tv, u_peak, u_rms : numpy.ndarray
-    b_abs_min, b_margin : numpy.ndarray
-    sat_time : numpy.ndarray
-    peak_error : numpy.ndarray
-        (R, 4) max |error| per coordinate.
-    q_final : numpy.ndarray
-        (R, 4) the last sample's state (NaN where not finite).
-    e1_final : numpy.ndarray
-    backend : str
-    wall_s : float
-    """
-
-    outcome: np.ndarray
-    status: np.ndarray
-    left: np.ndarray
-    end_time: np.ndarray
-    n_samples: np.ndarray
-    settling_time: np.ndarray
-    itae: np.ndarray
-    iae: np.ndarray
-    u_tv: np.ndarray
-    u_peak: np.ndarray
-    u_rms: np.ndarray
-    b_abs_min: np.ndarray
-    b_margin: np.ndarray
-    sat_time: np.ndarray
-    peak_error: np.ndarray
-    q_final: np.ndarray
-    e1_final: np.ndarray
-    backend: str = ""
-    wall_s: float = 0.0
-
-    @property
-    def ok(self) -> np.ndarray:
-        """(R,) bool: the run completed (no divergence, domain kept, no fault)."""
-        return self.outcome == 0
-
-    @property
-    def settled(self) -> np.ndarray:
-        """(R,) bool: completed and every coordinate settled within its band."""
-        return self.ok & np.all(np.isfinite(self.settling_time), axis=1)
-
-    @property
-    def outcome_names(self) -> np.ndarray:
-        """(R,) str: ok, diverged, left_domain or controller_fault."""
-        return np.asarray(OUTCOMES, dtype=object)[self.outcome]
-
-    @property
-    def steps(self) -> int:
-        """Closed-loop steps run in all (a sample followed by a plant period counts one)."""
-        return int(np.sum(self.n_samples - 1))
-
-    def take(self, index: Any) -> "EngineResult":
-        """The results of the runs at `index` (an index array, a mask or a slice).
-
-        Parameters
-        ----------
-        index : array_like or slice
-
-        Returns
-        -------
-        EngineResult
-        """
-        return EngineResult(**{f.name: getattr(self, f.name)[index] for f in fields(self) if f.name in _ARRAY_FIELDS},
-                            backend=self.backend, wall_s=self.wall_s)
-
-    @staticmethod
-    def concat(parts: Sequence["EngineResult"]) -> "EngineResult":
-        """The results of `parts`, one after the other (e.g. of shards of one batch).
-
-        Parameters
-        ----------
-        parts : sequence of EngineResult
-
-        Returns
-        -------
-        EngineResult
-            Its wall_s is the sum of the parts'.
-        """
-        arrays = {name: np.concatenate([getattr(p, name) for p in parts]) for name in _ARRAY_FIELDS}
-        return EngineResult(**arrays, backend=parts[0].backend if parts else "",
-                            wall_s=float(sum(p.wall_s for p in parts)))
-
-    def describe(self, i: int) -> str:
-        """One line on run i: its outcome, end time and, for a fault, the status bits.
-
-        Parameters
-        ----------
-        i : int
-
-        Returns
-        -------
-        str
-        """
-        name = OUTCOMES[int(self.outcome[i])]
-        text = f"{name} at t = {self.end_time[i]:.4f} s"
-        if name == RUN_FAULT:
-            text += f" (status {int(self.status[i])}: {interface.describe_status(int(self.status[i]))})"
-        return text
-
-
-_ARRAY_FIELDS = tuple(f for f in EngineResult.__dataclass_fields__ if f not in ("backend", "wall_s"))
-
-
-def _empty_result(R: int) -> dict[str, np.ndarray]:
-    nan = np.nan
-    return {
-        "outcome": np.zeros(R, np.intc), "status": np.zeros(R, np.intc), "left": np.full(R, -1, np.intc),
-        "end_time": np.full(R, nan), "n_samples": np.zeros(R, np.intc), "settling_time": np.full((R, 4), nan),
-        "itae": np.full((R, 2), nan), "iae": np.full((R, 2), nan), "u_tv": np.full(R, nan),
-        "u_peak": np.full(R, nan), "u_rms": np.full(R, nan), "b_abs_min": np.full(R, nan),
-        "sat_time": np.full(R, nan), "peak_error": np.full((R, 4), nan), "q_final": np.full((R, 4), nan),
-        "e1_final": np.full(R, nan),
-    }
-
-
-# --- the C path -----------------------------------------------------------------------------
 
 @dataclass(frozen=True)
 class _IoField:
@@ -404,10 +149,10 @@ class _BatchIo(ctypes.Structure):
     _fields_ = [(f.name, _ctype(f.ctype)) for f in _IO_FIELDS]
 
 
-def _param_assignments(model_parameters: Sequence[str]) -> list[tuple[str, int]]:
-    """(struct member lvalue, index in the flat vector), in interface order."""
+def _param_assignments(fields: Sequence[interface.Field]) -> list[tuple[str, int]]:
+    """(struct member lvalue, index in the flat vector), in struct order."""
     out, i = [], 0
-    for f in interface.param_fields(model_parameters):
+    for f in fields:
         for j in range(f.length):
             out.append((f"{f.name}[{j}]" if f.length > 1 else f.name, i))
             i += 1
@@ -415,14 +160,13 @@ def _param_assignments(model_parameters: Sequence[str]) -> list[tuple[str, int]]
 
 
 class _CLoop:
-    """The generated controller's C, the batch loop and the plant kernel in one library."""
+    """The controller's C, the batch loop and the plant kernel in one library."""
 
-    def __init__(self, sources: Mapping[str, bytes], name: str, model_parameters: Sequence[str], plant_c: str):
-        loop = render("batch_loop.c.j2", name=name, io_fields=_IO_FIELDS,
-                      assign=_param_assignments(model_parameters))
-        files = {f"{name}.c": sources[f"{name}.c"], f"{name}.h": sources[f"{name}.h"], "batch.c": loop,
-                 "plant.c": plant_c}
-        lib = build_shared(files, [f"{name}.c", "batch.c", "plant.c"], f"batch_{name}")
+    def __init__(self, spec: EngineSpec):
+        p = spec.prefix
+        loop = render("batch_loop.c.j2", name=p, io_fields=_IO_FIELDS, assign=_param_assignments(spec.param_fields))
+        files = {**spec.controller_c, "batch.c": loop, "plant.c": spec.plant_c}
+        lib = build_shared(files, [f"{p}.c", "batch.c", "plant.c"], f"batch_{p}")
         self._dll = ctypes.CDLL(str(lib))
         self.fn = self._dll.batch_run
         self.fn.restype = ctypes.c_int
@@ -447,24 +191,27 @@ def _usable_cpus() -> int:
 
 
 class BatchEngine:
-    """Closed loops of many runs of one synthesis (see the module docstring).
+    """Closed loops of many runs of one controller on one model's plant (see the module docstring).
 
     Parameters
     ----------
-    synthesis : Synthesis
-        A certified synthesis.
+    source : Synthesis or EngineSpec
+        A certified synthesis, or the `EngineSpec` of one of its controllers.
     backend : {"auto", "c", "numpy"}, optional
-        "c": the generated C with the batch loop (a C compiler is needed); "numpy": the
-        generated Python module over arrays; "auto": "c" where a compiler works, else "numpy".
+        "c": the controller's C with the batch loop (a C compiler is needed); "numpy": its
+        numpy module over arrays; "auto": "c" where a compiler works, else "numpy".
+    controller : {"ibismc", "lqr", "sosmc"}, optional
+        With a synthesis: the controller to run (the generated IBISMC, or a baseline).
     with_disturbance : bool, optional
-        Include the model's `simulation.disturbance` in the plant.
+        With a synthesis: include the model's `simulation.disturbance` in the plant.
     threads : int, optional
         Threads for the C path (default: the CPUs this process may use).
-    workdir : path, optional
-        Where the generated Python module is written (a temporary folder when None).
 
     Attributes
     ----------
+    spec : EngineSpec
+    synthesis : Synthesis or None
+        The synthesis it was built from (None when built from a spec).
     backend : str
         "c" or "numpy".
     param_names : tuple of str
@@ -473,50 +220,49 @@ class BatchEngine:
         The model parameters, the order of `Runs.plant_params`.
     """
 
-    def __init__(self, synthesis, backend: str = "auto", *, with_disturbance: bool = True,
-                 threads: int | None = None, workdir: str | os.PathLike | None = None):
+    def __init__(self, source, backend: str = "auto", *, controller: str = "ibismc", with_disturbance: bool = True,
+                 threads: int | None = None):
         if backend not in BACKENDS:
             raise BatchError(f"unknown batch backend {backend!r}; choose one of {', '.join(BACKENDS)}")
-        from . import codegen
-        self.synthesis = synthesis
-        m = synthesis.model
-        le = codegen.law_expressions(synthesis)
-        self.name = m.name
-        self.param_names: tuple[str, ...] = tuple(le.flat_param_names)
-        self._default_params = np.array(le.flat_param_defaults, dtype=float)
-        _, plant_names = acceleration_function(synthesis, "math", with_disturbance, extra=True)
-        self.plant_param_names: tuple[str, ...] = tuple(plant_names[:len(plant_names) - len(EXTRA_NAMES)])
-        self._default_plant = np.array([float(m.parameters[n]) for n in self.plant_param_names], dtype=float)
+        if isinstance(source, EngineSpec):
+            self.spec, self.synthesis = source, None
+        else:
+            self.spec, self.synthesis = engine_spec(source, controller, with_disturbance), source
+        spec = self.spec
+        self.name, self.controller = spec.model, spec.controller
+        self.param_names: tuple[str, ...] = spec.param_names
+        self._default_params = np.array(spec.param_defaults, dtype=float)
+        self.plant_param_names: tuple[str, ...] = spec.plant_param_names
+        self._default_plant = np.array([float(v) for v in self._plant_defaults()], dtype=float)
         self.threads = max(1, int(threads or _usable_cpus()))
-        self._ref_fn = reference_function(synthesis)
-        self._names = state_names(m)
-        _, limits = domain_checker(synthesis)
+        self._ref_fn = reference_from_chain(spec.reference)
         self._has_lim = np.zeros(4, np.intc)
         self._lo, self._hi = np.zeros(4), np.zeros(4)
-        for n, (lo, hi) in limits.items():
-            i = self._names.index(n)
+        for i, lo, hi in spec.limits:
             self._has_lim[i], self._lo[i], self._hi[i] = 1, lo, hi
         self._c: _CLoop | None = None
-        self._module = None
+        self._law: ArrayController | None = None
         self._acc = None
         chosen = backend
         if backend in ("auto", "c"):
             try:
                 if not compiler_available():
                     raise CompileError("no C compiler answers")
-                sources = codegen.render_all(synthesis, casadi=False)
-                self._c = _CLoop(sources, self.name, le.param_names,
-                                 plant_c_source(synthesis, with_disturbance, extra=True))
+                self._c = _CLoop(spec)
                 chosen = "c"
             except (OSError, CompileError) as err:
                 if backend == "c":
                     raise BatchError(f"the C batch loop cannot be built: {err}") from err
                 chosen = "numpy"
         if chosen == "numpy":
-            from .controllers import generated_module
-            self._module = generated_module(synthesis, workdir)
-            self._acc, _ = acceleration_function(synthesis, "numpy", with_disturbance, extra=True)
+            module = module_from_source(spec.controller_py, f"ibismc_engine_{spec.prefix}")
+            self._law = ArrayController(module, spec.controller)
+            self._acc = spec.plant.function("numpy")
         self.backend = chosen
+
+    def _plant_defaults(self) -> list[float]:
+        names = self.param_names
+        return [self._default_params[names.index(n)] if n in names else np.nan for n in self.plant_param_names]
 
     # --- describing runs --------------------------------------------------------------------
     def default_params(self, params: Mapping[str, float] | None = None) -> np.ndarray:
@@ -556,18 +302,17 @@ class BatchEngine:
         unknown = sorted(set(values) - {f.name for f in fields(Runs)})
         if unknown:
             raise BatchError(f"unknown run field(s) {unknown}; known: {[f.name for f in fields(Runs)]}")
-        m = self.synthesis.model
-        width = {**_RUN_WIDTH, "ctrl_params": len(self.param_names), "plant_params": len(self.plant_param_names)}
+        spec = self.spec
+        width = {**RUN_WIDTH, "ctrl_params": len(self.param_names), "plant_params": len(self.plant_param_names)}
         defaults = {
             "ctrl_params": self._default_params, "plant_params": self._default_plant,
-            "q0": np.array(initial_state(self.synthesis), dtype=float),
-            "period": float(m.simulation.controller_period), "duration": float(m.simulation.duration),
+            "q0": np.array(spec.q0, dtype=float), "period": spec.period, "duration": spec.duration,
             "substeps": DEFAULT_SUBSTEPS, "accel_p1": 0.0, "accel_p2": 0.0, "accel_matched": 0.0,
             "accel_t_on": 0.0, "noise_std": np.zeros(2), "seed": 0, "filtered_velocity": False, "tau": 0.0,
         }
         arrays = {}
         for f in fields(Runs):
-            a = np.asarray(values.get(f.name, defaults[f.name]), dtype=_RUN_DTYPE.get(f.name, float))
+            a = np.asarray(values.get(f.name, defaults[f.name]), dtype=RUN_DTYPE.get(f.name, float))
             w = width.get(f.name)
             if (w is None and a.ndim > 1) or (w is not None and (a.ndim > 2 or (a.ndim >= 1 and a.shape[-1] != w))):
                 shape = f"(R, {w})" if w else "(R,)"
@@ -583,6 +328,22 @@ class BatchEngine:
             except ValueError as err:
                 raise BatchError(f"run field {name!r} of shape {a.shape} does not fit {R} runs") from err
         return Runs(**out)
+
+    def own(self, runs: Runs) -> Runs:
+        """`runs` with this engine's controller parameters (the model file's): the same scenarios
+        for another controller.
+
+        Parameters
+        ----------
+        runs : Runs
+            Runs of any controller of the same model.
+
+        Returns
+        -------
+        Runs
+        """
+        return dataclasses.replace(runs, ctrl_params=np.ascontiguousarray(
+            np.broadcast_to(self._default_params, (len(runs), len(self._default_params)))))
 
     def _check(self, runs: Runs) -> np.ndarray:
         """n_steps per run; a BatchError on a value no run can have."""
@@ -666,15 +427,17 @@ class BatchEngine:
             raise BatchError("settle_band must be 4 values >= 0 (p1, p1', p2, p2')")
         R = len(runs)
         after = (0.5 * runs.duration if rms_after is None else np.full(R, float(rms_after))).astype(float)
-        out = _empty_result(R)
+        out = empty_result(R)
         if R:
             if self.backend == "c":
                 self._run_c(runs, n_steps, band, np.ascontiguousarray(after), out, progress, chunk_size)
             else:
                 self._run_numpy(runs, n_steps, band, after, out, progress, chunk_size)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            b_min = runs.ctrl_params[:, self.param_names.index("b_min")]
-            margin = np.where(b_min > 0, out["b_abs_min"] / np.where(b_min > 0, b_min, 1.0), np.nan)
+        margin = np.full(R, np.nan)
+        if "b_min" in self.param_names:
+            with np.errstate(divide="ignore", invalid="ignore"):
+                b_min = runs.ctrl_params[:, self.param_names.index("b_min")]
+                margin = np.where(b_min > 0, out["b_abs_min"] / np.where(b_min > 0, b_min, 1.0), np.nan)
         return EngineResult(**out, b_margin=margin, backend=self.backend, wall_s=time.perf_counter() - start)
 
     def _chunks(self, R: int, chunk_size: int | None, cap: int) -> list[tuple[int, int]]:
@@ -740,9 +503,11 @@ class BatchEngine:
             idx = np.asarray(members)
             size = chunk_size or 512
             jobs += [(key, idx[a:a + size]) for a in range(0, idx.size, size)]
+        assert self._law is not None
         with _bar(len(runs), progress) as bar:
             for (h, n, sub), idx in jobs:
-                _NumpyGroup(self, runs, idx, plant[idx], h, n, sub, band, after[idx]).run(out)
+                NumpyGroup(self._law, self._acc, self._ref_fn, self.spec.limits, runs, idx, plant[idx], h, n, sub,
+                           band, after[idx]).run(out)
                 bar.update(idx.size)
 
 
@@ -762,195 +527,3 @@ def _bar(total: int, enabled: bool):
         return _NullBar()
     from tqdm import tqdm
     return tqdm(total=total, unit="run", desc="batch", leave=False, mininterval=0.2)
-
-
-# --- the numpy path -------------------------------------------------------------------------
-
-class _Accumulator:
-    """The metrics of the C loop's batch_metrics, over arrays (one entry per run of a group)."""
-
-    def __init__(self, K: int, band: np.ndarray, rms_after: np.ndarray):
-        self.band, self.rms_after = band, rms_after
-        self.rows = np.zeros(K, np.intc)
-        self.t_prev, self.u_prev = np.zeros(K), np.zeros(K)
-        self.abs_prev = np.zeros((K, 2))
-        self.pending = np.zeros((K, 4), bool)
-        self.settle, self.f_out, self.t_out, self.peak_err = (np.zeros((K, 4)) for _ in range(4))
-        self.itae, self.iae = np.zeros((K, 2)), np.zeros((K, 2))
-        self.tv, self.peak, self.rms_sum, self.sat_time = (np.zeros(K) for _ in range(4))
-        self.b_abs_min = np.full(K, np.inf)
-        self.rms_n = np.zeros(K, np.intc)
-        self.q_last = np.zeros((K, 4))
-        self.e1_last = np.zeros(K)
-        self.status_last = np.zeros(K, np.intc)
-
-    def add(self, s: np.ndarray, t: float, q: Sequence[np.ndarray], r: np.ndarray, o: Mapping[str, Any]) -> None:
-        """Sample at t of the runs s (indices), true state q, reference rows r (5, len(s))."""
-        qa = np.stack(q, axis=1)
-        err = np.stack([qa[:, 0] - r[0], qa[:, 1] - r[1], qa[:, 2], qa[:, 3]], axis=1)
-        a = np.abs(err)
-        f = a - self.band
-        outside = ~(f <= 0)
-        back = ~outside & self.pending[s]
-        cross = self.t_out[s] + (t - self.t_out[s]) * self.f_out[s] / np.where(back, self.f_out[s] - f, 1.0)
-        self.settle[s] = np.where(back, cross, self.settle[s])
-        self.pending[s] = np.where(outside, True, np.where(back, False, self.pending[s]))
-        self.f_out[s] = np.where(outside, f, self.f_out[s])
-        self.t_out[s] = np.where(outside, t, self.t_out[s])
-        self.peak_err[s] = np.where(~(a <= self.peak_err[s]), a, self.peak_err[s])
-        self.q_last[s] = qa
-        u, b = o["u"], o["b"]
-        later = self.rows[s] > 0
-        d = t - self.t_prev[s]
-        ae = a[:, [0, 2]]
-        self.iae[s] += np.where(later[:, None], d[:, None] * (ae + self.abs_prev[s]) / 2.0, 0.0)
-        self.itae[s] += np.where(later[:, None], d[:, None] * (t * ae + self.t_prev[s][:, None] * self.abs_prev[s])
-                                 / 2.0, 0.0)
-        self.tv[s] += np.where(later, np.abs(u - self.u_prev[s]), 0.0)
-        self.peak[s] = np.where(~(np.abs(u) <= self.peak[s]), np.abs(u), self.peak[s])
-        late = t >= self.rms_after[s]
-        self.rms_sum[s] += np.where(late, u * u, 0.0)
-        self.rms_n[s] += late
-        self.b_abs_min[s] = np.where(~(np.abs(b) >= self.b_abs_min[s]), np.abs(b), self.b_abs_min[s])
-        self.abs_prev[s] = ae
-        self.t_prev[s] = t
-        self.u_prev[s] = u
-        self.e1_last[s] = o["e"][0]
-        self.status_last[s] = o["status"]
-        self.rows[s] += 1
-
-    def store(self, out: Mapping[str, np.ndarray], rows: np.ndarray, s: np.ndarray, code: int, end_time: float,
-              which: np.ndarray | None = None, diverged_q: np.ndarray | None = None) -> None:
-        """Write the runs s (group indices) into the result rows `rows`."""
-        out["outcome"][rows] = code
-        out["left"][rows] = -1 if which is None else which
-        out["end_time"][rows] = end_time
-        ok = code == 0
-        out["settling_time"][rows] = np.where(ok & ~self.pending[s], self.settle[s], np.nan)
-        out["peak_error"][rows] = self.peak_err[s]
-        out["itae"][rows], out["iae"][rows] = self.itae[s], self.iae[s]
-        out["u_tv"][rows], out["u_peak"][rows] = self.tv[s], self.peak[s]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            out["u_rms"][rows] = np.where(self.rms_n[s] > 0, np.sqrt(self.rms_sum[s] / np.maximum(self.rms_n[s], 1)),
-                                          np.nan)
-        out["b_abs_min"][rows], out["sat_time"][rows] = self.b_abs_min[s], self.sat_time[s]
-        if diverged_q is None:
-            out["n_samples"][rows] = self.rows[s]
-            out["q_final"][rows], out["e1_final"][rows] = self.q_last[s], self.e1_last[s]
-            out["status"][rows] = self.status_last[s]
-        else:
-            out["n_samples"][rows] = self.rows[s] + 1
-            out["q_final"][rows] = np.where(np.isfinite(diverged_q), diverged_q, np.nan)
-            out["e1_final"][rows] = np.nan
-            out["status"][rows] = -1
-
-
-class _NumpyGroup:
-    """Runs with one period, length and substeps, stepped together over arrays."""
-
-    def __init__(self, engine: BatchEngine, runs: Runs, idx: np.ndarray, plant: np.ndarray, h: float, n: int,
-                 sub: int, band: np.ndarray, rms_after: np.ndarray):
-        self.e, self.idx, self.h, self.n, self.sub = engine, idx, h, n, sub
-        self.P = [np.ascontiguousarray(runs.ctrl_params[idx, j]) for j in range(runs.ctrl_params.shape[1])]
-        self.pp = [np.ascontiguousarray(plant[:, j]) for j in range(plant.shape[1])]
-        self.q = tuple(np.array(runs.q0[idx, j], dtype=float) for j in range(4))
-        ref_fn = engine._ref_fn
-        if getattr(ref_fn, "constant", False):
-            self.ref = np.asarray(ref_fn(0.0), dtype=float)[None, :]
-        else:
-            self.ref = np.array([ref_fn(k * h) for k in range(n + 1)], dtype=float)
-        noises = [run_noise(runs, int(i)) for i in idx]
-        self.has_noise = np.array([nz is not None for nz in noises])
-        self.noise = np.stack([np.zeros((n + 1, 2)) if nz is None else nz for nz in noises]) \
-            if self.has_noise.any() else None
-        self.filtered = np.asarray(runs.filtered_velocity[idx], bool)
-        self.tau = np.asarray(runs.tau[idx], float)
-        self.acc = _Accumulator(idx.size, band, rms_after)
-
-    def _ref_row(self, k: int, K: int) -> np.ndarray:
-        row = self.ref[k if self.ref.shape[0] > 1 else 0]
-        return np.broadcast_to(row[:, None], (5, K))
-
-    def _measure(self, s: np.ndarray, q: Sequence[np.ndarray], k: int, y_prev: np.ndarray,
-                 v: np.ndarray) -> np.ndarray:
-        """The controller's q of the runs s at sample k (as the C loop's measure); updates y_prev, v."""
-        y = [q[0], q[2]]
-        if self.noise is not None:
-            nz = self.noise[s, k]
-            hn = self.has_noise[s]
-            y = [np.where(hn, q[0] + nz[:, 0], q[0]), np.where(hn, q[2] + nz[:, 1], q[2])]
-        vel = [q[1], q[3]]
-        f = self.filtered[s]
-        for j in range(2):
-            if k > 0:
-                est = (self.tau[s] * v[j, s] + (y[j] - y_prev[j, s])) / (self.tau[s] + self.h)
-                v[j, s] = np.where(f, est, vel[j])
-            else:
-                v[j, s] = vel[j]
-            y_prev[j, s] = y[j]
-        return np.stack([y[0], v[0, s], y[1], v[1, s]])
-
-    def run(self, out: Mapping[str, np.ndarray]) -> None:
-        mod, e, h, n = self.e._module, self.e, self.h, self.n
-        K = self.idx.size
-        act = np.arange(K)  # group indices of the runs still going
-        y_prev, v = np.zeros((2, K)), np.zeros((2, K))
-        q, P, pp = self.q, self.P, self.pp
-        acc = self.acc
-        with np.errstate(all="ignore"):
-            qm = self._measure(act, q, 0, y_prev, v)
-            chi, z, _ = mod.reset_arrays(P, qm, self._ref_row(0, K))
-            for k in range(n + 1):
-                t = k * h
-                last = k == n
-                rk = self._ref_row(k, act.size)
-                if k > 0:
-                    qm = self._measure(act, q, k, y_prev, v)
-                o, chi, z = mod.step_arrays(P, qm, rk, chi, z, 0.0 if last else h)
-                acc.add(act, t, q, rk, o)
-                status = np.asarray(o["status"])
-                fault = (status & FAULT_MASK) != 0
-                if fault.any():
-                    acc.store(out, self.idx[act[fault]], act[fault], 3, t)
-                if last:
-                    acc.store(out, self.idx[act[~fault]], act[~fault], 0, t)
-                    return
-                keep = ~fault
-                act, q, chi, z, P, pp, o = _select(keep, act, q, chi, z, P, pp, o)
-                if act.size == 0:
-                    return
-                acc.sat_time[act] += np.where((np.asarray(o["status"]) & _SATURATED) != 0, h, 0.0)
-                q = rk4_period(e._acc, q, o["u"], t, h, self.sub, pp)
-                qa = np.stack(q)
-                bad = ~np.all(np.isfinite(qa) & (np.abs(qa) < DIVERGENCE_BOUND), axis=0)
-                if bad.any():
-                    acc.store(out, self.idx[act[bad]], act[bad], 1, t + h, diverged_q=qa[:, bad].T)
-                which = np.full(act.size, -1)
-                for j in range(3, -1, -1):  # the first coordinate that left, as the C loop reports
-                    if e._has_lim[j]:
-                        outside = ~((e._lo[j] <= qa[j]) & (qa[j] <= e._hi[j]))
-                        which = np.where(outside & ~bad, j, which)
-                left = which >= 0
-                if left.any():
-                    s = act[left]
-                    ql = tuple(c[left] for c in q)
-                    qm = self._measure(s, ql, k + 1, y_prev, v)
-                    Pl = [c[left] if np.ndim(c) else c for c in P]
-                    ol, _, _ = mod.step_arrays(Pl, qm, self._ref_row(k + 1, s.size), chi[:, left], z[left], 0.0)
-                    acc.add(s, t + h, ql, self._ref_row(k + 1, s.size), ol)
-                    acc.store(out, self.idx[s], s, 2, t + h, which=which[left])
-                keep = ~(bad | left)
-                if not keep.all():
-                    act, q, chi, z, P, pp, _ = _select(keep, act, q, chi, z, P, pp, None)
-                    if act.size == 0:
-                        return
-
-
-def _select(keep: np.ndarray, act: np.ndarray, q: Sequence[np.ndarray], chi: np.ndarray, z: np.ndarray,
-            P: list, pp: list, o: Mapping[str, Any] | None):
-    """The state of the runs kept (a mask over the active runs)."""
-    if keep.all():
-        return act, q, chi, z, P, pp, o
-    o2 = None if o is None else {"u": o["u"][keep], "status": np.asarray(o["status"])[keep]}
-    return (act[keep], tuple(c[keep] for c in q), chi[:, keep], z[keep],
-            [c[keep] if np.ndim(c) else c for c in P], [c[keep] if np.ndim(c) else c for c in pp], o2)

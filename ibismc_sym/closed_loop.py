@@ -22,7 +22,6 @@ import math
 import sys
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
 import numpy as np
@@ -35,8 +34,9 @@ from .controllers import Controller
 from .plant import DEFAULT_SUBSTEPS, Plant
 from .symbols import T
 
-__all__ = ["RUN_OK", "RUN_DIVERGED", "RUN_LEFT_DOMAIN", "RUN_FAULT", "DIVERGENCE_BOUND", "SimResult",
-           "simulate", "reference_function", "initial_state", "domain_checker", "state_names"]
+__all__ = ["RUN_OK", "RUN_DIVERGED", "RUN_LEFT_DOMAIN", "RUN_FAULT", "DIVERGENCE_BOUND", "FAULT_MASK", "SimResult",
+           "simulate", "reference_chain", "reference_from_chain", "reference_function", "initial_state",
+           "domain_checker", "state_names"]
 
 RUN_OK = "ok"
 RUN_DIVERGED = "diverged"
@@ -63,6 +63,48 @@ def state_names(model) -> tuple[str, str, str, str]:
     return (model.unactuated.name, model.unactuated.velocity, model.actuated.name, model.actuated.velocity)
 
 
+def reference_chain(synthesis) -> tuple[sympy.Expr, ...]:
+    """(r0..r4) as expressions of t with the model's parameter values (they pickle).
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+
+    Returns
+    -------
+    tuple of sympy.Expr
+    """
+    values = synthesis.model.parameter_values()
+    return tuple(sympy.sympify(r).subs(values) for r in synthesis.design.reference_chain)
+
+
+def reference_from_chain(chain) -> Reference:
+    """t -> (r0..r4) from `reference_chain`.
+
+    Parameters
+    ----------
+    chain : sequence of sympy.Expr
+
+    Returns
+    -------
+    callable
+        With the attribute ``constant`` (bool): whether the reference is constant.
+    """
+    if all(not sympy.sympify(r).free_symbols for r in chain):
+        const = tuple(float(r) for r in chain)
+
+        def constant(t: float) -> tuple[float, ...]:
+            return const
+        constant.constant = True  # type: ignore[attr-defined]
+        return constant
+    f = sympy.lambdify(T, list(chain), modules="math")
+
+    def varying(t: float) -> tuple[float, ...]:
+        return tuple(float(v) for v in f(t))
+    varying.constant = False  # type: ignore[attr-defined]
+    return varying
+
+
 def reference_function(synthesis) -> Reference:
     """t -> (r0..r4) with the model's parameter values.
 
@@ -75,20 +117,7 @@ def reference_function(synthesis) -> Reference:
     callable
         With the attribute ``constant`` (bool): whether the reference is constant.
     """
-    chain = [sympy.sympify(r).subs(synthesis.model.parameter_values()) for r in synthesis.design.reference_chain]
-    if all(not r.free_symbols for r in chain):
-        const = tuple(float(r) for r in chain)
-
-        def constant(t: float) -> tuple[float, ...]:
-            return const
-        constant.constant = True  # type: ignore[attr-defined]
-        return constant
-    f = sympy.lambdify(T, chain, modules="math")
-
-    def varying(t: float) -> tuple[float, ...]:
-        return tuple(float(v) for v in f(t))
-    varying.constant = False  # type: ignore[attr-defined]
-    return varying
+    return reference_from_chain(reference_chain(synthesis))
 
 
 def initial_state(synthesis, initial: Mapping[str, float] | None = None) -> tuple[float, float, float, float]:
@@ -323,8 +352,8 @@ def _progress_bar(total: float, enabled: bool, label: str):
 class _FusedLoop:
     """The generated controller's C and the plant kernel linked into one library."""
 
-    def __init__(self, plant: Plant, folder: Path, name: str):
-        sources = {f"{name}.c": (folder / f"{name}.c").read_bytes(), f"{name}.h": (folder / f"{name}.h").read_bytes(),
+    def __init__(self, plant: Plant, code: Mapping[str, bytes], name: str):
+        sources = {f"{name}.c": code[f"{name}.c"], f"{name}.h": code[f"{name}.h"],
                    "loop.c": render("closed_loop.c.j2", name=name), "plant.c": plant.c_source or ""}
         lib = build_shared(sources, [f"{name}.c", "loop.c", "plant.c"], f"loop_{name}")
         self._dll = ctypes.CDLL(str(lib))
@@ -332,14 +361,14 @@ class _FusedLoop:
         self.fn.restype = ctypes.c_int
 
 
-_FUSED: dict[tuple[str, str, str], _FusedLoop | None] = {}
+_FUSED: dict[tuple[bytes, bytes, str], _FusedLoop | None] = {}
 
 
-def _fused_loop(plant: Plant, folder: Path, name: str) -> _FusedLoop | None:
-    key = (str(folder), name, plant.c_source or "")
+def _fused_loop(plant: Plant, code: Mapping[str, bytes], name: str) -> _FusedLoop | None:
+    key = (code[f"{name}.c"], code[f"{name}.h"], plant.c_source or "")
     if key not in _FUSED:
         try:
-            _FUSED[key] = _FusedLoop(plant, folder, name)
+            _FUSED[key] = _FusedLoop(plant, code, name)
         except (OSError, CompileError):
             _FUSED[key] = None
     return _FUSED[key]
@@ -348,12 +377,12 @@ def _fused_loop(plant: Plant, folder: Path, name: str) -> _FusedLoop | None:
 def _fused(synthesis, controller: Controller, plant: Plant, ref_fn: Reference, n_steps: int, h: float,
            q0: Sequence[float]) -> SimResult | None:
     """The loop in C when the controller is the double-precision C backend; None otherwise."""
-    folder = getattr(controller, "folder", None)
+    code = getattr(controller, "sources", None)
     params = getattr(controller, "_params", None)
-    if folder is None or params is None or getattr(controller, "single", True) or plant.kernel != "c" \
+    if code is None or params is None or getattr(controller, "single", True) or plant.kernel != "c" \
             or not getattr(ref_fn, "constant", False):
         return None
-    loop = _fused_loop(plant, Path(folder), synthesis.model.name)
+    loop = _fused_loop(plant, code, synthesis.model.name)
     if loop is None:
         return None
     _, limits = domain_checker(synthesis)

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import importlib.util
 import os
-import tempfile
 from pathlib import Path
 from types import ModuleType
 from typing import Any, Callable, Mapping, Protocol, Sequence, runtime_checkable
@@ -23,7 +22,7 @@ from .cbuild import CompileError, compiler_available
 from .errors import IbismcError
 
 __all__ = ["Controller", "BACKENDS", "BackendError", "make_controller", "resolve_backend",
-           "GeneratedPythonController", "import_module_from_path", "generated_module"]
+           "GeneratedPythonController", "import_module_from_path", "module_from_source", "generated_module"]
 
 BACKENDS = ("python", "c", "casadi")
 
@@ -73,6 +72,26 @@ def import_module_from_path(path: str | os.PathLike, module_name: str | None = N
     return module
 
 
+def module_from_source(text: str, module_name: str) -> ModuleType:
+    """A module made from generated source text, without a file (not put in sys.modules).
+
+    Parameters
+    ----------
+    text : str
+        The module's source, as a code generator of this package rendered it.
+    module_name : str
+        The module's name (also the file name shown in tracebacks).
+
+    Returns
+    -------
+    module
+    """
+    module = ModuleType(module_name)
+    module.__file__ = f"<{module_name}>"
+    exec(compile(text, module.__file__, "exec"), module.__dict__)  # noqa: S102 -- our own generated code
+    return module
+
+
 def resolve_backend(backend: str) -> str:
     """The backend "auto" stands for here: "c" where a C compiler answers, else "python".
 
@@ -98,14 +117,12 @@ def _known(params: Mapping[str, float] | None, names: Sequence[str]) -> dict[str
     return {k: float(v) for k, v in params.items() if k in names}
 
 
-def generated_module(synthesis, workdir: str | os.PathLike | None = None) -> ModuleType:
-    """The generated Python module of a synthesis, written to `workdir` and imported.
+def generated_module(synthesis) -> ModuleType:
+    """The generated Python module of a synthesis, made from its source text (no file is written).
 
     Parameters
     ----------
     synthesis : Synthesis
-    workdir : path, optional
-        Where the code is written (a new temporary folder when None).
 
     Returns
     -------
@@ -113,10 +130,9 @@ def generated_module(synthesis, workdir: str | os.PathLike | None = None) -> Mod
         With `step_arrays`, `reset_arrays`, `param_vector`, `PARAM_NAMES`, `Controller`, ...
     """
     from . import codegen
-    folder = Path(workdir) if workdir is not None else Path(tempfile.mkdtemp(prefix="ibismc_sym_"))
-    folder.mkdir(parents=True, exist_ok=True)
-    codegen.write_code(synthesis, folder)
-    return import_module_from_path(folder / f"{synthesis.model.name}.py")
+    name = synthesis.model.name
+    text = codegen.render_all(synthesis, casadi=False)[f"{name}.py"].decode("utf-8")
+    return module_from_source(text, f"ibismc_generated_{name}")
 
 
 def make_controller(synthesis, backend: str = "python", workdir: str | os.PathLike | None = None,
@@ -130,7 +146,8 @@ def make_controller(synthesis, backend: str = "python", workdir: str | os.PathLi
     backend : {"python", "c", "casadi", "auto"}, optional
         Which generated code runs the step.
     workdir : path, optional
-        Where the code is written (a new temporary folder when None).
+        Where the code is written first (OUTDIR/<name>); None keeps it in memory (the C
+        library and extension are cached by content, ibismc_sym.cbuild).
     params : mapping, optional
         Parameter values by flat name (model parameters, gains, u_limit, ...); others are ignored.
     single : bool, optional
@@ -147,41 +164,45 @@ def make_controller(synthesis, backend: str = "python", workdir: str | os.PathLi
     """
     from . import codegen
     backend = resolve_backend(backend)
-    folder = Path(workdir) if workdir is not None else Path(tempfile.mkdtemp(prefix="ibismc_sym_"))
-    folder.mkdir(parents=True, exist_ok=True)
     name = synthesis.model.name
-    codegen.write_code(synthesis, folder)  # rewrites only what changed: never runs stale code
+    if workdir is not None:
+        folder = Path(workdir)
+        folder.mkdir(parents=True, exist_ok=True)
+        codegen.write_code(synthesis, folder)  # rewrites only what changed: never runs stale code
+    sources = codegen.render_all(synthesis, casadi=backend == "casadi")
     names = codegen.law_expressions(synthesis).flat_param_names
     if backend in ("python", "casadi"):
-        casadi_file = folder / f"{name}.casadi" if backend == "casadi" else None
-        return GeneratedPythonController(folder / f"{name}.py", _known(params, names), casadi_file)
+        casadi = sources[f"{name}.casadi"] if backend == "casadi" else None
+        return GeneratedPythonController(sources[f"{name}.py"].decode("utf-8"), name, _known(params, names), casadi)
     from .codegen.cloader import load_c_controller
     try:
-        ctrl = load_c_controller(folder, name=name, params=_known(params, names), single=single)
+        ctrl = load_c_controller(sources, name=name, params=_known(params, names), single=single)
     except (CompileError, OSError) as err:
         raise BackendError(f"the C backend cannot be built: {err}") from err
-    ctrl.folder = folder  # lets simulate() run the whole loop in C
+    ctrl.sources = sources  # lets simulate() run the whole loop in C
     return ctrl
 
 
 class GeneratedPythonController:
-    """The generated <name>.py module's Controller; with a CasADi file, its raw law is the
+    """The generated <name>.py module's Controller; with CasADi Functions, its raw law is the
     CasADi `law` Function, under the module's own step.
 
     Parameters
     ----------
-    path : path
-        The generated module.
+    source : str
+        The generated module's text.
+    name : str
+        The model's name.
     params : mapping, optional
         Parameter values by flat name.
-    casadi_file : path, optional
-        A ``<name>.casadi`` file whose `law` replaces the module's raw law.
+    casadi : bytes, optional
+        The content of ``<name>.casadi``, whose `law` replaces the module's raw law.
     """
 
-    def __init__(self, path: Path, params: Mapping[str, float] | None = None,
-                 casadi_file: Path | None = None):
-        self.module = import_module_from_path(Path(path))
-        raw_law = _casadi_raw_law(casadi_file, self.module) if casadi_file else None
+    def __init__(self, source: str, name: str, params: Mapping[str, float] | None = None,
+                 casadi: bytes | None = None):
+        self.module = module_from_source(source, f"ibismc_generated_{name}")
+        raw_law = _casadi_raw_law(casadi, self.module) if casadi is not None else None
         self._c = self.module.Controller(params, raw_law=raw_law)
 
     def reset(self, q: Sequence[float], ref: Sequence[float] | None = None) -> int:
@@ -196,10 +217,10 @@ class GeneratedPythonController:
         return getattr(self.__dict__["_c"], item)
 
 
-def _casadi_raw_law(path: Path, module: ModuleType) -> Callable:
+def _casadi_raw_law(data: bytes, module: ModuleType) -> Callable:
     """The generated module's raw law (the tuple module.OUTPUTS) evaluated by CasADi."""
-    from .codegen.casadi_export import load
-    law = load(path)["law"]
+    from .codegen.casadi_export import loads
+    law = loads(data)["law"]
     eta4 = list(module.PARAM_NAMES).index("eta4")
     index = interface.law_index
 

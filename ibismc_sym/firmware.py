@@ -119,7 +119,7 @@ def check_tools(emulator: bool = True) -> dict[str, str]:
 
 def _plant_c(synthesis) -> dict:
     """Template context of plant.c: the accelerations in float, with CSE, and the reference."""
-    from .plant import plant_accelerations
+    from .dynamics import plant_accelerations
     m = synthesis.model
     Q = sympy.symbols("q0:4", real=True)
     usub, tsub = sympy.Symbol("u", real=True), sympy.Symbol("t", real=True)

@@ -14,6 +14,7 @@ runs the loop of ibismc_sym.closed_loop.simulate.
 from __future__ import annotations
 
 import hashlib
+import io
 import os
 import re
 import shutil
@@ -27,6 +28,7 @@ from . import __version__
 from .codegen.printers import float_literal
 from .codegen.render import render
 from .errors import IbismcError
+from .outputs import write_atomic
 
 __all__ = ["FmuError", "fmi_headers", "variables", "build_fmu", "VR_Q", "VR_REF", "VR_U", "VR_UT",
            "VR_SIGMA", "VR_STATUS", "VR_PARAM"]
@@ -122,15 +124,14 @@ def variables(synthesis, folder: Path) -> tuple[list[dict], list[int], list[str]
 
 
 def _zip(folder: Path, target: Path) -> None:
-    fd, tmp = tempfile.mkstemp(dir=target.parent, suffix=".fmu.tmp")
-    os.close(fd)
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as z:
         for path in sorted(p for p in folder.rglob("*") if p.is_file()):
             info = zipfile.ZipInfo(path.relative_to(folder).as_posix(), _ZIP_TIME)
             info.compress_type = zipfile.ZIP_DEFLATED
             info.external_attr = 0o644 << 16
             z.writestr(info, path.read_bytes())
-    os.replace(tmp, target)
+    write_atomic(target, buffer.getvalue())
 
 
 def build_fmu(synthesis, folder: Path, cc: str | None = None) -> Path:

@@ -20,8 +20,8 @@ The switching term kappa4 kappa5 switch(sigma) / b enters A by its derivative as
   equilibrium lies -- the discontinuous term is excluded.  A then describes the loop without it;
   the sampled loop chatters in a band that kappa5 sets.
 
-LQR (ibismc_sym.baselines): the state is q, u = -K (q - q_ref), clamped; the check is
-A_plant - B K with (A_plant, B) from sympy (baselines.linearization).
+LQR (ibismc_sym.lqr): the state is q, u = -K (q - q_ref), clamped; the check is
+A_plant - B K with (A_plant, B) from sympy (ibismc_sym.lqr.plant_linearization).
 
 Constant disturbances: d is added to the unactuated acceleration p1'', to the actuated one p2'',
 or "matched", to U through the input channel (p1'' += M12 d, p2'' += M22 d).  The steady state is
@@ -36,7 +36,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import weakref
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
@@ -44,12 +43,13 @@ import numpy as np
 import scipy.optimize
 import sympy
 
-from .symbols import CHI, ETA, KAPPA, R, Z
+from .cache import per_synthesis
 from .errors import IbismcError
-from .symbols import X
+from .lqr import lqr_design, plant_linearization
+from .symbols import CHI, ETA, KAPPA, R, X, Z
 
 __all__ = ["CHANNELS", "Linearization", "LinearizationError", "SteadyState", "DisturbanceResponse",
-           "closed_loop_linearization", "lqr_linearization", "slowest_mode_warning",
+           "closed_loop_linearization", "lqr_linearization", "sympy_jacobian", "slowest_mode_warning",
            "disturbance_steady_state", "disturbance_steady_states", "structural_floor",
            "disturbance_response"]
 
@@ -112,9 +112,9 @@ class Linearization:
     eigenvalues : numpy.ndarray
         Eigenvalues of A (complex), sorted by real part, then imaginary part.
     check_method : str
-        How A was computed a second time.
+        How A was computed a second time ("" where it was not: the check runs in the test suite).
     check_error : float
-        max |A - A_check| / max |A|.
+        max |A - A_check| / max |A| (NaN where A was not computed a second time).
     notes : tuple of str
         How the switching term enters A, a time-varying reference, saturation at the equilibrium.
     """
@@ -125,8 +125,8 @@ class Linearization:
     u_equilibrium: float
     A: np.ndarray
     eigenvalues: np.ndarray
-    check_method: str
-    check_error: float
+    check_method: str = ""
+    check_error: float = math.nan
     notes: tuple[str, ...] = ()
 
     @property
@@ -189,7 +189,8 @@ class Linearization:
             "stable": self.stable,
             "slowest_time_constant_s": finite(self.slowest_time_constant),
             "smallest_damping_ratio": float(self.smallest_damping_ratio),
-            "check": {"method": self.check_method, "max_relative_difference": float(self.check_error)},
+            **({"check": {"method": self.check_method, "max_relative_difference": float(self.check_error)}}
+               if self.check_method else {}),
             "notes": list(self.notes),
         }
 
@@ -281,12 +282,9 @@ class _Loop:
     e_free_of_z: bool
 
 
-_LOOPS: "weakref.WeakKeyDictionary[object, _Loop]" = weakref.WeakKeyDictionary()
-
-
 def _disturbed_accelerations(synthesis) -> tuple[sympy.Expr, sympy.Expr, tuple[sympy.Symbol, ...]]:
     """(p1'', p2'') of the nominal plant in q, u, the parameters and D = (d_unact, d_act, d_matched)."""
-    from .plant import plant_accelerations
+    from .dynamics import plant_accelerations
     m = synthesis.model
     D = sympy.symbols("d_unactuated d_actuated d_matched", real=True)
     a1, a2 = plant_accelerations(synthesis, with_disturbance=False)
@@ -297,7 +295,7 @@ def _plant_functions(synthesis, names: Sequence[str]):
     """CasADi Functions acc(q, u, P, d) and U_of_u(q, u, P) from the model's sympy expressions."""
     import casadi as ca
     from .codegen.casadi_export import SympyToCasadi
-    from .plant import input_maps
+    from .dynamics import input_maps
     m = synthesis.model
     q, u, d = ca.SX.sym("q", 4), ca.SX.sym("u"), ca.SX.sym("d", 3)
     P = ca.SX.sym("P", len(names))
@@ -313,9 +311,8 @@ def _plant_functions(synthesis, names: Sequence[str]):
     return acc, U_fn
 
 
+@per_synthesis
 def _ibismc_loop(synthesis) -> _Loop:
-    if synthesis in _LOOPS:
-        return _LOOPS[synthesis]
     import casadi as ca
     from .codegen import law_expressions
     from .codegen.casadi_export import functions
@@ -332,7 +329,6 @@ def _ibismc_loop(synthesis) -> _Loop:
     outputs = ca.Function("outputs", [w, P, ref], [u, U, sigma, e, b])
     loop = _Loop(names, np.array(le.flat_param_defaults, dtype=float), F, outputs, acc, U_fn,
                  e_free_of_z=not ca.depends_on(e, z))
-    _LOOPS[synthesis] = loop
     return loop
 
 
@@ -535,9 +531,29 @@ def _local_branches(exprs: Sequence[sympy.Expr], args: Sequence[sympy.Symbol], v
     return [e.xreplace(table) for e in exprs], held, held_vals
 
 
-def _sympy_jacobian(synthesis, loop: _Loop, w: np.ndarray, P: np.ndarray, ref: np.ndarray) -> np.ndarray:
-    """df/dw of the IBISMC loop from sympy derivatives of the design expressions, by the chain rule."""
-    from .plant import input_maps, plant_accelerations
+def sympy_jacobian(synthesis, w: np.ndarray, params: Mapping[str, float] | None = None) -> np.ndarray:
+    """df/dw of the IBISMC loop at w from sympy derivatives of the design expressions, by the chain rule.
+
+    An independent derivation of `closed_loop_linearization`'s A (which CasADi differentiates
+    from the generated law), for the test suite.
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+    w : numpy.ndarray
+        (8,) the state (q, chi, z).
+    params : mapping, optional
+        Overrides of the flat parameters, as for closed_loop_linearization.
+
+    Returns
+    -------
+    numpy.ndarray
+        (8, 8)
+    """
+    loop = _ibismc_loop(synthesis)
+    P = _param_vector(loop, params)
+    ref, _ = _reference(synthesis)
+    from .dynamics import input_maps, plant_accelerations
     m, rf, des = synthesis.model, synthesis.regular_form, synthesis.design
     qs = list(m.state_symbols)
     ps = list(m.parameter_symbols)
@@ -619,7 +635,8 @@ def _relative_difference(A: np.ndarray, B: np.ndarray) -> float:
     return float(np.max(np.abs(A - B)) / max(np.max(np.abs(A)), np.finfo(float).tiny))
 
 
-def closed_loop_linearization(synthesis, params: Mapping[str, float] | None = None) -> Linearization:
+def closed_loop_linearization(synthesis, params: Mapping[str, float] | None = None,
+                              check: bool = False) -> Linearization:
     """The IBISMC closed loop (q, chi, z) linearized at its equilibrium.
 
     Parameters
@@ -629,12 +646,15 @@ def closed_loop_linearization(synthesis, params: Mapping[str, float] | None = No
     params : mapping of str to float, optional
         Overrides of the generated code's flat parameters (model parameters, kappa1..5,
         eta1..4, u_limit, b_min, state_limit); the plant uses the same model parameters.
+    check : bool, optional
+        Also compute A independently, from sympy's derivatives of the design (`sympy_jacobian`),
+        and record the difference (seconds of sympy: the test suite does it).
 
     Returns
     -------
     Linearization
-        A of size 8 in the state (p1, p1', p2, p2', chi1, chi2, chi3, z), its eigenvalues and
-        the sympy check.  The equilibrium is solved for (nonzero integrators if the design needs
+        A of size 8 in the state (p1, p1', p2, p2', chi1, chi2, chi3, z), its eigenvalues and,
+        with `check`, the sympy check.  The equilibrium is solved for (nonzero integrators if the design needs
         them); the switching term enters as described in the module docstring.
 
     Raises
@@ -647,55 +667,64 @@ def closed_loop_linearization(synthesis, params: Mapping[str, float] | None = No
     ref, notes = _reference(synthesis)
     w, _, _, u = _equilibrium(synthesis, loop, 8, P, ref, np.zeros(3))
     _, A, _ = _evaluate(loop, w, P, ref, np.zeros(3))
-    A_check = _sympy_jacobian(synthesis, loop, w, P, ref)
     sigma = float(loop.outputs(w, P, ref)[2])
     limit = P[loop.names.index("u_limit")]
     if limit > 0 and abs(u) >= limit:
         notes += (f"u = {u:.4g} is at the input limit at the equilibrium: the input does not move in A",)
     m = synthesis.model
     states = tuple(str(s) for s in m.state_symbols) + ("chi1", "chi2", "chi3", "z")
-    return Linearization("IBISMC", states, w, u, A, _eig_sorted(A),
-                         "sympy derivatives of the design's e1..e4 and U, x(q), the input map and the plant, "
-                         "by the chain rule", _relative_difference(A, A_check),
+    method, error = "", math.nan
+    if check:
+        method = ("sympy derivatives of the design's e1..e4 and U, x(q), the input map and the plant, "
+                  "by the chain rule")
+        error = _relative_difference(A, sympy_jacobian(synthesis, w, params))
+    return Linearization("IBISMC", states, w, u, A, _eig_sorted(A), method, error,
                          notes + _switching_notes(synthesis, sigma, P, loop.names))
 
 
 def _lqr(synthesis, weights=None, params: Mapping[str, float] | None = None):
-    from .baselines import LQRController, linearization
-    ctrl = LQRController(synthesis, weights, params)
-    loop = _lqr_loop(synthesis, ctrl.K, ctrl.u_limit)
-    P = _param_vector(loop, {k: v for k, v in (params or {}).items() if k in synthesis.model.parameters})
-    return ctrl, loop, P, linearization
+    """The LQR (designed on the plant with `params`), its input limit (inf: none), its loop and P."""
+    model_params = {k: v for k, v in (params or {}).items() if k in synthesis.model.parameters}
+    design = lqr_design(synthesis, weights, model_params or None)
+    limit = float((params or {}).get("u_limit", synthesis.model.input_limit or 0.0))
+    limit = limit if limit > 0 else math.inf
+    loop = _lqr_loop(synthesis, np.array(design.K), limit)
+    return design, limit, loop, _param_vector(loop, model_params)
 
 
-def lqr_linearization(synthesis, weights=None, params: Mapping[str, float] | None = None) -> Linearization:
+def lqr_linearization(synthesis, weights=None, params: Mapping[str, float] | None = None,
+                      check: bool = False) -> Linearization:
     """The LQR baseline's closed loop linearized at its equilibrium.
 
     Parameters
     ----------
     synthesis : Synthesis
         The model the baseline is built for.
-    weights : baselines.LQRWeights, optional
+    weights : ibismc_sym.lqr.LQRWeights, optional
         The LQR weights (the baseline's defaults when None).
     params : mapping of str to float, optional
         Overrides of the model parameters (and u_limit) for the design and the plant.
+    check : bool, optional
+        Also check A against A_plant - B K with (A_plant, B) of ibismc_sym.lqr.plant_linearization
+        (sympy), and record the difference.
 
     Returns
     -------
     Linearization
-        A of size 4 in the physical state, checked against A_plant - B K with (A_plant, B) of
-        baselines.linearization (sympy).
+        A of size 4 in the physical state.
     """
-    ctrl, loop, P, plant_lin = _lqr(synthesis, weights, params)
+    design, limit, loop, P = _lqr(synthesis, weights, params)
     ref, notes = _reference(synthesis)
     w, _, _, u = _equilibrium(synthesis, loop, 4, P, ref, np.zeros(3))
     _, A, _ = _evaluate(loop, w, P, ref, np.zeros(3))
-    A_p, B_p = plant_lin(synthesis, params, tuple(w))
-    A_check = A_p - B_p @ ctrl.K[None, :] if abs(u) < ctrl.u_limit else A_p
+    method, error = "", math.nan
+    if check:
+        A_p, B_p = plant_linearization(synthesis, params, tuple(w))
+        A_check = A_p - B_p @ np.array(design.K)[None, :] if abs(u) < limit else A_p
+        method, error = "A_plant - B K, (A_plant, B) from sympy (ibismc_sym.lqr.plant_linearization)", \
+            _relative_difference(A, A_check)
     states = tuple(str(s) for s in synthesis.model.state_symbols)
-    return Linearization("LQR", states, w, u, A, _eig_sorted(A),
-                         "A_plant - B K, (A_plant, B) from sympy (baselines.linearization)",
-                         _relative_difference(A, A_check), notes)
+    return Linearization("LQR", states, w, u, A, _eig_sorted(A), method, error, notes)
 
 
 def slowest_mode_warning(lin: Linearization, duration: float) -> str | None:
@@ -804,7 +833,7 @@ def disturbance_steady_state(synthesis, d: float, channel: str, controller: str 
         loop, n = _ibismc_loop(synthesis), 8
         P = _param_vector(loop, params)
     else:
-        _, loop, P, _ = _lqr(synthesis, None, params)
+        _, _, loop, P = _lqr(synthesis, None, params)
         n = 4
     ref, _ = _reference(synthesis)
     w_eq, _, _, _ = _equilibrium(synthesis, loop, n, P, ref, np.zeros(3))
@@ -897,7 +926,7 @@ def disturbance_response(synthesis, d: float, channel: str, controller: str = "i
     DisturbanceResponse
         e1, p1 - r and p2 at each instant (nan after a run that ended early), and the run's status.
     """
-    from .baselines import LQRController
+    from .baselines import make_baseline
     from .closed_loop import reference_function, simulate, state_names
     from .controllers import make_controller
     from .plant import DEFAULT_SUBSTEPS
@@ -908,8 +937,12 @@ def disturbance_response(synthesis, d: float, channel: str, controller: str = "i
     P = _param_vector(loop, params)
     model_params = {k: v for k, v in (params or {}).items() if k in m.parameters}
     plant = _disturbed_plant(synthesis, d, channel, DEFAULT_SUBSTEPS, model_params)
-    ctrl = make_controller(synthesis, backend, workdir, params) if controller == "ibismc" \
-        else LQRController(synthesis, params=model_params)
+    if controller == "ibismc":
+        ctrl = make_controller(synthesis, backend, workdir, params)
+    else:  # designed on the plant with the model parameters given, as lqr_linearization
+        K = lqr_design(synthesis, params=model_params or None).K
+        ctrl = make_baseline("lqr", synthesis, {**model_params, **{f"k{i + 1}": k for i, k in enumerate(K)}},
+                             backend="c" if backend == "c" else "python")
     r0 = reference_function(synthesis)(0.0)[0]
     q0 = _guess(synthesis, loop, 8, P, np.array([r0, 0, 0, 0, 0]))[:4]
     names = state_names(m)

@@ -32,10 +32,52 @@ from numpy.typing import ArrayLike
 if TYPE_CHECKING:
     from .closed_loop import SimResult
 
-__all__ = ["SETTLING_BAND", "settling_time", "rise_time", "peak_time", "signal_metrics", "input_metrics",
-           "tracking_metrics", "run_metrics", "unsettled_text", "json_clean", "TRACKING_TRANSIENT_FRACTION"]
+__all__ = ["SETTLING_BAND", "SETTLE_DWELL_S", "SETTLE_DWELL_FRACTION", "settle_dwell", "held_to_the_end",
+           "settling_time", "rise_time", "peak_time", "signal_metrics", "input_metrics",
+           "tracking_metrics", "run_metrics", "unsettled_text", "TRACKING_TRANSIENT_FRACTION"]
 
 SETTLING_BAND = 0.02
+# A run is settled when every judged signal is inside its band over the whole of its last
+# `settle_dwell(duration)`: at least SETTLE_DWELL_S, or SETTLE_DWELL_FRACTION of the run.  Entering
+# a band just before the end is not settling.
+SETTLE_DWELL_S = 1.0
+SETTLE_DWELL_FRACTION = 0.1
+
+
+def settle_dwell(duration: ArrayLike) -> np.ndarray:
+    """How long a signal must stay inside its band at the end of a run to count as settled.
+
+    Parameters
+    ----------
+    duration : array_like
+        The run's length, s.
+
+    Returns
+    -------
+    numpy.ndarray
+        max(`SETTLE_DWELL_S`, `SETTLE_DWELL_FRACTION` * duration), s.
+    """
+    return np.maximum(SETTLE_DWELL_S, SETTLE_DWELL_FRACTION * np.asarray(duration, dtype=float))
+
+
+def held_to_the_end(settling_time: ArrayLike, end_time: ArrayLike) -> np.ndarray:
+    """Whether a signal that entered its band at `settling_time` stayed in it for the dwell at the end.
+
+    Parameters
+    ----------
+    settling_time : array_like
+        When it entered its band for the last time (NaN or None: it ends outside).
+    end_time : array_like
+        The end of the run.
+
+    Returns
+    -------
+    numpy.ndarray of bool
+    """
+    t = np.asarray(np.where(np.equal(settling_time, None), np.nan, settling_time), dtype=float)
+    end = np.asarray(end_time, dtype=float)
+    with np.errstate(invalid="ignore"):
+        return t <= end - settle_dwell(end)
 
 
 def _crossing(t: np.ndarray, f: np.ndarray, i: int) -> float:
@@ -264,7 +306,8 @@ def run_metrics(result: SimResult, p1_ref: float = 0.0, p2_ref: float = 0.0, p2_
     -------
     dict
         stable: the run completed (no divergence, domain kept, no controller fault) and both
-        outputs settled within the 2% band before the end (for tracking: the run completed);
+        outputs stayed within the 2% band over the last `settle_dwell` of the run (for tracking:
+        the run completed);
         status, end_time and message of the run; p1 and p2 from `signal_metrics`; u from
         `input_metrics`; tracking from `tracking_metrics` (only if `tracking`); final_error, the
         final |e| of p1 and p2 (final_error_unit: "deg" for an angle, else "", the model's unit).
@@ -279,8 +322,9 @@ def run_metrics(result: SimResult, p1_ref: float = 0.0, p2_ref: float = 0.0, p2_
         out["tracking"] = tracking_metrics(result.t, result.q[:, 0], result.ref[:, 0], s1)
         out["stable"] = bool(result.status == "ok")
     else:
-        out["stable"] = bool(result.status == "ok" and p1["settling_time"] is not None
-                             and p2["settling_time"] is not None)
+        out["stable"] = bool(result.status == "ok"
+                             and held_to_the_end(p1["settling_time"], result.end_time)
+                             and held_to_the_end(p2["settling_time"], result.end_time))
     out["final_error"] = {"p1": p1["final_abs_error"], "p2": p2["final_abs_error"]}
     out["final_error_unit"] = {"p1": "deg" if p1_is_angle else "", "p2": "deg" if p2_is_angle else ""}
     return out
@@ -307,33 +351,3 @@ def unsettled_text(m: dict[str, Any], number: Callable[[Any], str] = lambda v: f
     errors = ", ".join(f"{k} {number(v)}{' ' + units[k] if units.get(k) else ''}"
                        for k, v in m.get("final_error", {}).items())
     return "completed, not settled" + (f" (error at the end: {errors})" if errors else "")
-
-
-def json_clean(obj: Any) -> Any:
-    """Replace nan/inf by None, numpy scalars by Python ones, round floats to 10 significant digits.
-
-    Parameters
-    ----------
-    obj : object
-        A dict, list or tuple (cleaned recursively), or a scalar.
-
-    Returns
-    -------
-    object
-        The same structure with string keys, lists for tuples, and JSON-safe scalars; other
-        objects unchanged.
-    """
-    if isinstance(obj, dict):
-        return {str(k): json_clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [json_clean(v) for v in obj]
-    if isinstance(obj, (np.bool_, bool)):
-        return bool(obj)
-    if isinstance(obj, (np.integer, int)):
-        return int(obj)
-    if isinstance(obj, (np.floating, float)):
-        v = float(obj)
-        if not math.isfinite(v):
-            return None
-        return float(f"{v:.10g}")
-    return obj

@@ -27,15 +27,13 @@ import sympy
 
 from .cbuild import CompileError, build_shared
 from .codegen.render import render
-from .symbols import T, X
+from .dynamics import EXTRA_NAMES, extra_symbols, parameter_values, plant_accelerations
+from .symbols import T
 
-__all__ = ["DEFAULT_SUBSTEPS", "Plant", "input_maps", "plant_accelerations", "parameter_values", "rk4_period",
-           "acceleration_function", "ExtraAcceleration", "EXTRA_NAMES", "plant_c_source"]
+__all__ = ["DEFAULT_SUBSTEPS", "Plant", "PlantEquations", "plant_equations", "rk4_period", "acceleration_function",
+           "ExtraAcceleration", "plant_c_source"]
 
 DEFAULT_SUBSTEPS = 4
-
-# The kernels' trailing parameters of a plant with extra accelerations, in this order.
-EXTRA_NAMES = ("extra_p1", "extra_p2", "extra_matched", "extra_t_on")
 
 
 @dataclass(frozen=True)
@@ -64,88 +62,63 @@ class ExtraAcceleration:
         return [float(self.p1), float(self.p2), float(self.matched), float(self.t_on)]
 
 
-def _extra_symbols() -> tuple[sympy.Symbol, ...]:
-    # leading underscore: no model name can take these (model names are validated identifiers)
-    return tuple(sympy.Symbol(f"_{n}", real=True) for n in EXTRA_NAMES)
-
 Acceleration = Callable[..., Sequence[object]]
 
 
-def parameter_values(synthesis, params: Mapping[str, float] | None = None) -> dict[str, float]:
-    """The model parameters' values, with those named in `params` replaced.
+@dataclass(frozen=True, eq=False)
+class PlantEquations:
+    """The plant's accelerations as data (sympy expressions pickle), turned into a function where used.
 
-    Parameters
+    Attributes
     ----------
-    synthesis : Synthesis
-        The synthesis whose model supplies the defaults.
-    params : mapping, optional
-        Replacement values; names that are not model parameters are ignored.
-
-    Returns
-    -------
-    dict of str to float
+    exprs : tuple of sympy.Expr
+        (p1'', p2'').
+    args : tuple of sympy.Symbol
+        The function's arguments: p1, p1', p2, p2', u, t, then the parameters.
+    param_names : tuple of str
+        The trailing parameter arguments' names: the model's, then `EXTRA_NAMES` where present.
     """
-    values = dict(synthesis.model.parameters)
-    values.update({k: float(v) for k, v in (params or {}).items() if k in values})
-    return values
+
+    exprs: tuple[sympy.Expr, sympy.Expr]
+    args: tuple[sympy.Symbol, ...]
+    param_names: tuple[str, ...]
+
+    def function(self, modules: str = "math") -> Acceleration:
+        """acc(p1, p1', p2, p2', u, t, *params) -> (p1'', p2'').
+
+        Parameters
+        ----------
+        modules : str, optional
+            ``"math"`` for floats, ``"numpy"`` for arrays.
+
+        Returns
+        -------
+        callable
+        """
+        mods: object = [{"select": _select}, "numpy"] if modules == "numpy" else modules
+        return sympy.lambdify(list(self.args), list(self.exprs), modules=mods, cse=True)
 
 
-def input_maps(synthesis) -> tuple[sympy.Expr, sympy.Expr, sympy.Symbol, sympy.Symbol]:
-    """The physical and transformed input in terms of each other.
-
-    Parameters
-    ----------
-    synthesis : Synthesis
-
-    Returns
-    -------
-    tuple
-        (u as a function of U and q, U as a function of u and q, the symbol U, the symbol u).
-    """
-    m = synthesis.model
-    U = m.symbol(m.transformed_input)
-    u = m.symbol(m.physical_input)
-    u_of_U = sympy.sympify(m.physical_input_expr)
-    # solved once, by the regular form (which refuses a map that is not uniquely invertible)
-    return u_of_U, synthesis.regular_form.transformed_input, U, u
-
-
-def plant_accelerations(synthesis, with_disturbance: bool = True,
-                        extra: bool = False) -> tuple[sympy.Expr, sympy.Expr]:
-    """(p1'', p2'') in the physical state, the held physical input u, t and the parameters.
+def plant_equations(synthesis, with_disturbance: bool = True, extra: bool = False) -> PlantEquations:
+    """The model's accelerations in the physical input, as `PlantEquations`.
 
     Parameters
     ----------
     synthesis : Synthesis
     with_disturbance : bool, optional
-        Add the model's `simulation.disturbance` terms.
+        Add the model's disturbance terms.
     extra : bool, optional
-        Add the extra accelerations of `ExtraAcceleration`, in the symbols ``_extra_*``
-        (see `EXTRA_NAMES`).
+        Take the extra accelerations as the last parameters (`EXTRA_NAMES`).
 
     Returns
     -------
-    tuple of sympy.Expr
+    PlantEquations
     """
     m = synthesis.model
-    _, U_of_u, Usym, _ = input_maps(synthesis)
-    a1 = m.M11 + m.M12 * Usym
-    a2 = m.M21 + m.M22 * Usym
-    if extra:
-        d1, d2, dm, t_on = _extra_symbols()
-        on = T >= t_on
-        a1 = m.M11 + m.M12 * (Usym + sympy.Piecewise((dm, on), (0, True))) + sympy.Piecewise((d1, on), (0, True))
-        a2 = m.M21 + m.M22 * (Usym + sympy.Piecewise((dm, on), (0, True))) + sympy.Piecewise((d2, on), (0, True))
-    if with_disturbance:
-        to_q = dict(zip(X, synthesis.regular_form.q_to_x))
-        sim_t = m.symbol("t")
-        for name, expr in m.simulation.disturbance.items():
-            d = sympy.sympify(expr).xreplace(to_q).xreplace({sim_t: T})
-            if name == m.unactuated.name:
-                a1 = a1 + d
-            else:
-                a2 = a2 + d
-    return a1.xreplace({Usym: U_of_u}), a2.xreplace({Usym: U_of_u})
+    a1, a2 = plant_accelerations(synthesis, with_disturbance, extra)
+    ps = [*m.parameter_symbols, *(extra_symbols() if extra else ())]
+    return PlantEquations((a1, a2), (*m.state_symbols, m.symbol(m.physical_input), T, *ps),
+                          (*(str(p) for p in m.parameter_symbols), *(EXTRA_NAMES if extra else ())))
 
 
 def acceleration_function(synthesis, modules: str = "math", with_disturbance: bool = True,
@@ -167,13 +140,8 @@ def acceleration_function(synthesis, modules: str = "math", with_disturbance: bo
     tuple
         The function, and the names of its trailing parameter arguments in order.
     """
-    m = synthesis.model
-    a1, a2 = plant_accelerations(synthesis, with_disturbance, extra)
-    ps = [*m.parameter_symbols, *(_extra_symbols() if extra else ())]
-    mods: object = [{"select": _select}, "numpy"] if modules == "numpy" else modules
-    acc = sympy.lambdify([*m.state_symbols, m.symbol(m.physical_input), T, *ps], [a1, a2], modules=mods,
-                         cse=True)
-    return acc, [*(str(p) for p in m.parameter_symbols), *(EXTRA_NAMES if extra else ())]
+    eq = plant_equations(synthesis, with_disturbance, extra)
+    return eq.function(modules), list(eq.param_names)
 
 
 def _select(condlist, choicelist, default=np.nan):
@@ -250,7 +218,7 @@ def plant_c_source(synthesis, with_disturbance: bool = True, extra: bool = False
     """
     m = synthesis.model
     a1, a2 = plant_accelerations(synthesis, with_disturbance, extra)
-    ps = [*m.parameter_symbols, *(_extra_symbols() if extra else ())]
+    ps = [*m.parameter_symbols, *(extra_symbols() if extra else ())]
     Q = sympy.symbols("q0:4", real=True)
     P = sympy.symbols(f"p0:{max(len(ps), 1)}", real=True)
     rename = {**dict(zip(m.state_symbols, Q)), m.symbol(m.physical_input): sympy.Symbol("u", real=True),

@@ -54,6 +54,9 @@ class RegularForm:
     transformed_input: sympy.Expr | None = None  # U in q, u and the parameters (the model's symbols)
 
 
+QUADRATURE_TOLERANCE = 1e-8  # G against quadrature of G' (relative, or absolute below 1)
+
+
 def _numeric(expr: sympy.Expr, arg: sympy.Symbol, model: Model):
     return sympy.lambdify(arg, expr.subs(model.parameter_values()), modules="numpy")
 
@@ -208,14 +211,14 @@ def antiderivative(g_prime: sympy.Expr, p2: sympy.Symbol, model: Model) -> tuple
     Returns
     -------
     tuple of (sympy.Expr, str)
-        G in p2, and how it was checked: real at 41 points of `actuated_interval` and the
-        largest relative deviation from quadrature there.
+        G in p2, and how it was checked: real at 41 points of `actuated_interval`, and within
+        `QUADRATURE_TOLERANCE` of quadrature there.
 
     Raises
     ------
     RegularFormError
         Where sympy finds no closed-form antiderivative, G is not real or not finite at a
-        checked point, or it deviates from quadrature by more than 1e-8.
+        checked point, or it deviates from quadrature by more than `QUADRATURE_TOLERANCE`.
     """
     if g_prime == 0:
         return sympy.Integer(0), "G = 0 (M12 = 0: the model is already regular)"
@@ -239,9 +242,11 @@ def antiderivative(g_prime: sympy.Expr, p2: sympy.Symbol, model: Model) -> tuple
             raise RegularFormError(
                 f"dynamics.M12, dynamics.M22: G = {G} is not real at {p2} = {p:.6g}; no real antiderivative of M12/M22 was found")
         worst = max(worst, abs(value.real - exact) / max(1.0, abs(exact)))
-    if worst > 1e-8:
+    if worst > QUADRATURE_TOLERANCE:
         raise RegularFormError(f"dynamics.M12, dynamics.M22: G = {G} disagrees with quadrature of M12/M22 by {worst:.3g} on the domain")
-    return G, f"real on [{lo:.6g}, {hi:.6g}], largest deviation from quadrature {worst:.2g} at 41 points"
+    # the tolerance, not the deviation: its digits are round-off, and differ with the machine's libm
+    return G, (f"real on [{lo:.6g}, {hi:.6g}], within {QUADRATURE_TOLERANCE:g} (relative) of quadrature "
+               f"at 41 points")
 
 
 def sampling_box(model: Model, p2_interval: tuple[float, float]) -> dict[sympy.Symbol, tuple[float, float]]:

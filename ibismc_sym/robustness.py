@@ -15,9 +15,8 @@ from . import closed_loop
 from . import interface
 from .symbols import CHI, ETA, GAIN_NAMES, KAPPA, R, X, Z
 
-__all__ = ["disturbance_in_sigma", "slowest_settling_rate", "robustness_check", "OUTCOME_CLASSES", "classify", "lqr_batch",
-           "roa_starts", "parameter_draws", "noise_sensor",
-           "robustness_report"]
+__all__ = ["disturbance_in_sigma", "slowest_settling_rate", "robustness_check", "OUTCOME_CLASSES", "classify",
+           "roa_starts", "parameter_draws", "noise_sensor", "robustness_report"]
 
 
 def disturbance_in_sigma(synthesis):
@@ -116,113 +115,6 @@ def classify(outcome: np.ndarray, status: np.ndarray, settled: np.ndarray) -> np
     cls[outcome == 2] = 3
     cls[outcome == 1] = 4
     return cls
-
-
-def lqr_batch(synthesis, runs, bands: np.ndarray, rms_after: np.ndarray | None = None) -> dict[str, np.ndarray]:
-    """The LQR baseline on batch runs, with the semantics of `simulate` (numpy over the runs).
-
-    The controller is ibismc_sym.baselines.LQRController's law u = -K (q_meas - q_ref),
-    clipped to the input limit, sampled and held; the plant is the one RK4 with each run's
-    parameters and extra accelerations; noise and filtered velocities as the batch engine's.
-
-    Parameters
-    ----------
-    synthesis : Synthesis
-    runs : Runs
-    bands : numpy.ndarray
-        (4,) absolute settling bands.
-    rms_after : numpy.ndarray, optional
-        (R,) RMS of u over t >= this (default: half of each run).
-
-    Returns
-    -------
-    dict
-        outcome, status, settled, settling_time (R, 4), u_rms, u_tv, u_peak, q_final (R, 4).
-    """
-    from .baselines import LQRController
-    from .batch import run_noise
-    from .plant import acceleration_function, rk4_period
-
-    lqr = LQRController(synthesis)
-    K = lqr.K
-    limit = lqr.u_limit
-    with_extra = bool(np.any(runs.accel_p1) or np.any(runs.accel_p2) or np.any(runs.accel_matched))
-    acc, _ = acceleration_function(synthesis, "numpy", extra=with_extra)  # Piecewise only where needed
-    outside, limits = closed_loop.domain_checker(synthesis)
-    names = closed_loop.state_names(synthesis.model)
-    lim = [(names.index(n), lo, hi) for n, (lo, hi) in limits.items()]
-    ref_fn = closed_loop.reference_function(synthesis)
-    R = len(runs)
-    after = 0.5 * runs.duration if rms_after is None else rms_after
-    out = {"outcome": np.zeros(R, int), "status": np.zeros(R, int), "settling_time": np.full((R, 4), np.nan),
-           "u_rms": np.full(R, np.nan), "u_tv": np.zeros(R), "u_peak": np.zeros(R), "q_final": np.full((R, 4), np.nan)}
-    keys = sorted({(float(p), float(d), int(s)) for p, d, s in zip(runs.period, runs.duration, runs.substeps)})
-    for h, duration, substeps in keys:
-        idx = np.flatnonzero((runs.period == h) & (runs.duration == duration) & (runs.substeps == substeps))
-        n = int(round(duration / h))
-        noise = np.zeros((len(idx), n + 1, 2))
-        for j, i in enumerate(idx):
-            nz = run_noise(runs, int(i))
-            if nz is not None:
-                noise[j] = nz
-        params = [runs.plant_params[idx, k] for k in range(runs.plant_params.shape[1])]
-        extras = [runs.accel_p1[idx], runs.accel_p2[idx], runs.accel_matched[idx], runs.accel_t_on[idx]] \
-            if with_extra else []
-        q = [runs.q0[idx, k].copy() for k in range(4)]
-        filt, tau = runs.filtered_velocity[idx], runs.tau[idx]
-        alive = np.ones(len(idx), bool)
-        code = np.zeros(len(idx), int)
-        last_out = np.zeros((len(idx), 4))
-        u_prev = np.full(len(idx), np.nan)
-        sq, cnt = np.zeros(len(idx)), np.zeros(len(idx))
-        tv, peak = np.zeros(len(idx)), np.zeros(len(idx))
-        y_prev = np.stack([q[0], q[2]])
-        v = np.stack([q[1], q[3]])
-        with np.errstate(all="ignore"):
-            for k in range(n + 1):
-                t = k * h
-                r = ref_fn(t)
-                y = np.stack([q[0], q[2]]) + noise[:, k].T
-                if k > 0:
-                    v = np.where(filt, (tau * v + (y - y_prev)) / (tau + h), np.stack([q[1], q[3]]))
-                else:
-                    v = np.stack([q[1], q[3]])
-                y_prev = y
-                dq = np.stack([y[0] - r[0], v[0] - r[1], y[1], v[1]])
-                u = np.clip(-(K @ dq), -limit, limit) if math.isfinite(limit) else -(K @ dq)
-                err = np.stack([q[0] - r[0], q[1] - r[1], q[2], q[3]])
-                live = alive.copy()
-                last_out = np.where(live[:, None] & (np.abs(err.T) > bands), t, last_out)
-                tv += np.where(live & np.isfinite(u_prev), np.abs(u - u_prev), 0.0)
-                peak = np.where(live, np.maximum(peak, np.abs(u)), peak)
-                use = live & (t >= after[idx] - 1e-12)
-                sq += np.where(use, u * u, 0.0)
-                cnt += use
-                u_prev = u
-                if k == n:
-                    break
-                q = list(rk4_period(acc, q, u, t, h, substeps, [*params, *extras]))
-                qa = np.stack(q)
-                diverged = live & ~np.all(np.isfinite(qa) & (np.abs(qa) < closed_loop.DIVERGENCE_BOUND), axis=0)
-                left = np.zeros(len(idx), bool)
-                for i, lo, hi in lim:
-                    left |= ~((qa[i] >= lo) & (qa[i] <= hi))
-                left &= live & ~diverged
-                code[diverged] = 1
-                code[left] = 2
-                alive &= ~(diverged | left)
-                if not alive.any():
-                    break
-        end = n * h
-        settled_t = np.where(last_out >= end - 0.5 * h, np.nan, last_out)
-        settled_t[code != 0] = np.nan
-        out["outcome"][idx] = code
-        out["settling_time"][idx] = settled_t
-        out["u_rms"][idx] = np.where(cnt > 0, np.sqrt(sq / np.maximum(cnt, 1)), np.nan)  # nan: the run ended before the window
-        out["u_tv"][idx], out["u_peak"][idx] = tv, peak
-        out["q_final"][idx] = np.stack(q).T
-    out["settled"] = (out["outcome"] == 0) & np.all(np.isfinite(out["settling_time"]), axis=1)
-    return out
 
 
 def _grid(synthesis, quick: bool) -> tuple[np.ndarray, np.ndarray]:
@@ -396,7 +288,8 @@ def robustness_report(synthesis, folder, *, scheduler: str | None = None, quick:
     from .batch import BatchEngine
     from .codegen.render import render
     from .distributed import run_batch
-    from .metrics import json_clean
+    from .metrics import settle_dwell
+    from .outputs import json_ready, write_atomic
     from .scenarios import Scenarios, settle_bands
 
     folder = Path(folder)
@@ -404,6 +297,7 @@ def robustness_report(synthesis, folder, *, scheduler: str | None = None, quick:
     m = synthesis.model
     names = closed_loop.state_names(m)
     engine = BatchEngine(synthesis)
+    lqr = BatchEngine(synthesis, controller="lqr")
     scen = getattr(m, "scenarios", None) or Scenarios()
     bands = settle_bands(synthesis, scen)
     scale2 = 180.0 / math.pi if _p2_is_angle(m, names) else 1.0
@@ -411,15 +305,14 @@ def robustness_report(synthesis, folder, *, scheduler: str | None = None, quick:
     tests: dict[str, dict] = {}
 
     def both(runs, label):
-        ib = run_batch(engine, runs, bands, scheduler)
-        lq = lqr_batch(synthesis, runs, bands)
-        return ib, lq
+        """The IBISMC and the LQR on the same runs, through the same engine and settling rule."""
+        return run_batch(engine, runs, bands, scheduler), run_batch(lqr, lqr.own(runs), bands, scheduler)
 
     # 1. region of attraction
     g1, g2, starts = roa_starts(synthesis, quick)
     ib, lq = both(engine.runs(q0=starts), "roa")
     c_ib = classify(ib.outcome, ib.status, ib.settled)
-    c_lq = classify(lq["outcome"], lq["status"], lq["settled"])
+    c_lq = classify(lq.outcome, lq.status, lq.settled)
     _heat_maps(g1, g2, {"IBISMC": c_ib, "LQR": c_lq}, names, scale2, folder / "robustness_roa.png")
 
     def largest_settling(cls, row_value):
@@ -445,14 +338,14 @@ def robustness_report(synthesis, folder, *, scheduler: str | None = None, quick:
     tests["parameter_error"] = {"draws": n_draws, "relative": 0.2,
                                 "parameters": [n for n, r in zip(engine.plant_param_names, rel) if r > 0],
                                 "ibismc_settled_share": float(np.mean(ib.settled)),
-                                "lqr_settled_share": float(np.mean(lq["settled"]))}
+                                "lqr_settled_share": float(np.mean(lq.settled))}
     # 3. controller rates
     rates = sorted({1000.0, 500.0, 250.0, 200.0, 125.0, 100.0, 50.0, 1.0 / m.simulation.controller_period},
                    reverse=True)
     runs = engine.runs(q0=q0, period=1.0 / np.array(rates))
     ib, lq = both(runs, "rates")
     tests["rates"] = {"rates_hz": rates, "ibismc_settled": [bool(v) for v in ib.settled],
-                      "lqr_settled": [bool(v) for v in lq["settled"]],
+                      "lqr_settled": [bool(v) for v in lq.settled],
                       "ibismc_outcome": [ib.describe(i) for i in range(len(rates))]}
     # 4. noise with the velocity estimator
     std, tau = noise_sensor(synthesis)
@@ -461,11 +354,12 @@ def robustness_report(synthesis, folder, *, scheduler: str | None = None, quick:
     tests["noise"] = {"std": std.tolist(), "tau_s": tau, "rms_after_s": float(0.5 * m.simulation.duration),
                       "ibismc": {"settled": bool(ib.settled[0]), "u_rms": float(ib.u_rms[0]),
                                  "u_tv": float(ib.u_tv[0])},
-                      "lqr": {"settled": bool(lq["settled"][0]), "u_rms": float(lq["u_rms"][0]),
-                              "u_tv": float(lq["u_tv"][0])}}
-    data = json_clean({"model": m.name, "bands": dict(zip(names, bands.tolist())), "tests": tests})
-    (folder / "robustness.json").write_text(json.dumps(data, indent=2) + "\n")
-    (folder / "robustness.md").write_text(render("reports/robustness.md.j2", filters={"num": _num}, name=m.name,
+                      "lqr": {"settled": bool(lq.settled[0]), "u_rms": float(lq.u_rms[0]),
+                              "u_tv": float(lq.u_tv[0])}}
+    data = json_ready({"model": m.name, "bands": dict(zip(names, bands.tolist())),
+                       "dwell_s": float(settle_dwell(m.simulation.duration)), "tests": tests})
+    write_atomic(folder / "robustness.json", json.dumps(data, indent=2) + "\n")
+    write_atomic(folder / "robustness.md", render("reports/robustness.md.j2", filters={"num": _num}, name=m.name,
                                                  names=names,
                                                  d=data, t=data["tests"], scale2=scale2, classes=OUTCOME_CLASSES))
     roa = tests["region_of_attraction"]

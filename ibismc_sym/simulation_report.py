@@ -23,6 +23,9 @@ from . import closed_loop
 from .codegen.render import render
 from .escaping import markdown_text
 from .controllers import make_controller, resolve_backend
+from .baseline_laws import TwistingGains
+from .lqr import lqr_design
+from .outputs import json_ready, write_atomic
 from .plant import Plant
 from .synthesis_report import linearization_dict
 from .robustness import robustness_check
@@ -108,17 +111,19 @@ def simulate_and_report(synthesis, folder: Path, backend: str = "python",
     runs: dict[str, closed_loop.SimResult] = {}
     runs["ibismc"] = closed_loop.simulate(synthesis, ibismc, plant=plant, progress=progress, label="IBISMC")
     extra: dict[str, Any] = {}
+    baseline_backend = "c" if used_backend == "c" else "python"
     for name in compare:
-        ctrl = baselines.make_baseline(name, synthesis)
+        ctrl = baselines.make_baseline(name, synthesis, backend=baseline_backend)
         runs[name] = closed_loop.simulate(synthesis, ctrl, plant=plant, progress=progress, label=name.upper())
         if name == "sosmc":
-            C = baselines.twisting_disturbance_rate(synthesis, ctrl, runs[name])
-            extra["sosmc"] = {"surface": {"c1": ctrl.c[0], "c2": ctrl.c[1], "c3": ctrl.c[2],
-                                          "pole": ctrl.gains.pole},
-                              "gain_conditions": ctrl.gain_conditions(C)}
+            C = baselines.twisting_disturbance_rate(synthesis, runs[name])
+            p = ctrl.params
+            extra["sosmc"] = {"surface": {"c1": p["c1"], "c2": p["c2"], "c3": p["c3"], "pole": TwistingGains().pole},
+                              "gain_conditions": baselines.gain_conditions(synthesis, C)}
         elif name == "lqr":
-            extra["lqr"] = {"K": list(ctrl.K), "Q": list(ctrl.weights.Q), "R": ctrl.weights.R,
-                            "closed_loop_poles": [[float(p.real), float(p.imag)] for p in ctrl.poles]}
+            design = lqr_design(synthesis)
+            extra["lqr"] = {"K": list(design.K), "Q": list(design.weights.Q), "R": design.weights.R,
+                            "closed_loop_poles": [[float(p.real), float(p.imag)] for p in design.poles]}
     benchmark = is_paper_benchmark(synthesis)
     published = None
     if benchmark:
@@ -152,8 +157,8 @@ def simulate_and_report(synthesis, folder: Path, backend: str = "python",
         out["published_gains"] = {"gains": PUBLISHED_GAINS, **mets(published)}
     out["linearization"] = linearization_dict(synthesis)
     out["disturbance_steady_state"] = _steady_states(synthesis)
-    out = metrics.json_clean(out)
-    (folder / "metrics.json").write_text(json.dumps(out, indent=2, sort_keys=False) + "\n")
+    out = json_ready(out)
+    write_atomic(folder / "metrics.json", json.dumps(out, indent=2) + "\n")
 
     names = {"p1": m.unactuated.name, "p2": m.actuated.name, "u": m.physical_input}
     units = {"p1": _unit(p1_angle, "m"), "p2": _unit(p2_angle, "m"), "u": "N"}
@@ -164,7 +169,7 @@ def simulate_and_report(synthesis, folder: Path, backend: str = "python",
     pngs.append(plots.plot_errors(runs["ibismc"], folder))
     if published is not None:
         pngs.append(plots.plot_outputs_single(published, runs["ibismc"], folder, names, units, scales))
-    (folder / "report.md").write_text(_report(synthesis, out, runs, published, [p.name for p in pngs], benchmark))
+    write_atomic(folder / "report.md", _report(synthesis, out, runs, published, [p.name for p in pngs], benchmark))
     return out
 
 

@@ -8,22 +8,22 @@ differ from run to run, go to timings.json beside them.
 
 from __future__ import annotations
 
-__all__ = ["DERIVATION_TEMPLATE", "derivation_markdown", "shown_path", "synthesis_dict", "timings_dict",
-           "write_synthesis"]
+__all__ = ["DERIVATION_TEMPLATE", "derivation_markdown", "shown_path", "synthesis_dict", "residual_bound",
+           "timings_dict", "write_synthesis"]
 
-import json
-import weakref
+import math
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import sympy
 
 from . import __version__, paper
+from .cache import per_synthesis
 from .codegen.render import environment
 from .escaping import markdown_text
 from .friction import friction_effects
+from .outputs import json_ready, write_atomic, write_json
 from .symbols import X
 from .synthesis import Synthesis
 
@@ -63,6 +63,25 @@ def shown_path(path: str) -> str:
         return pure.relative_to(Path.cwd()).as_posix()
     except ValueError:
         return pure.name
+
+
+def residual_bound(residual: float) -> float:
+    """A numeric check's largest residual as the power of ten above it (0 stays 0, inf stays inf).
+
+    The residual's own digits are round-off and differ with the machine's libm; its order of
+    magnitude does not.
+
+    Parameters
+    ----------
+    residual : float
+
+    Returns
+    -------
+    float
+    """
+    if residual <= 0 or not math.isfinite(residual):
+        return residual
+    return float(10.0 ** math.ceil(math.log10(residual)))
 
 
 def synthesis_dict(s: Synthesis) -> dict[str, Any]:
@@ -117,23 +136,22 @@ def synthesis_dict(s: Synthesis) -> dict[str, Any]:
             "reference_chain": [_s(r) for r in d.reference_chain],
         },
         "certificate": [{"identity": c.identity, "holds": c.holds, "method": c.method,
-                         "max_residual": c.max_residual} for c in s.certificate],
+                         "max_residual": residual_bound(c.max_residual)} for c in s.certificate],
         "operation_counts": {"U": s.operation_count_U(), "U_without_cse": int(sympy.count_ops(d.U))},
         "linearization": linearization_dict(s),
         "friction": friction_effects(m, rf),
     }
 
 
-_LINEARIZATIONS: "weakref.WeakKeyDictionary[Synthesis, dict[str, Any]]" = weakref.WeakKeyDictionary()
-
-
+@per_synthesis
 def linearization_dict(s: Synthesis) -> dict[str, Any]:
     """The closed loop linearized at the equilibrium, IBISMC and LQR (ibismc_sym.linearization).
 
-    Eigenvalues, slowest time constant, smallest damping ratio, the check against an
-    independent derivation, and a warning when the slowest mode is slower than the
-    simulation; numbers rounded to 8 significant digits so the file does not depend on the
-    last bits of the eigenvalue solver. Computed once per synthesis.
+    Eigenvalues, slowest time constant, smallest damping ratio and a warning when the slowest
+    mode is slower than the simulation; numbers rounded to 8 significant digits so the file
+    does not depend on the last bits of the eigenvalue solver (the independent derivation of A
+    is checked in the test suite, `ibismc_sym.linearization.sympy_jacobian`).  Computed once
+    per synthesis.
 
     Parameters
     ----------
@@ -143,8 +161,6 @@ def linearization_dict(s: Synthesis) -> dict[str, Any]:
     -------
     dict
     """
-    if s in _LINEARIZATIONS:
-        return _LINEARIZATIONS[s]
     from .linearization import LinearizationError, closed_loop_linearization, lqr_linearization, \
         slowest_mode_warning
     out: dict[str, Any] = {}
@@ -154,25 +170,11 @@ def linearization_dict(s: Synthesis) -> dict[str, Any]:
         except (LinearizationError, ValueError, ArithmeticError) as err:
             out[name] = {"error": str(err)}
             continue
-        entry = _rounded(lin.to_json())
+        entry = json_ready(lin.to_json(), digits=8)
         entry.pop("A", None)  # the eigenvalues say it; A is in the Python API
-        # the independent derivation agrees to rounding: recorded as a pass at a stated tolerance, so
-        # the file does not carry the last bits of two computations
-        entry["check"] = {"method": lin.check_method, "tolerance": 1e-8, "agrees": bool(lin.check_error < 1e-8)}
         entry["warning"] = slowest_mode_warning(lin, s.model.simulation.duration)
         out[name] = entry
-    _LINEARIZATIONS[s] = out
     return out
-
-
-def _rounded(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {k: _rounded(v) for k, v in obj.items()}
-    if isinstance(obj, list):
-        return [_rounded(v) for v in obj]
-    if isinstance(obj, float):
-        return float(f"{obj:.8g}") if obj == obj and abs(obj) != float("inf") else None
-    return obj
 
 
 def timings_dict(s: Synthesis) -> dict[str, Any]:
@@ -216,18 +218,6 @@ def derivation_markdown(s: Synthesis) -> str:
         friction=friction_effects(s.model, s.regular_form))
 
 
-def _write_atomically(path: Path, text: str) -> None:
-    """Write text to path through a temporary file, so a reader never sees half a file."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
-
-
 def write_synthesis(s: Synthesis, outdir: str | os.PathLike) -> Path:
     """Write synthesis.json, derivation.md and timings.json into OUTDIR/<name>/.
 
@@ -245,7 +235,7 @@ def write_synthesis(s: Synthesis, outdir: str | os.PathLike) -> Path:
     """
     folder = Path(outdir) / s.model.name
     folder.mkdir(parents=True, exist_ok=True)
-    _write_atomically(folder / "synthesis.json", json.dumps(synthesis_dict(s), indent=2) + "\n")
-    _write_atomically(folder / "derivation.md", derivation_markdown(s))
-    _write_atomically(folder / "timings.json", json.dumps(timings_dict(s), indent=2) + "\n")
+    write_json(folder / "synthesis.json", synthesis_dict(s), digits=None)
+    write_atomic(folder / "derivation.md", derivation_markdown(s))
+    write_json(folder / "timings.json", timings_dict(s))
     return folder

@@ -7,12 +7,11 @@ ruamel.yaml's round-trip mode, so its comments, order and layout stay.
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 from .codegen.render import render
 from .escaping import markdown_text
-from .metrics import json_clean
+from .outputs import write_atomic, write_json
 from .symbols import GAIN_NAMES
 from .tuning import E1_BAND_FRACTION, NOISE_RMS_FRACTION, Objective, TuneResult
 
@@ -123,7 +122,7 @@ def write_tune_outputs(synthesis, result: TuneResult, folder: Path, args: argpar
             "wall_s": result.wall_s, "evaluations": result.evaluations, "scenarios": result.n_scenarios,
             "gains_before": {n: float(m.gains[n]) for n in GAIN_NAMES}, "gains_after": written,
             "before": result.before, "after": result.after}
-    (folder / "tune.json").write_text(json.dumps(json_clean(data), indent=2) + "\n")
+    write_json(folder / "tune.json", data)
     rows = [("scenarios settled [%]", "settled", 100.0), ("worst settling time [s]", "worst_settle", 1.0),
             ("median settling time [s]", "median_settle", 1.0), ("ITAE (normalized, mean)", "itae", 1.0),
             ("min \\|b\\| / b_min", "margin", 1.0), ("median TV(u)", "tv", 1.0), ("median peak \\|u\\|", "peak", 1.0),
@@ -135,5 +134,5 @@ def write_tune_outputs(synthesis, result: TuneResult, folder: Path, args: argpar
                   command=command, data=data, rows=rows, gains=GAIN_NAMES, png=png.name,
                   noise_percent=100 * NOISE_RMS_FRACTION, e1_percent=100 * E1_BAND_FRACTION,
                   tau_cap_fraction=Objective().tau_cap_fraction)
-    (folder / "tune.md").write_text(text)
+    write_atomic(folder / "tune.md", text)
     return [folder / "tuned.yaml", folder / "tune.md", folder / "tune.json", png]

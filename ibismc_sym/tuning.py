@@ -5,7 +5,8 @@ batch engine (ibismc_sym.batch: the generated step, compiled C or numpy), and ra
 lexicographically, in this order of importance:
 
 1. the share of scenarios that settle (every coordinate and velocity inside its
-   absolute band from some time to the end: a spinning wheel or a creeping cart is not
+   absolute band over the dwell at the end of the run, ibismc_sym.metrics.settle_dwell:
+   a spinning wheel, a creeping cart or a run that only just arrives is not
    settled; a noisy scenario also without chattering; a disturbed one, run from rest, when its
    velocities settle and e1 = x1 - r is back near 0, the positions resting where the
    disturbance holds them), then the slowest integral time constant beyond a quarter of the run,
@@ -35,8 +36,10 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 import scipy.optimize
 
+from .batch import BatchEngine
 from .distributed import run_batch
 from .errors import IbismcError
+from .lqr import LQRError, lqr_design, lqr_gain_or_none
 from .scenarios import ScenarioSet, Scenarios, scenario_runs, settle_bands
 from .symbols import GAIN_NAMES
 
@@ -139,12 +142,11 @@ def lqr_noise_gain(synthesis, std: Sequence[float]) -> float:
     Raises
     ------
     TuningError
-        The linearization has no LQR (python-control fails on it).
+        The linearization has no LQR (ibismc_sym.lqr).
     """
     try:
-        from .baselines import LQRController
-        K = LQRController(synthesis).K
-    except Exception as exc:  # python-control raises several types
+        K = lqr_design(synthesis).K
+    except LQRError as exc:
         raise TuningError(f"--low-noise compares the law with the LQR baseline, and there is none for "
                           f"this linearization: {exc}") from None
     return float(np.hypot(K[1] * std[0], K[3] * std[1]))
@@ -317,16 +319,13 @@ def noise_limits(synthesis, runs, bands: np.ndarray, u_scale: float, noisy: np.n
     if not noisy.any():
         return limits
     limits[noisy] = NOISE_RMS_FRACTION * u_scale
-    try:
-        from .baselines import LQRController
-        LQRController(synthesis)
-    except Exception:  # no LQR for this linearization (python-control raises several types)
+    if lqr_gain_or_none(synthesis) is None:  # no LQR for this linearization
         return limits
-    from .robustness import lqr_batch
     idx = np.flatnonzero(noisy)
-    lqr = lqr_batch(synthesis, runs.take(idx), bands)
-    rms = np.asarray(lqr["u_rms"], dtype=float)
-    ok = np.asarray(lqr["settled"], dtype=bool) & np.isfinite(rms)
+    engine = BatchEngine(synthesis, controller="lqr")
+    lqr = engine.run(engine.own(runs.take(idx)), settle_band=bands)
+    rms = np.asarray(lqr.u_rms, dtype=float)
+    ok = lqr.settled & np.isfinite(rms)
     limits[idx[ok]] = np.minimum(limits[idx[ok]], rms[ok])
     return limits
 
@@ -368,10 +367,11 @@ def scenario_settled(result, n_candidates: int, n_scenarios: int, bands: np.ndar
     if disturbed is not None and disturbed.any():
         # Under a constant disturbance the loop rests at a disturbed equilibrium: p2 tilted to hold
         # it and p1 off by the structural offset G(p2*) - G(0), so the positions are not judged
-        # against the reference.  It settles when it completes, its velocities settle, and the
-        # integral action brings e1 = x1 - r within a twentieth of p1's band by the end.
+        # against the reference.  It settles when it completes, its velocities stay in their bands
+        # over the dwell at the end, and the integral action brings e1 = x1 - r within a twentieth
+        # of p1's band by the end.
         velocities = result.settling_time[:, [1, 3]]
-        at_rest = (result.ok & np.all(np.isfinite(velocities), axis=1)).reshape(G, S)
+        at_rest = result.settled_in((1, 3)).reshape(G, S)
         rejected = np.abs(np.nan_to_num(result.e1_final, nan=np.inf)).reshape(G, S) <= E1_BAND_FRACTION * bands[0]
         settled = np.where(disturbed[None, :], at_rest & rejected, settled)
         latest = np.where(disturbed[None, :], np.max(np.nan_to_num(velocities, nan=0.0), axis=1).reshape(G, S),
@@ -455,7 +455,6 @@ class Evaluator:
 
     def __init__(self, synthesis, scenarios: Scenarios, backend: str = "auto", scheduler: str | None = None,
                  objective: Objective | None = None, low_noise: bool = False):
-        from .batch import BatchEngine
         self.synthesis = synthesis
         self.engine = BatchEngine(synthesis, backend)
         self.set: ScenarioSet = scenario_runs(self.engine, synthesis, scenarios)

@@ -16,7 +16,7 @@ import sympy
 
 from ibismc_sym.interface import Status
 from ibismc_sym.codegen.law import B_MIN_FRACTION
-from ibismc_sym.plant import input_maps, parameter_values
+from ibismc_sym.dynamics import input_maps, parameter_values
 from ibismc_sym.closed_loop import reference_function
 from ibismc_sym.symbols import CHI, ETA, GAIN_NAMES, KAPPA, R, X, Z
 

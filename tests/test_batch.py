@@ -120,6 +120,60 @@ def test_batch_equals_simulate_on_every_kind_of_run(engines, tmp_path, path, bac
     assert abs(got.itae[3, 0] - got.itae[0, 0]) > 1e-3 and abs(got.itae[4, 0] - got.itae[0, 0]) > 1e-3
 
 
+def _baseline_scenarios(engine: BatchEngine):
+    """ok nominal; left the domain (a weak input limit); parameter error; extra and matched accelerations
+    from t = 0.4 s; a start far off."""
+    names = engine.param_names
+    P = np.tile(engine.default_params(), (5, 1))
+    plant = np.tile(engine.runs().plant_params[0], (5, 1))
+    q0 = np.tile(engine.runs().q0[0], (5, 1))
+    P[1, names.index("u_limit")] = 3.0
+    pn = list(engine.plant_param_names)
+    plant[2, pn.index("m")] *= 1.2
+    plant[2, pn.index("l")] *= 0.85
+    q0[4] = [-0.4, 0.3, -0.6, 0.5]
+    return engine.runs(ctrl_params=P, plant_params=plant, q0=q0, duration=1.2,
+                       accel_p1=[0, 0, 0, 0.4, 0], accel_p2=[0, 0, 0, -1.5, 0], accel_matched=[0, 0, 0, 2.5, 0],
+                       accel_t_on=[0, 0, 0, 0.4, 0])
+
+
+@pytest.mark.parametrize("kind", ["lqr", "sosmc"])
+@pytest.mark.parametrize("path,backend,kernel", [pytest.param("c", "c", "c", marks=needs_cc),
+                                                 ("numpy", "python", "python")])
+def test_each_baseline_through_the_engine_is_the_scalar_simulate(cart_synthesis, kind, path, backend, kernel):
+    from ibismc_sym.baselines import make_baseline
+    engine = BatchEngine(cart_synthesis, path, controller=kind)
+    runs = _baseline_scenarios(engine)
+    got = engine.run(runs, settle_band=BAND, rms_after=RMS_AFTER)
+    assert got.backend == path and got.outcome_names[1] == S.RUN_LEFT_DOMAIN
+    for i in range(len(runs)):
+        ctrl = make_baseline(kind, cart_synthesis, dict(zip(engine.param_names, runs.ctrl_params[i])), backend)
+        res = S.simulate(cart_synthesis, ctrl, duration=float(runs.duration[i]), period=float(runs.period[i]),
+                         initial=dict(zip(S.state_names(cart_synthesis.model), runs.q0[i])),
+                         plant=_plant_for(engine, runs, i, kernel))
+        want = _expected(res, BAND, RMS_AFTER, float(runs.period[i]))
+        want.pop("e1_final")  # e1 of a baseline is its own error, not the IBISMC's
+        _compare(got, i, want)
+    assert np.all(np.isnan(got.b_margin)) and np.all(np.isinf(got.b_abs_min))  # no b, no singular set
+
+
+@pytest.mark.parametrize("kind", ["ibismc", "lqr", "sosmc"])
+def test_settled_means_inside_every_band_over_the_dwell_at_the_end(cart_synthesis, kind):
+    from ibismc_sym.metrics import settle_dwell
+    engine = BatchEngine(cart_synthesis, controller=kind)
+    runs = engine.runs(duration=[3.0, 10.0])
+    res = engine.run(runs, settle_band=[0.02, 0.05, 0.0175, 0.05])
+    dwell = settle_dwell(runs.duration)
+    assert np.allclose(dwell, [1.0, 1.0])
+    latest = np.max(res.settling_time, axis=1)
+    assert np.array_equal(res.settled, res.ok & (latest <= res.end_time - dwell))
+    # a band entered 0.5 s before the end is not settled, one entered 2 s before is
+    late = np.array([[0.0, 0.0, 0.0, 9.5], [0.0, 0.0, 0.0, 8.0]])
+    import dataclasses
+    fake = dataclasses.replace(res.take([1, 1]), settling_time=late)
+    assert fake.settled.tolist() == [False, True]
+
+
 @needs_cc
 def test_the_c_path_matches_the_fused_c_loop_bit_for_bit(engines, tmp_path):
     engine = engines["c"]

@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import pytest
 
 from ibismc_sym.cli import main
 
@@ -38,11 +37,11 @@ def test_tune_low_noise_records_the_constraint_and_meets_it(tmp_path):
 
 
 def test_tune_low_noise_without_an_lqr_is_a_clear_error(tmp_path, capsys, monkeypatch):
-    from ibismc_sym import baselines
+    from ibismc_sym import lqr, tuning
 
     def no_lqr(*a, **k):
-        raise ValueError("not stabilizable")
-    monkeypatch.setattr(baselines, "LQRController", no_lqr)
+        raise lqr.LQRError("not stabilizable")
+    monkeypatch.setattr(tuning, "lqr_design", no_lqr)
     assert main(["tune", str(MODELS / "sim_linear.yaml"), "-o", str(tmp_path), "--budget", "5", "--low-noise"]) == 1
     err = capsys.readouterr().err
     assert "LQR baseline" in err and "Traceback" not in err

@@ -6,9 +6,10 @@ from pathlib import Path
 
 import pytest
 
+from ibismc_sym.batch import BatchEngine
 from ibismc_sym.closed_loop import simulate
 from ibismc_sym.controllers import make_controller
-from ibismc_sym.metrics import run_metrics
+from ibismc_sym.scenarios import Scenarios, settle_bands
 from ibismc_sym.model import load_model
 from ibismc_sym.synthesis import synthesize
 
@@ -23,10 +24,10 @@ def test_example_synthesizes_and_is_stable_with_its_shipped_gains(name):
     assert not [r for r in s.assumptions if r.status == "fail"]
     res = simulate(s, make_controller(s, "auto"))
     assert res.status == "ok", res.message
-    out = run_metrics(res)
-    assert out["stable"]
-    assert out["p1"]["settling_time"] < s.model.simulation.duration
-    assert out["p2"]["settling_time"] < s.model.simulation.duration
+    # settled by the one rule, in the bands of the model's own scenarios: inside every band over the
+    # dwell at the end of the run (the friction cart enters the paper's 2 % band only at 9.4 s of 10)
+    engine = BatchEngine(s)
+    assert engine.run(engine.runs(), settle_band=settle_bands(s, s.model.scenarios or Scenarios())).settled[0]
     if s.model.input_limit:
         assert max(abs(v) for v in res.u) <= s.model.input_limit * (1 + 1e-12)
 

@@ -3,7 +3,6 @@ good result whole; and the generated Python Controller refuses what is not a sta
 
 from __future__ import annotations
 
-import shutil
 import signal
 import subprocess
 import sys

@@ -18,7 +18,7 @@ import scipy.optimize
 import sympy
 
 from ibismc_sym import linearization as L
-from ibismc_sym.baselines import LQRController
+from ibismc_sym.lqr import lqr_design
 from ibismc_sym.model import load_model_text
 from ibismc_sym.synthesis import synthesize
 
@@ -43,7 +43,7 @@ def sign_linear():
 
 @pytest.fixture(scope="module")
 def cart_lin(cart_synthesis):
-    return L.closed_loop_linearization(cart_synthesis)
+    return L.closed_loop_linearization(cart_synthesis, check=True)
 
 
 def error_dynamics_eigenvalues(v: dict[str, float], slope: float) -> np.ndarray:
@@ -83,7 +83,7 @@ def assert_same_spectrum(got: np.ndarray, want: np.ndarray, rtol: float = 1e-8) 
 # ---------------------------------------------------------------------------------------
 
 def test_linear_plant_eigenvalues_match_the_error_dynamics(linear):
-    lin = L.closed_loop_linearization(linear)
+    lin = L.closed_loop_linearization(linear, check=True)
     assert_same_spectrum(lin.eigenvalues, error_dynamics_eigenvalues(LINEAR_GAINS, 1.0 / PHI))
     assert np.allclose(lin.equilibrium, 0.0)
     assert lin.check_error < 1e-10
@@ -101,18 +101,19 @@ def test_linear_plant_with_other_parameters_and_a_wide_layer_slope(linear):
 def test_tanh_and_sign_switching_enter_by_their_slope(sign_linear):
     tanh = L.closed_loop_linearization(synthesize(load_model_text(TANH_LINEAR)), {"kappa5": 500.0})
     assert_same_spectrum(tanh.eigenvalues, error_dynamics_eigenvalues({**LINEAR_GAINS, "kappa5": 500.0}, 1 / PHI))
-    sign = L.closed_loop_linearization(sign_linear)
+    sign = L.closed_loop_linearization(sign_linear, check=True)
     assert_same_spectrum(sign.eigenvalues, error_dynamics_eigenvalues(LINEAR_GAINS, 0.0))
     assert sign.check_error < 1e-10
     assert "excluded" in " ".join(sign.notes)
 
 
 def test_lqr_on_the_linear_plant(linear):
-    lin = L.lqr_linearization(linear)
+    lin = L.lqr_linearization(linear, check=True)
+    assert lin.check_error < 1e-12
     g = 2.0
     A = np.array([[0, 1, 0, 0], [0, 0, g, 0], [0, 0, 0, 1], [0, 0, 0, 0]], dtype=float)
     B = np.array([[0], [0], [0], [1.0]])
-    K = LQRController(linear).K
+    K = np.array(lqr_design(linear).K)
     assert np.allclose(lin.A, A - B @ K[None, :], rtol=0, atol=1e-12)
     assert_same_spectrum(lin.eigenvalues, np.linalg.eigvals(A - B @ K[None, :]), 1e-10)
 
@@ -160,9 +161,9 @@ def test_cart_jacobian_matches_finite_differences_of_the_generated_module(cart_s
 
 def test_cart_lqr_linearization_has_the_riccati_poles(cart_synthesis):
     lin = L.lqr_linearization(cart_synthesis)
-    ctrl = LQRController(cart_synthesis)
-    assert_same_spectrum(lin.eigenvalues, np.asarray(ctrl.poles), 1e-9)
-    assert lin.check_error < 1e-12 and lin.stable
+    assert_same_spectrum(lin.eigenvalues, lqr_design(cart_synthesis).poles, 1e-9)
+    assert L.lqr_linearization(cart_synthesis, check=True).check_error < 1e-12 and lin.stable
+    assert math.isnan(lin.check_error) and "check" not in lin.to_json()  # the run path does not check
 
 
 def test_warning_and_json(cart_lin):
@@ -222,7 +223,7 @@ def test_cart_constant_disturbance_on_theta(cart_synthesis, cart_py):
     out = cart_py.law(np.array(ib.q), np.array(ib.chi), ib.z)  # the generated module at rest
     assert np.allclose(out["e"], 0.0, atol=1e-10) and out["u"] == pytest.approx(U, abs=1e-10)
     lqr = L.disturbance_steady_state(cart_synthesis, 0.5, "actuated", "lqr")
-    K = LQRController(cart_synthesis).K  # at rest u = U = -(K1 x + K3 theta)
+    K = np.array(lqr_design(cart_synthesis).K)  # at rest u = U = -(K1 x + K3 theta)
     assert lqr.offset_p1 == pytest.approx(-(U + K[2] * th) / K[0], abs=1e-10)
     assert lqr.offset_p2 == pytest.approx(th, abs=1e-12)
     assert lqr.structural_floor == pytest.approx(floor, abs=1e-12)
@@ -268,7 +269,7 @@ def test_linear_plant_steady_states_in_closed_form(linear, channel):
     A = np.array([[0, 1, 0, 0], [0, 0, g, 0], [0, 0, 0, 1], [0, 0, 0, 0]], dtype=float)
     B = np.array([[0], [0], [0], [1.0]])
     E = np.array([0, 1.0, 0, 0]) if channel == "unactuated" else np.array([0, 0, 0, 1.0])
-    q = -np.linalg.solve(A - B @ LQRController(linear).K[None, :], E * d)
+    q = -np.linalg.solve(A - B @ np.array(lqr_design(linear).K)[None, :], E * d)
     lqr = L.disturbance_steady_state(linear, d, channel, "lqr")
     assert np.allclose(lqr.q, q, rtol=0, atol=1e-12)
 

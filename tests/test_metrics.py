@@ -85,8 +85,3 @@ def test_input_metrics():
     assert out["rms"] == pytest.approx(1 / math.sqrt(2), abs=1e-4)
     # chattering: +-a alternating has total variation 2 a per sample
     assert M.input_metrics([0.1, -0.1] * 50)["total_variation"] == pytest.approx(0.2 * 99)
-
-
-def test_json_clean():
-    out = M.json_clean({"a": float("nan"), "b": np.float64(1.23456789012345), "c": [np.int64(3), np.bool_(True)]})
-    assert out == {"a": None, "b": 1.23456789, "c": [3, True]}

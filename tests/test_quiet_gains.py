@@ -24,7 +24,6 @@ def quiet():
 def test_no_louder_than_lqr_on_the_same_noisy_run(quiet):
     from ibismc_sym.batch import BatchEngine
     from ibismc_sym.distributed import run_batch
-    from ibismc_sym.robustness import lqr_batch
     from ibismc_sym.scenarios import settle_bands
     m = quiet.model
     engine = BatchEngine(quiet)
@@ -32,9 +31,10 @@ def test_no_louder_than_lqr_on_the_same_noisy_run(quiet):
     std = m.scenarios.noise_std(closed_loop.state_names(m))
     runs = engine.runs(noise_std=std, seed=1, filtered_velocity=True, tau=m.scenarios.velocity_tau)
     ib = run_batch(engine, runs, bands, None)
-    lqr = lqr_batch(quiet, runs, bands)
-    assert ib.settled[0] and lqr["settled"][0]
-    assert ib.u_rms[0] <= lqr["u_rms"][0]
+    lqr_engine = BatchEngine(quiet, controller="lqr")
+    lqr = run_batch(lqr_engine, lqr_engine.own(runs), bands, None)
+    assert ib.settled[0] and lqr.settled[0]
+    assert ib.u_rms[0] <= lqr.u_rms[0]
     # and it settles at the 100 Hz the robustness report holds it to
     slow = run_batch(engine, engine.runs(period=np.array([1e-2, 2e-2])), bands, None)
     assert slow.settled.all()
@@ -42,13 +42,13 @@ def test_no_louder_than_lqr_on_the_same_noisy_run(quiet):
 
 def test_velocity_gains_at_rest_are_lqrs(quiet):
     """Noise reaches u through du/dp1' and du/dp2' at rest: here no larger than LQR's |K|."""
-    from ibismc_sym.baselines import LQRController
     from ibismc_sym.batch import BatchEngine
     from ibismc_sym.codegen.casadi_export import functions
+    from ibismc_sym.lqr import lqr_design
     from ibismc_sym.codegen.law import law_expressions
     P = np.array(BatchEngine(quiet).runs().ctrl_params[0])
     J = np.array(functions(law_expressions(quiet))["du_dq"]([0.0] * 4, [0.0] * 3, 0.0, [0.0] * 5, P)).ravel()
-    K = np.abs(LQRController(quiet).K)
+    K = np.abs(lqr_design(quiet).K)
     assert abs(J[1]) <= K[1] and abs(J[3]) <= K[3]
     # the measure `tune --low-noise` ranks first says the same
     from ibismc_sym.robustness import noise_sensor

@@ -132,6 +132,7 @@ def test_case_I_derivation():
 
 def test_module_lists_its_public_names():
     assert set(report.__all__) == {"DERIVATION_TEMPLATE", "derivation_markdown", "shown_path", "synthesis_dict",
+                                   "residual_bound",
                                    "timings_dict", "write_synthesis"}
     for name in report.__all__:
         obj = getattr(report, name)

@@ -122,8 +122,8 @@ def test_c_and_python_agree_step_by_step(generated):
 
 def test_status_and_output_where_b_is_small(generated):
     option, synthesis, _, c, py = generated
-    from ibismc_sym.baselines import LQRController
-    k = LQRController(synthesis).K
+    from ibismc_sym.lqr import lqr_design
+    k = lqr_design(synthesis).K
     b_min, u_limit = py.DEFAULTS["b_min"], py.DEFAULTS["u_limit"]
     zero_law = _zero_module(synthesis)
     for q in _small_b_points(py):

@@ -100,9 +100,8 @@ def test_integral_time_constants_are_those_of_the_generated_codes_linearization(
 def test_a_disturbance_runs_from_rest_and_is_judged_at_its_disturbed_equilibrium(cart):
     """The pendulum tilts to hold a constant disturbance (p2 leaves its band for good): the run
     settles when its velocities settle and e1 = x1 - r returns within a twentieth of p1's band."""
-    from types import SimpleNamespace
-
     from ibismc_sym.batch import BatchEngine
+    from ibismc_sym.batch_runs import EngineResult, empty_result
     from ibismc_sym.scenarios import Disturbance, scenario_runs
     from ibismc_sym.tuning import E1_BAND_FRACTION, scenario_settled
     sc = Scenarios(count=0, draws=0, disturbances=(Disturbance("actuated", 0.5),))
@@ -115,10 +114,10 @@ def test_a_disturbance_runs_from_rest_and_is_judged_at_its_disturbed_equilibrium
     # four runs of the disturbed scenario: tilted at rest with e1 ~ 0; e1 still 5 mm off;
     # a velocity that never settles; a run that left the domain
     ts = np.array([[nan, 3.0, nan, 2.0], [nan, 3.0, nan, 2.0], [nan, nan, nan, 2.0], [1.0, 1.0, 1.0, 1.0]])
-    result = SimpleNamespace(settled=np.all(np.isfinite(ts), axis=1) & np.array([1, 1, 1, 0], bool),
-                             settling_time=ts, ok=np.array([True, True, True, False]),
-                             e1_final=E1_BAND_FRACTION * bands[0] * np.array([0.5, 5.0, 0.1, 0.0]),
-                             u_rms=np.zeros(4))
+    fields = empty_result(4)
+    fields.update(outcome=np.array([0, 0, 0, 2], np.intc), settling_time=ts, end_time=np.full(4, 10.0),
+                  e1_final=E1_BAND_FRACTION * bands[0] * np.array([0.5, 5.0, 0.1, 0.0]), u_rms=np.zeros(4))
+    result = EngineResult(**fields, b_margin=np.full(4, np.nan))
     settled, latest = scenario_settled(result, 4, 1, bands, 100.0, disturbed=np.array([True]))
     assert settled[:, 0].tolist() == [True, False, False, False]
     assert latest[0, 0] == 3.0  # the velocities' settling time
@@ -133,7 +132,6 @@ def test_a_noisy_scenario_settles_only_as_quiet_as_lqr_on_the_same_run(cart):
     from types import SimpleNamespace
 
     from ibismc_sym.batch import BatchEngine
-    from ibismc_sym.robustness import lqr_batch
     from ibismc_sym.scenarios import scenario_runs
     from ibismc_sym.tuning import NOISE_RMS_FRACTION, noise_limits, scenario_settled
     sc = Scenarios(count=0, draws=0, noise={"x": 1e-3, "theta": 1.745e-3})
@@ -143,9 +141,10 @@ def test_a_noisy_scenario_settles_only_as_quiet_as_lqr_on_the_same_run(cart):
     bands = np.array([0.02, 0.05, 0.0175, 0.05])
     limits = noise_limits(cart, s.runs, bands, 100.0, noisy)
     assert np.all(np.isinf(limits[~noisy]))
-    lqr = lqr_batch(cart, s.runs.take(np.flatnonzero(noisy)), bands)
-    assert lqr["settled"][0] and 0 < lqr["u_rms"][0] < NOISE_RMS_FRACTION * 100.0
-    assert limits[noisy][0] == pytest.approx(lqr["u_rms"][0], rel=1e-12)
+    engine = BatchEngine(cart, controller="lqr")
+    lqr = engine.run(engine.own(s.runs.take(np.flatnonzero(noisy))), settle_band=bands)
+    assert lqr.settled[0] and 0 < lqr.u_rms[0] < NOISE_RMS_FRACTION * 100.0
+    assert limits[noisy][0] == pytest.approx(lqr.u_rms[0], rel=1e-12)
     # with a looser LQR the cap applies: a tenth of the input scale
     assert noise_limits(cart, s.runs, bands, 1.0, noisy)[noisy][0] == pytest.approx(NOISE_RMS_FRACTION)
     S = len(s.runs)
@@ -189,16 +188,16 @@ def test_noise_gain_is_the_laws_velocity_gains_weighted_by_the_noise(cart):
 
 
 def test_lqr_noise_gain_is_the_same_measure_of_K(cart):
-    from ibismc_sym.baselines import LQRController
+    from ibismc_sym.lqr import lqr_design
     from ibismc_sym.tuning import lqr_noise_gain
-    K = LQRController(cart).K
+    K = lqr_design(cart).K
     assert lqr_noise_gain(cart, (1e-3, 2e-3)) == pytest.approx(np.hypot(K[1] * 1e-3, K[3] * 2e-3), rel=1e-12)
 
 
 def test_noise_gain_predicts_the_rms_of_u_under_noise():
     """The measure ranks as the simulation does: the robust gains' RMS u under the report's noisy
     sensor is about 3x LQR's, the quiet gains' below it, and their noise gains say the same."""
-    from ibismc_sym.robustness import lqr_batch, noise_sensor
+    from ibismc_sym.robustness import noise_sensor
     from ibismc_sym.batch import BatchEngine
     from ibismc_sym import closed_loop
     from ibismc_sym.scenarios import settle_bands
@@ -210,7 +209,8 @@ def test_noise_gain_predicts_the_rms_of_u_under_noise():
         runs = engine.runs(q0=np.array(closed_loop.initial_state(s), dtype=float), noise_std=std, seed=1,
                            filtered_velocity=True, tau=tau)
         bands = settle_bands(s, s.model.scenarios)
-        rms = float(engine.run(runs, settle_band=bands).u_rms[0]) / float(lqr_batch(s, runs, bands)["u_rms"][0])
+        lqr = BatchEngine(s, controller="lqr")
+        rms = float(engine.run(runs, settle_band=bands).u_rms[0]) / float(lqr.run(lqr.own(runs), settle_band=bands).u_rms[0])
         gain = noise_gains(s, np.array([[s.model.gains[n] for n in GAIN_NAMES]]), std)[0] / lqr_noise_gain(s, std)
         assert gain == pytest.approx(rms, rel=0.15), name
 
@@ -226,7 +226,7 @@ def test_low_noise_ranks_the_noise_constraint_before_the_settled_share():
 
 
 def test_low_noise_evaluator_reports_the_ratio_and_refuses_without_lqr(cart, monkeypatch):
-    from ibismc_sym import baselines
+    from ibismc_sym import lqr, tuning
     from ibismc_sym.tuning import Evaluator, TuningError, lqr_noise_gain, noise_gains
     ev = Evaluator(cart, SMALL, low_noise=True)
     g = np.array([[cart.model.gains[n] for n in GAIN_NAMES]])
@@ -236,7 +236,7 @@ def test_low_noise_evaluator_reports_the_ratio_and_refuses_without_lqr(cart, mon
     assert Evaluator(cart, SMALL)(g).noise_ratio is None
 
     def no_lqr(*a, **k):
-        raise ValueError("not stabilizable")
-    monkeypatch.setattr(baselines, "LQRController", no_lqr)
+        raise lqr.LQRError("not stabilizable")
+    monkeypatch.setattr(tuning, "lqr_design", no_lqr)
     with pytest.raises(TuningError, match="LQR baseline"):
         Evaluator(cart, SMALL, low_noise=True)

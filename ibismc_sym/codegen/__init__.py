@@ -16,11 +16,10 @@ Output is deterministic: the same synthesis gives byte-identical files.
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from pathlib import Path
 
 from .. import interface
+from ..outputs import write_atomic
 from .law import CodegenError, LawExpressions, law_expressions
 
 __all__ = ["write_code", "render_all", "law_expressions", "LawExpressions", "CodegenError", "contract"]
@@ -80,21 +79,6 @@ def render_all(synthesis, casadi: bool = True) -> dict[str, bytes]:
     return files
 
 
-def _write_atomic(path: Path, data: bytes) -> None:
-    if path.exists() and path.read_bytes() == data:
-        return  # unchanged: keep the timestamp, so make does not rebuild
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def write_code(synthesis, folder: Path) -> list[Path]:
     """Write the generated files into folder (which must exist).
 
@@ -116,6 +100,6 @@ def write_code(synthesis, folder: Path) -> list[Path]:
     written = []
     for fname, data in sorted(render_all(synthesis).items()):
         path = folder / fname
-        _write_atomic(path, data)
+        write_atomic(path, data)
         written.append(path)
     return written

@@ -27,7 +27,7 @@ import sympy
 from ..symbols import CHI, ETA, KAPPA, R, Z
 from .law import B_MIN, LAW_OUTPUTS, FloorB, LawExpressions
 
-__all__ = ["FUNCTION_NAMES", "SympyToCasadi", "functions", "serialize", "load"]
+__all__ = ["FUNCTION_NAMES", "SympyToCasadi", "functions", "serialize", "load", "loads"]
 
 FUNCTION_NAMES = ("law", "errors", "du_dq")
 
@@ -230,3 +230,24 @@ def load(path: str | os.PathLike) -> dict[str, object]:
     d = ca.FileDeserializer(str(path))
     fs = d.unpack()
     return {f.name(): f for f in fs}
+
+
+def loads(data: bytes) -> dict[str, object]:
+    """The Functions of the content of a <name>.casadi file, by name (read through a temporary file).
+
+    Parameters
+    ----------
+    data : bytes
+        What `serialize` returned.
+
+    Returns
+    -------
+    dict of str to casadi.Function
+    """
+    fd, tmp = tempfile.mkstemp(suffix=".casadi")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        return load(tmp)
+    finally:
+        os.unlink(tmp)

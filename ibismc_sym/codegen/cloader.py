@@ -260,7 +260,7 @@ class CController:
                  params: Mapping[str, float] | None = None):
         real = ctypes.c_float if single else ctypes.c_double
         self.name, self.single, self.lib_path = name, single, Path(lib_path)
-        self.folder: Path | None = None
+        self.sources: Mapping[str, bytes] | None = None  # the generated files, for the fused C loop
         self._real = real
         fields = interface.param_fields(model_parameters)
         Params = _struct(real, fields)

@@ -18,7 +18,6 @@ subexpressions (tan(x3), 1/b, the sigma inside sign(sigma), ...) are computed on
 from __future__ import annotations
 
 import math
-import weakref
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Mapping, Sequence
 
@@ -26,7 +25,9 @@ import sympy
 from sympy.simplify import cse_opts
 
 from .. import interface
+from ..cache import per_synthesis
 from ..errors import IbismcError
+from ..lqr import LQRError, lqr_design
 from ..symbols import CHI, ETA, KAPPA, R, SIGMA, U_SYM, X, Z
 
 if TYPE_CHECKING:
@@ -432,11 +433,6 @@ SUPPORTED_FUNCTIONS = (FloorB, sympy.sin, sympy.cos, sympy.tan, sympy.asin, symp
                        sympy.exp, sympy.log, sympy.Abs, sympy.sign, sympy.Max, sympy.Min)
 
 
-# One LawExpressions per synthesis: the CLI writes the code, then the simulation loads
-# it and the published-gain run loads it again; the CSE (a third of a second) runs once.
-_BUILT: "weakref.WeakKeyDictionary[object, LawExpressions]" = weakref.WeakKeyDictionary()
-
-
 def law_expressions(synthesis: Synthesis) -> LawExpressions:
     """The expressions of a synthesis after CSE, computed once per synthesis object.
 
@@ -461,11 +457,12 @@ def law_expressions(synthesis: Synthesis) -> LawExpressions:
         contains a function or constant the generators cannot emit, or b is 0 or not finite
         at rest (the law is singular at the equilibrium).
     """
-    if synthesis not in _BUILT:
-        _BUILT[synthesis] = _build(synthesis)
-    return _BUILT[synthesis]
+    return _build(synthesis)
 
 
+# One LawExpressions per synthesis: the CLI writes the code, then the simulation loads it and
+# the published-gain run loads it again; the CSE (a third of a second) runs once.
+@per_synthesis
 def _build(synthesis) -> LawExpressions:
     """Collect the expressions of a synthesis and run the CSE."""
     model, rf, design = synthesis.model, synthesis.regular_form, synthesis.design
@@ -517,21 +514,15 @@ def _build(synthesis) -> LawExpressions:
 
 
 def _lqr_gain(synthesis, singular: str) -> tuple[float, ...]:
-    """K of `baselines.LQRController` (the LQR of the linearization at rest), the default of lqr_k.
+    """K of the LQR of the linearization at rest (ibismc_sym.lqr), the default of lqr_k.
 
     Computed for every option, so that lqr_k is a meaningful default everywhere; where it
-    cannot be (no stabilizing LQR: the linearization is not stabilizable) it is 0, and the
-    lqr option, which needs it, is refused.
+    cannot be (the linearization is not stabilizable) it is 0, and the lqr option, which
+    needs it, is refused.
     """
-    from ..baselines import LQRController
     try:
-        k = tuple(float(v) for v in LQRController(synthesis).K)
-    except Exception as exc:  # python-control raises several types for an unstabilizable pair
+        return lqr_design(synthesis).K
+    except LQRError as exc:
         if singular == "lqr":
             raise CodegenError(f"design.singular lqr: no LQR gain for the linearization at rest ({exc})") from exc
         return (0.0, 0.0, 0.0, 0.0)
-    if len(k) != 4 or not all(math.isfinite(v) for v in k):
-        if singular == "lqr":
-            raise CodegenError(f"design.singular lqr: the LQR gain {k} is not 4 finite numbers")
-        return (0.0, 0.0, 0.0, 0.0)
-    return k

@@ -86,10 +86,10 @@ void cart_pendulum_default_params(cart_pendulum_params *p)
     p->u_limit = CART_PENDULUM_R(100.0);
     p->b_min = CART_PENDULUM_R(0.0008145975887911371);
     p->state_limit = CART_PENDULUM_R(1000000.0);
-    p->lqr_k[0] = CART_PENDULUM_R(-31.622776601683615);
-    p->lqr_k[1] = CART_PENDULUM_R(-35.83328395045463);
-    p->lqr_k[2] = CART_PENDULUM_R(-210.43496722371597);
-    p->lqr_k[3] = CART_PENDULUM_R(-41.74447905740061);
+    p->lqr_k[0] = CART_PENDULUM_R(-31.6227766017);
+    p->lqr_k[1] = CART_PENDULUM_R(-35.8332839505);
+    p->lqr_k[2] = CART_PENDULUM_R(-210.434967224);
+    p->lqr_k[3] = CART_PENDULUM_R(-41.7444790574);
 }
 
 /* v - v is 0 for a finite v and NaN for NaN or +-Inf: one isfinite() tests a whole sum of them. */
