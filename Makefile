@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed
 
-.PHONY: install demo test bench clean
+.PHONY: install demo test test-all bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -16,8 +16,12 @@ install: $(STAMP)
 demo: $(STAMP)
 	$(VENV)/bin/ibismc-synth examples/cart_pendulum.yaml -o generated
 
+# The fast tier (a developer's inner loop); test-all adds the slow end-to-end tests (CI runs it).
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n auto -m "not slow"
+
+test-all: $(STAMP)
+	$(PY) -m pytest -q -n auto
 
 bench: $(STAMP)
 	$(PY) bench/run.py

@@ -131,6 +131,7 @@ import os  # noqa: E402
 import re  # noqa: E402
 
 import yaml  # noqa: E402
+from sympy.calculus.util import continuous_domain  # noqa: E402
 from yaml.constructor import SafeConstructor  # noqa: E402
 
 from ibismc_sym.errors import ModelError, Problem  # noqa: E402
@@ -1206,6 +1207,15 @@ def _check_simulation_size(ld: _Loader, draft: _Draft) -> None:
 REFERENCE_SAMPLES = 401  # points of [0, duration] at which the reference and its derivatives are checked
 
 
+def _continuous_domain(expr: sympy.Expr, t: sympy.Symbol, run: sympy.Interval) -> sympy.Set | None:
+    """Where on the run the reference is continuous: a pole between the samples (tan(t) at pi/2) is
+    found by sympy, not by sampling; None where sympy cannot tell."""
+    try:
+        return continuous_domain(expr, t, run)
+    except (NotImplementedError, ValueError, TypeError):
+        return None
+
+
 def _check_reference(ld: _Loader, draft: _Draft) -> None:
     """Refuse a reference that is not smooth, or not finite with its derivatives, on [0, duration].
 
@@ -1234,12 +1244,8 @@ def _check_reference(ld: _Loader, draft: _Draft) -> None:
             ld.add(node, draft.reference_where, f"the reference is not smooth: its derivative of order {k} "
                    f"is {expr}; the design needs r and its first four derivatives")
             return
-    try:  # a pole between the samples (tan(t) at pi/2) is found by sympy, not by sampling
-        from sympy.calculus.util import continuous_domain
-        run = sympy.Interval(0, draft.duration)
-        domain = continuous_domain(chain[0], t, run)
-    except (NotImplementedError, ValueError, TypeError):
-        domain = None
+    run = sympy.Interval(0, draft.duration)
+    domain = run if not chain[0].has(t) else _continuous_domain(chain[0], t, run)
     if domain is not None and domain != run:
         gap = run - domain
         ld.add(node, draft.reference_where, f"the reference is not defined or not continuous on all of the run "

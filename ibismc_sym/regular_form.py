@@ -11,7 +11,6 @@ from dataclasses import dataclass
 import math
 
 import numpy as np
-import scipy.integrate
 import sympy
 
 from .errors import RegularFormError
@@ -55,6 +54,7 @@ class RegularForm:
 
 
 QUADRATURE_TOLERANCE = 1e-8  # G against quadrature of G' (relative, or absolute below 1)
+QUADRATURE_NODES = 96  # Gauss-Legendre nodes of that quadrature
 
 
 def _numeric(expr: sympy.Expr, arg: sympy.Symbol, model: Model):
@@ -235,8 +235,11 @@ def antiderivative(g_prime: sympy.Expr, p2: sympy.Symbol, model: Model) -> tuple
     gp = _numeric(g_prime, p2, model)
     gf = _numeric(G, p2, model)
     worst = 0.0
+    nodes, weights = np.polynomial.legendre.leggauss(QUADRATURE_NODES)
     for p in grid:
-        exact, _ = scipy.integrate.quad(gp, 0.0, p, epsabs=1e-13, epsrel=1e-12)
+        # Gauss-Legendre on [0, p]: G' is smooth on the working interval, so the rule is exact to
+        # round-off far inside the tolerance
+        exact = 0.5 * p * float(np.sum(weights * np.asarray(gp(0.5 * p * (nodes + 1.0)), dtype=float)))
         value = complex(gf(p))
         if abs(value.imag) > 1e-9 or not np.isfinite(value.real):
             raise RegularFormError(

@@ -11,6 +11,7 @@ import sympy
 
 from .assumptions import AssumptionResult, Domain, Factorization, check_design_gain, check_equilibrium, check_factorization, check_input_channel, check_velocity_free, factorize, working_domain
 from .budget import time_budget
+from .cache import per_synthesis
 from .certificate import IdentityResult, certify
 from .design import Design, derive_design
 from .errors import AssumptionError, CertificateError
@@ -55,15 +56,20 @@ class Synthesis:
     timings_s: dict[str, float] = field(default_factory=dict)
 
     def operation_count_U(self) -> int:
-        """Operations of U after common-subexpression elimination.
+        """Operations of U after common-subexpression elimination (computed once).
 
         Returns
         -------
         int
             ``sympy.count_ops`` of the CSE temporaries and of the reduced U, summed.
         """
-        replacements, reduced = sympy.cse(self.design.U)
-        return int(sum(sympy.count_ops(v) for _, v in replacements) + sympy.count_ops(reduced[0]))
+        return _operation_count_U(self)
+
+
+@per_synthesis
+def _operation_count_U(s: Synthesis) -> int:
+    replacements, reduced = sympy.cse(s.design.U)
+    return int(sum(sympy.count_ops(v) for _, v in replacements) + sympy.count_ops(reduced[0]))
 
 
 # What to simplify when a stage runs out of time.

@@ -23,10 +23,30 @@ def update_golden(request) -> bool:
 
 
 @pytest.fixture(scope="session")
-def cart_synthesis():
+def examples():
+    """The synthesis of a bundled example by name, each synthesized once per test process."""
     from ibismc_sym.model import load_model
     from ibismc_sym.synthesis import synthesize
-    return synthesize(load_model(str(ROOT / "examples" / "cart_pendulum.yaml")))
+    done: dict = {}
+
+    def get(name: str):
+        if name not in done:
+            done[name] = synthesize(load_model(str(ROOT / "examples" / f"{name}.yaml")))
+        return done[name]
+    return get
+
+
+@pytest.fixture(scope="session")
+def cart_synthesis(examples):
+    return examples("cart_pendulum")
+
+
+@pytest.fixture(scope="session")
+def sim_cart():
+    """tests/models/sim_cart_pendulum.yaml: the paper's benchmark with gains of a seeded search."""
+    from ibismc_sym.model import load_model
+    from ibismc_sym.synthesis import synthesize
+    return synthesize(load_model(str(ROOT / "tests" / "models" / "sim_cart_pendulum.yaml")))
 
 
 @pytest.fixture(scope="session")

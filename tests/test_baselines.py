@@ -20,10 +20,8 @@ from ibismc_sym.dynamics import input_maps
 from ibismc_sym.interface import Status
 from ibismc_sym.lqr import GAIN_DIGITS, LQRError, lqr_design, plant_linearization
 from ibismc_sym.metrics import run_metrics
-from ibismc_sym.model import load_model
 from ibismc_sym.plant import Plant
 from ibismc_sym.symbols import X
-from ibismc_sym.synthesis import synthesize
 
 MODELS = Path(__file__).resolve().parent / "models"
 needs_cc = pytest.mark.skipif(not compiler_available(), reason="no C compiler")
@@ -31,10 +29,11 @@ BACKENDS = [pytest.param("c", marks=needs_cc), "python"]
 
 
 @pytest.fixture(scope="module")
-def cart():
-    return synthesize(load_model(str(MODELS / "sim_cart_pendulum.yaml")))
+def cart(sim_cart):
+    return sim_cart
 
 
+@pytest.mark.slow
 def test_linearization_matches_finite_differences(cart):
     A, Bm = plant_linearization(cart)
     plant = Plant(cart, with_disturbance=False, kernel="python")
@@ -156,6 +155,7 @@ def test_c_and_numpy_baselines_agree_step_by_step(cart, kind):
         assert ctrl.step([np.nan, 0, 0, 0], ref, 1e-3) == 0.0 and ctrl.status & int(Status.NONFINITE_INPUT)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_lqr_and_sosmc_stabilize_the_benchmark(cart, backend):
     plant = Plant(cart)

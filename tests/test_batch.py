@@ -101,6 +101,7 @@ def _simulate(engine, runs, i, backend, tmp_path, kernel="auto"):
                       plant=_plant_for(engine, runs, i, kernel))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path,backend,kernel", [pytest.param("c", "c", "c", marks=needs_cc),
                                                  ("numpy", "python", "python")])
 def test_batch_equals_simulate_on_every_kind_of_run(engines, tmp_path, path, backend, kernel):
@@ -138,6 +139,7 @@ def _baseline_scenarios(engine: BatchEngine):
 
 
 @pytest.mark.parametrize("kind", ["lqr", "sosmc"])
+@pytest.mark.slow
 @pytest.mark.parametrize("path,backend,kernel", [pytest.param("c", "c", "c", marks=needs_cc),
                                                  ("numpy", "python", "python")])
 def test_each_baseline_through_the_engine_is_the_scalar_simulate(cart_synthesis, kind, path, backend, kernel):
@@ -190,6 +192,7 @@ def test_the_c_path_matches_the_fused_c_loop_bit_for_bit(engines, tmp_path):
     _compare(got, 0, _expected(plain, BAND, 0.5 * float(runs.duration[0]), float(runs.period[0])))
 
 
+@pytest.mark.slow
 def test_a_diverging_run_is_reported_as_simulate_reports_it(tmp_path):
     s = synthesize(load_model(str(MODELS / "sim_diverging.yaml")))
     engine = BatchEngine(s, "numpy")
@@ -238,6 +241,7 @@ class _Measured:
         return getattr(self.inner, item)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("filtered", [False, True])
 def test_noise_and_the_velocity_filter_are_those_of_a_scalar_loop(engines, tmp_path, filtered):
     engine = engines["numpy"]
@@ -255,6 +259,7 @@ def test_noise_and_the_velocity_filter_are_those_of_a_scalar_loop(engines, tmp_p
     assert abs(got.u_tv[0] - quiet.u_tv[0]) > 1.0
 
 
+@pytest.mark.slow
 @needs_cc
 def test_c_and_numpy_paths_agree_with_noise_and_are_reproducible(engines):
     runs = engines["c"].runs(n=3, duration=1.0, noise_std=[[1e-3, 0.0], [1e-3, 0.017], [0.0, 0.0]],

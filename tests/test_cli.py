@@ -34,6 +34,7 @@ def run_cli(*args):
                           capture_output=True, text=True, timeout=120)
 
 
+@pytest.mark.slow
 def test_synthesis_json_has_every_section(cart_out):
     data = json.loads((cart_out / "synthesis.json").read_text())
     assert data["model"]["name"] == "cart_pendulum"
@@ -76,6 +77,7 @@ def test_version_and_help(capsys):
     assert e.value.code == 0 and "Exit status" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_invalid_model_exit_2_located_and_nothing_written(tmp_path):
     path = write(tmp_path, variant(CART, ("M11: -m*g*cos(theta)", "M11: -m*g*cos(thetaa)")))
     out = tmp_path / "out"
@@ -114,6 +116,7 @@ def test_huge_power_is_refused_at_once(tmp_path, capsys):
     assert "dynamics.M12" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_assumption_failure_exit_3_names_it(tmp_path):
     path = write(tmp_path, variant(CART, ("theta: [-1.2, 1.2]", "theta: [-2, 2]")))
     proc = run_cli(path, "-o", tmp_path / "out", "-q")
@@ -129,6 +132,7 @@ def test_regular_form_failure_exit_3(tmp_path, capsys):
     assert "no regular form" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_certificate_failure_exit_4(tmp_path, monkeypatch, capsys):
     from ibismc_sym import design
     from test_synthesis import paper_eq42
@@ -143,6 +147,7 @@ def test_missing_file_exit_2(tmp_path, capsys):
     assert "nope.yaml" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_quiet_prints_nothing_on_success(tmp_path):
     proc = run_cli(ROOT / "examples" / "cart_pendulum.yaml", "-o", tmp_path / "out", "-q", "--no-simulate")
     assert proc.returncode == 0, proc.stderr

@@ -5,12 +5,14 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
 
 from ibismc_sym.cli import main
 
 MODELS = Path(__file__).resolve().parent / "models"
 
 
+@pytest.mark.slow
 def test_tune_writes_its_files_and_keeps_the_budget(tmp_path, capsys):
     import time
     start = time.perf_counter()
@@ -26,6 +28,7 @@ def test_tune_writes_its_files_and_keeps_the_budget(tmp_path, capsys):
     assert capsys.readouterr().err == ""  # -q: errors only
 
 
+@pytest.mark.slow
 def test_tune_low_noise_records_the_constraint_and_meets_it(tmp_path):
     assert main(["tune", str(MODELS / "sim_linear.yaml"), "-o", str(tmp_path), "--budget", "8", "--low-noise",
                  "-q"]) == 0
@@ -36,6 +39,7 @@ def test_tune_low_noise_records_the_constraint_and_meets_it(tmp_path):
     assert "noise gain / LQR's" in (folder / "tune.md").read_text()
 
 
+@pytest.mark.slow
 def test_tune_low_noise_without_an_lqr_is_a_clear_error(tmp_path, capsys, monkeypatch):
     from ibismc_sym import lqr, tuning
 
@@ -54,6 +58,7 @@ def test_tune_refuses_a_bad_budget(tmp_path, capsys):
     assert not (tmp_path / "sim_linear").exists()
 
 
+@pytest.mark.slow
 def test_robustness_report(tmp_path):
     assert main(["robustness", str(MODELS / "sim_linear.yaml"), "-o", str(tmp_path), "--quick", "-q"]) == 0
     folder = tmp_path / "sim_linear"

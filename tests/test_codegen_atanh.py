@@ -14,8 +14,6 @@ import numpy as np
 import pytest
 
 from ibismc_sym.codegen import write_code
-from ibismc_sym.model import load_model
-from ibismc_sym.synthesis import synthesize
 
 ROOT = Path(__file__).resolve().parents[1]
 ULPS = 4  # bound of the error, in units in the last place of the exact value
@@ -42,10 +40,10 @@ def _c_literal(x: float) -> str:
 
 
 @pytest.fixture(scope="module")
-def generated(tmp_path_factory):
+def generated(tmp_path_factory, cart_synthesis):
     folder = tmp_path_factory.mktemp("atanh") / "cart_pendulum"
     folder.mkdir()
-    write_code(synthesize(load_model(str(ROOT / "examples" / "cart_pendulum.yaml"))), folder)
+    write_code(cart_synthesis, folder)
     return folder
 
 

@@ -288,6 +288,7 @@ int main(int argc, char **argv)
 """
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("precision", ["double", "single"])
 def test_fuzz_under_sanitizers(cart_generated, tmp_path, precision):
     cc = _cc("clang") or _cc("gcc")

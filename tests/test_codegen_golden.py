@@ -35,6 +35,7 @@ def rendered(golden_synthesis):
     return render_all(golden_synthesis)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fname", TEXT_FILES)
 def test_golden(rendered, fname, update_golden):
     new = rendered[fname].decode()

@@ -110,6 +110,7 @@ def _synthesis(example: str, singular: str | None):
     return synthesize(load_model_text(text, f"{example}.yaml"))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("precision", ["double", "single"])
 @pytest.mark.parametrize("example, singular", CASES)
 def test_every_nonfinite_argument_is_refused_alone(example, singular, precision, tmp_path):

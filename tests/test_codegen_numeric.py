@@ -72,6 +72,7 @@ def _rel(actual, expected):
     return np.abs(np.asarray(actual) - expected) / np.maximum(np.abs(expected), 1e-300)
 
 
+@pytest.mark.slow
 def test_points_are_generic(expected):
     """No point sits on the switching surface or the singular set (sign() would make them moot)."""
     assert np.all(np.isfinite(expected))
@@ -79,6 +80,7 @@ def test_points_are_generic(expected):
     assert np.min(np.abs(expected[:, NAMES.index("b")])) > 1e-3
 
 
+@pytest.mark.slow
 def test_c_double_matches_sympy(points, expected, cart_c):
     got = []
     for q, chi, z, ref, params in points:
@@ -91,6 +93,7 @@ def test_c_double_matches_sympy(points, expected, cart_c):
     assert np.all(worst < DOUBLE_RTOL), dict(zip(NAMES, worst))
 
 
+@pytest.mark.slow
 def test_python_scalar_matches_sympy(points, expected, cart_py):
     got = [cart_py.law_scalar(cart_py.param_vector(params), q, chi, z, ref)[:12]
            for q, chi, z, ref, params in points]
@@ -98,6 +101,7 @@ def test_python_scalar_matches_sympy(points, expected, cart_py):
     assert np.all(rel.max(axis=0) < DOUBLE_RTOL), dict(zip(NAMES, rel.max(axis=0)))
 
 
+@pytest.mark.slow
 def test_python_vectorized_matches_sympy(points, expected, cart_py):
     """law() over all points at once (default parameters: the reference is re-evaluated there)."""
     params = {k: float(v) for k, v in points[0][4].items()}
@@ -126,6 +130,7 @@ def test_vectorized_first_points_match_sympy(points, reference, cart_py):
     assert np.all(_rel(got, exp) < DOUBLE_RTOL)
 
 
+@pytest.mark.slow
 def test_casadi_matches_sympy(points, expected, cart_casadi, cart_expressions):
     law = cart_casadi["law"]
     order = cart_expressions.flat_param_names
@@ -164,6 +169,7 @@ def test_casadi_errors_and_jacobian(points, cart_casadi, cart_expressions, cart_
         np.testing.assert_allclose(J, expect, rtol=1e-8, atol=1e-8 * np.max(np.abs(expect)))
 
 
+@pytest.mark.slow
 def test_c_single_matches_sympy_where_well_conditioned(points, reference, cart_c, cart_c_single):
     """Single precision: inputs and parameters rounded to float32 in both; error < 1e-4 relative
     wherever the double law is insensitive (< 1e-5 relative) to float32-sized input perturbations."""

@@ -44,6 +44,7 @@ def renderers(cart_expressions):
     return render
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None)
 @given(text=st.text(min_size=1, max_size=60))
 def test_any_description_gives_a_python_module_that_compiles(renderers, text):
@@ -51,6 +52,7 @@ def test_any_description_gives_a_python_module_that_compiles(renderers, text):
     compile(py["cart_pendulum.py"], "cart_pendulum.py", "exec")
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 @settings(max_examples=12, deadline=None)
 @given(text=st.text(min_size=1, max_size=60))

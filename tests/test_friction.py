@@ -25,6 +25,7 @@ def friction():
     return model, derive_regular_form(model)
 
 
+@pytest.mark.slow
 def test_cart_friction_is_matched_and_pivot_friction_is_not(friction):
     model, rf = friction
     terms = {t.velocity: t for t in viscous_terms(model, rf)}
@@ -63,6 +64,7 @@ def test_no_friction_in_the_paper_model():
     assert len(sentences) == 2
 
 
+@pytest.mark.slow
 def test_motor_back_emf_is_reported_as_compensated_through_the_input_map():
     model = load_model(str(ROOT / "examples" / "cart_pendulum_dc_motor.yaml"))
     sentences = friction_effects(model, derive_regular_form(model))

@@ -11,15 +11,15 @@ from ibismc_sym.closed_loop import simulate
 from ibismc_sym.controllers import make_controller
 from ibismc_sym.scenarios import Scenarios, settle_bands
 from ibismc_sym.model import load_model
-from ibismc_sym.synthesis import synthesize
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["cart_pendulum_friction", "cart_pendulum_dc_motor", "tora_friction",
                                   "ball_and_beam_friction", "inertia_wheel_pendulum_friction"])
-def test_example_synthesizes_and_is_stable_with_its_shipped_gains(name):
-    s = synthesize(load_model(str(ROOT / "examples" / f"{name}.yaml")))
+def test_example_synthesizes_and_is_stable_with_its_shipped_gains(examples, name):
+    s = examples(name)
     assert all(c.holds for c in s.certificate)
     assert not [r for r in s.assumptions if r.status == "fail"]
     res = simulate(s, make_controller(s, "auto"))
@@ -50,16 +50,18 @@ def test_dc_motor_input_is_the_voltage_with_back_emf_compensated():
     assert p["Meq"] == pytest.approx(0.94 + 3.90e-7 * p["Kg"] ** 2 / p["r"] ** 2, abs=1e-4)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name, unmatched, compensated", [("tora_friction", "c", "br"),
                                                            ("ball_and_beam_friction", "cb", "cp"),
                                                            ("inertia_wheel_pendulum_friction", "b1", "b2")])
-def test_unactuated_friction_enters_h1_and_actuated_friction_only_the_input_map(name, unmatched, compensated):
+def test_unactuated_friction_enters_h1_and_actuated_friction_only_the_input_map(examples, name, unmatched,
+                                                                               compensated):
     """The friction examples change the design where friction is unmatched: it stays in H1d (the
     design compensates it) and is absent from the plain plant's H1; the actuated joint's friction
     is compensated through input.u and reaches neither H1 nor the design."""
     import sympy
-    s = synthesize(load_model(str(ROOT / "examples" / f"{name}.yaml")))
-    plain = synthesize(load_model(str(ROOT / "examples" / f"{name.removesuffix('_friction')}.yaml")))
+    s = examples(name)
+    plain = examples(name.removesuffix("_friction"))
     rf = s.regular_form
     c, b = s.model.symbol(unmatched), s.model.symbol(compensated)
     assert c in sympy.sympify(rf.H1d).free_symbols

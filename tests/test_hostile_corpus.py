@@ -151,6 +151,7 @@ def test_the_corpus_is_large_and_covers_every_class():
             "text"} <= set(CLASSES)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("cls,ident,text,status", CASES, ids=[f"{c}-{i}" for c, i, *_ in CASES])
 def test_hostile_case(cls, ident, text, status, tmp_path, capsys, budget):
     path = tmp_path / "model.yaml"
@@ -175,6 +176,7 @@ def test_hostile_case(cls, ident, text, status, tmp_path, capsys, budget):
     assert not [p for p in leftovers if p.is_file()], leftovers
 
 
+@pytest.mark.slow
 def test_a_failed_run_leaves_a_previous_good_result_whole(tmp_path, budget):
     good = tmp_path / "model.yaml"
     good.write_text(BASE)

@@ -70,6 +70,7 @@ def synthesis():
     return synthesize(load_model_text(CART))
 
 
+@pytest.mark.slow
 def test_synthesized_law_equals_the_independent_derivation(synthesis):
     s = synthesis
     constants = dict(s.model.parameter_values())

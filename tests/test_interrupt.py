@@ -11,6 +11,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow  # end to end: a real process, signalled while it runs
+
 ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "examples" / "cart_pendulum.yaml"
 

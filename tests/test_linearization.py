@@ -82,6 +82,7 @@ def assert_same_spectrum(got: np.ndarray, want: np.ndarray, rtol: float = 1e-8) 
 # Closed form: a linear plant
 # ---------------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_linear_plant_eigenvalues_match_the_error_dynamics(linear):
     lin = L.closed_loop_linearization(linear, check=True)
     assert_same_spectrum(lin.eigenvalues, error_dynamics_eigenvalues(LINEAR_GAINS, 1.0 / PHI))
@@ -98,6 +99,7 @@ def test_linear_plant_with_other_parameters_and_a_wide_layer_slope(linear):
     assert np.min(np.abs(lin.eigenvalues - (-2.0 * 1.4))) < 1e-9
 
 
+@pytest.mark.slow
 def test_tanh_and_sign_switching_enter_by_their_slope(sign_linear):
     tanh = L.closed_loop_linearization(synthesize(load_model_text(TANH_LINEAR)), {"kappa5": 500.0})
     assert_same_spectrum(tanh.eigenvalues, error_dynamics_eigenvalues({**LINEAR_GAINS, "kappa5": 500.0}, 1 / PHI))
@@ -122,6 +124,7 @@ def test_lqr_on_the_linear_plant(linear):
 # The shipped cart-pendulum
 # ---------------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_cart_pendulum_shipped_gains_reproduce_the_measured_eigenvalues(cart_lin, cart_synthesis):
     measured = [-12.6, -7.09, -4.72, -4.11, -0.66, -4.4e-3, -1.9e-4, -1.6e-5]  # issue 11
     lam = cart_lin.eigenvalues
@@ -244,11 +247,11 @@ def test_cart_disturbance_in_the_time_domain(cart_synthesis, tmp_path):
     assert lqr.e1[0] == pytest.approx(ss.e1, rel=1e-5)
 
 
-def test_shipped_robust_gains_reject_a_constant_disturbance_within_seconds(tmp_path):
+@pytest.mark.slow
+def test_shipped_robust_gains_reject_a_constant_disturbance_within_seconds(examples, tmp_path):
     """Issue 11, item 3: e1 = x1 - r under 1 mm within 10 s of 0.5 rad/s^2 on theta'', from rest,
     and the cart's offset then near its structural floor G(theta*) - G(0)."""
-    from ibismc_sym.model import load_model
-    robust = synthesize(load_model(str(Path(__file__).resolve().parents[1] / "examples" / "cart_pendulum_robust.yaml")))
+    robust = examples("cart_pendulum_robust")
     r = L.disturbance_response(robust, 0.5, "actuated", times=(10.0, 30.0), workdir=tmp_path)
     assert r.status == "ok"
     assert abs(r.e1[0]) < 1e-3 and abs(r.e1[1]) < 1e-4

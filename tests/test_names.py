@@ -78,6 +78,7 @@ def _compile_and_import(synthesis, tmp_path) -> None:
     assert u == u and c.status in (0, module.STATUS_SATURATED)
 
 
+@pytest.mark.slow
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(st.lists(NAMES, min_size=7, max_size=7, unique=True))
 def test_every_accepted_name_is_safe_in_every_backend(tmp_path, names):
@@ -99,6 +100,7 @@ def test_names_the_generated_code_cannot_carry_are_refused_at_load(name):
     assert any(LOCATED.match(str(p)) and name in str(p) for p in info.value.problems)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("roles", [{"U": "V"}, {"g": "U", "U": "V"}, {"g": "b"}, {"g": "w"}, {"p2": "t0"}])
 def test_names_the_synthesis_uses_internally_are_free_for_the_model(roles, tmp_path):
     """The transformed input may be called V, a parameter U, b or w: internal symbols are Dummies."""

@@ -10,17 +10,16 @@ import numpy as np
 import pytest
 
 from ibismc_sym import closed_loop
-from ibismc_sym.model import load_model
-from ibismc_sym.synthesis import synthesize
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
-def quiet():
-    return synthesize(load_model(str(ROOT / "examples" / "cart_pendulum_quiet.yaml")))
+def quiet(examples):
+    return examples("cart_pendulum_quiet")
 
 
+@pytest.mark.slow
 def test_no_louder_than_lqr_on_the_same_noisy_run(quiet):
     from ibismc_sym.batch import BatchEngine
     from ibismc_sym.distributed import run_batch

@@ -64,6 +64,7 @@ def _law_points(n=40, seed=3):
     return p
 
 
+@pytest.mark.slow
 def test_friction_model_synthesizes_with_a_certificate(friction):
     assert all(c.holds for c in friction.certificate)
     assert not [r for r in friction.assumptions if r.status == "fail"]
@@ -86,6 +87,7 @@ def test_friction_H1_has_no_zero_over_zero_at_the_equilibrium(friction):
         assert f_rf(*p) == pytest.approx(f_raw(*p), rel=1e-10, abs=1e-12)
 
 
+@pytest.mark.slow
 def test_issue_model_synthesizes_and_b_at_the_equilibrium_is_the_issues_limit():
     s = synthesize(load_model_text(issue_model_text(), "issue12.yaml"))
     assert all(c.holds for c in s.certificate)
@@ -112,6 +114,7 @@ def test_every_design_expression_is_finite_at_the_equilibrium(friction):
         assert np.isfinite(_numeric(friction, expr)(*np.zeros(len(LAW_SYMBOLS)))), name
 
 
+@pytest.mark.slow
 def test_emitted_python_law_is_not_singular_at_the_equilibrium(friction, tmp_path):
     from ibismc_sym.codegen import write_code
     from ibismc_sym.controllers import import_module_from_path
@@ -135,6 +138,7 @@ VARIANTS = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("plain, quotient", VARIANTS)
 def test_forms_with_trig_quotients_give_the_same_controller(friction, plain, quotient):
     text = FRICTION.read_text()
@@ -219,6 +223,7 @@ def test_a_direction_dependent_zero_over_zero_is_not_called_removable():
     assert find_removable(exprs, X, points) == []
 
 
+@pytest.mark.slow
 def test_design_check_refuses_a_zero_over_zero_in_b(friction):
     d = friction.design
     bad = dataclasses.replace(d, b=d.b * sympy.sin(2 * x3) / (2 * sympy.sin(x3) * sympy.cos(x3)))

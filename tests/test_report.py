@@ -21,6 +21,7 @@ COMMITTED = ROOT / "generated" / "cart_pendulum"
 STAGES = ["regular form", "assumptions", "design", "certificate"]
 
 
+@pytest.mark.slow
 def test_two_runs_write_byte_identical_synthesis_json_and_derivation_md(tmp_path, monkeypatch):
     # As `ibismc-synth examples/cart_pendulum.yaml -o A` and `-o B` from the checkout.
     monkeypatch.chdir(ROOT)
@@ -108,6 +109,7 @@ def iwp_synthesis():
     return synthesize(load_model_text(IWP, "iwp.yaml"))
 
 
+@pytest.mark.slow
 def test_acceleration_path_derivation(iwp_synthesis):
     s = iwp_synthesis
     assert s.design.path == "acceleration" and s.regular_form.delta2 == 0
@@ -119,6 +121,7 @@ def test_acceleration_path_derivation(iwp_synthesis):
     assert text.endswith("\n\n$\\delta_2 = 0$.\n")
 
 
+@pytest.mark.slow
 def test_case_I_derivation():
     s = synthesize(load_model_text(variant(CART, ("case: II", "case: I"), ("reference: {x: 0}", "reference: {theta: 0}"))))
     text = report.derivation_markdown(s)

@@ -5,7 +5,8 @@ another machine imitated in this one: OpenBLAS's kernels for another CPU and ano
 count (OPENBLAS_CORETYPE, OPENBLAS_NUM_THREADS: numpy's and scipy's bundled OpenBLAS read
 both), numpy's SIMD loops without AVX-512 (NPY_DISABLE_CPU_FEATURES, where this CPU has it),
 and glibc's libm without its AVX2/FMA variants (GLIBC_TUNABLES).  Each output must equal the
-committed generated/ folder, timings.json aside.
+committed generated/ folder, timings.json aside, and the run must leave its temporary folder
+empty (compiled code is kept in the content-addressed cache, nowhere else).
 """
 
 from __future__ import annotations
@@ -44,11 +45,15 @@ def _machines() -> list[dict[str, str]]:
 
 @pytest.mark.parametrize("machine", _machines(), ids=["kernels-a", "kernels-b"])
 def test_the_demo_output_is_the_committed_one_on_other_kernels(tmp_path, machine):
-    env = {**os.environ, **machine}
-    cmd = [str(Path(sys.executable).parent / "ibismc-synth"), "examples/cart_pendulum.yaml", "-o", str(tmp_path), "-q"]
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    env = {**os.environ, **machine, "TMPDIR": str(scratch)}
+    cmd = [str(Path(sys.executable).parent / "ibismc-synth"), "examples/cart_pendulum.yaml", "-o",
+           str(tmp_path / "out"), "-q"]
     run = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stderr
-    out = tmp_path / "cart_pendulum"
+    assert not list(scratch.iterdir()), "temporary files left behind"
+    out = tmp_path / "out" / "cart_pendulum"
     written = {p.name for p in out.iterdir()} - {"timings.json"}
     committed = {p.name for p in GENERATED.iterdir()} - {"timings.json"}
     assert written == committed

@@ -26,13 +26,13 @@ def linear():
 
 
 @pytest.fixture(scope="module")
-def cart():
-    return synthesize(load_model(str(MODELS / "sim_cart_pendulum.yaml")))
+def cart(sim_cart):
+    return sim_cart
 
 
 @pytest.fixture(scope="module")
-def example():
-    return synthesize(load_model(str(ROOT / "examples" / "cart_pendulum.yaml")))
+def example(cart_synthesis):
+    return cart_synthesis
 
 
 def _linear_law(ctrl):
@@ -81,6 +81,7 @@ def test_linear_plant_matches_the_exact_sampled_response(linear):
     assert np.max(np.abs(fast.q[::10] - exact)) > 1e-6
 
 
+@pytest.mark.slow
 def test_rk4_matches_solve_ivp_on_the_same_held_input(cart):
     res = S.simulate(cart, SympyController(cart), duration=0.5)
     plant = Plant(cart, kernel="python")
@@ -114,6 +115,7 @@ def _codegen_backends():
     return out
 
 
+@pytest.mark.slow
 def test_backends_agree_on_a_10s_closed_loop(cart, tmp_path):
     ref = S.simulate(cart, SympyController(cart))
     assert ref.status == "ok"
@@ -176,6 +178,7 @@ def test_progress_is_silent_off_a_terminal(cart, capsys):
     assert capsys.readouterr().err == ""
 
 
+@pytest.mark.slow
 def test_simulate_and_report_writes_deterministic_outputs(cart, tmp_path):
     import json
 
@@ -205,11 +208,12 @@ def test_simulate_and_report_writes_deterministic_outputs(cart, tmp_path):
     assert "stepinfo" in report and "SOSMC" in report
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["tora", "ball_and_beam", "inertia_wheel_pendulum"])
-def test_every_other_bundled_example_is_stable_with_its_shipped_gains(name):
+def test_every_other_bundled_example_is_stable_with_its_shipped_gains(examples, name):
     """The examples a user copies from must work: stable, both outputs settled (2% band)."""
     from ibismc_sym.metrics import run_metrics
-    s = synthesize(load_model(str(Path(__file__).resolve().parents[1] / "examples" / f"{name}.yaml")))
+    s = examples(name)
     res = S.simulate(s, SympyController(s))
     assert res.status == "ok", res.message
     out = run_metrics(res)

@@ -98,6 +98,7 @@ def test_default_is_recorded_on_the_model():
     assert load_model_text(_model_text("lqr"), "m.yaml").singular == "lqr"
 
 
+@pytest.mark.slow
 def test_c_and_python_agree_step_by_step(generated):
     option, _, _, c, py = generated
     rng = np.random.default_rng(7)
@@ -214,6 +215,7 @@ def test_casadi_floor_matches_python(generated):
             assert U == pytest.approx(y[py.Y_U_TRANSFORMED], rel=1e-6)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("compiler", ["gcc", "clang"])
 @pytest.mark.parametrize("precision", ["double", "single"])
 def test_compiles_strictly(generated, tmp_path, compiler, precision):
@@ -241,6 +243,7 @@ def _fuzz_main() -> str:
     return text
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("precision", ["double", "single"])
 def test_fuzz_under_sanitizers(generated, tmp_path, precision):
     option, _, folder, _, _ = generated

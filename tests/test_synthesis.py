@@ -115,6 +115,7 @@ def test_cart_assumptions(cart):
     assert cart.design.path == "product"
 
 
+@pytest.mark.slow
 def test_A5_warns_where_b_changes_sign(cart):
     """With the published gains b = G2 (1 + 8 l (kappa1 + kappa2) x4 tan x3 / (3 g sec x3 ...))
     vanishes at moderate pendulum speeds: the warning must name such a point."""
@@ -159,6 +160,7 @@ def test_default_domain_stops_short_of_pi_over_2():
     assert "largest interval" in s.domain.note
 
 
+@pytest.mark.slow
 def test_non_factorable_H1d_takes_the_acceleration_path():
     s = synthesize(load_model_text(IWP))
     assert status(s, "A4").status == "warn" and "acceleration-level" in status(s, "A4").detail
@@ -192,6 +194,7 @@ def test_operation_count_after_cse(cart):
     assert cart.operation_count_U() <= 200
 
 
+@pytest.mark.slow
 def test_time_varying_reference_is_differentiated_exactly():
     text = variant(CART, ("reference: {x: 0}", "reference: {x: 0.1*sin(2*t)}"))
     s = synthesize(load_model_text(text))
@@ -270,11 +273,10 @@ def test_identities_cover_the_note(cart):
     assert names == ["e1'", "e2'", "e3'", "sigma'", "e4'", "V'"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("example", ["cart_pendulum", "inertia_wheel_pendulum", "tora", "ball_and_beam"])
-def test_every_bundled_example_synthesizes_with_a_symbolic_certificate(example):
-    from synth_models import ROOT
-    from ibismc_sym.model import load_model
-    s = synthesize(load_model(ROOT / "examples" / f"{example}.yaml"))
+def test_every_bundled_example_synthesizes_with_a_symbolic_certificate(examples, example):
+    s = examples(example)
     assert all(c.holds and c.method == "symbolic" for c in s.certificate)
     assert not [r for r in s.assumptions if r.status == "fail"]
     # the law is finite at the equilibrium with the model's gains

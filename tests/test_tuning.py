@@ -12,7 +12,6 @@ import pytest
 from ibismc_sym.model import load_model
 from ibismc_sym.scenarios import Scenarios
 from ibismc_sym.symbols import GAIN_NAMES
-from ibismc_sym.synthesis import synthesize
 from ibismc_sym.tuning import Evaluation, Objective, tune
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -20,8 +19,8 @@ SMALL = Scenarios(count=1, draws=0, duration=4.0)  # model start + 4 corners + 1
 
 
 @pytest.fixture(scope="module")
-def cart():
-    return synthesize(load_model(str(ROOT / "examples" / "cart_pendulum.yaml")))
+def cart(cart_synthesis):
+    return cart_synthesis
 
 
 def _ev(**kw):
@@ -48,6 +47,7 @@ def test_objective_prefers_shorter_worst_settling_then_margin_then_effort():
     assert J(_ev(tv=10.0)) < J(_ev(tv=1000.0))
 
 
+@pytest.mark.slow
 def test_search_is_reproducible_and_turns_bad_gains_into_settling_ones(cart):
     bad = {**cart.model.gains, "kappa1": 0.01, "kappa2": 0.01, "kappa3": 0.3, "kappa4": 0.2}
     runs = [tune(cart, SMALL, budget_s=600.0, seed=3, population=12, max_evaluations=72, init=[bad])
@@ -194,7 +194,8 @@ def test_lqr_noise_gain_is_the_same_measure_of_K(cart):
     assert lqr_noise_gain(cart, (1e-3, 2e-3)) == pytest.approx(np.hypot(K[1] * 1e-3, K[3] * 2e-3), rel=1e-12)
 
 
-def test_noise_gain_predicts_the_rms_of_u_under_noise():
+@pytest.mark.slow
+def test_noise_gain_predicts_the_rms_of_u_under_noise(examples):
     """The measure ranks as the simulation does: the robust gains' RMS u under the report's noisy
     sensor is about 3x LQR's, the quiet gains' below it, and their noise gains say the same."""
     from ibismc_sym.robustness import noise_sensor
@@ -203,7 +204,7 @@ def test_noise_gain_predicts_the_rms_of_u_under_noise():
     from ibismc_sym.scenarios import settle_bands
     from ibismc_sym.tuning import lqr_noise_gain, noise_gains
     for name in ("cart_pendulum_robust", "cart_pendulum_quiet"):
-        s = synthesize(load_model(str(ROOT / "examples" / f"{name}.yaml")))
+        s = examples(name)
         std, tau = noise_sensor(s)
         engine = BatchEngine(s)
         runs = engine.runs(q0=np.array(closed_loop.initial_state(s), dtype=float), noise_std=std, seed=1,
