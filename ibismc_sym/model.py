@@ -134,7 +134,9 @@ import yaml  # noqa: E402
 from yaml.constructor import SafeConstructor  # noqa: E402
 
 from ibismc_sym.errors import ModelError, Problem  # noqa: E402
-from ibismc_sym.parsing import FUNCTIONS, ExpressionError, parse_expression, parse_number  # noqa: E402
+from ibismc_sym.parsing import (FUNCTIONS, ExpressionError, ParsedExpression, parse_number,  # noqa: E402
+                                 parse_with_calls)
+from ibismc_sym.realness import ACTUATED_SEARCH_BOUND, Range, not_real_message  # noqa: E402
 
 MAX_FILE_SIZE = 1 << 20  # bytes
 MAX_YAML_DEPTH = 20  # nesting of YAML collections (the schema needs 4)
@@ -220,6 +222,8 @@ class _Loader:
         self.path = path
         self.problems: list[Problem] = []
         self.constructor = SafeConstructor()
+        # dotted key -> (value node, parsed expression): the calls the realness check judges
+        self.parsed: dict[str, tuple[_Node, ParsedExpression]] = {}
 
     # --- problems ---------------------------------------------------------------
     def add(self, at: _Node | tuple[int, int] | None, where: str, message: str) -> None:
@@ -405,10 +409,12 @@ class _Loader:
             self.add(node, where, "expected an expression, got nothing (null)")
             return None
         try:
-            return parse_expression(node.value, names)
+            parsed = parse_with_calls(node.value, names)
         except ExpressionError as error:
             self.add(self._located(node, error), where, error.message)
             return None
+        self.parsed[where] = (node, parsed)
+        return parsed.expr
 
     def name(self, node: _Node, where: str) -> str | None:
         """A declared name (coordinate, velocity, parameter, definition or input)."""
@@ -583,6 +589,7 @@ class _Draft:
     scenarios: Any = None
     reference_node: Any = None
     reference_where: str = "reference"
+    not_real: set[str] = field(default_factory=set)  # the keys refused by the realness check
 
     @property
     def state_names(self) -> list[str]:
@@ -1222,6 +1229,8 @@ def _check_reference(ld: _Loader, draft: _Draft) -> None:
     r, node = draft.reference, draft.reference_node
     if node is None or r is None or draft.duration is None or any(v is None for v in draft.parameters.values()):
         return
+    if draft.reference_where in draft.not_real:  # said already, with the call and where
+        return
     t = draft.symbols.get("t") or sympy.Symbol("t", real=True)
     values = {draft.symbols[n]: v for n, v in draft.parameters.items() if n in draft.symbols}
     chain = [sympy.sympify(r).xreplace(values)]
@@ -1256,6 +1265,119 @@ def _check_reference(ld: _Loader, draft: _Draft) -> None:
             ld.add(node, draft.reference_where, f"the reference or one of its first four derivatives is not "
                    f"finite at t = {at:g} s, inside the run [0, {draft.duration:g}]")
             return
+
+
+def _state_ranges(draft: _Draft) -> dict[str, Range]:
+    """Where each coordinate and velocity ranges for the realness check.
+
+    The domain's interval where it gives one.  An actuated coordinate it does not bound gets
+    its interval found within +-ACTUATED_SEARCH_BOUND, so that is where it ranges; anything
+    else it does not bound is a physical state that can take any value.
+
+    Parameters
+    ----------
+    draft : _Draft
+        Its coordinates and ``domain`` are read already.
+
+    Returns
+    -------
+    dict of str to Range
+        Every valid coordinate and velocity name.
+    """
+    p2 = draft.coordinates["actuated"][0]
+    ranges = {}
+    for name in draft.state_names:
+        if name in draft.domain:
+            ranges[name] = Range(*draft.domain[name], "the domain")
+        elif name == p2:
+            ranges[name] = Range(-ACTUATED_SEARCH_BOUND, ACTUATED_SEARCH_BOUND,
+                                 "inside {}, where the interval of the actuated coordinate is searched "
+                                 "(the domain does not bound it)")
+        else:
+            ranges[name] = Range(-math.inf, math.inf, "")
+    return ranges
+
+
+def _used_definitions(ld: _Loader, wheres: Sequence[str]) -> set[str]:
+    """The definitions the expressions at `wheres` use, directly or through other definitions.
+
+    Parameters
+    ----------
+    ld : _Loader
+        Its ``parsed`` expressions give the names each uses.
+    wheres : sequence of str
+        Dotted keys of parsed expressions.
+
+    Returns
+    -------
+    set of str
+        Dotted keys (``definitions.<name>``) of the definitions used.
+    """
+    used: set[str] = set()
+    todo = [w for w in wheres if w in ld.parsed]
+    while todo:
+        for name in ld.parsed[todo.pop()][1].names:
+            key = f"definitions.{name}"
+            if key in ld.parsed and key not in used:
+                used.add(key)
+                todo.append(key)
+    return used
+
+
+def _check_real(ld: _Loader, draft: _Draft) -> None:
+    """Refuse an expression that is not real somewhere it is evaluated, at the call, in seconds.
+
+    sqrt, log, asin, acos, acosh, atanh and powers with an exponent that is not an integer are
+    checked in every expression that reaches the plant (the dynamics, input.u, the definitions
+    they use, the disturbance) on the domain, and in the reference on the run [0, duration]:
+    a call is refused where `ibismc_sym.realness.not_real_message` finds a point at which its
+    argument is out of range.  sympy would otherwise spend the symbolic stages' whole budget
+    on the sign of such an argument before anything fails.
+
+    Parameters
+    ----------
+    ld : _Loader
+        Its ``parsed`` expressions are checked; problems go to it.
+    draft : _Draft
+        The parameters, domain, duration and the accepted expressions; receives ``not_real``.
+    """
+    values = {draft.symbols[n]: sympy.Rational(repr(v)) for n, v in draft.parameters.items()
+              if v is not None and n in draft.symbols}
+    by_name = _state_ranges(draft)
+    state = {draft.symbols[n]: r for n, r in by_name.items()}
+    U_name = draft.inputs["transformed"]
+    if U_name is not None and U_name in draft.symbols:
+        state[draft.symbols[U_name]] = Range(-math.inf, math.inf, "")
+    run = {draft.symbols["t"]: Range(0.0, draft.duration, "the run")} if draft.duration is not None else {}
+    p1, v1 = draft.coordinates["unactuated"]
+    p2, v2 = draft.coordinates["actuated"]
+    # x1..x4 are p1 - G(p2), p1' - G'(p2) p2', p2, p2': G is not known yet, and G(0) = 0, so x1, x2
+    # range as p1, p1' do
+    regular = {sympy.Symbol(f"x{i}", real=True): by_name.get(n, Range(-math.inf, math.inf, ""))
+               for i, n in enumerate((p1, v1, p2, v2), start=1) if n is not None}
+    plant = [f"dynamics.{k}" for k, v in draft.dynamics.items() if v is not None]
+    plant += ["input.u"] if draft.u_expr is not None else []
+    used = _used_definitions(ld, plant)
+    checked: dict[str, dict[sympy.Symbol, Range]] = {where: state for where in plant + sorted(used)}
+    if draft.reference is not None and draft.reference_node is not None:
+        checked[draft.reference_where] = run
+    for key in draft.disturbance:
+        checked[f"simulation.disturbance.{key}"] = {**state, **regular, **run}
+    for where, ranges in checked.items():
+        if where not in ld.parsed:
+            continue
+        node, parsed = ld.parsed[where]
+        for call in parsed.calls:
+            message = not_real_message(call, values, ranges)
+            if message:
+                ld.add(ld._located(node, ExpressionError(message, call.offset)), where, message)
+                draft.not_real.add(where)
+    for where in checked:  # sympy's own complex values, e.g. sqrt(-theta**2) = I*Abs(theta)
+        if where in ld.parsed and where not in draft.not_real and not (_used_definitions(ld, [where]) & draft.not_real):
+            node, parsed = ld.parsed[where]
+            if parsed.expr.has(sympy.I):
+                ld.add(node, where, f"the expression is not real: sympy evaluates it to {parsed.expr}")
+                draft.not_real.add(where)
 
 
 _SCENARIO_KEYS = ("box", "count", "uncertainty", "default_uncertainty", "draws", "rates", "disturbances",
@@ -1368,7 +1490,8 @@ _Reader = Callable[[_Loader, _Draft], None]
 _SECTIONS: tuple[_Reader, ...] = (
     _read_name, _read_coordinates, _read_parameters, _declare_definitions, _declare_inputs,
     _check_unique_names, _check_generated_names, _make_symbols, _read_definitions, _read_dynamics, _read_input,
-    _read_domain, _read_design, _read_reference, _read_simulation, _check_simulation_size, _check_reference, _read_scenarios,
+    _read_domain, _read_design, _read_reference, _read_simulation, _check_simulation_size, _check_real,
+    _check_reference, _read_scenarios,
 )
 
 

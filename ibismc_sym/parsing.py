@@ -7,8 +7,13 @@ parentheses, the given names, ``pi`` and calls of the functions in FUNCTIONS.
 
 Every refusal raises ExpressionError, which carries the 0-based column of the
 problem in the text. Sizes are bounded before anything expensive is built:
-text length, nesting depth, literal size, exponents and the size of exact
-numeric intermediates.
+text length, nesting depth, nested function calls, literal size, exponents and
+the size of exact numeric intermediates.
+
+`parse_with_calls` also returns the calls whose argument must stay inside a
+real interval (sqrt, log, asin, acos, acosh, atanh and non-integer powers), each
+with its column, so that the model's loader can check them on the domain
+(ibismc_sym.realness).
 """
 
 from __future__ import annotations
@@ -17,18 +22,28 @@ import ast
 import difflib
 import math
 import warnings
+from dataclasses import dataclass
 from fractions import Fraction
 from types import MappingProxyType
 from typing import Callable, Mapping
 
 import sympy
 
-__all__ = ["MAX_LENGTH", "MAX_DEPTH", "MAX_EXPONENT", "MAX_DIGITS", "MAX_LITERAL_EXPONENT",
-           "MAX_NUMBER_BITS", "FUNCTIONS", "ARITY", "ExpressionError", "parse_expression",
-           "parse_number", "NONSMOOTH_WIDTH", "nonsmooth_message", "nonsmooth_calls"]
+__all__ = ["MAX_LENGTH", "MAX_DEPTH", "MAX_CALL_DEPTH", "MAX_EXPONENT", "MAX_DIGITS",
+           "MAX_LITERAL_EXPONENT", "MAX_NUMBER_BITS", "FUNCTIONS", "ARITY", "DOMAIN_FUNCTIONS",
+           "ExpressionError", "DomainCall", "ParsedExpression", "parse_expression", "parse_with_calls",
+           "parse_number", "function_depth", "NONSMOOTH_WIDTH", "nonsmooth_message", "nonsmooth_calls"]
 
 MAX_LENGTH = 4000  # characters of one expression
 MAX_DEPTH = 60  # nesting depth of the syntax tree (a chain like a+b+c counts once)
+# Nested function calls, counting those of the definitions an expression uses.  The bundled
+# models nest at most two (tanh(dx/w) of a friction term inside a definition; the sin(theta) of
+# cos(theta)**2), and a physical model rarely more than three (sin(q1 - atan(q2/l))).  Every
+# level multiplies the work of the synthesis, which differentiates the dynamics three times (the
+# chain rule turns an n-deep chain into n factors per derivative) and solves H12 = W for x3
+# (sympy.solve of a chain takes minutes); 8 leaves room for any model and refuses a hostile chain
+# (sin(sin(...)) 55 deep) at once instead of after minutes of sympy.
+MAX_CALL_DEPTH = 8
 MAX_EXPONENT = 64  # bound of a numeric exponent (and of its denominator)
 MAX_DIGITS = 30  # digits of one numeric literal
 MAX_LITERAL_EXPONENT = 308  # |e| of a literal such as 1e-5
@@ -43,6 +58,9 @@ FUNCTIONS: Mapping[str, Callable[..., sympy.Expr]] = MappingProxyType({
     "abs": sympy.Abs, "sign": sympy.sign,
 })
 ARITY: Mapping[str, int] = MappingProxyType({name: (2 if name == "atan2" else 1) for name in FUNCTIONS})
+# The functions that are real only on part of the real line (ibismc_sym.realness checks their
+# arguments on the domain); "**" stands for a power with an exponent that is not an integer.
+DOMAIN_FUNCTIONS = ("sqrt", "log", "asin", "acos", "acosh", "atanh", "**")
 
 _BAD_VALUES = (sympy.zoo, sympy.nan, sympy.oo, -sympy.oo)
 
@@ -83,6 +101,86 @@ class ExpressionError(ValueError):
 
     def __str__(self) -> str:
         return self.message
+
+
+@dataclass(frozen=True)
+class DomainCall:
+    """A call (or a power) in an expression's text that is real only where its argument is in range.
+
+    Attributes
+    ----------
+    function : str
+        One of `DOMAIN_FUNCTIONS`: "sqrt", "log", "asin", "acos", "acosh", "atanh", or "**"
+        for a power whose exponent is not an integer (then `argument` is the base).
+    argument : sympy.Expr
+        The argument (the base of a power), as built, in the names the text was parsed with.
+    exponent : sympy.Expr or None
+        The exponent of a power; None for a call.
+    text : str
+        The call as written, e.g. ``"sqrt(theta)"`` or ``"x**0.5"``.
+    argument_text : str
+        The argument (the base) as written.
+    offset : int
+        The 0-based column of the call in the text.
+    """
+
+    function: str
+    argument: sympy.Expr
+    exponent: sympy.Expr | None
+    text: str
+    argument_text: str
+    offset: int
+
+
+@dataclass(frozen=True)
+class ParsedExpression:
+    """An expression with what the loader checks beyond its syntax.
+
+    Attributes
+    ----------
+    expr : sympy.Expr
+        The expression, as `parse_expression` returns it.
+    calls : tuple of DomainCall
+        The calls and powers whose argument must stay in range, in the order they are built.
+    names : frozenset of str
+        The names the text uses (declared names and ``pi``).
+    """
+
+    expr: sympy.Expr
+    calls: tuple[DomainCall, ...]
+    names: frozenset[str]
+
+
+def function_depth(expr: sympy.Basic, cache: dict | None = None) -> int:
+    """How deeply functions nest in a sympy expression (a power with a non-integer exponent counts).
+
+    Parameters
+    ----------
+    expr : sympy.Basic
+        The expression.
+    cache : dict, optional
+        Depths of subexpressions already measured, shared between calls (the walk is then linear
+        in the size of everything measured).
+
+    Returns
+    -------
+    int
+        0 for an expression without functions; sin(cos(x)) gives 2, sqrt(x) 1.
+    """
+    cache = {} if cache is None else cache
+    stack: list[tuple[sympy.Basic, bool]] = [(expr, False)]
+    while stack:  # iterative: a deep tree must not exhaust Python's recursion
+        node, expanded = stack.pop()
+        if node in cache:
+            continue
+        if not expanded:
+            stack.append((node, True))
+            stack.extend((arg, False) for arg in node.args if arg not in cache)
+            continue
+        inner = max((cache[arg] for arg in node.args), default=0)
+        level = isinstance(node, sympy.Function) or (node.is_Pow and not node.exp.is_integer)
+        cache[node] = inner + (1 if level else 0)
+    return cache[expr]
 
 
 # --- refused constructs -------------------------------------------------------------
@@ -188,9 +286,9 @@ def _operator_offset(text: str, left: ast.AST, right: ast.AST, base: int) -> int
 def _check_tree(tree: ast.Expression, names: Mapping[str, object], base: int, text: str) -> None:
     """Check depth and every construct, without building anything (iterative)."""
     known = set(names) | {"pi"}
-    stack: list[tuple[ast.AST, int]] = [(tree.body, 1)]
+    stack: list[tuple[ast.AST, int, int]] = [(tree.body, 1, 0)]
     while stack:
-        node, depth = stack.pop()
+        node, depth, calls = stack.pop()
         where = _offset(node, base)
         if depth > MAX_DEPTH:
             raise ExpressionError(f"expression is nested too deeply (more than {MAX_DEPTH} levels)", where)
@@ -220,10 +318,17 @@ def _check_tree(tree: ast.Expression, names: Mapping[str, object], base: int, te
         elif isinstance(node, ast.Call):
             _check_call(node, names, base)
             children = list(node.args)  # func is a checked bare name
+            calls += 1
+            if calls > MAX_CALL_DEPTH:
+                raise ExpressionError(_CALL_DEPTH_MESSAGE, where)
         else:
             raise ExpressionError(f"{kind.__name__} is not allowed", where)
         for child in reversed(children):
-            stack.append((child, depth + 1))
+            stack.append((child, depth + 1, calls))
+
+
+_CALL_DEPTH_MESSAGE = (f"function calls are nested too deeply (more than {MAX_CALL_DEPTH} levels); "
+                       f"no physical model needs that many: simplify the expression")
 
 
 def _check_name(name: str, known: set[str], where: int) -> None:
@@ -336,15 +441,28 @@ def _check_value(value: sympy.Basic, where: int) -> sympy.Basic:
 
 
 class _Builder:
-    def __init__(self, names: Mapping[str, sympy.Basic], base: int):
+    def __init__(self, names: Mapping[str, sympy.Basic], base: int, text: str):
         self.names = names
         self.base = base
+        self.text = text
+        self.calls: list[DomainCall] = []
+        self.used: set[str] = set()
+        self.depths: dict = {}  # function_depth's cache, shared by the calls of one expression
+
+    def segment(self, node: ast.AST) -> str:
+        return ast.get_source_segment(self.text, node) or "..."
+
+    def record(self, function: str, node: ast.AST, argument: sympy.Basic, argument_node: ast.AST,
+               exponent: sympy.Basic | None = None) -> None:
+        self.calls.append(DomainCall(function, argument, exponent, self.segment(node),
+                                     self.segment(argument_node), _offset(node, self.base)))
 
     def build(self, node: ast.AST) -> sympy.Basic:
         where = _offset(node, self.base)
         if isinstance(node, ast.Constant):
             return _literal(node, self.base)
         if isinstance(node, ast.Name):
+            self.used.add(node.id)
             if node.id in self.names:
                 return self.names[node.id]
             return sympy.pi  # checked: the only other known name
@@ -372,6 +490,12 @@ class _Builder:
         if isinstance(node, ast.Call):
             name = node.func.id  # type: ignore[attr-defined]
             args = [self.build(arg) for arg in node.args]
+            # the syntax tree's depth is checked already; a definition brings its own depth
+            if max(function_depth(a, self.depths) for a in args) + 1 > MAX_CALL_DEPTH:
+                raise ExpressionError(_CALL_DEPTH_MESSAGE.replace("levels)", "levels, counting the definitions "
+                                                                  "it uses)"), where)
+            if name in DOMAIN_FUNCTIONS:
+                self.record(name, node, args[0], node.args[0])
             return _check_value(FUNCTIONS[name](*args), where)
         raise ExpressionError(f"{type(node).__name__} is not allowed", where)  # pragma: no cover
 
@@ -393,6 +517,8 @@ class _Builder:
                         f"exponent is out of range (a numeric exponent must be at most "
                         f"{MAX_EXPONENT} in magnitude)", exponent_where)
         base = self.build(node.left)
+        if exponent.is_integer is not True:
+            self.record("**", node, base, node.left, exponent)
         if base.is_number and exponent.is_number:
             if base == 0 and exponent.is_negative:
                 raise ExpressionError("division by zero (zero to a negative power)", where)
@@ -442,9 +568,33 @@ def parse_expression(text: str | int | float, names: Mapping[str, sympy.Expr]) -
     ------
     ExpressionError
         Where the text is refused: not a string or number, too long, a disallowed character,
-        construct, name or call, a syntax error, too deep or too large, or a value that is
-        undefined or infinite (e.g. a division by zero).  Its offset is the 0-based column
-        of the problem.
+        construct, name or call, a syntax error, too deep (the syntax tree, or function calls
+        nested more than MAX_CALL_DEPTH levels) or too large, or a value that is undefined or
+        infinite (e.g. a division by zero).  Its offset is the 0-based column of the problem.
+    """
+    return parse_with_calls(text, names).expr
+
+
+def parse_with_calls(text: str | int | float, names: Mapping[str, sympy.Expr]) -> ParsedExpression:
+    """Parse text as `parse_expression` does, and return the calls whose argument must stay in range.
+
+    Parameters
+    ----------
+    text : str, int or float
+        The expression; an int or a finite float is read as its literal.
+    names : Mapping of str to sympy.Expr
+        The names the expression may use, each mapped to the sympy object it stands for.
+
+    Returns
+    -------
+    ParsedExpression
+        The expression, its calls of sqrt, log, asin, acos, acosh, atanh and its powers with an
+        exponent that is not an integer (each with its column), and the names it uses.
+
+    Raises
+    ------
+    ExpressionError
+        Where `parse_expression` refuses the text.
     """
     source = _prepare(text)
     if len(source) > MAX_LENGTH:
@@ -477,7 +627,8 @@ def parse_expression(text: str | int | float, names: Mapping[str, sympy.Expr]) -
     try:
         _annotate_float_texts(tree, stripped)
         _check_tree(tree, names, base, stripped)
-        result = _Builder(names, base).build(tree.body)
+        builder = _Builder(names, base, stripped)
+        result = builder.build(tree.body)
         if not isinstance(result, sympy.Basic):
             raise ExpressionError("expression did not give a sympy expression")
         if result.has(*_BAD_VALUES):
@@ -489,7 +640,7 @@ def parse_expression(text: str | int | float, names: Mapping[str, sympy.Expr]) -
     except Exception as error:  # sympy failing on an odd but valid expression
         raise ExpressionError(f"expression could not be evaluated: {type(error).__name__}: {error}",
                               base) from None
-    return result
+    return ParsedExpression(result, tuple(builder.calls), frozenset(builder.used))
 
 
 def parse_number(text: str | int | float) -> float:

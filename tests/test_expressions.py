@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ibismc_sym.parsing import (
-    FUNCTIONS, MAX_DEPTH, MAX_EXPONENT, MAX_LENGTH, ExpressionError, parse_expression, parse_number,
+    FUNCTIONS, MAX_CALL_DEPTH, MAX_DEPTH, MAX_EXPONENT, MAX_LENGTH, ExpressionError, parse_expression, parse_number,
 )
 
 x, y, Xi, theta = sympy.symbols("x y Xi theta", real=True)
@@ -266,7 +266,29 @@ def test_redundant_parentheses_are_harmless():
 
 def test_nesting_within_bound_accepted():
     depth = MAX_DEPTH // 2 - 1
-    assert parse("sin(" * depth + "x" + ")" * depth) is not None
+    assert parse("-(" * depth + "x" + ")" * depth) is not None
+
+
+def test_function_calls_nested_within_the_bound_are_accepted():
+    assert parse("sin(" * MAX_CALL_DEPTH + "x" + ")" * MAX_CALL_DEPTH) is not None
+
+
+@pytest.mark.parametrize("depth", [MAX_CALL_DEPTH + 1, 55])
+def test_function_calls_nested_too_deeply_are_refused_at_the_first_call_too_deep(depth):
+    text = "2*" + "sin(" * depth + "x" + ")" * depth
+    with pytest.raises(ExpressionError, match=rf"function calls are nested too deeply \(more than {MAX_CALL_DEPTH}") as err:
+        parse(text)
+    assert err.value.offset == 2 + 4 * MAX_CALL_DEPTH  # the sin( one level beyond the bound
+
+
+def test_function_calls_nested_through_definitions_count():
+    """A chain split into definitions is as deep as the chain: each definition brings its depth."""
+    inner = parse("sin(" * 5 + "x" + ")" * 5)
+    names = {"D": inner, "x": x}
+    assert parse_expression("cos(cos(cos(D)))", names) is not None
+    with pytest.raises(ExpressionError, match="counting the definitions it uses") as err:
+        parse_expression("1 + cos(cos(cos(cos(D))))", names)
+    assert err.value.offset == 4
 
 
 def test_long_chains_are_not_deep():

@@ -531,3 +531,104 @@ def test_module_lists_its_public_names():
                                    "Simulation", "load_model", "load_model_text"}
     for name in module.__all__:
         assert hasattr(module, name), name
+
+
+# --- expressions that are not real on the domain ------------------------------------------
+
+M21 = "M21: (M + m)*g*sin(theta)/(l*Xi)"
+
+
+def column_of(text: str, fragment: str) -> tuple[int, int]:
+    """1-based line and column of the first occurrence of fragment."""
+    number = line_of(text, fragment)
+    return number, text.splitlines()[number - 1].index(fragment) + 1
+
+
+@pytest.mark.parametrize("old, new, call, where, message", [
+    (M21, M21 + "*sqrt(theta)", "sqrt(theta)", "dynamics.M21",
+     "sqrt(theta) is not real for theta < 0, inside the domain theta in [-1.2, 1.2]"),
+    ("M11: -m*g*cos(theta)*sin(theta)/Xi", "M11: -m*g*cos(theta)*sin(theta)/Xi + 0.1*log(theta + 1)",
+     "log(theta + 1)", "dynamics.M11",
+     "log(theta + 1) is not real where theta + 1 <= 0: for theta <= -1, inside the domain theta in [-1.2, 1.2]"),
+    (M21, M21 + "*acos(2*theta)", "acos(2*theta)", "dynamics.M21",
+     "acos(2*theta) is not real where |2*theta| > 1: for theta < -0.5 or theta > 0.5, "
+     "inside the domain theta in [-1.2, 1.2]"),
+    (M21, M21 + "*(1 + theta**(1/3))", "theta**(1/3)", "dynamics.M21",
+     "theta**(1/3) is not real for theta < 0, inside the domain theta in [-1.2, 1.2]; a power with an "
+     "exponent that is not an integer is real only for a base >= 0"),
+    (M21, M21 + "*(1 + theta**0.5)", "theta**0.5", "dynamics.M21",
+     "theta**0.5 is not real for theta < 0, inside the domain theta in [-1.2, 1.2]; a power with an "
+     "exponent that is not an integer is real only for a base >= 0"),
+    (M21, M21 + "*atanh(theta)", "atanh(theta)", "dynamics.M21",
+     "atanh(theta) is not real for theta <= -1 or theta >= 1, inside the domain theta in [-1.2, 1.2]"),
+    (M21, M21 + "*acosh(2 + theta)", "acosh(2 + theta)", "dynamics.M21",
+     "acosh(2 + theta) is not real where 2 + theta < 1: for theta < -1, inside the domain theta in [-1.2, 1.2]"),
+    (M21, M21 + "*asin(dx)", "asin(dx)", "dynamics.M21",
+     "asin(dx) is not real for dx < -1 or dx > 1 (dx is not bounded by the domain)"),
+    (M21, M21 + "*sqrt(m - 1)", "sqrt(m - 1)", "dynamics.M21",
+     "sqrt(m - 1) is not real: its argument m - 1 is -0.77 with the parameters' values (sqrt needs an argument >= 0)"),
+    ("Xi: 4/3*(M + m) - m*cos(theta)**2", "Xi: 4/3*(M + m) - m*cos(theta)**2*sqrt(1 + theta)", "sqrt(1 + theta)",
+     "definitions.Xi", "sqrt(1 + theta) is not real where 1 + theta < 0: for theta < -1, inside the domain theta in "
+     "[-1.2, 1.2]"),
+    ("u: U - m*l*dtheta**2*sin(theta)", "u: U - m*l*sqrt(dtheta)*sin(theta)", "sqrt(dtheta)", "input.u",
+     "sqrt(dtheta) is not real for dtheta < 0 (dtheta is not bounded by the domain)"),
+    ("reference: {x: 0}", "reference: {x: 0.1*sqrt(t - 2)}", "sqrt(t - 2)", "reference.x",
+     "sqrt(t - 2) is not real where t - 2 < 0: for t < 2, inside the run t in [0, 10]"),
+    ("disturbance: {theta: x1 + 3*sin(x3)}", "disturbance: {theta: x1 + 3*sin(x3) + log(x3)}", "log(x3)",
+     "simulation.disturbance.theta", "log(x3) is not real for x3 <= 0, inside the domain x3 in [-1.2, 1.2]"),
+])
+def test_an_expression_not_real_on_the_domain_is_refused_at_the_call(old, new, call, where, message):
+    text = edit(old, new)
+    start = time.perf_counter()
+    problems = problems_of(text, "cart.yaml")
+    assert time.perf_counter() - start < 10.0  # at load, not after the symbolic stages' budget
+    assert [(p.where, p.message) for p in problems] == [(where, message)]
+    assert (problems[0].line, problems[0].column) == column_of(text, call)
+    assert str(problems[0]) == f"cart.yaml:{problems[0].line}:{problems[0].column}: {where}: {message}"
+
+
+def test_a_quoted_expression_not_real_is_located_at_its_value():
+    text = edit(M21, f"M21: '{M21[5:]}*sqrt(theta)'")
+    p = one(problems_of(text), "sqrt(theta) is not real")
+    assert (p.line, p.column) == column_of(text, f"'{M21[5:]}")
+
+
+@pytest.mark.parametrize("old, new", [
+    (M21, M21 + "*sqrt(M/m)"),  # parameters only, and positive
+    (M21, M21 + "*sqrt(dx**2 + 1)"),  # positive for every real dx
+    (M21, M21 + "*sqrt(1 - sin(theta)**2)"),  # >= 0, < 0 only by float rounding
+    (M21, M21 + "*sqrt(theta + 1.2)*log(1.3 - theta)"),  # in range up to the domain's edge
+    (M21, M21 + "*(M + theta)**0.5*exp(theta)**(1/3)"),  # bases positive on the domain
+    (M21, M21 + "*acos(theta/2)*atanh(sin(theta)/1.01)"),  # arguments inside (-1, 1)
+    (M21, M21 + "*theta**(m/m*2)"),  # an integer exponent once the parameters are substituted
+    ("Xi: 4/3*(M + m) - m*cos(theta)**2", "Xi: 4/3*(M + m) - m*cos(theta)**2\n  unused: sqrt(theta)"),
+    ("domain: {theta: [-1.2, 1.2]}", "domain: {theta: [0.1, 1.2]}\n# theta >= 0 here"),
+])
+def test_an_expression_real_on_the_domain_loads(old, new):
+    text = edit(old, new)
+    if "[0.1, 1.2]" in new:
+        text = edit(M21, M21 + "*sqrt(theta)", text)
+    assert isinstance(load_model_text(text), Model)
+
+
+def test_an_unbounded_actuated_coordinate_ranges_over_the_interval_searched():
+    text = edit("domain: {theta: [-1.2, 1.2]}", "domain: {x: [-1, 1]}")
+    p = one(problems_of(edit(M21, M21 + "*sqrt(theta)", text)), "sqrt(theta)")
+    assert p.message == ("sqrt(theta) is not real for theta < 0, inside theta in [-6.28319, 6.28319], where the interval of "
+                         "the actuated coordinate is searched (the domain does not bound it)")
+
+
+def test_sympys_own_imaginary_values_are_refused():
+    p = one(problems_of(edit(M21, M21 + "*sqrt(-theta**2 - 1)")), "not real")
+    assert p.where == "dynamics.M21" and "for every theta" in p.message
+
+
+def test_a_reference_not_real_is_said_once():
+    problems = problems_of(edit("reference: {x: 0}", "reference: {x: log(t)}"))
+    assert [p.message for p in problems] == ["log(t) is not real for t = 0, inside the run t in [0, 10]"]
+
+
+def test_the_interval_searched_is_the_regular_forms():
+    from ibismc_sym.realness import ACTUATED_SEARCH_BOUND
+    from ibismc_sym.regular_form import SEARCH_BOUND
+    assert ACTUATED_SEARCH_BOUND == SEARCH_BOUND
