@@ -3,8 +3,14 @@
 Each identity lhs = rhs is checked symbolically first: the residual, with
 tan written as sin/cos, is brought over one denominator and its numerator,
 a polynomial in sin(a), cos(a) and the other atoms, is reduced modulo
-sin(a)^2 + cos(a)^2 - 1.  Where that does not finish inside the time budget,
-or is inconclusive, the residual is evaluated at random points of the domain.
+sin(a)^2 + cos(a)^2 - 1.  Where the residual is too large for that (more than
+SYMBOLIC_MAX_OPS operations, or a numerator of more than SYMBOLIC_MAX_TERMS
+terms), or the reduction is inconclusive, the residual is evaluated at random
+points of the domain.  The decision depends on the size of the problem alone,
+never on a clock, so a model gets the same methods on every machine (and so
+the same synthesis.json), and the proof runs in the calling process: a dask
+worker, which cannot start children, certifies too.  The run's symbolic
+budget (ibismc_sym.budget) bounds the time of a proof that is attempted.
 
 Numerical tolerance (relative): every term is a float64 evaluation of an
 expression of at most a few thousand operations; its rounding error is about
@@ -17,8 +23,6 @@ of the order of those terms (relative residual ~ 1).
 
 from __future__ import annotations
 
-import multiprocessing
-import pickle
 from dataclasses import dataclass
 from typing import Callable, Mapping
 
@@ -32,14 +36,22 @@ from .regular_form import RegularForm
 from .symbols import CHI, ETA, KAPPA, R, SIGMA, X, Z
 from .simplify import tan_as_sin_cos
 
-__all__ = ["RELATIVE_TOLERANCE", "NUMERIC_POINTS", "SYMBOLIC_BUDGET_S", "IdentityResult",
+__all__ = ["RELATIVE_TOLERANCE", "NUMERIC_POINTS", "SYMBOLIC_MAX_OPS", "SYMBOLIC_MAX_TERMS", "IdentityResult",
            "Identity", "identities", "lyapunov_identity", "prove_symbolically", "sample_points",
            "check_numerically", "certify"]
 
 RELATIVE_TOLERANCE = 1e-8
 NUMERIC_POINTS = 1000
-SYMBOLIC_BUDGET_S = 8.0  # s per identity: 4-8x what the cart-pendulum takes on a loaded 2-core machine, so
-# the method (and so synthesis.json) does not depend on the load
+# The exact proof is attempted where the residual has at most SYMBOLIC_MAX_OPS operations
+# (sympy.count_ops).  The largest residual of the bundled examples has 2278 (ball_and_beam_friction's
+# sigma'), proved in 0.8 s; the proof's time grows about linearly with the size there (0.35 ms
+# per operation), so the bound keeps one proof to a few seconds and leaves four times the
+# largest example's size.
+SYMBOLIC_MAX_OPS = 10_000
+# ... and where the numerator, over one denominator and expanded, has at most this many terms:
+# the reduction modulo sin^2 + cos^2 - 1 is a Groebner-basis division whose cost grows with the
+# terms.  The bundled examples' numerators cancel to 0 or 2 terms.
+SYMBOLIC_MAX_TERMS = 2_000
 
 
 @dataclass(frozen=True)
@@ -169,8 +181,9 @@ def lyapunov_identity(case: str) -> Identity:
                     "+ e2 delta2 + H12' e3 e4 (chain rule on the identities above)", lhs, rhs, abstract=True)
 
 
-def _trig_polynomial_is_zero(expr: sympy.Expr) -> bool:
-    """Exact zero test for rational expressions in trigonometric atoms of independent arguments."""
+def _trig_polynomial_is_zero(expr: sympy.Expr, max_terms: int | None = None) -> bool | None:
+    """Exact zero test for rational expressions in trigonometric atoms of independent arguments;
+    None where the expanded numerator has more than `max_terms` terms (the reduction is not tried)."""
     expr = tan_as_sin_cos(expr)
     atoms: dict[sympy.Expr, sympy.Symbol] = {}
     relations = []
@@ -190,53 +203,48 @@ def _trig_polynomial_is_zero(expr: sympy.Expr) -> bool:
         return True
     if not relations:
         return False
+    if max_terms is not None and len(sympy.Add.make_args(numerator)) > max_terms:
+        return None
     gens = sorted(numerator.free_symbols | {g for r in relations for g in r.free_symbols}, key=str)
     _, remainder = sympy.reduced(numerator, relations, *gens, order="grevlex")
     return sympy.expand(remainder) == 0
 
 
-def _symbolic_worker(payload: bytes, conn) -> None:
-    try:
-        conn.send(_trig_polynomial_is_zero(pickle.loads(payload)))
-    except Exception:  # noqa: BLE001 -- any failure just means "not proved symbolically"
-        conn.send(False)
-    finally:
-        conn.close()
-
-
-def prove_symbolically(residual: sympy.Expr, budget_s: float = SYMBOLIC_BUDGET_S) -> bool | None:
-    """True if the residual is exactly zero; None where the budget ran out or the test was inconclusive.
+def prove_symbolically(residual: sympy.Expr, max_ops: int = SYMBOLIC_MAX_OPS,
+                       max_terms: int = SYMBOLIC_MAX_TERMS) -> bool | None:
+    """True if the residual is exactly zero; None where it is too large to try, or the test is inconclusive.
 
     The residual, with tan written as sin/cos, is brought over one denominator and its
-    numerator is reduced modulo sin(a)^2 + cos(a)^2 - 1 for every angle a.  The proof runs in
-    a forked process that is killed when `budget_s` runs out.
+    numerator is reduced modulo sin(a)^2 + cos(a)^2 - 1 for every angle a.  It is tried only
+    where the residual has at most `max_ops` operations and the expanded numerator at most
+    `max_terms` terms: the same residual gets the same answer on every machine, whatever its
+    load.  The proof runs in the calling process, under the run's symbolic budget.
 
     Parameters
     ----------
     residual : sympy.Expr
         lhs - rhs of an identity.
-    budget_s : float, optional
-        Wall-time budget in seconds.
+    max_ops : int, optional
+        The largest ``sympy.count_ops`` of a residual the proof is tried on.
+    max_terms : int, optional
+        The most terms of the expanded numerator the reduction is tried on.
 
     Returns
     -------
     True or None
-        True: the residual is identically zero.  None: not proved (out of time, an error, or a
+        True: the residual is identically zero.  None: not proved (too large, an error, or a
         nonzero remainder).  Never False: functions other than sin and cos are reduced as
         independent symbols, so a nonzero remainder does not show that the identity fails; the
         numerical check decides.
     """
     if residual == 0:
         return True
-    ctx = multiprocessing.get_context("fork")
-    parent, child = ctx.Pipe(duplex=False)
-    proc = ctx.Process(target=_symbolic_worker, args=(pickle.dumps(residual), child), daemon=True)
-    proc.start()
-    child.close()
-    result = parent.recv() if parent.poll(budget_s) else None
-    proc.kill()
-    proc.join()
-    return True if result else None
+    if sympy.count_ops(residual) > max_ops:
+        return None
+    try:
+        return True if _trig_polynomial_is_zero(residual, max_terms) else None
+    except Exception:  # noqa: BLE001 -- sympy failing on an odd residual just means "not proved"
+        return None
 
 
 def sample_points(model: Model, rf: RegularForm, domain: Domain, n: int,
@@ -320,8 +328,8 @@ def check_numerically(identity: Identity, model: Model, points: Mapping[sympy.Sy
 
 
 def certify(model: Model, rf: RegularForm, d: Design, domain: Domain,
-            budget_s: float = SYMBOLIC_BUDGET_S, points: int = NUMERIC_POINTS) -> list[IdentityResult]:
-    """Prove every identity; symbolic where it finishes in budget_s, else numerically.
+            max_ops: int = SYMBOLIC_MAX_OPS, points: int = NUMERIC_POINTS) -> list[IdentityResult]:
+    """Prove every identity; symbolic where the residual is small enough and that proves it, else numerically.
 
     The numerical check drops the points where |b| is below 1e-6 of its median: b -> 0 is the
     design's singular set (Assumption 5), where U is undefined rather than wrong.
@@ -336,8 +344,9 @@ def certify(model: Model, rf: RegularForm, d: Design, domain: Domain,
         The designed law.
     domain : Domain
         Where points are sampled.
-    budget_s : float, optional
-        Wall-time budget in seconds of each symbolic proof.
+    max_ops : int, optional
+        The largest residual (``sympy.count_ops``) a symbolic proof is tried on; 0 samples
+        every identity whose residual is not 0 as built.
     points : int, optional
         Number of random points of the numerical check.
 
@@ -355,7 +364,7 @@ def certify(model: Model, rf: RegularForm, d: Design, domain: Domain,
             holds = sympy.expand(identity.lhs - identity.rhs) == 0
             results.append(IdentityResult(identity.name, holds, "symbolic", 0.0 if holds else float("inf")))
             continue
-        if prove_symbolically(identity.lhs - identity.rhs, budget_s):
+        if prove_symbolically(identity.lhs - identity.rhs, max_ops):
             results.append(IdentityResult(identity.name, True, "symbolic", 0.0))
             continue
         if sample is None:

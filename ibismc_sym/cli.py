@@ -169,11 +169,9 @@ def _subcommand_parser(name: str, description: str, epilog: str = EPILOG) -> arg
 
 
 def _synthesize(args: argparse.Namespace, report: "_Reporter"):
-    """The model file of `args`, read and synthesized, with progress."""
-    from .model import load_model
-    from .synthesis import synthesize
-    report("reading model")
-    return synthesize(load_model(args.model), progress=report)
+    """The model file of `args`, read and synthesized under one symbolic budget, with progress."""
+    from .synthesis import synthesize_file
+    return synthesize_file(args.model, progress=report)
 
 
 def _firmware_parser() -> argparse.ArgumentParser:

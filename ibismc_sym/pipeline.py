@@ -21,8 +21,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Iterator, Sequence
 
-from .budget import time_budget
-
 __all__ = ["PipelineResult", "run_pipeline", "staged_output", "Progress", "Terminated"]
 
 Progress = Callable[[str], None]
@@ -176,19 +174,17 @@ def run_pipeline(model_path: str | os.PathLike, outdir: str | os.PathLike = "gen
         A located problem of the model, the method or the code (see ibismc_sym.errors).
     """
     from .codegen import write_code
-    from .model import load_model
     from .synthesis_report import write_synthesis
     from .simulation_report import simulate_and_report
-    from .synthesis import synthesize
+    from .synthesis import synthesize_file
 
     def stage(text: str) -> None:
         if progress is not None:
             progress(text)
 
-    stage("reading model")
-    with time_budget("reading model", hint="a parameter or expression is too large to evaluate"):
-        model = load_model(str(model_path))
-    synthesis = synthesize(model, progress=progress)
+    # reading the model and the symbolic stages share one budget (ibismc_sym.budget)
+    synthesis = synthesize_file(str(model_path), progress=progress)
+    model = synthesis.model
     metrics = None
     with staged_output(outdir, model.name) as folder:
         stage("writing synthesis")

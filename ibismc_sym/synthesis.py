@@ -10,11 +10,11 @@ from typing import Callable, Iterator
 import sympy
 
 from .assumptions import AssumptionResult, Domain, Factorization, check_design_gain, check_equilibrium, check_factorization, check_input_channel, check_velocity_free, factorize, working_domain
-from .budget import time_budget
+from .budget import symbolic_budget, time_budget
 from .certificate import IdentityResult, certify
 from .design import Design, derive_design
 from .errors import AssumptionError, CertificateError
-from .model import Model
+from .model import Model, load_model
 from .regular_form import RegularForm, derive_regular_form
 
 Progress = Callable[[str], None]
@@ -66,8 +66,9 @@ class Synthesis:
         return int(sum(sympy.count_ops(v) for _, v in replacements) + sympy.count_ops(reduced[0]))
 
 
-# What to simplify when a stage runs out of time.
+# What to simplify when the budget runs out in a stage.
 _HINTS = {
+    "reading model": "a parameter or expression is too large to evaluate",
     "regular form": "simplify M11..M22 (fewer nested functions; name repeated parts in `definitions`)",
     "assumptions": "narrow `domain`, or simplify M21 and M22",
     "design": "simplify the unactuated dynamics M11, M12 (H1 is differentiated three times)",
@@ -102,11 +103,13 @@ def _raise_on_failure(results: list[AssumptionResult]) -> None:
 
 
 def synthesize(model: Model, progress: Progress | None = None,
-               symbolic_budget_s: float | None = None) -> Synthesis:
+               symbolic_max_ops: int | None = None) -> Synthesis:
     """Run every stage; raises RegularFormError, AssumptionError or CertificateError.
 
     The stages are the regular form (paper eq. 3-4), the assumption checks, the design
     (Case II: eq. 20-36; Case I: eq. 7-18) and the certificate (the Lyapunov identities).
+    They share one time budget (`ibismc_sym.budget.symbolic_budget`): the caller's run where
+    one is open (`synthesize_file` opens one that includes reading the model), else their own.
 
     Parameters
     ----------
@@ -115,10 +118,10 @@ def synthesize(model: Model, progress: Progress | None = None,
     progress : callable, optional
         Called with the name of each stage as it starts ("regular form", "assumptions",
         "design", "certificate").
-    symbolic_budget_s : float, optional
-        Wall-time budget in seconds of each symbolic proof of the certificate; default
-        `ibismc_sym.certificate.SYMBOLIC_BUDGET_S`.  Identities not proved within it are
-        checked numerically.
+    symbolic_max_ops : int, optional
+        The largest residual (``sympy.count_ops``) the certificate tries to prove exactly;
+        default `ibismc_sym.certificate.SYMBOLIC_MAX_OPS`.  Identities not proved are checked
+        numerically.
 
     Returns
     -------
@@ -134,7 +137,45 @@ def synthesize(model: Model, progress: Progress | None = None,
         One of the assumptions fails; the message lists every failed one.
     CertificateError
         An identity of the certificate does not hold; the error carries the synthesis.
+    BudgetExceeded
+        The stages did not finish within the symbolic budget.
     """
+    with symbolic_budget():
+        return _synthesize(model, progress, symbolic_max_ops)
+
+
+def synthesize_file(path: str, progress: Progress | None = None) -> Synthesis:
+    """Read a model file and synthesize it, the reading and every stage under one time budget.
+
+    Parameters
+    ----------
+    path : str
+        The model file.
+    progress : callable, optional
+        Called with "reading model", then with the name of each stage of `synthesize` as it starts.
+
+    Returns
+    -------
+    Synthesis
+        As `synthesize` returns it.
+
+    Raises
+    ------
+    ModelError
+        The model file is invalid.
+    RegularFormError, AssumptionError, CertificateError
+        As `synthesize` raises them.
+    BudgetExceeded
+        Reading the file and the stages did not finish within the symbolic budget.
+    """
+    with symbolic_budget():
+        t: dict[str, float] = {}
+        with _timed(t, "reading model", progress):
+            model = load_model(path)
+        return _synthesize(model, progress, None)
+
+
+def _synthesize(model: Model, progress: Progress | None, symbolic_max_ops: int | None) -> Synthesis:
     t: dict[str, float] = {}
     with _timed(t, "regular form", progress):
         rf = derive_regular_form(model)
@@ -152,7 +193,7 @@ def synthesize(model: Model, progress: Progress | None = None,
         results[3] = check_design_gain(model, rf, design.b, domain, results[3])
         _raise_on_failure(results)
     with _timed(t, "certificate", progress):
-        kwargs = {} if symbolic_budget_s is None else {"budget_s": symbolic_budget_s}
+        kwargs = {} if symbolic_max_ops is None else {"max_ops": symbolic_max_ops}
         cert = certify(model, rf, design, domain, **kwargs)
     synthesis = Synthesis(model, rf, fact, domain, results, design, cert, t)
     failed = [c for c in cert if not c.holds]
@@ -163,4 +204,4 @@ def synthesize(model: Model, progress: Progress | None = None,
     return synthesis
 
 
-__all__ = ["Synthesis", "synthesize"]
+__all__ = ["Synthesis", "synthesize", "synthesize_file"]

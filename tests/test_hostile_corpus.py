@@ -4,17 +4,21 @@ whole), and ends in bounded time.  Mutations of examples/cart_pendulum.yaml."""
 
 from __future__ import annotations
 
+import os
 import re
+import subprocess
+import sys
 import time
 from pathlib import Path
 
 import pytest
 
+from ibismc_sym.budget import BUDGET_VARIABLE, OLD_BUDGET_VARIABLE
 from ibismc_sym.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = (ROOT / "examples" / "cart_pendulum.yaml").read_text()
-STAGE_BUDGET_S = 6.0  # the symbolic stages' budget in this test (exit 7 beyond it)
+SYMBOLIC_BUDGET_S = 30.0  # the total in this test (exit 7 beyond it): the cart takes about 4 s, a loaded machine more
 SLOWEST_S = 60.0  # no case may take longer than this, whatever it is
 
 
@@ -91,8 +95,36 @@ case("method", "sqrt-dx2", line("M11:", "-m*g*cos(theta)*sin(theta)/Xi - 0.1*sqr
 case("method", "zero-masses", sub(PARAMS, "parameters: {m: 0, M: 0, l: 0.36, g: 9.81}"), 3)
 case("method", "zero-length", sub(PARAMS, "parameters: {m: 0.23, M: 2.5, l: 0, g: 9.81}"), 3)
 case("method", "not-an-equilibrium", line("M21:", "(M + m)*g*sin(theta)/(l*Xi) + 1"), 3)
-case("method", "sqrt-of-theta-too-slow", line("M21:", "(M + m)*g*sin(theta)/(l*Xi)*sqrt(theta)"), 7)
 case("method", "input-map-not-invertible", line("u:", "U**3 - m*l*dtheta**2*sin(theta)"), 3)
+
+# --- not real on the domain, and nested too deeply: refused at load, at the call --------------
+M21 = "(M + m)*g*sin(theta)/(l*Xi)"
+SIN_CHAIN_55 = "sin(" * 55 + "theta" + ")" * 55
+# case id -> (the refused call or the start of the chain, a fragment of the message)
+LOCATED = {
+    "sqrt-of-theta-too-slow": ("sqrt(theta)", "sqrt(theta) is not real for theta < 0, inside the domain "
+                                              "theta in [-1.2, 1.2]"),
+    "log-of-a-coordinate": ("log(theta)", "log(theta) is not real for theta <= 0"),
+    "acos-of-2-theta": ("acos(2*theta)", "acos(2*theta) is not real where |2*theta| > 1"),
+    "fractional-power-of-a-coordinate": ("theta**(3/2)", "theta**(3/2) is not real for theta < 0"),
+    "fractional-power-of-a-velocity": ("dx**0.5", "dx**0.5 is not real for dx < 0 (dx is not bounded"),
+    "sin-chain-55": ("sin(" * 9, "function calls are nested too deeply (more than 8 levels)"),
+    "sin-chain-in-definitions": ("sin(sin(sin(sin(sin(S4)))))", "counting the definitions it uses"),
+}
+case("realness", "sqrt-of-theta-too-slow", line("M21:", f"{M21}*sqrt(theta)"), 2)
+case("realness", "log-of-a-coordinate", line("M11:", "-m*g*cos(theta)*sin(theta)/Xi + 0.01*log(theta)"), 2)
+case("realness", "acos-of-2-theta", line("M21:", f"{M21}*acos(2*theta)"), 2)
+case("realness", "fractional-power-of-a-coordinate", line("M21:", f"{M21}*(1 + theta**(3/2))"), 2)
+case("realness", "fractional-power-of-a-velocity", line("M11:", "-m*g*cos(theta)*sin(theta)/Xi - 0.1*dx**0.5"), 2)
+case("realness", "sin-chain-55", line("M11:", f"-m*g*cos(theta)*{SIN_CHAIN_55}/Xi"), 2)
+case("realness", "sin-chain-in-definitions",
+     sub("  Xi: 4/3*(M + m) - m*cos(theta)**2",
+         "  Xi: 4/3*(M + m) - m*cos(theta)**2\n  S4: sin(sin(sin(sin(theta))))\n  S9: sin(sin(sin(sin(sin(S4)))))"), 2)
+case("realness", "sqrt-of-parameters-is-fine", line("M21:", f"{M21}*sqrt(M/(M + m))/sqrt(M/(M + m))"), 0)
+case("realness", "sqrt-always-positive-is-fine", line("u:", "U - m*l*dtheta**2*sin(theta)*sqrt(dx**2 + 1)/sqrt(1 + dx**2)"), 0)
+case("realness", "log-always-positive-is-fine", line("M11:", "-m*g*cos(theta)*sin(theta)/Xi*log(exp(1) + 0*theta**2)"), 0)
+# the classes of held-out hostile files: these run with the default budget, not SYMBOLIC_BUDGET_S
+DEFAULT_BUDGET = {"sqrt-of-theta-too-slow", "sin-chain-55"}
 
 # --- references ----------------------------------------------------------------------------
 for ident, ref, status in [("one-over-t", "1/t", 2), ("log-t", "log(t)", 2), ("abs", "abs(t - 1)", 2),
@@ -140,19 +172,22 @@ CLASSES = sorted({c for c, *_ in CASES})
 @pytest.fixture(scope="module")
 def budget():
     mp = pytest.MonkeyPatch()
-    mp.setenv("IBISMC_STAGE_BUDGET_S", str(STAGE_BUDGET_S))
+    mp.setenv(BUDGET_VARIABLE, str(SYMBOLIC_BUDGET_S))
     yield
     mp.undo()
 
 
 def test_the_corpus_is_large_and_covers_every_class():
     assert len(CASES) >= 100
-    assert {"yaml", "names", "numbers", "expressions", "method", "references", "simulation", "scenarios",
-            "text"} <= set(CLASSES)
+    assert {"yaml", "names", "numbers", "expressions", "method", "realness", "references", "simulation",
+            "scenarios", "text"} <= set(CLASSES)
 
 
 @pytest.mark.parametrize("cls,ident,text,status", CASES, ids=[f"{c}-{i}" for c, i, *_ in CASES])
-def test_hostile_case(cls, ident, text, status, tmp_path, capsys, budget):
+def test_hostile_case(cls, ident, text, status, tmp_path, capsys, budget, monkeypatch):
+    if ident in DEFAULT_BUDGET:
+        monkeypatch.delenv(BUDGET_VARIABLE, raising=False)
+        monkeypatch.delenv(OLD_BUDGET_VARIABLE, raising=False)
     path = tmp_path / "model.yaml"
     path.write_bytes(text.encode("utf-8", "surrogatepass"))
     out = tmp_path / "out"
@@ -169,6 +204,16 @@ def test_hostile_case(cls, ident, text, status, tmp_path, capsys, budget):
     assert err.strip(), "a failure says why"
     if status == 2:
         assert all(re.match(r".+:\d+:\d+: ", ln) for ln in err.strip().splitlines()), err
+    if ident in LOCATED:  # one problem, at the call, saying which function, argument and range
+        call, fragment = LOCATED[ident]
+        (problem,) = err.strip().splitlines()
+        assert fragment in problem, problem
+        number = next(n for n, ln in enumerate(text.splitlines(), start=1) if call in ln)
+        column = text.splitlines()[number - 1].index(call) + 1
+        if ident == "sin-chain-55":  # at the call one level beyond the bound
+            column += len(call) - len("sin(")
+        assert problem.startswith(f"{path}:{number}:{column}: "), problem
+        assert took < 10.0, took  # at load, not after the symbolic budget
     if status in (3, 4):  # the method's failures name the model key to change
         assert all(re.search(r": (dynamics|input|domain|design)[.:,]", ln) for ln in err.strip().splitlines()), err
     leftovers = [p for p in out.rglob("*")] if out.exists() else []
@@ -186,3 +231,18 @@ def test_a_failed_run_leaves_a_previous_good_result_whole(tmp_path, budget):
     assert main([str(bad), "-o", str(out), "--no-simulate", "-q"]) == 3
     after = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
     assert after == before
+
+
+@pytest.mark.parametrize("ident", sorted(DEFAULT_BUDGET))
+def test_the_held_out_classes_end_within_a_minute_as_a_command(ident, tmp_path):
+    """The command, from the interpreter's start, with the default budget."""
+    text = next(t for _, i, t, _ in CASES if i == ident)
+    path = tmp_path / "model.yaml"
+    path.write_text(text)
+    env = {k: v for k, v in os.environ.items() if k not in (BUDGET_VARIABLE, OLD_BUDGET_VARIABLE)}
+    start = time.perf_counter()
+    done = subprocess.run([sys.executable, "-m", "ibismc_sym.cli", str(path), "-o", str(tmp_path / "out"),
+                           "--no-simulate", "-q"], capture_output=True, text=True, env=env, timeout=120)
+    took = time.perf_counter() - start
+    assert done.returncode == 2, done.stderr
+    assert took < SLOWEST_S, took

@@ -220,9 +220,9 @@ def test_certificate_holds_symbolically_for_the_cart(cart):
 
 
 def test_numeric_fallback_agrees(cart):
-    """With no time for symbolic work every identity is sampled, and still holds."""
+    """With no residual small enough for symbolic work every identity is sampled, and still holds."""
     from ibismc_sym.certificate import certify
-    results = certify(cart.model, cart.regular_form, cart.design, cart.domain, budget_s=0.0, points=500)
+    results = certify(cart.model, cart.regular_form, cart.design, cart.domain, max_ops=0, points=500)
     sampled = [r for r in results if r.method.startswith("numeric")]
     # e1' cancels on construction (residual exactly 0); V' is algebra in abstract symbols
     assert {r.identity.split(" =")[0] for r in sampled} == {"e2'", "e3'", "sigma'", "e4'"}
@@ -234,11 +234,11 @@ def paper_eq42(zeta_star_dot, e2, e3, H11, slope):
     return (zeta_star_dot + e2 - KAPPA[2] * e3 - ETA[2] * CHI[2]) / slope
 
 
-@pytest.mark.parametrize("budget", [5.0, 0.0], ids=["symbolic", "numeric"])
-def test_the_papers_eq42_is_caught(monkeypatch, budget):
+@pytest.mark.parametrize("max_ops", [None, 0], ids=["symbolic", "numeric"])
+def test_the_papers_eq42_is_caught(monkeypatch, max_ops):
     monkeypatch.setattr(design_module, "virtual_velocity", paper_eq42)
     with pytest.raises(CertificateError, match=r"e3' = -H11 e2") as err:
-        synthesize(load_model_text(CART), symbolic_budget_s=budget)
+        synthesize(load_model_text(CART), symbolic_max_ops=max_ops)
     failed = [c for c in err.value.synthesis.certificate if not c.holds]
     assert [c.identity.split(" =")[0] for c in failed] == ["e3'"]
 

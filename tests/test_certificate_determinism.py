@@ -1,0 +1,101 @@
+"""The certificate's method depends on the size of each identity, never on a clock or the machine's
+load, and the proof runs in the calling process (a dask worker cannot start children)."""
+
+from __future__ import annotations
+
+import itertools
+import multiprocessing
+import os
+import time
+from pathlib import Path
+
+import pytest
+import sympy
+
+from ibismc_sym import certificate
+from ibismc_sym.certificate import SYMBOLIC_MAX_OPS, certify, identities, prove_symbolically
+from ibismc_sym.model import load_model
+from ibismc_sym.synthesis import synthesize
+
+ROOT = Path(__file__).resolve().parents[1]
+NUMERIC = "numeric (1000 points, float64)"
+SYMBOLIC = "symbolic"
+# Every bundled example's certificate, method per identity in the order of synthesis.json (e1', e2',
+# e3', sigma', e4', V'), as the forked, time-bounded proof of before gave them: e2' of the two
+# models with friction on the pivot is not reduced to 0 (delta2 brings a second angle's atoms) and
+# is sampled.
+EXPECTED = {
+    "ball_and_beam": [SYMBOLIC] * 6,
+    "ball_and_beam_friction": [SYMBOLIC] * 6,
+    "cart_pendulum": [SYMBOLIC] * 6,
+    "cart_pendulum_dc_motor": [SYMBOLIC, NUMERIC] + [SYMBOLIC] * 4,
+    "cart_pendulum_friction": [SYMBOLIC, NUMERIC] + [SYMBOLIC] * 4,
+    "cart_pendulum_quiet": [SYMBOLIC] * 6,
+    "cart_pendulum_robust": [SYMBOLIC] * 6,
+    "inertia_wheel_pendulum": [SYMBOLIC] * 6,
+    "inertia_wheel_pendulum_friction": [SYMBOLIC] * 6,
+    "tora": [SYMBOLIC] * 6,
+    "tora_friction": [SYMBOLIC] * 6,
+}
+
+
+def test_every_example_is_in_the_table():
+    assert set(EXPECTED) == {p.stem for p in (ROOT / "examples").glob("*.yaml")}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(EXPECTED))
+def test_every_example_gets_the_same_methods(name):
+    s = synthesize(load_model(str(ROOT / "examples" / f"{name}.yaml")))
+    assert [c.method for c in s.certificate] == EXPECTED[name]
+    assert all(c.holds for c in s.certificate)
+
+
+@pytest.fixture
+def a_clock_that_races_and_no_processes(monkeypatch):
+    """Every clock jumps a minute each time it is read, and starting a process fails: a method that
+    depended on elapsed time would give up, one that forked would raise."""
+    ticks = itertools.count()
+
+    def racing() -> float:
+        return 60.0 * next(ticks)
+    for name in ("monotonic", "perf_counter", "time"):
+        monkeypatch.setattr(time, name, racing)
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the certificate started a process")
+    monkeypatch.setattr(multiprocessing.Process, "start", refuse)
+    monkeypatch.setattr(os, "fork", refuse)
+
+
+def test_the_method_does_not_depend_on_a_clock_or_a_process(cart_synthesis, a_clock_that_races_and_no_processes):
+    s = cart_synthesis
+    results = certify(s.model, s.regular_form, s.design, s.domain)
+    assert [r.method for r in results] == [c.method for c in s.certificate] == [SYMBOLIC] * 6
+    assert all(r.holds for r in results)
+
+
+def test_the_method_follows_the_size_of_the_residual(cart_synthesis):
+    s = cart_synthesis
+    sigma = next(i for i in identities(s.regular_form, s.design) if i.name.startswith("sigma'"))
+    residual = sigma.lhs - sigma.rhs
+    size = sympy.count_ops(residual)
+    assert 0 < size <= SYMBOLIC_MAX_OPS
+    assert prove_symbolically(residual, max_ops=size) is True
+    assert prove_symbolically(residual, max_ops=size - 1) is None  # too large: not tried
+    at_bound = certify(s.model, s.regular_form, s.design, s.domain, max_ops=size - 1, points=200)
+    methods = {r.identity.split(" =")[0]: r.method for r in at_bound}
+    assert methods["sigma'"].startswith("numeric") and methods["e3'"] == SYMBOLIC
+    assert all(r.holds for r in at_bound)
+
+
+def test_a_numerator_too_large_is_not_reduced(monkeypatch):
+    x = sympy.Symbol("x", real=True)
+    residual = sympy.sin(x) ** 2 + sympy.cos(x) ** 2 - 1  # numerator of 3 terms
+    assert prove_symbolically(residual) is True
+    assert prove_symbolically(residual, max_terms=2) is None
+
+
+def test_the_module_has_no_wall_clock_budget():
+    assert not hasattr(certificate, "SYMBOLIC_BUDGET_S")
+    assert "multiprocessing" not in vars(certificate)
