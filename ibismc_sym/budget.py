@@ -31,9 +31,9 @@ __all__ = ["BudgetExceeded", "SymbolicRun", "symbolic_budget", "time_budget", "D
            "DEFAULT_STAGE_BUDGET_S", "BUDGET_VARIABLE", "OLD_BUDGET_VARIABLE", "symbolic_budget_s",
            "stage_budget_s"]
 
-# Every bundled example's symbolic stages take 1-10 s on a 2-core machine (docs/cli.md, exit
-# status 7); 45 s is over four times the slowest of them, and with the interpreter's start
-# (about 2 s) a refused file still ends within a minute.
+# Every bundled example's symbolic work takes 3.0-10.9 s on a loaded 2-core machine
+# (bench/symbolic_budget.py, docs/cli.md): 45 s is four times the slowest, and with the
+# interpreter's start a file the budget stops still ends within a minute (48.6 s there).
 DEFAULT_SYMBOLIC_BUDGET_S = 45.0
 DEFAULT_STAGE_BUDGET_S = DEFAULT_SYMBOLIC_BUDGET_S  # the former name, for callers that import it
 BUDGET_VARIABLE = "IBISMC_SYMBOLIC_BUDGET_S"
