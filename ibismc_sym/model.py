@@ -1351,8 +1351,8 @@ def _check_real(ld: _Loader, draft: _Draft) -> None:
     run = {draft.symbols["t"]: Range(0.0, draft.duration, "the run")} if draft.duration is not None else {}
     p1, v1 = draft.coordinates["unactuated"]
     p2, v2 = draft.coordinates["actuated"]
-    # x1..x4 are p1 - G(p2), p1' - G'(p2) p2', p2, p2': G is not known yet, and G(0) = 0, so x1, x2
-    # range as p1, p1' do
+    # x1..x4 are p1 - G(p2), p1' - G'(p2) p2', p2, p2'.  G is derived later; x1, x2 take the ranges
+    # of p1, p1', which they equal where p2 = p2' = 0 (G(0) = 0)
     regular = {sympy.Symbol(f"x{i}", real=True): by_name.get(n, Range(-math.inf, math.inf, ""))
                for i, n in enumerate((p1, v1, p2, v2), start=1) if n is not None}
     plant = [f"dynamics.{k}" for k, v in draft.dynamics.items() if v is not None]
@@ -1372,12 +1372,15 @@ def _check_real(ld: _Loader, draft: _Draft) -> None:
             if message:
                 ld.add(ld._located(node, ExpressionError(message, call.offset)), where, message)
                 draft.not_real.add(where)
-    for where in checked:  # sympy's own complex values, e.g. sqrt(-theta**2) = I*Abs(theta)
-        if where in ld.parsed and where not in draft.not_real and not (_used_definitions(ld, [where]) & draft.not_real):
-            node, parsed = ld.parsed[where]
-            if parsed.expr.has(sympy.I):
-                ld.add(node, where, f"the expression is not real: sympy evaluates it to {parsed.expr}")
-                draft.not_real.add(where)
+    for where in checked:  # what sympy itself made complex, unless a call above explains it
+        if where not in ld.parsed or where in draft.not_real or _used_definitions(ld, [where]) & draft.not_real:
+            continue
+        node, parsed = ld.parsed[where]
+        if parsed.expr.has(sympy.I):
+            shown = str(parsed.expr)
+            shown = shown if len(shown) <= 120 else shown[:117] + "..."
+            ld.add(node, where, f"the expression is not real: sympy evaluates it to {shown}")
+            draft.not_real.add(where)
 
 
 _SCENARIO_KEYS = ("box", "count", "uncertainty", "default_uncertainty", "draws", "rates", "disturbances",
