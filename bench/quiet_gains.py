@@ -39,7 +39,8 @@ from ibismc_sym.distributed import run_batch  # noqa: E402
 from ibismc_sym.lqr import lqr_design  # noqa: E402
 from ibismc_sym.model import load_model  # noqa: E402
 from ibismc_sym.robustness import classify, noise_sensor, parameter_draws, roa_starts  # noqa: E402
-from ibismc_sym.scenarios import Scenarios, settle_bands  # noqa: E402
+from ibismc_sym.scenario_runs import settle_bands  # noqa: E402
+from ibismc_sym.scenarios import Scenarios  # noqa: E402
 from ibismc_sym.symbols import GAIN_NAMES  # noqa: E402
 from ibismc_sym.synthesis import synthesize  # noqa: E402
 from ibismc_sym.tuning import integral_time_constants, velocity_gains  # noqa: E402

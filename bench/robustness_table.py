@@ -24,7 +24,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from ibismc_sym.model import load_model  # noqa: E402
-from ibismc_sym.robustness import robustness_report, slowest_settling_rate  # noqa: E402
+from ibismc_sym.robustness import slowest_settling_rate  # noqa: E402
+from ibismc_sym.robustness_report import robustness_report  # noqa: E402
 from ibismc_sym.scenarios import Scenarios  # noqa: E402
 from ibismc_sym.symbols import GAIN_NAMES  # noqa: E402
 from ibismc_sym.synthesis import synthesize  # noqa: E402

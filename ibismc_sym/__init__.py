@@ -16,7 +16,7 @@ or all of it, written atomically to OUTDIR/<name>/ as the command line does::
     run_pipeline("examples/cart_pendulum.yaml", "generated")
 """
 
-__version__ = "0.1.0"
+from ibismc_sym.version import __version__
 
 __all__ = ["__version__", "load_model", "synthesize", "write_code", "make_controller", "simulate",
            "run_pipeline"]

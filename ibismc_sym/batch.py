@@ -64,7 +64,7 @@ from .batch_numpy import ArrayController, NumpyGroup
 from .batch_runs import OUTCOMES, RUN_DTYPE, RUN_WIDTH, EngineResult, Runs, empty_result, run_noise
 from .cbuild import CompileError, build_shared, compiler_available
 from .closed_loop import DIVERGENCE_BOUND, FAULT_MASK, reference_from_chain
-from .codegen.render import render
+from .templating import render
 from .controllers import module_from_source
 from .engine_spec import EngineSpec, engine_spec
 from .errors import IbismcError

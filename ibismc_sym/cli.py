@@ -18,7 +18,7 @@ from typing import Sequence
 
 import numpy as np
 
-from . import __version__
+from .version import __version__
 from .errors import IbismcError, ModelError
 from .metrics import unsettled_text
 from .pipeline import Terminated
@@ -328,7 +328,7 @@ def run_robustness(args: argparse.Namespace) -> int:
     int
     """
     from .pipeline import staged_output
-    from .robustness import robustness_report
+    from .robustness_report import robustness_report
 
     report = _Reporter(args.quiet)
     synthesis = _synthesize(args, report)

@@ -29,7 +29,7 @@ import sympy
 
 from . import interface
 from .cbuild import CompileError, build_shared
-from .codegen.render import render
+from .templating import render
 from .controllers import Controller
 from .plant import DEFAULT_SUBSTEPS, Plant
 from .symbols import T

@@ -28,9 +28,10 @@ from typing import Sequence
 import numpy as np
 import sympy
 
-from . import __version__, interface
+from . import interface
+from .version import __version__
 from .codegen.printers import CPrinter, float_literal
-from .codegen.render import render
+from .templating import render
 from .symbols import T
 from .errors import IbismcError
 

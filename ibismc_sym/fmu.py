@@ -24,9 +24,9 @@ import uuid
 import zipfile
 from pathlib import Path
 
-from . import __version__
+from .version import __version__
 from .codegen.printers import float_literal
-from .codegen.render import render
+from .templating import render
 from .errors import IbismcError
 from .outputs import write_atomic
 

@@ -26,7 +26,7 @@ import numpy as np
 import sympy
 
 from .cbuild import CompileError, build_shared
-from .codegen.render import render
+from .templating import render
 from .dynamics import EXTRA_NAMES, extra_symbols, parameter_values, plant_accelerations
 from .symbols import T
 

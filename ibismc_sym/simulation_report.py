@@ -20,7 +20,7 @@ from . import metrics
 from . import paper
 from . import plots
 from . import closed_loop
-from .codegen.render import render
+from .templating import render
 from .escaping import markdown_text
 from .controllers import make_controller, resolve_backend
 from .baseline_laws import TwistingGains

@@ -18,9 +18,10 @@ from typing import Any
 
 import sympy
 
-from . import __version__, paper
+from . import paper
+from .version import __version__
 from .cache import per_synthesis
-from .codegen.render import environment
+from .templating import environment
 from .escaping import markdown_text
 from .friction import friction_effects
 from .outputs import json_ready, write_atomic, write_json

@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .codegen.render import render
+from .templating import render
 from .escaping import markdown_text
 from .outputs import write_atomic, write_json
 from .symbols import GAIN_NAMES

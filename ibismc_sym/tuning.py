@@ -40,7 +40,8 @@ from .batch import BatchEngine
 from .distributed import run_batch
 from .errors import IbismcError
 from .lqr import LQRError, lqr_design, lqr_gain_or_none
-from .scenarios import ScenarioSet, Scenarios, scenario_runs, settle_bands
+from .scenario_runs import ScenarioSet, scenario_runs, settle_bands
+from .scenarios import Scenarios
 from .symbols import GAIN_NAMES
 
 __all__ = ["BOUNDS", "MARGIN_AIM", "TuningError", "velocity_gains", "noise_gains", "lqr_noise_gain", "NOISE_RMS_FRACTION", "E1_BAND_FRACTION", "LOCAL_SPREAD", "integral_time_constants", "noise_limits", "scenario_settled", "Objective", "Evaluation", "TuneResult", "Evaluator", "tune",

@@ -75,7 +75,8 @@ def cluster(tmp_path_factory):
 def test_the_cluster_gives_the_local_result(cluster, cart_synthesis, monkeypatch, controller):
     from ibismc_sym import distributed as D
     from ibismc_sym.batch import BatchEngine
-    from ibismc_sym.scenarios import Scenarios, settle_bands
+    from ibismc_sym.scenario_runs import settle_bands
+    from ibismc_sym.scenarios import Scenarios
 
     engine = BatchEngine(cart_synthesis, controller=controller)
     starts = np.array([[0.2, 0.0, a, 0.0] for a in np.linspace(-1.0, 1.0, 7)])

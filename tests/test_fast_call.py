@@ -156,7 +156,7 @@ def test_state_setters(pair):
 
 
 def test_extension_compiles_without_warnings(cart_generated, tmp_path):
-    from ibismc_sym.codegen.render import render
+    from ibismc_sym.templating import render
     from ibismc_sym.cbuild import BASE_FLAGS
     if not compiler_available():
         pytest.skip("no C compiler")

@@ -9,7 +9,8 @@ import pytest
 from ibismc_sym.batch import BatchEngine
 from ibismc_sym.closed_loop import simulate
 from ibismc_sym.controllers import make_controller
-from ibismc_sym.scenarios import Scenarios, settle_bands
+from ibismc_sym.scenario_runs import settle_bands
+from ibismc_sym.scenarios import Scenarios
 from ibismc_sym.model import load_model
 
 ROOT = Path(__file__).resolve().parents[1]

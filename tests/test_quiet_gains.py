@@ -23,7 +23,7 @@ def quiet(examples):
 def test_no_louder_than_lqr_on_the_same_noisy_run(quiet):
     from ibismc_sym.batch import BatchEngine
     from ibismc_sym.distributed import run_batch
-    from ibismc_sym.scenarios import settle_bands
+    from ibismc_sym.scenario_runs import settle_bands
     m = quiet.model
     engine = BatchEngine(quiet)
     bands = settle_bands(quiet, m.scenarios)

@@ -102,7 +102,8 @@ def test_a_disturbance_runs_from_rest_and_is_judged_at_its_disturbed_equilibrium
     settles when its velocities settle and e1 = x1 - r returns within a twentieth of p1's band."""
     from ibismc_sym.batch import BatchEngine
     from ibismc_sym.batch_runs import EngineResult, empty_result
-    from ibismc_sym.scenarios import Disturbance, scenario_runs
+    from ibismc_sym.scenario_runs import scenario_runs
+    from ibismc_sym.scenarios import Disturbance
     from ibismc_sym.tuning import E1_BAND_FRACTION, scenario_settled
     sc = Scenarios(count=0, draws=0, disturbances=(Disturbance("actuated", 0.5),))
     s = scenario_runs(BatchEngine(cart), cart, sc)
@@ -132,7 +133,7 @@ def test_a_noisy_scenario_settles_only_as_quiet_as_lqr_on_the_same_run(cart):
     from types import SimpleNamespace
 
     from ibismc_sym.batch import BatchEngine
-    from ibismc_sym.scenarios import scenario_runs
+    from ibismc_sym.scenario_runs import scenario_runs
     from ibismc_sym.tuning import NOISE_RMS_FRACTION, noise_limits, scenario_settled
     sc = Scenarios(count=0, draws=0, noise={"x": 1e-3, "theta": 1.745e-3})
     s = scenario_runs(BatchEngine(cart), cart, sc)
@@ -201,7 +202,7 @@ def test_noise_gain_predicts_the_rms_of_u_under_noise(examples):
     from ibismc_sym.robustness import noise_sensor
     from ibismc_sym.batch import BatchEngine
     from ibismc_sym import closed_loop
-    from ibismc_sym.scenarios import settle_bands
+    from ibismc_sym.scenario_runs import settle_bands
     from ibismc_sym.tuning import lqr_noise_gain, noise_gains
     for name in ("cart_pendulum_robust", "cart_pendulum_quiet"):
         s = examples(name)

@@ -19,11 +19,12 @@ from typing import Sequence
 
 import sympy
 
-from .. import __version__, interface
+from .. import interface
+from ..version import __version__
 from ..baseline_laws import U_PHYS, U_TRANS, BaselineLaw
 from ..symbols import R, X
 from .printers import CPrinter, PyPrinter, float_literal
-from .render import render
+from ..templating import render
 
 __all__ = ["STATE_NAMES", "prefix", "render_baseline", "BaselineCode"]
 

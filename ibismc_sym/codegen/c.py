@@ -8,7 +8,8 @@ from ..symbols import CHI, ETA, KAPPA, R, X, Z
 from .finite_guard import finite_guard
 from .law import B_MIN, LAW_OUTPUTS, LawExpressions
 from .printers import CPrinter, float_literal
-from .render import preamble, render
+from ..templating import render
+from .preamble import preamble
 
 __all__ = ["body_lines", "guard_terms", "param_members", "context", "render_c"]
 

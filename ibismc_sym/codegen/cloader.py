@@ -28,7 +28,7 @@ from typing import Mapping, Sequence
 
 from .. import interface
 from ..cbuild import BASE_FLAGS, CompileError, build_shared
-from .render import render
+from ..templating import render
 
 __all__ = ["CController", "load_c_controller", "compile_shared", "compile_extension", "contract_file_name"]
 

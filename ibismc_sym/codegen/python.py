@@ -8,7 +8,8 @@ from ..escaping import python_text
 from ..symbols import X
 from .law import LawExpressions
 from .printers import PyPrinter, float_literal
-from .render import preamble, render
+from ..templating import render
+from .preamble import preamble
 
 __all__ = ["body", "context", "render_python"]
 

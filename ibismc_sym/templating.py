@@ -1,0 +1,62 @@
+"""The Jinja2 environment of the code generators and reports.
+
+The templates live in the repository's top-level templates/ folder, which the
+package build maps to the package `ibismc_sym.templates` (pyproject.toml);
+jinja2's PackageLoader reads them from that package, so an installed wheel finds
+them as a checkout does.
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import Callable, Mapping
+
+import jinja2
+
+__all__ = ["TEMPLATE_PACKAGE", "environment", "render"]
+
+TEMPLATE_PACKAGE = "ibismc_sym.templates"
+
+
+@functools.lru_cache(maxsize=1)
+def environment() -> jinja2.Environment:
+    """The shared environment: strict undefined, no autoescape (C, Python, Markdown targets).
+
+    Returns
+    -------
+    jinja2.Environment
+    """
+    return jinja2.Environment(
+        loader=jinja2.PackageLoader(TEMPLATE_PACKAGE, ""),
+        undefined=jinja2.StrictUndefined,
+        keep_trailing_newline=True,
+        trim_blocks=True,
+        lstrip_blocks=True,
+        autoescape=False,
+    )
+
+
+def render(template: str, filters: Mapping[str, Callable] | None = None, **context: object) -> str:
+    """Render a template by name (e.g. ``"controller.c.j2"``), with trailing blanks removed.
+
+    Parameters
+    ----------
+    template : str
+        Path of the template inside templates/, with ``/`` as separator.
+    filters : mapping of str to callable, optional
+        Extra Jinja filters for this template (e.g. a number format of a report).
+    **context
+        The template's variables.
+
+    Returns
+    -------
+    str
+        The text, each line without trailing blanks, ending in one newline.
+    """
+    env = environment()
+    if filters:
+        env = env.overlay()
+        env.filters.update(filters)
+    text = env.get_template(template).render(**context)
+    # No trailing blanks, one final newline: byte-stable output.
+    return "\n".join(line.rstrip() for line in text.splitlines()).rstrip("\n") + "\n"
