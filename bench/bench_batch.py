@@ -23,12 +23,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from ibismc_sym import closed_loop as S  # noqa: E402
-from ibismc_sym.batch import BatchEngine  # noqa: E402
-from ibismc_sym.controllers import make_controller  # noqa: E402
-from ibismc_sym.model import load_model  # noqa: E402
-from ibismc_sym.plant import Plant  # noqa: E402
-from ibismc_sym.synthesis import synthesize  # noqa: E402
+from ibismc_sym.model.loading import load_model  # noqa: E402
+from ibismc_sym.simulation import closed_loop as S  # noqa: E402
+from ibismc_sym.simulation.batch import BatchEngine  # noqa: E402
+from ibismc_sym.simulation.controllers import make_controller  # noqa: E402
+from ibismc_sym.simulation.plant import Plant  # noqa: E402
+from ibismc_sym.synthesis.stages import synthesize  # noqa: E402
 
 
 def baseline(synthesis, duration: float, runs: int, workdir: Path) -> float:

@@ -6,7 +6,7 @@ The baseline is what a first user writes: the law, the errors, the state map, th
 map and the plant each lambdified (sympy's default modules) with the numbers
 substituted, and a Python loop doing the sampling, the input limit, the integrators
 and 4 RK4 substeps per period on numpy arrays.  The backends run through
-ibismc_sym.closed_loop.simulate (the compiled plant kernel, the same 4 substeps).
+ibismc_sym.simulation.closed_loop.simulate (the compiled plant kernel, the same 4 substeps).
 Each timing is the best of --repeat runs; both give the same trajectory (checked).
 """
 
@@ -25,16 +25,25 @@ import sympy
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from ibismc_sym import closed_loop as S  # noqa: E402
-from ibismc_sym.controllers import make_controller  # noqa: E402
-from ibismc_sym.dynamics import input_maps, plant_accelerations  # noqa: E402
-from ibismc_sym.plant import Plant  # noqa: E402
+from ibismc_sym.simulation import closed_loop as S  # noqa: E402
+from ibismc_sym.simulation.controllers import make_controller  # noqa: E402
+from ibismc_sym.simulation.plant import Plant  # noqa: E402
+from ibismc_sym.synthesis.dynamics import input_maps, plant_accelerations  # noqa: E402
+
 sys.path.insert(0, str(ROOT / "tests"))
 from sympy_oracle import SympyController  # noqa: E402
-from ibismc_sym.symbols import CHI, ETA, KAPPA, R, T, Z  # noqa: E402
-from ibismc_sym.model import load_model  # noqa: E402
-from ibismc_sym.symbols import X  # noqa: E402
-from ibismc_sym.synthesis import synthesize  # noqa: E402
+
+from ibismc_sym.core.symbols import (  # noqa: E402
+    CHI,
+    ETA,
+    KAPPA,
+    R,
+    T,
+    X,  # noqa: E402
+    Z,
+)
+from ibismc_sym.model.loading import load_model  # noqa: E402
+from ibismc_sym.synthesis.stages import synthesize  # noqa: E402
 
 
 def plain_loop(synthesis, duration: float, substeps: int = 4) -> tuple[np.ndarray, float]:

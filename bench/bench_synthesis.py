@@ -17,9 +17,9 @@ from pathlib import Path
 
 import sympy
 
-from ibismc_sym.certificate import _trig_polynomial_is_zero, identities
-from ibismc_sym.model import load_model
-from ibismc_sym.synthesis import synthesize
+from ibismc_sym.model.loading import load_model
+from ibismc_sym.synthesis.certificate import _trig_polynomial_is_zero, identities
+from ibismc_sym.synthesis.stages import synthesize
 
 MODEL = Path(__file__).resolve().parent.parent / "examples" / "cart_pendulum.yaml"
 

@@ -15,9 +15,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from ibismc_sym import linearization as L  # noqa: E402
-from ibismc_sym.model import load_model  # noqa: E402
-from ibismc_sym.synthesis import synthesize  # noqa: E402
+from ibismc_sym.analysis import linearization as L  # noqa: E402
+from ibismc_sym.model.loading import load_model  # noqa: E402
+from ibismc_sym.synthesis.stages import synthesize  # noqa: E402
 
 
 def _modes(lin: L.Linearization) -> str:

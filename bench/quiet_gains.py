@@ -31,19 +31,19 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from ibismc_sym import closed_loop  # noqa: E402
-from ibismc_sym.batch import BatchEngine  # noqa: E402
+from ibismc_sym.analysis.robustness import classify, noise_sensor, parameter_draws, roa_starts  # noqa: E402
+from ibismc_sym.analysis.tuning import integral_time_constants, velocity_gains  # noqa: E402
 from ibismc_sym.codegen.casadi_export import functions  # noqa: E402
 from ibismc_sym.codegen.law import law_expressions  # noqa: E402
-from ibismc_sym.distributed import run_batch  # noqa: E402
-from ibismc_sym.lqr import lqr_design  # noqa: E402
-from ibismc_sym.model import load_model  # noqa: E402
-from ibismc_sym.robustness import classify, noise_sensor, parameter_draws, roa_starts  # noqa: E402
-from ibismc_sym.scenario_runs import settle_bands  # noqa: E402
-from ibismc_sym.scenarios import Scenarios  # noqa: E402
-from ibismc_sym.symbols import GAIN_NAMES  # noqa: E402
-from ibismc_sym.synthesis import synthesize  # noqa: E402
-from ibismc_sym.tuning import integral_time_constants, velocity_gains  # noqa: E402
+from ibismc_sym.core.symbols import GAIN_NAMES  # noqa: E402
+from ibismc_sym.model.loading import load_model  # noqa: E402
+from ibismc_sym.model.scenarios import Scenarios  # noqa: E402
+from ibismc_sym.simulation import closed_loop  # noqa: E402
+from ibismc_sym.simulation.batch import BatchEngine  # noqa: E402
+from ibismc_sym.simulation.distributed import run_batch  # noqa: E402
+from ibismc_sym.simulation.scenario_runs import settle_bands  # noqa: E402
+from ibismc_sym.synthesis.lqr import lqr_design  # noqa: E402
+from ibismc_sym.synthesis.stages import synthesize  # noqa: E402
 
 TAU_MAX = 5.0  # s, the slowest integral time constant allowed
 VEL_WIDE = 60.0  # first pass: |du/dp1'|, |du/dp2'| at most this

@@ -2,7 +2,7 @@
 
     .venv/bin/python bench/robustness_table.py [--quick] [EXAMPLE ...]
 
-For each example, `ibismc-synth robustness` (ibismc_sym.robustness.robustness_report) is run
+For each example, `ibismc-synth robustness` (ibismc_sym.analysis.robustness.robustness_report) is run
 into a temporary folder, and one markdown row is printed from its robustness.json: the
 share of the region-of-attraction grid that settles, the share of the parameter draws that
 settle, the slowest controller rate that settles, and RMS u with the noisy sensor, each for
@@ -23,13 +23,13 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from ibismc_sym.model import load_model  # noqa: E402
-from ibismc_sym.robustness import slowest_settling_rate  # noqa: E402
-from ibismc_sym.robustness_report import robustness_report  # noqa: E402
-from ibismc_sym.scenarios import Scenarios  # noqa: E402
-from ibismc_sym.symbols import GAIN_NAMES  # noqa: E402
-from ibismc_sym.synthesis import synthesize  # noqa: E402
-from ibismc_sym.tuning import Evaluator  # noqa: E402
+from ibismc_sym.analysis.robustness import slowest_settling_rate  # noqa: E402
+from ibismc_sym.analysis.tuning import Evaluator  # noqa: E402
+from ibismc_sym.core.symbols import GAIN_NAMES  # noqa: E402
+from ibismc_sym.model.loading import load_model  # noqa: E402
+from ibismc_sym.model.scenarios import Scenarios  # noqa: E402
+from ibismc_sym.reports.robustness_report import robustness_report  # noqa: E402
+from ibismc_sym.synthesis.stages import synthesize  # noqa: E402
 
 EXAMPLES = ("cart_pendulum", "cart_pendulum_robust", "cart_pendulum_quiet", "cart_pendulum_friction", "cart_pendulum_dc_motor", "tora",
             "tora_friction", "ball_and_beam", "ball_and_beam_friction", "inertia_wheel_pendulum",

@@ -1,4 +1,4 @@
-"""The figures behind the symbolic budget's default (ibismc_sym.budget, docs/cli.md).
+"""The figures behind the symbolic budget's default (ibismc_sym.core.budget, docs/cli.md).
 
 For every bundled example, the symbolic time of one run: reading the model and the four stages,
 under one budget, as `ibismc-synth` runs them.  With --hostile, also the wall time of the command
@@ -19,8 +19,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from ibismc_sym.budget import BUDGET_VARIABLE, OLD_BUDGET_VARIABLE, symbolic_budget_s
-from ibismc_sym.synthesis import synthesize_file
+from ibismc_sym.core.budget import BUDGET_VARIABLE, OLD_BUDGET_VARIABLE, symbolic_budget_s
+from ibismc_sym.synthesis.stages import synthesize_file
 
 ROOT = Path(__file__).resolve().parent.parent
 BASE = (ROOT / "examples" / "cart_pendulum.yaml").read_text()

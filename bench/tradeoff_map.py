@@ -25,12 +25,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from ibismc_sym.distributed import run_batch  # noqa: E402
-from ibismc_sym.model import load_model  # noqa: E402
-from ibismc_sym.batch import BatchEngine  # noqa: E402
-from ibismc_sym.symbols import GAIN_NAMES  # noqa: E402
-from ibismc_sym.synthesis import synthesize  # noqa: E402
-from ibismc_sym.tuning import Evaluator, integral_time_constants, scenario_settled  # noqa: E402
+from ibismc_sym.analysis.tuning import Evaluator, integral_time_constants, scenario_settled  # noqa: E402
+from ibismc_sym.core.symbols import GAIN_NAMES  # noqa: E402
+from ibismc_sym.model.loading import load_model  # noqa: E402
+from ibismc_sym.simulation.batch import BatchEngine  # noqa: E402
+from ibismc_sym.simulation.distributed import run_batch  # noqa: E402
+from ibismc_sym.synthesis.stages import synthesize  # noqa: E402
 
 
 def pareto(points: np.ndarray) -> np.ndarray:

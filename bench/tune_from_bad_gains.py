@@ -19,10 +19,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from ibismc_sym.model import load_model  # noqa: E402
-from ibismc_sym.synthesis import synthesize  # noqa: E402
-from ibismc_sym.tune_report import write_tuned_yaml  # noqa: E402
-from ibismc_sym.tuning import tune  # noqa: E402
+from ibismc_sym.analysis.tuning import tune  # noqa: E402
+from ibismc_sym.model.loading import load_model  # noqa: E402
+from ibismc_sym.reports.tune_report import write_tuned_yaml  # noqa: E402
+from ibismc_sym.synthesis.stages import synthesize  # noqa: E402
 
 EXAMPLES = ("cart_pendulum", "cart_pendulum_friction", "cart_pendulum_dc_motor", "tora", "tora_friction",
             "ball_and_beam", "ball_and_beam_friction", "inertia_wheel_pendulum", "inertia_wheel_pendulum_friction")

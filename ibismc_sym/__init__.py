@@ -16,7 +16,7 @@ or all of it, written atomically to OUTDIR/<name>/ as the command line does::
     run_pipeline("examples/cart_pendulum.yaml", "generated")
 """
 
-from ibismc_sym.version import __version__
+from ibismc_sym.core.version import __version__
 
 __all__ = ["__version__", "load_model", "synthesize", "write_code", "make_controller", "simulate",
            "run_pipeline"]
@@ -25,21 +25,21 @@ __all__ = ["__version__", "load_model", "synthesize", "write_code", "make_contro
 def __getattr__(name: str):
     # Lazy: `import ibismc_sym` stays cheap (sympy and casadi load on first use).
     if name == "load_model":
-        from .model import load_model
+        from ibismc_sym.model.loading import load_model
         return load_model
     if name == "synthesize":
-        from .synthesis import synthesize
+        from ibismc_sym.synthesis.stages import synthesize
         return synthesize
     if name == "write_code":
-        from .codegen import write_code
+        from ibismc_sym.codegen import write_code
         return write_code
     if name == "make_controller":
-        from .controllers import make_controller
+        from ibismc_sym.simulation.controllers import make_controller
         return make_controller
     if name == "simulate":
-        from .closed_loop import simulate
+        from ibismc_sym.simulation.closed_loop import simulate
         return simulate
     if name == "run_pipeline":
-        from .pipeline import run_pipeline
+        from ibismc_sym.pipeline import run_pipeline
         return run_pipeline
     raise AttributeError(f"module 'ibismc_sym' has no attribute {name!r}")

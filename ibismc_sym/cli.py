@@ -18,10 +18,10 @@ from typing import Sequence
 
 import numpy as np
 
-from .version import __version__
-from .errors import IbismcError, ModelError
-from .metrics import unsettled_text
-from .pipeline import Terminated
+from ibismc_sym.core.errors import IbismcError, ModelError
+from ibismc_sym.core.version import __version__
+from ibismc_sym.pipeline import Terminated
+from ibismc_sym.simulation.metrics import unsettled_text
 
 __all__ = ["main", "run", "EXIT_INTERNAL", "EXIT_FILESYSTEM"]
 
@@ -130,7 +130,7 @@ def run(args: argparse.Namespace, simulate_only: bool = False) -> int:
     -------
     int
     """
-    from .pipeline import run_pipeline
+    from ibismc_sym.pipeline import run_pipeline
 
     report = _Reporter(args.quiet)
     result = run_pipeline(args.model, args.outdir, backend=args.backend, compare=args.compare,
@@ -141,7 +141,7 @@ def run(args: argparse.Namespace, simulate_only: bool = False) -> int:
         report.info(f"  {r.id} {r.status}: {r.detail}")
     proved = sum(c.holds for c in synthesis.certificate)
     report.info(f"  certificate: {proved}/{len(synthesis.certificate)} identities hold")
-    from .synthesis_report import linearization_dict
+    from ibismc_sym.reports.synthesis_report import linearization_dict
     for name, lin in linearization_dict(synthesis).items():
         if "error" in lin:
             report.info(f"  linearization ({name}): {lin['error']}")
@@ -170,7 +170,7 @@ def _subcommand_parser(name: str, description: str, epilog: str = EPILOG) -> arg
 
 def _synthesize(args: argparse.Namespace, report: "_Reporter"):
     """The model file of `args`, read and synthesized under one symbolic budget, with progress."""
-    from .synthesis import synthesize_file
+    from ibismc_sym.synthesis.stages import synthesize_file
     return synthesize_file(args.model, progress=report)
 
 
@@ -193,11 +193,11 @@ def run_firmware(args: argparse.Namespace) -> int:
     -------
     int
     """
-    from .codegen import write_code
-    from .firmware import check_tools, firmware
-    from .fmu import build_fmu
-    from .pipeline import staged_output
-    from .synthesis_report import write_synthesis
+    from ibismc_sym.analysis.firmware import check_tools, firmware
+    from ibismc_sym.analysis.fmu import build_fmu
+    from ibismc_sym.codegen import write_code
+    from ibismc_sym.pipeline import staged_output
+    from ibismc_sym.reports.synthesis_report import write_synthesis
 
     report = _Reporter(args.quiet)
     check_tools()  # before the synthesis: a missing tool is told at once
@@ -249,9 +249,9 @@ def run_tune(args: argparse.Namespace) -> int:
     -------
     int
     """
-    from .pipeline import staged_output
-    from .tune_report import write_tune_outputs
-    from .tuning import tune
+    from ibismc_sym.analysis.tuning import tune
+    from ibismc_sym.pipeline import staged_output
+    from ibismc_sym.reports.tune_report import write_tune_outputs
 
     if not args.budget > 0:
         raise UsageError("--budget must be a positive number of seconds")
@@ -327,8 +327,8 @@ def run_robustness(args: argparse.Namespace) -> int:
     -------
     int
     """
-    from .pipeline import staged_output
-    from .robustness_report import robustness_report
+    from ibismc_sym.pipeline import staged_output
+    from ibismc_sym.reports.robustness_report import robustness_report
 
     report = _Reporter(args.quiet)
     synthesis = _synthesize(args, report)

@@ -171,18 +171,18 @@ def run_pipeline(model_path: str | os.PathLike, outdir: str | os.PathLike = "gen
     Raises
     ------
     IbismcError
-        A located problem of the model, the method or the code (see ibismc_sym.errors).
+        A located problem of the model, the method or the code (see ibismc_sym.core.errors).
     """
-    from .codegen import write_code
-    from .synthesis_report import write_synthesis
-    from .simulation_report import simulate_and_report
-    from .synthesis import synthesize_file
+    from ibismc_sym.codegen import write_code
+    from ibismc_sym.reports.simulation_report import simulate_and_report
+    from ibismc_sym.reports.synthesis_report import write_synthesis
+    from ibismc_sym.synthesis.stages import synthesize_file
 
     def stage(text: str) -> None:
         if progress is not None:
             progress(text)
 
-    # reading the model and the symbolic stages share one budget (ibismc_sym.budget)
+    # reading the model and the symbolic stages share one budget (ibismc_sym.core.budget)
     synthesis = synthesize_file(str(model_path), progress=progress)
     model = synthesis.model
     metrics = None

@@ -25,8 +25,8 @@ def update_golden(request) -> bool:
 @pytest.fixture(scope="session")
 def examples():
     """The synthesis of a bundled example by name, each synthesized once per test process."""
-    from ibismc_sym.model import load_model
-    from ibismc_sym.synthesis import synthesize
+    from ibismc_sym.model.loading import load_model
+    from ibismc_sym.synthesis.stages import synthesize
     done: dict = {}
 
     def get(name: str):
@@ -44,8 +44,8 @@ def cart_synthesis(examples):
 @pytest.fixture(scope="session")
 def sim_cart():
     """tests/models/sim_cart_pendulum.yaml: the paper's benchmark with gains of a seeded search."""
-    from ibismc_sym.model import load_model
-    from ibismc_sym.synthesis import synthesize
+    from ibismc_sym.model.loading import load_model
+    from ibismc_sym.synthesis.stages import synthesize
     return synthesize(load_model(str(ROOT / "tests" / "models" / "sim_cart_pendulum.yaml")))
 
 
@@ -67,7 +67,7 @@ def cart_generated(cart_synthesis, tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="session")
 def cart_py(cart_generated):
-    from ibismc_sym.controllers import import_module_from_path
+    from ibismc_sym.simulation.controllers import import_module_from_path
     return import_module_from_path(cart_generated / "cart_pendulum.py")
 
 

@@ -12,16 +12,23 @@ import pytest
 import scipy.linalg
 import sympy
 
-from ibismc_sym import baselines as B
-from ibismc_sym import closed_loop as S
-from ibismc_sym.baseline_laws import BaselineError, TwistingGains, baseline_law, sosmc_law, surface, surface_slope
-from ibismc_sym.cbuild import compiler_available
-from ibismc_sym.dynamics import input_maps
-from ibismc_sym.interface import Status
-from ibismc_sym.lqr import GAIN_DIGITS, LQRError, lqr_design, plant_linearization
-from ibismc_sym.metrics import run_metrics
-from ibismc_sym.plant import Plant
-from ibismc_sym.symbols import X
+from ibismc_sym.core.cbuild import compiler_available
+from ibismc_sym.core.interface import Status
+from ibismc_sym.core.symbols import X
+from ibismc_sym.simulation import baselines as B
+from ibismc_sym.simulation import closed_loop as S
+from ibismc_sym.simulation.metrics import run_metrics
+from ibismc_sym.simulation.plant import Plant
+from ibismc_sym.synthesis.baseline_laws import (
+    BaselineError,
+    TwistingGains,
+    baseline_law,
+    sosmc_law,
+    surface,
+    surface_slope,
+)
+from ibismc_sym.synthesis.dynamics import input_maps
+from ibismc_sym.synthesis.lqr import GAIN_DIGITS, LQRError, lqr_design, plant_linearization
 
 MODELS = Path(__file__).resolve().parent / "models"
 needs_cc = pytest.mark.skipif(not compiler_available(), reason="no C compiler")
@@ -79,7 +86,7 @@ def _lqr_oracle(K, q, ref, u_limit):
 
 
 class _TwistingOracle:
-    """The twisting SOSMC written from the formulas of ibismc_sym.baseline_laws, on its own."""
+    """The twisting SOSMC written from the formulas of ibismc_sym.synthesis.baseline_laws, on its own."""
 
     def __init__(self, synthesis, gains=TwistingGains()):
         rf, m = synthesis.regular_form, synthesis.model

@@ -8,14 +8,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ibismc_sym import closed_loop as S
-from ibismc_sym.batch import OUTCOMES, BatchEngine, BatchError, run_noise
-from ibismc_sym.cbuild import compiler_available
-from ibismc_sym.controllers import make_controller
-from ibismc_sym.interface import Status
-from ibismc_sym.model import load_model
-from ibismc_sym.plant import ExtraAcceleration, Plant
-from ibismc_sym.synthesis import synthesize
+from ibismc_sym.core.cbuild import compiler_available
+from ibismc_sym.core.interface import Status
+from ibismc_sym.model.loading import load_model
+from ibismc_sym.simulation import closed_loop as S
+from ibismc_sym.simulation.batch import OUTCOMES, BatchEngine, BatchError, run_noise
+from ibismc_sym.simulation.controllers import make_controller
+from ibismc_sym.simulation.plant import ExtraAcceleration, Plant
+from ibismc_sym.synthesis.stages import synthesize
 
 MODELS = Path(__file__).resolve().parent / "models"
 BAND = np.array([0.1, 0.2, 0.05, 0.3])  # wide: short runs (the Python loop is slow) still settle some
@@ -143,7 +143,7 @@ def _baseline_scenarios(engine: BatchEngine):
 @pytest.mark.parametrize("path,backend,kernel", [pytest.param("c", "c", "c", marks=needs_cc),
                                                  ("numpy", "python", "python")])
 def test_each_baseline_through_the_engine_is_the_scalar_simulate(cart_synthesis, kind, path, backend, kernel):
-    from ibismc_sym.baselines import make_baseline
+    from ibismc_sym.simulation.baselines import make_baseline
     engine = BatchEngine(cart_synthesis, path, controller=kind)
     runs = _baseline_scenarios(engine)
     got = engine.run(runs, settle_band=BAND, rms_after=RMS_AFTER)
@@ -161,7 +161,7 @@ def test_each_baseline_through_the_engine_is_the_scalar_simulate(cart_synthesis,
 
 @pytest.mark.parametrize("kind", ["ibismc", "lqr", "sosmc"])
 def test_settled_means_inside_every_band_over_the_dwell_at_the_end(cart_synthesis, kind):
-    from ibismc_sym.metrics import settle_dwell
+    from ibismc_sym.simulation.metrics import settle_dwell
     engine = BatchEngine(cart_synthesis, controller=kind)
     runs = engine.runs(duration=[3.0, 10.0])
     res = engine.run(runs, settle_band=[0.02, 0.05, 0.0175, 0.05])

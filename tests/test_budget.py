@@ -1,4 +1,4 @@
-"""The symbolic budget: one total for a run's stages, not one per stage (ibismc_sym.budget)."""
+"""The symbolic budget: one total for a run's stages, not one per stage (ibismc_sym.core.budget)."""
 
 from __future__ import annotations
 
@@ -9,12 +9,19 @@ from pathlib import Path
 
 import pytest
 
-from ibismc_sym import budget as budget_module
-from ibismc_sym import synthesis as synthesis_module
-from ibismc_sym.budget import (BUDGET_VARIABLE, DEFAULT_SYMBOLIC_BUDGET_S, OLD_BUDGET_VARIABLE, BudgetExceeded,
-                               symbolic_budget, symbolic_budget_s, time_budget)
 from ibismc_sym.cli import main
-from ibismc_sym.synthesis import synthesize_file
+from ibismc_sym.core import budget as budget_module
+from ibismc_sym.core.budget import (
+    BUDGET_VARIABLE,
+    DEFAULT_SYMBOLIC_BUDGET_S,
+    OLD_BUDGET_VARIABLE,
+    BudgetExceeded,
+    symbolic_budget,
+    symbolic_budget_s,
+    time_budget,
+)
+from ibismc_sym.synthesis import stages as synthesis_module
+from ibismc_sym.synthesis.stages import synthesize_file
 
 ROOT = Path(__file__).resolve().parents[1]
 CART = ROOT / "examples" / "cart_pendulum.yaml"
@@ -105,8 +112,8 @@ def _slow(seconds: float, real):
 def cart_regular_form():
     """The cart's regular form, derived outside any budget: the tests below replace the stage by a
     stand-in of a known duration, so that the figures do not depend on the machine's speed."""
-    from ibismc_sym.model import load_model
-    from ibismc_sym.regular_form import derive_regular_form
+    from ibismc_sym.model.loading import load_model
+    from ibismc_sym.synthesis.regular_form import derive_regular_form
     return derive_regular_form(load_model(str(CART)))
 
 

@@ -12,10 +12,10 @@ from pathlib import Path
 import pytest
 import sympy
 
-from ibismc_sym import certificate
-from ibismc_sym.certificate import SYMBOLIC_MAX_OPS, certify, identities, prove_symbolically
-from ibismc_sym.model import load_model
-from ibismc_sym.synthesis import synthesize
+from ibismc_sym.model.loading import load_model
+from ibismc_sym.synthesis import certificate
+from ibismc_sym.synthesis.certificate import SYMBOLIC_MAX_OPS, certify, identities, prove_symbolically
+from ibismc_sym.synthesis.stages import synthesize
 
 ROOT = Path(__file__).resolve().parents[1]
 NUMERIC = "numeric (1000 points, float64)"

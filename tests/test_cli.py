@@ -9,11 +9,10 @@ import time
 
 import pytest
 import sympy
+from synth_models import CART, ROOT, variant
 
 from ibismc_sym import __version__
 from ibismc_sym.cli import main
-
-from synth_models import CART, ROOT, variant
 
 
 @pytest.fixture(scope="module")
@@ -134,8 +133,9 @@ def test_regular_form_failure_exit_3(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_certificate_failure_exit_4(tmp_path, monkeypatch, capsys):
-    from ibismc_sym import design
     from test_synthesis import paper_eq42
+
+    from ibismc_sym.synthesis import design
     monkeypatch.setattr(design, "virtual_velocity", paper_eq42)
     assert main([str(ROOT / "examples" / "cart_pendulum.yaml"), "-o", str(tmp_path / "out"), "-q"]) == 4
     assert "certificate fails: e3'" in capsys.readouterr().err

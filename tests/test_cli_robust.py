@@ -41,7 +41,8 @@ def test_tune_low_noise_records_the_constraint_and_meets_it(tmp_path):
 
 @pytest.mark.slow
 def test_tune_low_noise_without_an_lqr_is_a_clear_error(tmp_path, capsys, monkeypatch):
-    from ibismc_sym import lqr, tuning
+    from ibismc_sym.analysis import tuning
+    from ibismc_sym.synthesis import lqr
 
     def no_lqr(*a, **k):
         raise lqr.LQRError("not stabilizable")
@@ -72,7 +73,7 @@ def test_robustness_report(tmp_path):
 
 
 def test_slowest_settling_rate_needs_every_faster_rate_to_settle():
-    from ibismc_sym.robustness import slowest_settling_rate
+    from ibismc_sym.analysis.robustness import slowest_settling_rate
     rates = [1000, 500, 250, 100, 50]
     assert slowest_settling_rate(rates, [True] * 5) == 50
     # a slower rate that settles after a faster one that does not is no guarantee

@@ -24,8 +24,8 @@ MODEL = ROOT / "examples" / "cart_pendulum.yaml"
 
 @pytest.fixture(scope="module")
 def golden_synthesis():
-    from ibismc_sym.model import load_model
-    from ibismc_sym.synthesis import synthesize
+    from ibismc_sym.model.loading import load_model
+    from ibismc_sym.synthesis.stages import synthesize
     return synthesize(load_model(str(MODEL)))
 
 

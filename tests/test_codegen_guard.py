@@ -13,7 +13,7 @@ import sympy
 
 from ibismc_sym.codegen.finite_guard import finite_guard, propagating_atoms
 from ibismc_sym.codegen.law import FloorB
-from ibismc_sym.interface import Status
+from ibismc_sym.core.interface import Status
 
 ROOT = Path(__file__).resolve().parents[1]
 a, b, c = sympy.symbols("a b c", real=True)
@@ -32,7 +32,7 @@ def test_propagating_atoms(expr, atoms):
 
 
 def test_cart_pendulum_guard_is_b_and_u_and_covers_every_input(cart_expressions):
-    from ibismc_sym.symbols import CHI, ETA, KAPPA, R, Z
+    from ibismc_sym.core.symbols import CHI, ETA, KAPPA, R, Z
     guard = finite_guard(cart_expressions)
     assert guard.outputs == ("b", "u")
     assert {*cart_expressions.q_symbols, *CHI, Z, *R[:5], *cart_expressions.param_symbols, *KAPPA,
@@ -102,8 +102,8 @@ CASES = [("cart_pendulum", None), ("cart_pendulum", "zero"), ("cart_pendulum", "
 
 
 def _synthesis(example: str, singular: str | None):
-    from ibismc_sym.model import load_model_text
-    from ibismc_sym.synthesis import synthesize
+    from ibismc_sym.model.loading import load_model_text
+    from ibismc_sym.synthesis.stages import synthesize
     text = (ROOT / "examples" / f"{example}.yaml").read_text()
     if singular:
         text = re.sub(r"^design:\n", f"design:\n  singular: {singular}\n", text, count=1, flags=re.M)

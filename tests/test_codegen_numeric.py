@@ -11,8 +11,7 @@ import numpy as np
 import pytest
 import sympy
 
-from ibismc_sym.symbols import CHI, ETA, KAPPA, R, U_SYM, Z
-from ibismc_sym.symbols import X
+from ibismc_sym.core.symbols import CHI, ETA, KAPPA, U_SYM, R, X, Z
 
 N_POINTS = 1000
 DOUBLE_RTOL = 1e-10

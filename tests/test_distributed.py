@@ -58,7 +58,7 @@ def cluster(tmp_path_factory):
         assert len(info) == 2 and all(w["nthreads"] == 1 for w in info.values())
         yield address
     finally:
-        from ibismc_sym.distributed import close_clients
+        from ibismc_sym.simulation.distributed import close_clients
         close_clients()
         if client is not None:
             client.close()
@@ -73,10 +73,10 @@ def cluster(tmp_path_factory):
 
 @pytest.mark.parametrize("controller", ["ibismc", "lqr"])
 def test_the_cluster_gives_the_local_result(cluster, cart_synthesis, monkeypatch, controller):
-    from ibismc_sym import distributed as D
-    from ibismc_sym.batch import BatchEngine
-    from ibismc_sym.scenario_runs import settle_bands
-    from ibismc_sym.scenarios import Scenarios
+    from ibismc_sym.model.scenarios import Scenarios
+    from ibismc_sym.simulation import distributed as D
+    from ibismc_sym.simulation.batch import BatchEngine
+    from ibismc_sym.simulation.scenario_runs import settle_bands
 
     engine = BatchEngine(cart_synthesis, controller=controller)
     starts = np.array([[0.2, 0.0, a, 0.0] for a in np.linspace(-1.0, 1.0, 7)])

@@ -12,7 +12,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ibismc_sym.escaping import c_comment, markdown_text, python_text
+from ibismc_sym.core.escaping import c_comment, markdown_text, python_text
 
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-fsyntax-only"]
 HOSTILE = ["C:\\Users\\Nick", "a */ b /* c", "nul\x00byte", 'tri"""ple', "line\\", "??/ trigraph",

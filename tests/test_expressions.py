@@ -1,4 +1,4 @@
-"""Tests of the safe expression parser (ibismc_sym.parsing)."""
+"""Tests of the safe expression parser (ibismc_sym.model.expressions)."""
 
 from __future__ import annotations
 
@@ -10,8 +10,15 @@ import sympy
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ibismc_sym.parsing import (
-    FUNCTIONS, MAX_CALL_DEPTH, MAX_DEPTH, MAX_EXPONENT, MAX_LENGTH, ExpressionError, parse_expression, parse_number,
+from ibismc_sym.model.expressions import (
+    FUNCTIONS,
+    MAX_CALL_DEPTH,
+    MAX_DEPTH,
+    MAX_EXPONENT,
+    MAX_LENGTH,
+    ExpressionError,
+    parse_expression,
+    parse_number,
 )
 
 x, y, Xi, theta = sympy.symbols("x y Xi theta", real=True)
@@ -376,7 +383,7 @@ def test_no_eval_reaches_user_text(monkeypatch):
     monkeypatch.setattr(builtins, "eval", refuse)
     monkeypatch.setattr(builtins, "exec", refuse)
     assert parse("sin(x)**2 + 0.5*y/Xi - pi") == sympy.sin(x)**2 + y / (2 * Xi) - sympy.pi
-    source = (pathlib.Path(__file__).parents[1] / "ibismc_sym" / "parsing.py").read_text()
+    source = (pathlib.Path(__file__).parents[1] / "ibismc_sym" / "model" / "expressions.py").read_text()
     code = source.split('"""', 2)[2]  # after the module docstring
     code = code.replace("ast.parse(", "").replace(".evalf(", "")
     for forbidden in (r"\bsympify\(", r"\bparse_expr\(", r"\beval\(", r"\bexec\(", r"\bS\("):

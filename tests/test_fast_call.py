@@ -12,7 +12,7 @@ import sysconfig
 import numpy as np
 import pytest
 
-from ibismc_sym.cbuild import CompileError, compiler_available
+from ibismc_sym.core.cbuild import CompileError, compiler_available
 
 NAME = "cart_pendulum"
 SPECIALS = [math.nan, math.inf, -math.inf, 1e300, -1e300, 1e-300, 0.0, -0.0, math.pi / 2, 1e30]
@@ -156,8 +156,8 @@ def test_state_setters(pair):
 
 
 def test_extension_compiles_without_warnings(cart_generated, tmp_path):
-    from ibismc_sym.templating import render
-    from ibismc_sym.cbuild import BASE_FLAGS
+    from ibismc_sym.core.cbuild import BASE_FLAGS
+    from ibismc_sym.core.templating import render
     if not compiler_available():
         pytest.skip("no C compiler")
     src = tmp_path / f"{NAME}_pyext.c"

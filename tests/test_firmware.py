@@ -6,15 +6,14 @@ from __future__ import annotations
 import shutil
 import subprocess
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from ibismc_sym import firmware as fw
+from ibismc_sym.analysis import firmware as fw
 from ibismc_sym.cli import main
-from ibismc_sym.closed_loop import simulate
-
-from pathlib import Path
+from ibismc_sym.simulation.closed_loop import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -149,8 +148,8 @@ int main(int argc, char **argv)
 @pytest.fixture(scope="module")
 def tracking_synthesis():
     """The cart with a reference and a disturbance that depend on t: plant.c's time paths."""
-    from ibismc_sym.model import load_model_text
-    from ibismc_sym.synthesis import synthesize
+    from ibismc_sym.model.loading import load_model_text
+    from ibismc_sym.synthesis.stages import synthesize
     text = (ROOT / "examples" / "cart_pendulum.yaml").read_text()
     text = text.replace("reference: {x: 0}", "reference: {x: 0.1*sin(2*t)}")
     text = text.replace("disturbance: {theta: x1 + 3*sin(x3)}", "disturbance: {theta: x1 + 3*sin(x3) + cos(5*t)}")
@@ -161,8 +160,8 @@ def tracking_synthesis():
 @pytest.mark.skipif(shutil.which("cc") is None, reason="no host C compiler (cc)")
 def test_float_plant_and_reference_match_the_double_ones(tracking_synthesis, tmp_path):
     from ibismc_sym.codegen import write_code
-    from ibismc_sym.closed_loop import reference_function
-    from ibismc_sym.plant import Plant
+    from ibismc_sym.simulation.closed_loop import reference_function
+    from ibismc_sym.simulation.plant import Plant
     s = tracking_synthesis
     folder = tmp_path / s.model.name
     folder.mkdir()

@@ -7,12 +7,12 @@ from pathlib import Path
 import pytest
 import sympy
 
-from ibismc_sym.errors import ModelError
-from ibismc_sym.friction import friction_effects, viscous_terms
-from ibismc_sym.model import load_model
-from ibismc_sym.regular_form import derive_regular_form
-from ibismc_sym.symbols import X
-from ibismc_sym.smoothness import nonsmooth_problems
+from ibismc_sym.core.errors import ModelError
+from ibismc_sym.core.symbols import X
+from ibismc_sym.model.loading import load_model
+from ibismc_sym.synthesis.friction import friction_effects, viscous_terms
+from ibismc_sym.synthesis.regular_form import derive_regular_form
+from ibismc_sym.synthesis.smoothness import nonsmooth_problems
 
 ROOT = Path(__file__).resolve().parents[1]
 FRICTION = ROOT / "examples" / "cart_pendulum_friction.yaml"

@@ -6,12 +6,12 @@ from pathlib import Path
 
 import pytest
 
-from ibismc_sym.batch import BatchEngine
-from ibismc_sym.closed_loop import simulate
-from ibismc_sym.controllers import make_controller
-from ibismc_sym.scenario_runs import settle_bands
-from ibismc_sym.scenarios import Scenarios
-from ibismc_sym.model import load_model
+from ibismc_sym.model.loading import load_model
+from ibismc_sym.model.scenarios import Scenarios
+from ibismc_sym.simulation.batch import BatchEngine
+from ibismc_sym.simulation.closed_loop import simulate
+from ibismc_sym.simulation.controllers import make_controller
+from ibismc_sym.simulation.scenario_runs import settle_bands
 
 ROOT = Path(__file__).resolve().parents[1]
 

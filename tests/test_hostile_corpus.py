@@ -13,8 +13,8 @@ from pathlib import Path
 
 import pytest
 
-from ibismc_sym.budget import BUDGET_VARIABLE, OLD_BUDGET_VARIABLE
 from ibismc_sym.cli import main
+from ibismc_sym.core.budget import BUDGET_VARIABLE, OLD_BUDGET_VARIABLE
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = (ROOT / "examples" / "cart_pendulum.yaml").read_text()

@@ -12,13 +12,11 @@ import casadi as ca
 import numpy as np
 import pytest
 import sympy
-
-from ibismc_sym.symbols import CHI, ETA, KAPPA, R, Z
-from ibismc_sym.model import load_model_text
-from ibismc_sym.symbols import X
-from ibismc_sym.synthesis import synthesize
-
 from synth_models import CART
+
+from ibismc_sym.core.symbols import CHI, ETA, KAPPA, R, X, Z
+from ibismc_sym.model.loading import load_model_text
+from ibismc_sym.synthesis.stages import synthesize
 
 PARAMS = {"m": 0.23, "M": 2.5, "l": 0.36, "g": 9.81}
 GAINS = {"kappa1": 5.65, "kappa2": 2.65, "kappa3": 4.35, "kappa4": 2.09, "kappa5": 0.003,

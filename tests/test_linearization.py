@@ -1,6 +1,6 @@
 """The closed loop's linearization at its equilibrium and its constant-disturbance steady states.
 
-Expected values come from computations independent of ibismc_sym.linearization: the error
+Expected values come from computations independent of ibismc_sym.analysis.linearization: the error
 dynamics of the design (the certificate's identities) on a linear plant, written out here; the
 cart-pendulum's equations written by hand; python-control's LQR poles; finite differences of
 the generated Python module; and the simulator.
@@ -17,10 +17,10 @@ import pytest
 import scipy.optimize
 import sympy
 
-from ibismc_sym import linearization as L
-from ibismc_sym.lqr import lqr_design
-from ibismc_sym.model import load_model_text
-from ibismc_sym.synthesis import synthesize
+from ibismc_sym.analysis import linearization as L
+from ibismc_sym.model.loading import load_model_text
+from ibismc_sym.synthesis.lqr import lqr_design
+from ibismc_sym.synthesis.stages import synthesize
 
 MODELS = Path(__file__).resolve().parent / "models"
 LINEAR = (MODELS / "sim_linear.yaml").read_text()

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from ibismc_sym import metrics as M
+from ibismc_sym.simulation import metrics as M
 
 T = np.linspace(0.0, 10.0, 100001)  # 1e-4 s samples
 

@@ -8,8 +8,8 @@ import time
 import pytest
 import sympy
 
-from ibismc_sym.errors import ModelError, Problem
-from ibismc_sym.model import GAIN_NAMES, Model, load_model, load_model_text
+from ibismc_sym.core.errors import ModelError, Problem
+from ibismc_sym.model.loading import GAIN_NAMES, Model, load_model, load_model_text
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "tests" / "models" / "paper_cart_pendulum.yaml"
@@ -526,7 +526,7 @@ def test_a_forward_use_in_definitions_is_named_as_such_and_later_ones_still_load
 
 
 def test_module_lists_its_public_names():
-    import ibismc_sym.model as module
+    import ibismc_sym.model.loading as module
     assert set(module.__all__) == {"Coordinate", "GAIN_NAMES", "MAX_FILE_SIZE", "Model", "RESERVED_NAMES",
                                    "Simulation", "load_model", "load_model_text"}
     for name in module.__all__:
@@ -629,6 +629,6 @@ def test_a_reference_not_real_is_said_once():
 
 
 def test_the_interval_searched_is_the_regular_forms():
-    from ibismc_sym.realness import ACTUATED_SEARCH_BOUND
-    from ibismc_sym.regular_form import SEARCH_BOUND
+    from ibismc_sym.model.realness import ACTUATED_SEARCH_BOUND
+    from ibismc_sym.synthesis.regular_form import SEARCH_BOUND
     assert ACTUATED_SEARCH_BOUND == SEARCH_BOUND

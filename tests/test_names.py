@@ -17,8 +17,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from ibismc_sym.errors import ModelError
-from ibismc_sym.model import load_model_text
+from ibismc_sym.core.errors import ModelError
+from ibismc_sym.model.loading import load_model_text
 
 TEMPLATE = """\
 name: names_probe
@@ -62,7 +62,7 @@ def _text(names: dict[str, str]) -> str:
 
 def _compile_and_import(synthesis, tmp_path) -> None:
     from ibismc_sym.codegen import render_all
-    from ibismc_sym.controllers import import_module_from_path
+    from ibismc_sym.simulation.controllers import import_module_from_path
     files = render_all(synthesis, casadi=False)
     for fname, data in files.items():
         (tmp_path / fname).write_bytes(data)
@@ -82,7 +82,7 @@ def _compile_and_import(synthesis, tmp_path) -> None:
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(st.lists(NAMES, min_size=7, max_size=7, unique=True))
 def test_every_accepted_name_is_safe_in_every_backend(tmp_path, names):
-    from ibismc_sym.synthesis import synthesize
+    from ibismc_sym.synthesis.stages import synthesize
     mapping = dict(zip(ROLES, names))
     try:
         model = load_model_text(_text(mapping), "<names>")
@@ -104,7 +104,7 @@ def test_names_the_generated_code_cannot_carry_are_refused_at_load(name):
 @pytest.mark.parametrize("roles", [{"U": "V"}, {"g": "U", "U": "V"}, {"g": "b"}, {"g": "w"}, {"p2": "t0"}])
 def test_names_the_synthesis_uses_internally_are_free_for_the_model(roles, tmp_path):
     """The transformed input may be called V, a parameter U, b or w: internal symbols are Dummies."""
-    from ibismc_sym.synthesis import synthesize
+    from ibismc_sym.synthesis.stages import synthesize
     mapping = {**dict(zip(ROLES, ("y", "dy", "a", "da", "g", "U", "u"))), **roles}
     s = synthesize(load_model_text(_text(mapping), "<names>"))
     assert all(c.holds for c in s.certificate)

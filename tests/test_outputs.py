@@ -8,7 +8,7 @@ import os
 import numpy as np
 import pytest
 
-from ibismc_sym.outputs import NOISE_FLOOR, json_ready, json_text, write_atomic
+from ibismc_sym.core.outputs import NOISE_FLOOR, json_ready, json_text, write_atomic
 
 
 def test_json_is_safe_rounded_and_round_off_is_zero():

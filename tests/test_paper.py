@@ -1,4 +1,4 @@
-"""The paper's constants (ibismc_sym.paper) against the model files that restate them and
+"""The paper's constants (ibismc_sym.core.paper) against the model files that restate them and
 against what the paper's own numbers imply."""
 
 from __future__ import annotations
@@ -7,11 +7,10 @@ import math
 
 import pytest
 import sympy
-
-from ibismc_sym import paper
-from ibismc_sym.model import load_model
-
 from synth_models import ROOT
+
+from ibismc_sym.core import paper
+from ibismc_sym.model.loading import load_model
 
 
 @pytest.mark.parametrize("path", ["examples/cart_pendulum.yaml", "tests/models/paper_cart_pendulum.yaml"])
@@ -60,7 +59,7 @@ def test_published_robustness_product_is_far_below_the_disturbance():
 
 
 def test_the_report_uses_these_numbers():
-    from ibismc_sym import simulation_report as simreport
+    from ibismc_sym.reports import simulation_report as simreport
     assert simreport.PAPER_PARAMETERS == paper.PARAMETERS
     assert simreport.PUBLISHED_GAINS == paper.PUBLISHED_GAINS
     assert simreport.PAPER_TABLE1 == paper.TABLE1

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ibismc_sym import closed_loop
+from ibismc_sym.simulation import closed_loop
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -21,9 +21,9 @@ def quiet(examples):
 
 @pytest.mark.slow
 def test_no_louder_than_lqr_on_the_same_noisy_run(quiet):
-    from ibismc_sym.batch import BatchEngine
-    from ibismc_sym.distributed import run_batch
-    from ibismc_sym.scenario_runs import settle_bands
+    from ibismc_sym.simulation.batch import BatchEngine
+    from ibismc_sym.simulation.distributed import run_batch
+    from ibismc_sym.simulation.scenario_runs import settle_bands
     m = quiet.model
     engine = BatchEngine(quiet)
     bands = settle_bands(quiet, m.scenarios)
@@ -41,18 +41,18 @@ def test_no_louder_than_lqr_on_the_same_noisy_run(quiet):
 
 def test_velocity_gains_at_rest_are_lqrs(quiet):
     """Noise reaches u through du/dp1' and du/dp2' at rest: here no larger than LQR's |K|."""
-    from ibismc_sym.batch import BatchEngine
     from ibismc_sym.codegen.casadi_export import functions
-    from ibismc_sym.lqr import lqr_design
     from ibismc_sym.codegen.law import law_expressions
+    from ibismc_sym.simulation.batch import BatchEngine
+    from ibismc_sym.synthesis.lqr import lqr_design
     P = np.array(BatchEngine(quiet).runs().ctrl_params[0])
     J = np.array(functions(law_expressions(quiet))["du_dq"]([0.0] * 4, [0.0] * 3, 0.0, [0.0] * 5, P)).ravel()
     K = np.abs(lqr_design(quiet).K)
     assert abs(J[1]) <= K[1] and abs(J[3]) <= K[3]
     # the measure `tune --low-noise` ranks first says the same
-    from ibismc_sym.robustness import noise_sensor
-    from ibismc_sym.symbols import GAIN_NAMES
-    from ibismc_sym.tuning import lqr_noise_gain, noise_gains
+    from ibismc_sym.analysis.robustness import noise_sensor
+    from ibismc_sym.analysis.tuning import lqr_noise_gain, noise_gains
+    from ibismc_sym.core.symbols import GAIN_NAMES
     std = noise_sensor(quiet)[0]
     g = np.array([[quiet.model.gains[n] for n in GAIN_NAMES]])
     assert noise_gains(quiet, g, std)[0] <= lqr_noise_gain(quiet, std)

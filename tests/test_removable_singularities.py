@@ -14,15 +14,14 @@ import numpy as np
 import pytest
 import sympy
 
-from ibismc_sym.design import check_removable
-from ibismc_sym.symbols import CHI, ETA, KAPPA, R, Z
-from ibismc_sym.errors import AssumptionError, RegularFormError
-from ibismc_sym.model import load_model, load_model_text
-from ibismc_sym.regular_form import derive_regular_form, without_removable
-from ibismc_sym.symbols import X
-from ibismc_sym.simplify import _factored_by, cancel_trig, compact
-from ibismc_sym.singularities import find_removable, sample_points
-from ibismc_sym.synthesis import synthesize
+from ibismc_sym.core.errors import AssumptionError, RegularFormError
+from ibismc_sym.core.symbols import CHI, ETA, KAPPA, R, X, Z
+from ibismc_sym.model.loading import load_model, load_model_text
+from ibismc_sym.synthesis.design import check_removable
+from ibismc_sym.synthesis.regular_form import derive_regular_form, without_removable
+from ibismc_sym.synthesis.simplify import _factored_by, cancel_trig, compact
+from ibismc_sym.synthesis.singularities import find_removable, sample_points
+from ibismc_sym.synthesis.stages import synthesize
 
 ROOT = Path(__file__).resolve().parents[1]
 FRICTION = ROOT / "examples" / "cart_pendulum_friction.yaml"
@@ -117,7 +116,7 @@ def test_every_design_expression_is_finite_at_the_equilibrium(friction):
 @pytest.mark.slow
 def test_emitted_python_law_is_not_singular_at_the_equilibrium(friction, tmp_path):
     from ibismc_sym.codegen import write_code
-    from ibismc_sym.controllers import import_module_from_path
+    from ibismc_sym.simulation.controllers import import_module_from_path
     folder = tmp_path / friction.model.name
     folder.mkdir()
     write_code(friction, folder)

@@ -1,4 +1,4 @@
-"""What the synthesis writes (ibismc_sym.synthesis_report): deterministic synthesis.json and derivation.md,
+"""What the synthesis writes (ibismc_sym.reports.synthesis_report): deterministic synthesis.json and derivation.md,
 the template's branches, and the stage timings apart in timings.json."""
 
 from __future__ import annotations
@@ -8,13 +8,12 @@ import json
 import re
 
 import pytest
-
-from ibismc_sym import synthesis_report as report
-from ibismc_sym.cli import main
-from ibismc_sym.model import load_model_text
-from ibismc_sym.synthesis import synthesize
-
 from synth_models import CART, IWP, ROOT, variant
+
+from ibismc_sym.cli import main
+from ibismc_sym.model.loading import load_model_text
+from ibismc_sym.reports import synthesis_report as report
+from ibismc_sym.synthesis.stages import synthesize
 
 EXAMPLE = "examples/cart_pendulum.yaml"
 COMMITTED = ROOT / "generated" / "cart_pendulum"
@@ -71,7 +70,7 @@ def test_description_is_shown_literally(cart_synthesis, monkeypatch):
     text = "x {{ y }} {% if %} {# z #} | 100% $a_{1}$ *bold* [link](u)"
     model = dataclasses.replace(cart_synthesis.model, description=text)
     out = report.derivation_markdown(dataclasses.replace(cart_synthesis, model=model))
-    from ibismc_sym.escaping import markdown_text
+    from ibismc_sym.core.escaping import markdown_text
     assert out.splitlines()[2] == markdown_text(text)
     assert "\\{\\{ y \\}\\}" in out.splitlines()[2] and "\\*bold\\*" in out.splitlines()[2]
     committed = (COMMITTED / "derivation.md").read_text().splitlines()

@@ -7,14 +7,14 @@ import numpy as np
 import pytest
 import scipy.integrate
 import scipy.linalg
-
-from ibismc_sym import closed_loop as S
-from ibismc_sym.controllers import make_controller
-from ibismc_sym.interface import Status
-from ibismc_sym.plant import Plant
 from sympy_oracle import SympyController
-from ibismc_sym.model import load_model
-from ibismc_sym.synthesis import synthesize
+
+from ibismc_sym.core.interface import Status
+from ibismc_sym.model.loading import load_model
+from ibismc_sym.simulation import closed_loop as S
+from ibismc_sym.simulation.controllers import make_controller
+from ibismc_sym.simulation.plant import Plant
+from ibismc_sym.synthesis.stages import synthesize
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = Path(__file__).resolve().parent / "models"
@@ -134,7 +134,7 @@ def test_unknown_backend_is_refused(cart):
 
 
 def test_benchmark_is_stable_from_the_papers_start_with_the_shipped_gains(example):
-    from ibismc_sym.metrics import run_metrics
+    from ibismc_sym.simulation.metrics import run_metrics
     m = example.model
     assert m.simulation.initial["theta"] == pytest.approx(math.pi / 4)
     res = S.simulate(example, SympyController(example))
@@ -145,7 +145,7 @@ def test_benchmark_is_stable_from_the_papers_start_with_the_shipped_gains(exampl
 
 
 def test_published_gains_are_reported_as_leaving(cart):
-    from ibismc_sym.simulation_report import PUBLISHED_GAINS
+    from ibismc_sym.reports.simulation_report import PUBLISHED_GAINS
     res = S.simulate(cart, SympyController(cart, PUBLISHED_GAINS))
     assert res.status in (S.RUN_LEFT_DOMAIN, S.RUN_FAULT)
     assert res.end_time < 1.0
@@ -182,7 +182,7 @@ def test_progress_is_silent_off_a_terminal(cart, capsys):
 def test_simulate_and_report_writes_deterministic_outputs(cart, tmp_path):
     import json
 
-    from ibismc_sym.simulation_report import simulate_and_report
+    from ibismc_sym.reports.simulation_report import simulate_and_report
     outs = []
     for run in ("a", "b"):
         folder = tmp_path / run / cart.model.name
@@ -212,7 +212,7 @@ def test_simulate_and_report_writes_deterministic_outputs(cart, tmp_path):
 @pytest.mark.parametrize("name", ["tora", "ball_and_beam", "inertia_wheel_pendulum"])
 def test_every_other_bundled_example_is_stable_with_its_shipped_gains(examples, name):
     """The examples a user copies from must work: stable, both outputs settled (2% band)."""
-    from ibismc_sym.metrics import run_metrics
+    from ibismc_sym.simulation.metrics import run_metrics
     s = examples(name)
     res = S.simulate(s, SympyController(s))
     assert res.status == "ok", res.message

@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ibismc_sym.errors import ModelError
-from ibismc_sym.interface import Status
+from ibismc_sym.core.errors import ModelError
+from ibismc_sym.core.interface import Status
 
 ROOT = Path(__file__).resolve().parents[1]
 NAME = "cart_pendulum"
@@ -36,9 +36,9 @@ def generated(request, tmp_path_factory):
     """(option, synthesis, folder of the generated code, C controller, Python module) of one option."""
     from ibismc_sym.codegen import write_code
     from ibismc_sym.codegen.cloader import load_c_controller
-    from ibismc_sym.controllers import import_module_from_path
-    from ibismc_sym.model import load_model_text
-    from ibismc_sym.synthesis import synthesize
+    from ibismc_sym.model.loading import load_model_text
+    from ibismc_sym.simulation.controllers import import_module_from_path
+    from ibismc_sym.synthesis.stages import synthesize
     option = request.param
     synthesis = synthesize(load_model_text(_model_text(option), f"{NAME}.yaml"))
     folder = tmp_path_factory.mktemp(f"singular_{option}") / NAME
@@ -82,7 +82,7 @@ def _inputs(py, rng) -> list[list[float]]:
 
 
 def test_bogus_singular_is_refused_with_line_and_column():
-    from ibismc_sym.model import load_model_text
+    from ibismc_sym.model.loading import load_model_text
     text = _model_text("bogus")
     line = next(i for i, t in enumerate(text.splitlines(), 1) if "singular: bogus" in t)
     with pytest.raises(ModelError) as err:
@@ -92,7 +92,7 @@ def test_bogus_singular_is_refused_with_line_and_column():
 
 
 def test_default_is_recorded_on_the_model():
-    from ibismc_sym.model import load_model_text
+    from ibismc_sym.model.loading import load_model_text
     text = (ROOT / "examples" / f"{NAME}.yaml").read_text()
     assert load_model_text(text, "m.yaml").singular in OPTIONS
     assert load_model_text(_model_text("lqr"), "m.yaml").singular == "lqr"
@@ -123,7 +123,7 @@ def test_c_and_python_agree_step_by_step(generated):
 
 def test_status_and_output_where_b_is_small(generated):
     option, synthesis, _, c, py = generated
-    from ibismc_sym.lqr import lqr_design
+    from ibismc_sym.synthesis.lqr import lqr_design
     k = lqr_design(synthesis).K
     b_min, u_limit = py.DEFAULTS["b_min"], py.DEFAULTS["u_limit"]
     zero_law = _zero_module(synthesis)
@@ -172,7 +172,7 @@ def _zero_module(synthesis):
 
     from ibismc_sym.codegen.law import _build
     from ibismc_sym.codegen.python import render_python
-    from ibismc_sym.controllers import import_module_from_path
+    from ibismc_sym.simulation.controllers import import_module_from_path
     zero = dataclasses.replace(synthesis, model=dataclasses.replace(synthesis.model, singular="zero"))
     le = _build(zero)
     folder = Path(tempfile.mkdtemp())
@@ -219,7 +219,8 @@ def test_casadi_floor_matches_python(generated):
 @pytest.mark.parametrize("compiler", ["gcc", "clang"])
 @pytest.mark.parametrize("precision", ["double", "single"])
 def test_compiles_strictly(generated, tmp_path, compiler, precision):
-    from test_codegen_c import SINGLE, STRICT as ALL_WARNINGS
+    from test_codegen_c import SINGLE
+    from test_codegen_c import STRICT as ALL_WARNINGS
     _, _, folder, _, _ = generated
     if not shutil.which(compiler):
         pytest.skip(f"{compiler} is not installed")

@@ -5,16 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import sympy
-
-from ibismc_sym import design as design_module
-from ibismc_sym.certificate import identities, prove_symbolically
-from ibismc_sym.symbols import CHI, ETA, KAPPA, R, Z
-from ibismc_sym.errors import AssumptionError, CertificateError, RegularFormError
-from ibismc_sym.model import load_model_text
-from ibismc_sym.symbols import X
-from ibismc_sym.synthesis import synthesize
-
 from synth_models import CART, IWP, SINE_PLANT, variant
+
+from ibismc_sym.core.errors import AssumptionError, CertificateError, RegularFormError
+from ibismc_sym.core.symbols import CHI, ETA, KAPPA, R, X, Z
+from ibismc_sym.model.loading import load_model_text
+from ibismc_sym.synthesis import design as design_module
+from ibismc_sym.synthesis.certificate import identities, prove_symbolically
+from ibismc_sym.synthesis.stages import synthesize
 
 x1, x2, x3, x4 = X
 
@@ -224,7 +222,7 @@ def test_certificate_holds_symbolically_for_the_cart(cart):
 
 def test_numeric_fallback_agrees(cart):
     """With no residual small enough for symbolic work every identity is sampled, and still holds."""
-    from ibismc_sym.certificate import certify
+    from ibismc_sym.synthesis.certificate import certify
     results = certify(cart.model, cart.regular_form, cart.design, cart.domain, max_ops=0, points=500)
     sampled = [r for r in results if r.method.startswith("numeric")]
     # e1' cancels on construction (residual exactly 0); V' is algebra in abstract symbols

@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ibismc_sym.model import load_model
-from ibismc_sym.scenarios import Scenarios
-from ibismc_sym.symbols import GAIN_NAMES
-from ibismc_sym.tuning import Evaluation, Objective, tune
+from ibismc_sym.analysis.tuning import Evaluation, Objective, tune
+from ibismc_sym.core.symbols import GAIN_NAMES
+from ibismc_sym.model.loading import load_model
+from ibismc_sym.model.scenarios import Scenarios
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = Scenarios(count=1, draws=0, duration=4.0)  # model start + 4 corners + 1 random: 6 runs
@@ -58,15 +58,15 @@ def test_search_is_reproducible_and_turns_bad_gains_into_settling_ones(cart):
     assert r.after["settled"] >= r.before["settled"]
     assert r.evaluations <= 72 + 2
     # the bad set itself does not settle: the search found better
-    from ibismc_sym.tuning import Evaluator
+    from ibismc_sym.analysis.tuning import Evaluator
     ev = Evaluator(cart, SMALL)
     e = ev(np.array([[bad[n] for n in GAIN_NAMES], [r.gains[n] for n in GAIN_NAMES]]))
     assert e.settled[0] < e.settled[1] or e.J[1] < e.J[0]
 
 
 def test_tune_outputs_keep_the_model_file_and_its_comments(cart, tmp_path):
-    from ibismc_sym.tune_report import write_tune_outputs
-    from ibismc_sym.tuning import TuneResult
+    from ibismc_sym.analysis.tuning import TuneResult
+    from ibismc_sym.reports.tune_report import write_tune_outputs
     gains = {n: float(cart.model.gains[n]) * 1.5 for n in GAIN_NAMES}
     row = {"settled": 1.0, "worst_settle": 3.0, "median_settle": 2.0, "itae": 1.0, "margin": 50.0, "tv": 300.0,
            "peak": 100.0, "J": 1.0}
@@ -86,8 +86,8 @@ def test_tune_outputs_keep_the_model_file_and_its_comments(cart, tmp_path):
 
 
 def test_integral_time_constants_are_those_of_the_generated_codes_linearization(cart):
-    from ibismc_sym.linearization import closed_loop_linearization
-    from ibismc_sym.tuning import integral_time_constants
+    from ibismc_sym.analysis.linearization import closed_loop_linearization
+    from ibismc_sym.analysis.tuning import integral_time_constants
     shipped = [cart.model.gains[n] for n in GAIN_NAMES]
     faster = [*shipped[:5], 0.3, 0.2, 0.5, shipped[8]]
     tau = integral_time_constants(cart, np.array([shipped, faster]))
@@ -100,11 +100,11 @@ def test_integral_time_constants_are_those_of_the_generated_codes_linearization(
 def test_a_disturbance_runs_from_rest_and_is_judged_at_its_disturbed_equilibrium(cart):
     """The pendulum tilts to hold a constant disturbance (p2 leaves its band for good): the run
     settles when its velocities settle and e1 = x1 - r returns within a twentieth of p1's band."""
-    from ibismc_sym.batch import BatchEngine
-    from ibismc_sym.batch_runs import EngineResult, empty_result
-    from ibismc_sym.scenario_runs import scenario_runs
-    from ibismc_sym.scenarios import Disturbance
-    from ibismc_sym.tuning import E1_BAND_FRACTION, scenario_settled
+    from ibismc_sym.analysis.tuning import E1_BAND_FRACTION, scenario_settled
+    from ibismc_sym.model.scenarios import Disturbance
+    from ibismc_sym.simulation.batch import BatchEngine
+    from ibismc_sym.simulation.batch_runs import EngineResult, empty_result
+    from ibismc_sym.simulation.scenario_runs import scenario_runs
     sc = Scenarios(count=0, draws=0, disturbances=(Disturbance("actuated", 0.5),))
     s = scenario_runs(BatchEngine(cart), cart, sc)
     row = int(np.flatnonzero(s.kind == "disturbance")[0])
@@ -132,9 +132,9 @@ def test_a_noisy_scenario_settles_only_as_quiet_as_lqr_on_the_same_run(cart):
     capped at NOISE_RMS_FRACTION of the input scale; a candidate between the two is not settled."""
     from types import SimpleNamespace
 
-    from ibismc_sym.batch import BatchEngine
-    from ibismc_sym.scenario_runs import scenario_runs
-    from ibismc_sym.tuning import NOISE_RMS_FRACTION, noise_limits, scenario_settled
+    from ibismc_sym.analysis.tuning import NOISE_RMS_FRACTION, noise_limits, scenario_settled
+    from ibismc_sym.simulation.batch import BatchEngine
+    from ibismc_sym.simulation.scenario_runs import scenario_runs
     sc = Scenarios(count=0, draws=0, noise={"x": 1e-3, "theta": 1.745e-3})
     s = scenario_runs(BatchEngine(cart), cart, sc)
     noisy = s.kind == "noise"
@@ -166,7 +166,8 @@ def _sympy_velocity_gains(s) -> tuple[float, float]:
     """du/dp1', du/dp2' at the equilibrium from the design's sympy expressions (no CasADi, no CSE):
     sign(sigma) is held constant, its derivative being 0 away from sigma = 0."""
     import sympy
-    from ibismc_sym.symbols import CHI, ETA, KAPPA, R, U_SYM, X, Z
+
+    from ibismc_sym.core.symbols import CHI, ETA, KAPPA, U_SYM, R, X, Z
     m, d, rf = s.model, s.design, s.regular_form
     u = sympy.sympify(rf.physical_input).xreplace({U_SYM: d.U}).xreplace(dict(zip(X, rf.q_to_x)))
     u = u.replace(lambda e: isinstance(e, sympy.sign), lambda e: sympy.Symbol("held_sign"))
@@ -177,7 +178,7 @@ def _sympy_velocity_gains(s) -> tuple[float, float]:
 
 
 def test_noise_gain_is_the_laws_velocity_gains_weighted_by_the_noise(cart):
-    from ibismc_sym.tuning import noise_gains
+    from ibismc_sym.analysis.tuning import noise_gains
     k1, k2 = _sympy_velocity_gains(cart)
     g = np.array([[cart.model.gains[n] for n in GAIN_NAMES]])
     std = (1e-3, 2e-3)
@@ -189,8 +190,8 @@ def test_noise_gain_is_the_laws_velocity_gains_weighted_by_the_noise(cart):
 
 
 def test_lqr_noise_gain_is_the_same_measure_of_K(cart):
-    from ibismc_sym.lqr import lqr_design
-    from ibismc_sym.tuning import lqr_noise_gain
+    from ibismc_sym.analysis.tuning import lqr_noise_gain
+    from ibismc_sym.synthesis.lqr import lqr_design
     K = lqr_design(cart).K
     assert lqr_noise_gain(cart, (1e-3, 2e-3)) == pytest.approx(np.hypot(K[1] * 1e-3, K[3] * 2e-3), rel=1e-12)
 
@@ -199,11 +200,11 @@ def test_lqr_noise_gain_is_the_same_measure_of_K(cart):
 def test_noise_gain_predicts_the_rms_of_u_under_noise(examples):
     """The measure ranks as the simulation does: the robust gains' RMS u under the report's noisy
     sensor is about 3x LQR's, the quiet gains' below it, and their noise gains say the same."""
-    from ibismc_sym.robustness import noise_sensor
-    from ibismc_sym.batch import BatchEngine
-    from ibismc_sym import closed_loop
-    from ibismc_sym.scenario_runs import settle_bands
-    from ibismc_sym.tuning import lqr_noise_gain, noise_gains
+    from ibismc_sym.analysis.robustness import noise_sensor
+    from ibismc_sym.analysis.tuning import lqr_noise_gain, noise_gains
+    from ibismc_sym.simulation import closed_loop
+    from ibismc_sym.simulation.batch import BatchEngine
+    from ibismc_sym.simulation.scenario_runs import settle_bands
     for name in ("cart_pendulum_robust", "cart_pendulum_quiet"):
         s = examples(name)
         std, tau = noise_sensor(s)
@@ -228,8 +229,9 @@ def test_low_noise_ranks_the_noise_constraint_before_the_settled_share():
 
 
 def test_low_noise_evaluator_reports_the_ratio_and_refuses_without_lqr(cart, monkeypatch):
-    from ibismc_sym import lqr, tuning
-    from ibismc_sym.tuning import Evaluator, TuningError, lqr_noise_gain, noise_gains
+    from ibismc_sym.analysis import tuning
+    from ibismc_sym.analysis.tuning import Evaluator, TuningError, lqr_noise_gain, noise_gains
+    from ibismc_sym.synthesis import lqr
     ev = Evaluator(cart, SMALL, low_noise=True)
     g = np.array([[cart.model.gains[n] for n in GAIN_NAMES]])
     e = ev(g)

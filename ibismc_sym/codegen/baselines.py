@@ -3,7 +3,7 @@
     files = render_baseline(law, "cart_pendulum")   # {"cart_pendulum_lqr.h": ..., ".c": ..., ".py": ...}
 
 Each baseline is emitted with the controller contract every simulator reads
-(ibismc_sym.interface): a `<prefix>_params` struct of its flat parameters, a
+(ibismc_sym.core.interface): a `<prefix>_params` struct of its flat parameters, a
 `<prefix>_state`, the `<prefix>_output` record of `interface.OUTPUT_FIELDS` with a status,
 and `<prefix>_init` / `<prefix>_step` (C, double precision: these are the host's
 yardsticks, not firmware); the Python module has `reset_arrays` / `step_arrays` over numpy
@@ -19,12 +19,12 @@ from typing import Sequence
 
 import sympy
 
-from .. import interface
-from ..version import __version__
-from ..baseline_laws import U_PHYS, U_TRANS, BaselineLaw
-from ..symbols import R, X
-from .printers import CPrinter, PyPrinter, float_literal
-from ..templating import render
+from ibismc_sym.codegen.printers import CPrinter, PyPrinter, float_literal
+from ibismc_sym.core import interface
+from ibismc_sym.core.symbols import R, X
+from ibismc_sym.core.templating import render
+from ibismc_sym.core.version import __version__
+from ibismc_sym.synthesis.baseline_laws import U_PHYS, U_TRANS, BaselineLaw
 
 __all__ = ["STATE_NAMES", "prefix", "render_baseline", "BaselineCode"]
 

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-
-from .. import interface
-from ..symbols import CHI, ETA, KAPPA, R, X, Z
-from .finite_guard import finite_guard
-from .law import B_MIN, LAW_OUTPUTS, LawExpressions
-from .printers import CPrinter, float_literal
-from ..templating import render
-from .preamble import preamble
+from ibismc_sym.codegen.finite_guard import finite_guard
+from ibismc_sym.codegen.law import B_MIN, LAW_OUTPUTS, LawExpressions
+from ibismc_sym.codegen.preamble import preamble
+from ibismc_sym.codegen.printers import CPrinter, float_literal
+from ibismc_sym.core import interface
+from ibismc_sym.core.symbols import CHI, ETA, KAPPA, R, X, Z
+from ibismc_sym.core.templating import render
 
 __all__ = ["body_lines", "guard_terms", "param_members", "context", "render_c"]
 

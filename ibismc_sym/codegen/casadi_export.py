@@ -24,8 +24,8 @@ from typing import Mapping
 
 import sympy
 
-from ..symbols import CHI, ETA, KAPPA, R, Z
-from .law import B_MIN, LAW_OUTPUTS, FloorB, LawExpressions
+from ibismc_sym.codegen.law import B_MIN, LAW_OUTPUTS, FloorB, LawExpressions
+from ibismc_sym.core.symbols import CHI, ETA, KAPPA, R, Z
 
 __all__ = ["FUNCTION_NAMES", "SympyToCasadi", "functions", "serialize", "load", "loads"]
 

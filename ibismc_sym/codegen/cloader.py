@@ -5,9 +5,9 @@
     c.reset(q, ref); u = c.step(q, ref, dt=1e-3); c.U, c.sigma, c.e, c.x, c.status, c.chi, c.z
 
 The interface is that of the generated Python module's Controller.  The C
-structs are laid out from ibismc_sym.interface and the model's parameter names
+structs are laid out from ibismc_sym.core.interface and the model's parameter names
 (from `<name>_interface.json`, written beside the code), never parsed from the
-header.  The library is compiled once and cached (ibismc_sym.cbuild).
+header.  The library is compiled once and cached (ibismc_sym.core.cbuild).
 
 `step`, `reset` and the outputs go through a small CPython extension compiled from
 templates/pyext.c.j2 with `<name>.c` (METH_FASTCALL, no ctypes conversions on the
@@ -26,9 +26,9 @@ import sysconfig
 from pathlib import Path
 from typing import Mapping, Sequence
 
-from .. import interface
-from ..cbuild import BASE_FLAGS, CompileError, build_shared
-from ..templating import render
+from ibismc_sym.core import interface
+from ibismc_sym.core.cbuild import BASE_FLAGS, CompileError, build_shared
+from ibismc_sym.core.templating import render
 
 __all__ = ["CController", "load_c_controller", "compile_shared", "compile_extension", "contract_file_name"]
 

@@ -29,10 +29,10 @@ from typing import TYPE_CHECKING
 
 import sympy
 
-from .. import interface
+from ibismc_sym.core import interface
 
 if TYPE_CHECKING:
-    from .law import LawExpressions
+    from ibismc_sym.codegen.law import LawExpressions
 
 __all__ = ["PROPAGATING_FUNCTIONS", "FiniteGuard", "propagating_atoms", "finite_guard"]
 

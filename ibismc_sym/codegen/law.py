@@ -24,14 +24,14 @@ from typing import TYPE_CHECKING, Mapping, Sequence
 import sympy
 from sympy.simplify import cse_opts
 
-from .. import interface
-from ..cache import per_synthesis
-from ..errors import IbismcError
-from ..lqr import LQRError, lqr_design
-from ..symbols import CHI, ETA, KAPPA, R, SIGMA, U_SYM, X, Z
+from ibismc_sym.core import interface
+from ibismc_sym.core.cache import per_synthesis
+from ibismc_sym.core.errors import IbismcError
+from ibismc_sym.core.symbols import CHI, ETA, KAPPA, SIGMA, U_SYM, R, X, Z
+from ibismc_sym.synthesis.lqr import LQRError, lqr_design
 
 if TYPE_CHECKING:
-    from ..synthesis import Synthesis
+    from ibismc_sym.synthesis.stages import Synthesis
 
 __all__ = ["LAW_OUTPUTS", "STRUCT_MEMBERS", "CSE_OPTIMIZATIONS", "B_MIN_FRACTION",
            "STATE_LIMIT", "CodegenError", "Stage", "DomainCheck", "LawExpressions", "E4", "B",
@@ -514,7 +514,7 @@ def _build(synthesis) -> LawExpressions:
 
 
 def _lqr_gain(synthesis, singular: str) -> tuple[float, ...]:
-    """K of the LQR of the linearization at rest (ibismc_sym.lqr), the default of lqr_k.
+    """K of the LQR of the linearization at rest (ibismc_sym.synthesis.lqr), the default of lqr_k.
 
     Computed for every option, so that lqr_k is a meaningful default everywhere; where it
     cannot be (the linearization is not stabilizable) it is 0, and the lqr option, which

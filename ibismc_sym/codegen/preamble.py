@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from ..escaping import c_comment, python_text
-from ..version import __version__
+from ibismc_sym.core.escaping import c_comment, python_text
+from ibismc_sym.core.version import __version__
 
 __all__ = ["preamble"]
 

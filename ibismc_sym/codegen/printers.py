@@ -73,7 +73,7 @@ class _ControllerPrinting:
         except KeyError:
             raise ValueError(f"no {self.language} name for symbol {expr}") from None
 
-    _print_Dummy = _print_Symbol  # the internal symbols (ibismc_sym.symbols) are Dummies
+    _print_Dummy = _print_Symbol  # the internal symbols (ibismc_sym.core.symbols) are Dummies
 
     def _print_Integer(self, expr):
         return self._constant(int(expr))

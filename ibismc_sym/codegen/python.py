@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-
-from .. import interface
-from ..escaping import python_text
-from ..symbols import X
-from .law import LawExpressions
-from .printers import PyPrinter, float_literal
-from ..templating import render
-from .preamble import preamble
+from ibismc_sym.codegen.law import LawExpressions
+from ibismc_sym.codegen.preamble import preamble
+from ibismc_sym.codegen.printers import PyPrinter, float_literal
+from ibismc_sym.core import interface
+from ibismc_sym.core.escaping import python_text
+from ibismc_sym.core.symbols import X
+from ibismc_sym.core.templating import render
 
 __all__ = ["body", "context", "render_python"]
 

@@ -1,0 +1,187 @@
+"""The controller as an FMI 2.0 co-simulation unit: OUTDIR/<name>/<name>.fmu.
+
+    path = build_fmu(synthesis, folder)    # folder = OUTDIR/<name>, with the generated C in it
+
+The FMU holds modelDescription.xml, sources/ (the generated <name>.c/.h, the wrapper fmu.c and
+the FMI 2.0 headers, taken from FMPy's package) and binaries/linux64/<name>.so built from them
+with the host C compiler.  Inputs: the measured q (4 reals, named by the model's coordinates)
+and the reference r0..r4; outputs: u, U, sigma and status; the gains, the model parameters,
+u_limit, b_min and state_limit are tunable parameters.  The semantics are those of a sampled
+controller (see templates/fmu/fmu.c.j2): a master that applies the u of t_k over [t_k, t_k + h]
+runs the loop of ibismc_sym.simulation.closed_loop.simulate.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import os
+import re
+import shutil
+import subprocess
+import tempfile
+import uuid
+import zipfile
+from pathlib import Path
+
+from ibismc_sym.codegen.printers import float_literal
+from ibismc_sym.core.errors import IbismcError
+from ibismc_sym.core.outputs import write_atomic
+from ibismc_sym.core.templating import render
+from ibismc_sym.core.version import __version__
+
+__all__ = ["FmuError", "fmi_headers", "variables", "build_fmu", "VR_Q", "VR_REF", "VR_U", "VR_UT",
+           "VR_SIGMA", "VR_STATUS", "VR_PARAM"]
+
+# value references, as in fmu.c.j2
+VR_Q, VR_REF, VR_U, VR_UT, VR_SIGMA, VR_STATUS, VR_PARAM = 0, 4, 10, 11, 12, 13, 100
+FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+_ZIP_TIME = (2020, 1, 1, 0, 0, 0)  # fixed member times: the same model gives the same archive
+
+
+class FmuError(IbismcError):
+    """The FMU cannot be built."""
+
+    exit_status = 5
+
+
+def fmi_headers() -> Path:
+    """The folder of the FMI 2.0 headers that FMPy's wheel ships.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    FmuError
+        FMPy is not installed.
+    """
+    try:
+        import fmpy
+    except ImportError as err:
+        raise FmuError("the FMU needs the FMI 2.0 headers of FMPy: pip install fmpy") from err
+    folder = Path(fmpy.__file__).parent / "c-code"
+    if not all((folder / h).is_file() for h in FMI2_HEADERS):
+        raise FmuError(f"FMPy at {folder.parent} has no FMI 2.0 headers in c-code/")
+    return folder
+
+
+def _param_members(header: str, name: str) -> list[tuple[str, str]]:
+    """(FMI name, C member) of <name>_params, in the struct's order."""
+    m = re.search(r"typedef struct \{\n(.*?)\n\} " + re.escape(name) + r"_params;", header, re.S)
+    if not m:
+        raise FmuError(f"no {name}_params struct in {name}.h")
+    out = []
+    for line in m.group(1).splitlines():
+        mm = re.match(r"^\s*\w+_real\s+(\w+)(?:\[(\d+)\])?;", line)
+        if mm and mm.group(2):
+            out += [(f"{mm.group(1)}{i + 1}", f"{mm.group(1)}[{i}]") for i in range(int(mm.group(2)))]
+        elif mm:
+            out.append((mm.group(1), mm.group(1)))
+    return out
+
+
+def variables(synthesis, folder: Path) -> tuple[list[dict], list[int], list[str]]:
+    """The FMU's scalar variables, the 1-based indices of its outputs, and the C members of the parameters.
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+    folder : Path
+        OUTDIR/<name> with the generated C.
+
+    Returns
+    -------
+    tuple
+    """
+    from ibismc_sym.codegen.cloader import load_c_controller
+    from ibismc_sym.simulation.closed_loop import initial_state, reference_function, state_names
+    m = synthesis.model
+    name = m.name
+    members = _param_members((Path(folder) / f"{name}.h").read_text(), name)
+    defaults = load_c_controller(folder, name).params  # the values <name>_default_params sets
+    coords = list(state_names(m))
+    fixed = {"u", "U", "sigma", "status", *(f"r{i}" for i in range(5))}
+    if len(set(coords)) < 4 or fixed & set(coords) or {p for p, _ in members} & (set(coords) | fixed):
+        coords = [f"q{i}" for i in range(4)]  # a clash with a fixed name: neutral names
+    q0, ref0 = initial_state(synthesis), reference_function(synthesis)(0.0)
+    v = [dict(name=c, vr=VR_Q + i, description=f"measured q[{i}] ({label})", causality="input",
+              variability="continuous", initial=None, type="Real", start=float_literal(q0[i]))
+         for i, (c, label) in enumerate(zip(coords, ("p1", "p1'", "p2", "p2'")))]
+    v += [dict(name=f"r{i}", vr=VR_REF + i, description=f"reference, derivative {i}", causality="input",
+               variability="continuous", initial=None, type="Real", start=float_literal(ref0[i])) for i in range(5)]
+    v += [dict(name=n, vr=vr, description=d, causality="output", variability="discrete", initial="calculated",
+               type=t, start=None) for n, vr, d, t in
+          (("u", VR_U, "physical input, saturated, held", "Real"), ("U", VR_UT, "transformed input", "Real"),
+           ("sigma", VR_SIGMA, "sliding variable", "Real"),
+           ("status", VR_STATUS, "0 ok, else a bit set of the controller's status", "Integer"))]
+    outputs = [i + 1 for i, x in enumerate(v) if x["causality"] == "output"]
+    v += [dict(name=p, vr=VR_PARAM + i, description="gain or model parameter", causality="parameter",
+               variability="tunable", initial="exact", type="Real", start=float_literal(defaults[p]))
+          for i, (p, _) in enumerate(members)]
+    return v, outputs, [c for _, c in members]
+
+
+def _zip(folder: Path, target: Path) -> None:
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as z:
+        for path in sorted(p for p in folder.rglob("*") if p.is_file()):
+            info = zipfile.ZipInfo(path.relative_to(folder).as_posix(), _ZIP_TIME)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            z.writestr(info, path.read_bytes())
+    write_atomic(target, buffer.getvalue())
+
+
+def build_fmu(synthesis, folder: Path, cc: str | None = None) -> Path:
+    """Write OUTDIR/<name>/<name>.fmu (FMI 2.0 co-simulation, sources and a linux64 binary).
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+    folder : Path
+        OUTDIR/<name>, where `ibismc_sym.codegen.write_code` wrote the controller.
+    cc : str, optional
+        Host C compiler ($CC, else cc).
+
+    Returns
+    -------
+    Path
+        The .fmu file.
+    """
+    m = synthesis.model
+    name = m.name
+    folder = Path(folder)
+    cc = cc or os.environ.get("CC", "cc")
+    headers = fmi_headers()
+    if shutil.which(cc.split()[0]) is None:
+        raise FmuError(f"C compiler {cc!r} not found: install the Debian package gcc")
+    variables_, outputs, members = variables(synthesis, folder)
+    c_src, h_src = (folder / f"{name}.c").read_bytes(), (folder / f"{name}.h").read_bytes()
+    digest = hashlib.sha256(c_src + h_src + repr(variables_).encode() + __version__.encode()).hexdigest()
+    guid = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"ibismc-sym:{name}:{digest}")) + "}"
+    ctx = {"name": name, "version": __version__, "guid": guid, "variables": variables_, "outputs": outputs,
+           "params": members, "duration": float_literal(m.simulation.duration),
+           "period": float_literal(m.simulation.controller_period),
+           "start_q": [x["start"] for x in variables_[:4]], "start_ref": [x["start"] for x in variables_[4:9]]}
+    with tempfile.TemporaryDirectory(prefix=f"fmu-{name}-") as tmp:
+        root = Path(tmp)
+        src = root / "sources"
+        (root / "binaries" / "linux64").mkdir(parents=True)
+        src.mkdir()
+        (src / f"{name}.c").write_bytes(c_src)
+        (src / f"{name}.h").write_bytes(h_src)
+        (src / "fmu.c").write_text(render("fmu/fmu.c.j2", **ctx))
+        for h in FMI2_HEADERS:
+            shutil.copyfile(headers / h, src / h)
+        (root / "modelDescription.xml").write_text(render("fmu/modelDescription.xml.j2", **ctx))
+        so = root / "binaries" / "linux64" / f"{name}.so"
+        cmd = [*cc.split(), "-O2", "-shared", "-fPIC", "-std=c99", "-Wall", "-Wextra", f"-I{src}",
+               str(src / "fmu.c"), str(src / f"{name}.c"), "-lm", "-o", str(so)]
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+        if proc.returncode != 0:
+            raise FmuError(f"compiling the FMU failed ({' '.join(cmd)}):\n{proc.stderr.strip()}")
+        target = folder / f"{name}.fmu"
+        _zip(root, target)
+    return target

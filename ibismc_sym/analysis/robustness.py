@@ -1,0 +1,242 @@
+"""Robustness of a designed controller: how the disturbance enters sigma', and the margin of
+the switching gain against it (docs/method.md, the robustness condition
+kappa4 kappa5 >= sup |Delta db|)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+import sympy
+
+from ibismc_sym.core import interface
+from ibismc_sym.core.symbols import CHI, ETA, GAIN_NAMES, KAPPA, R, X, Z
+from ibismc_sym.simulation import closed_loop
+
+__all__ = ["disturbance_in_sigma", "slowest_settling_rate", "robustness_check", "OUTCOME_CLASSES", "classify",
+           "roa_starts", "parameter_draws", "noise_sensor", "p2_is_angle"]
+
+
+def disturbance_in_sigma(synthesis):
+    """The term the disturbance adds to sigma' (Delta * db), as a function of q, chi, z, ref, params, gains.
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+        Its model's `simulation.disturbance` is the Delta.
+
+    Returns
+    -------
+    callable
+        f(q0..q3, chi1..3, z, r0..r4, *parameters, *gains, t) over numpy arrays.
+    """
+    m, rf, d = synthesis.model, synthesis.regular_form, synthesis.design
+    to_q = dict(zip(X, rf.q_to_x))
+    sim_t = m.symbol("t")
+    dx2, dx4 = sympy.Integer(0), sympy.Integer(0)
+    for name, expr in m.simulation.disturbance.items():
+        dist = sympy.sympify(expr)
+        if name == m.unactuated.name:
+            dx2 += dist
+        else:
+            dx4 += dist
+            dx2 += -rf.G_prime.subs(rf.p2, X[2]) * dist
+    term = sympy.diff(d.sigma, X[1]) * dx2 + sympy.diff(d.sigma, X[3]) * dx4
+    qs = list(m.state_symbols)
+    x_of_q = {X[i]: rf.q_to_x[i] for i in range(4)}
+    args = [*qs, *CHI, Z, *R[:5], *m.parameter_symbols, *KAPPA, *ETA, sim_t]
+    return sympy.lambdify(args, term.xreplace(to_q).xreplace(x_of_q), modules="numpy")
+
+
+def robustness_check(synthesis, result, gains: Mapping[str, float]) -> dict[str, Any]:
+    """kappa4 kappa5 against sup |Delta db| along the run (docs/method.md, section 3).
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+    result : SimResult
+        The run along which |Delta db| is evaluated.
+    gains : mapping of str to float
+        The gains of the run.
+
+    Returns
+    -------
+    dict
+        kappa4_kappa5, sup_abs_delta_db_along_run, abs_delta_db_at_start, holds_along_run.
+    """
+    f = disturbance_in_sigma(synthesis)
+    m = synthesis.model
+    q = result.q[np.all(np.isfinite(result.q), axis=1)]
+    t = result.t[: len(q)]
+    n = len(q)
+    zeros = np.zeros(n)
+    ref = closed_loop.reference_function(synthesis)
+    refs = np.array([ref(float(tt)) for tt in t]) if not getattr(ref, "constant", False) else \
+        np.tile(ref(0.0), (n, 1))
+    pv = [m.parameters[str(p)] for p in m.parameter_symbols]
+    g = [gains[k] for k in GAIN_NAMES]
+    with np.errstate(all="ignore"):
+        v = np.asarray(f(*q.T, zeros, zeros, zeros, zeros, *refs.T, *pv, *g, t), dtype=float) * np.ones(n)
+    sup = float(np.nanmax(np.abs(v))) if n else math.nan
+    k45 = gains["kappa4"] * gains["kappa5"]
+    return {"kappa4_kappa5": k45, "sup_abs_delta_db_along_run": sup,
+            "abs_delta_db_at_start": float(abs(v[0])) if n else math.nan,
+            "holds_along_run": bool(k45 >= sup)}
+
+
+# --- the robustness report: region of attraction, parameter error, rates, noise, beside LQR ---------
+
+OUTCOME_CLASSES = ("settled", "not settled", "singular", "left the domain", "diverged", "other fault")
+SINGULAR_BIT = int(interface.Status.SINGULAR)
+
+
+def classify(outcome: np.ndarray, status: np.ndarray, settled: np.ndarray) -> np.ndarray:
+    """Each run's class, an index in `OUTCOME_CLASSES`.
+
+    Parameters
+    ----------
+    outcome : numpy.ndarray
+        The batch outcome codes (0 ok, 1 diverged, 2 left_domain, 3 controller_fault).
+    status : numpy.ndarray
+        The last controller status.
+    settled : numpy.ndarray
+        Whether every coordinate settled.
+
+    Returns
+    -------
+    numpy.ndarray
+    """
+    cls = np.full(outcome.shape, 5, dtype=int)
+    cls[(outcome == 0) & settled] = 0
+    cls[(outcome == 0) & ~settled] = 1
+    cls[(outcome == 3) & ((status & SINGULAR_BIT) != 0)] = 2
+    cls[outcome == 2] = 3
+    cls[outcome == 1] = 4
+    return cls
+
+
+def _grid(synthesis, quick: bool) -> tuple[np.ndarray, np.ndarray]:
+    names = closed_loop.state_names(synthesis.model)
+    q0 = closed_loop.initial_state(synthesis)
+    # five times the model's start in p1 (a TORA's 2 cm is not a cart-pendulum's 20 cm), inside
+    # p1's own domain where it has one
+    p1 = 5.0 * abs(q0[0]) if q0[0] != 0.0 else 0.5
+    lo1, hi1 = synthesis.domain.limits.get(names[0], (None, None))
+    if lo1 is not None:
+        p1 = min(p1, 0.98 * min(abs(float(lo1)), abs(float(hi1))))
+    lo, hi = synthesis.domain.limits.get(names[2], (None, None))
+    p2 = 0.98 * min(abs(float(lo)), abs(float(hi))) if lo is not None else max(1.5 * abs(q0[2]), 0.5)
+    n1, n2 = (9, 11) if quick else (21, 29)
+    return np.linspace(-p1, p1, n1), np.linspace(-p2, p2, n2)
+
+
+def slowest_settling_rate(rates: Sequence[float], settled: Sequence[bool]) -> float | None:
+    """The slowest controller rate from which every faster one settles too (None: not the fastest).
+
+    Parameters
+    ----------
+    rates : sequence of float
+        Hz, in any order.
+    settled : sequence of bool
+        Whether the run at each rate settled.
+
+    Returns
+    -------
+    float or None
+    """
+    slowest = None
+    for i in np.argsort(rates)[::-1]:
+        if not settled[i]:
+            break
+        slowest = float(rates[i])
+    return slowest
+
+
+def roa_starts(synthesis, quick: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The region-of-attraction grid of the report: its p1 and p2 values and the starts.
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+    quick : bool, optional
+        The smaller grid.
+
+    Returns
+    -------
+    g1, g2 : numpy.ndarray
+        The grid's p1(0) and p2(0) values.
+    starts : numpy.ndarray
+        (len(g1) * len(g2), 4) starts, p1 major, zero velocities.
+    """
+    g1, g2 = _grid(synthesis, quick)
+    return g1, g2, np.array([[a, 0.0, b, 0.0] for a in g1 for b in g2])
+
+
+def parameter_draws(engine, n: int, relative: float = 0.2, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """The report's Monte Carlo: every plant parameter but g within +-`relative`, uniformly.
+
+    Parameters
+    ----------
+    engine : BatchEngine
+        Gives the plant parameters' names and order.
+    n : int
+        Number of draws.
+    relative : float, optional
+    seed : int, optional
+
+    Returns
+    -------
+    draws : numpy.ndarray
+        (n, n_plant_params) plant parameter vectors.
+    rel : numpy.ndarray
+        The relative spread of each parameter (0 for g).
+    """
+    m = engine.synthesis.model
+    nominal = np.array([m.parameters[k] for k in engine.plant_param_names])
+    rel = np.array([0.0 if k == "g" else relative for k in engine.plant_param_names])
+    rng = np.random.default_rng(seed)
+    return nominal * (1.0 + rel * rng.uniform(-1, 1, (n, len(nominal)))), rel
+
+
+def p2_is_angle(m, names) -> bool:
+    """Whether the actuated coordinate is an angle (it enters M21 through sin or cos): shown in degrees.
+
+    Parameters
+    ----------
+    m : Model
+    names : sequence of str
+        The state names (p1, p1', p2, p2').
+
+    Returns
+    -------
+    bool
+    """
+    return any(f.has(m.symbol(names[2])) for f in sympy.sympify(m.M21).atoms(sympy.sin, sympy.cos))
+
+
+def noise_sensor(synthesis) -> tuple[np.ndarray, float]:
+    """The report's noisy sensor: the model's own (its scenarios' noise) where it names one, else
+    1 mm on p1 and 0.1 deg on p2 (1e-3 where p2 is not an angle); velocities by a filtered
+    difference with the scenarios' time constant.
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+
+    Returns
+    -------
+    std : numpy.ndarray
+        (2,) standard deviations on (p1, p2).
+    tau : float
+        The velocity filter's time constant, s.
+    """
+    from ibismc_sym.model.scenarios import Scenarios
+    m = synthesis.model
+    names = closed_loop.state_names(m)
+    scen = getattr(m, "scenarios", None) or Scenarios()
+    if scen.noise:
+        std = np.array(scen.noise_std(names))
+    else:
+        std = np.array([1e-3, (0.1 * math.pi / 180.0) if p2_is_angle(m, names) else 1e-3])
+    return std, float(scen.velocity_tau)

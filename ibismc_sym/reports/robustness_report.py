@@ -1,0 +1,177 @@
+"""The robustness report: robustness.md, robustness.json and the region-of-attraction map.
+
+The IBISMC beside the LQR baseline, both through the same batch engine and the same
+settling rule (ibismc_sym.simulation.batch, ibismc_sym.simulation.metrics.settle_dwell), on four tests: the region
+of attraction, parameter errors, controller rates and sensor noise (ibismc_sym.analysis.robustness).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import matplotlib
+import numpy as np
+
+from ibismc_sym.analysis.robustness import (
+    OUTCOME_CLASSES,
+    classify,
+    noise_sensor,
+    p2_is_angle,
+    parameter_draws,
+    roa_starts,
+    slowest_settling_rate,
+)
+from ibismc_sym.core.outputs import json_ready, write_atomic
+from ibismc_sym.core.templating import render
+from ibismc_sym.model.scenarios import Scenarios
+from ibismc_sym.simulation import closed_loop
+from ibismc_sym.simulation.batch import BatchEngine
+from ibismc_sym.simulation.distributed import run_batch
+from ibismc_sym.simulation.metrics import settle_dwell
+from ibismc_sym.simulation.scenario_runs import settle_bands
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402  (after the backend is chosen)
+from matplotlib.colors import ListedColormap  # noqa: E402
+
+__all__ = ["robustness_report"]
+
+
+def _heat_maps(g1, g2, classes: dict[str, np.ndarray], names, scale2: float, path) -> None:
+    colors = ["#2ca02c", "#bcbd22", "#9467bd", "#ff7f0e", "#d62728", "#7f7f7f"]
+    cmap = ListedColormap(colors)
+    fig, axes = plt.subplots(1, len(classes), figsize=(5.2 * len(classes), 4.2), squeeze=False)
+    for ax, (title, cls) in zip(axes[0], classes.items()):
+        ax.pcolormesh(g1, g2 * scale2, cls.reshape(len(g1), len(g2)).T, cmap=cmap, vmin=-0.5, vmax=5.5,
+                      shading="nearest")
+        share = 100.0 * np.mean(cls == 0)
+        ax.set_title(f"{title}: {share:.0f} % settle")
+        ax.set_xlabel(f"{names[0]}(0)")
+        ax.set_ylabel(f"{names[2]}(0)" + (" [deg]" if scale2 != 1.0 else ""))
+    handles = [plt.Rectangle((0, 0), 1, 1, color=c) for c in colors]
+    fig.legend(handles, OUTCOME_CLASSES, loc="lower center", ncol=6, fontsize=8)
+    fig.tight_layout(rect=(0, 0.08, 1, 1))
+    fig.savefig(path, dpi=110, metadata={"Software": None})
+    plt.close(fig)
+
+
+def _num(v) -> str:
+    return "—" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.4g}"
+
+
+def robustness_report(synthesis, folder, *, scheduler: str | None = None, quick: bool = False,
+                      progress: bool = False) -> list[str]:
+    """robustness.md, robustness.json and the PNGs: the IBISMC beside LQR on four tests.
+
+    1. region of attraction: a grid of (p1(0), p2(0)), zero velocities, each cell's outcome;
+    2. Monte Carlo: every model parameter but g drawn within +-20 %, from the model's start;
+    3. controller rates from 1 kHz down to 50 Hz;
+    4. measurement noise on the positions with velocities from a filtered backward
+       difference (tau = 10 ms): the RMS of u over the second half of the run.
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+    folder : path
+        OUTDIR/<name>.
+    scheduler : str, optional
+        A dask.distributed scheduler for the IBISMC runs.
+    quick : bool, optional
+        Smaller grids.
+    progress : bool, optional
+
+    Returns
+    -------
+    list of str
+        One summary line per test.
+    """
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    m = synthesis.model
+    names = closed_loop.state_names(m)
+    engine = BatchEngine(synthesis)
+    lqr = BatchEngine(synthesis, controller="lqr")
+    scen = getattr(m, "scenarios", None) or Scenarios()
+    bands = settle_bands(synthesis, scen)
+    scale2 = 180.0 / math.pi if p2_is_angle(m, names) else 1.0
+    q0 = np.array(closed_loop.initial_state(synthesis), dtype=float)
+    tests: dict[str, dict] = {}
+
+    def both(runs, label):
+        """The IBISMC and the LQR on the same runs, through the same engine and settling rule."""
+        return run_batch(engine, runs, bands, scheduler), run_batch(lqr, lqr.own(runs), bands, scheduler)
+
+    # 1. region of attraction
+    g1, g2, starts = roa_starts(synthesis, quick)
+    ib, lq = both(engine.runs(q0=starts), "roa")
+    c_ib = classify(ib.outcome, ib.status, ib.settled)
+    c_lq = classify(lq.outcome, lq.status, lq.settled)
+    _heat_maps(g1, g2, {"IBISMC": c_ib, "LQR": c_lq}, names, scale2, folder / "robustness_roa.png")
+
+    def largest_settling(cls, row_value):
+        j = int(np.argmin(np.abs(g1 - row_value)))
+        row = cls.reshape(len(g1), len(g2))[j]
+        pos = [g2[k] for k in range(len(g2)) if g2[k] >= 0 and all(row[i] == 0 for i in range(len(g2))
+                                                                  if 0 <= g2[i] <= g2[k])]
+        neg = [g2[k] for k in range(len(g2)) if g2[k] <= 0 and all(row[i] == 0 for i in range(len(g2))
+                                                                  if g2[k] <= g2[i] <= 0)]
+        return (max(pos) * scale2 if pos else None, min(neg) * scale2 if neg else None)
+    tests["region_of_attraction"] = {
+        "grid": {names[0]: [float(g1[0]), float(g1[-1]), len(g1)], names[2]: [float(g2[0]), float(g2[-1]), len(g2)]},
+        "ibismc": {c: int(np.sum(c_ib == i)) for i, c in enumerate(OUTCOME_CLASSES)},
+        "lqr": {c: int(np.sum(c_lq == i)) for i, c in enumerate(OUTCOME_CLASSES)},
+        "ibismc_settled_share": float(np.mean(c_ib == 0)), "lqr_settled_share": float(np.mean(c_lq == 0)),
+        "largest_start_settling_at_model_p1": {"ibismc": largest_settling(c_ib, q0[0]),
+                                               "lqr": largest_settling(c_lq, q0[0])},
+    }
+    # 2. Monte Carlo of parameter errors
+    n_draws = 40 if quick else 200
+    draws, rel = parameter_draws(engine, n_draws)
+    ib, lq = both(engine.runs(q0=q0, plant_params=draws), "mc")
+    tests["parameter_error"] = {"draws": n_draws, "relative": 0.2,
+                                "parameters": [n for n, r in zip(engine.plant_param_names, rel) if r > 0],
+                                "ibismc_settled_share": float(np.mean(ib.settled)),
+                                "lqr_settled_share": float(np.mean(lq.settled))}
+    # 3. controller rates
+    rates = sorted({1000.0, 500.0, 250.0, 200.0, 125.0, 100.0, 50.0, 1.0 / m.simulation.controller_period},
+                   reverse=True)
+    runs = engine.runs(q0=q0, period=1.0 / np.array(rates))
+    ib, lq = both(runs, "rates")
+    tests["rates"] = {"rates_hz": rates, "ibismc_settled": [bool(v) for v in ib.settled],
+                      "lqr_settled": [bool(v) for v in lq.settled],
+                      "ibismc_outcome": [ib.describe(i) for i in range(len(rates))]}
+    # 4. noise with the velocity estimator
+    std, tau = noise_sensor(synthesis)
+    runs = engine.runs(q0=q0, noise_std=std, seed=1, filtered_velocity=True, tau=tau)
+    ib, lq = both(runs, "noise")
+    tests["noise"] = {"std": std.tolist(), "tau_s": tau, "rms_after_s": float(0.5 * m.simulation.duration),
+                      "ibismc": {"settled": bool(ib.settled[0]), "u_rms": float(ib.u_rms[0]),
+                                 "u_tv": float(ib.u_tv[0])},
+                      "lqr": {"settled": bool(lq.settled[0]), "u_rms": float(lq.u_rms[0]),
+                              "u_tv": float(lq.u_tv[0])}}
+    data = json_ready({"model": m.name, "bands": dict(zip(names, bands.tolist())),
+                       "dwell_s": float(settle_dwell(m.simulation.duration)), "tests": tests})
+    write_atomic(folder / "robustness.json", json.dumps(data, indent=2) + "\n")
+    write_atomic(folder / "robustness.md", render("reports/robustness.md.j2", filters={"num": _num}, name=m.name,
+                                                 names=names,
+                                                 d=data, t=data["tests"], scale2=scale2, classes=OUTCOME_CLASSES))
+    roa = tests["region_of_attraction"]
+
+    def slowest(c: str) -> str:
+        rate = slowest_settling_rate(rates, tests["rates"][f"{c}_settled"])
+        return "none" if rate is None else f"{rate:g} Hz"
+
+    def quiet(c: str) -> str:
+        n = tests["noise"][c]
+        if n["u_rms"] is None or not math.isfinite(n["u_rms"]):
+            return "does not complete"
+        return f"{n['u_rms']:.3g}" + ("" if n["settled"] else " (not settled)")
+    return [f"region of attraction: IBISMC {100 * roa['ibismc_settled_share']:.0f} % settle, "
+            f"LQR {100 * roa['lqr_settled_share']:.0f} %",
+            f"parameter error +-20 %: IBISMC {100 * tests['parameter_error']['ibismc_settled_share']:.0f} %, "
+            f"LQR {100 * tests['parameter_error']['lqr_settled_share']:.0f} %",
+            f"slowest rate that settles: IBISMC {slowest('ibismc')}, LQR {slowest('lqr')}",
+            f"noise: RMS u IBISMC {quiet('ibismc')}, LQR {quiet('lqr')}"]

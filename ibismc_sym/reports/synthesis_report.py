@@ -1,0 +1,246 @@
+"""What the synthesis writes: synthesis.json, derivation.md and timings.json.
+
+synthesis.json and derivation.md depend only on the model file and the tool's version:
+two runs give byte-identical files (no timings, no absolute paths), so the committed
+example output stays as it is when the example is run again. The stage timings, which
+differ from run to run, go to timings.json beside them.
+"""
+
+from __future__ import annotations
+
+__all__ = ["DERIVATION_TEMPLATE", "derivation_markdown", "shown_path", "synthesis_dict", "residual_bound",
+           "timings_dict", "write_synthesis"]
+
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import sympy
+
+from ibismc_sym.core import paper
+from ibismc_sym.core.cache import per_synthesis
+from ibismc_sym.core.escaping import markdown_text
+from ibismc_sym.core.outputs import json_ready, write_atomic, write_json
+from ibismc_sym.core.symbols import X
+from ibismc_sym.core.templating import environment
+from ibismc_sym.core.version import __version__
+from ibismc_sym.synthesis.friction import friction_effects
+from ibismc_sym.synthesis.stages import Synthesis
+
+DERIVATION_TEMPLATE = "reports/derivation.md.j2"
+
+
+def _s(expr: sympy.Expr) -> str:
+    """sympy-parsable text (str of a sympy expression is valid sympify input)."""
+    return str(expr)
+
+
+def _tex(expr: sympy.Expr) -> str:
+    return sympy.latex(expr)
+
+
+def shown_path(path: str) -> str:
+    """The model file's path as the outputs show it: never absolute.
+
+    A relative path is kept as given; an absolute one is shown relative to the current
+    folder when the file is inside it, else by its file name alone. The outputs then do
+    not depend on where the checkout lives, and do not reveal it.
+
+    Parameters
+    ----------
+    path : str
+        The path the model was loaded from (``Model.path``).
+
+    Returns
+    -------
+    str
+        The path to show, with "/" separators.
+    """
+    pure = Path(path)
+    if not pure.is_absolute():
+        return path
+    try:
+        return pure.relative_to(Path.cwd()).as_posix()
+    except ValueError:
+        return pure.name
+
+
+def residual_bound(residual: float) -> float:
+    """A numeric check's largest residual as the power of ten above it (0 stays 0, inf stays inf).
+
+    The residual's own digits are round-off and differ with the machine's libm; its order of
+    magnitude does not.
+
+    Parameters
+    ----------
+    residual : float
+
+    Returns
+    -------
+    float
+    """
+    if residual <= 0 or not math.isfinite(residual):
+        return residual
+    return float(10.0 ** math.ceil(math.log10(residual)))
+
+
+def synthesis_dict(s: Synthesis) -> dict[str, Any]:
+    """Everything the synthesis derived, as JSON-ready data (the content of synthesis.json).
+
+    Expressions are sympy-parsable strings in the regular-form state x1..x4, the
+    parameters and the design symbols.
+
+    Parameters
+    ----------
+    s : Synthesis
+        A completed synthesis.
+
+    Returns
+    -------
+    dict
+        Sections tool, model, regular_form, domain, assumptions, design, certificate and
+        operation_counts; deterministic (no timings: see `timings_dict`).
+    """
+    m, rf, d = s.model, s.regular_form, s.design
+    G_in_x = rf.G.subs(rf.p2, X[2])
+    return {
+        "tool": {"name": "ibismc-sym", "version": __version__},
+        "model": {
+            "name": m.name, "description": m.description, "path": shown_path(m.path),
+            "coordinates": {"unactuated": {"name": m.unactuated.name, "velocity": m.unactuated.velocity},
+                            "actuated": {"name": m.actuated.name, "velocity": m.actuated.velocity}},
+            "parameters": dict(m.parameters),
+            "dynamics": {k: _s(getattr(m, k)) for k in ("M11", "M12", "M21", "M22")},
+            "input": {"transformed": m.transformed_input, "physical": m.physical_input,
+                      "u": _s(m.physical_input_expr), "limit": m.input_limit},
+            "case": m.case, "gains": dict(m.gains), "switching": m.switching,
+            "boundary_layer": m.boundary_layer,
+            "reference": {m.reference_coordinate: _s(m.reference)},
+        },
+        "regular_form": {
+            "G": _s(G_in_x), "G_prime": _s(rf.G_prime.subs(rf.p2, X[2])),
+            "H1": _s(rf.H1), "H2": _s(rf.H2), "G2": _s(rf.G2),
+            "H1d": _s(rf.H1d), "delta2": _s(rf.delta2),
+            "x_of_q": [_s(e) for e in rf.q_to_x],
+            "G_check": rf.G_check, "notes": list(rf.notes),
+        },
+        "domain": {"limits": {k: list(v) for k, v in s.domain.limits.items()},
+                   "sampling_box": {k: list(v) for k, v in s.domain.box.items()}, "note": s.domain.note},
+        "assumptions": [{"id": r.id, "status": r.status, "detail": r.detail} for r in s.assumptions],
+        "design": {
+            "case": d.case, "path": d.path,
+            "x2_star": _s(d.x2_star), "x3_star": _s(d.x3_star), "zeta_star": _s(d.zeta_star),
+            "x4_star": _s(d.x4_star),
+            "e": [_s(e) for e in d.e], "sigma": _s(d.sigma), "b": _s(d.b), "U": _s(d.U),
+            "z0": _s(-d.e[3]),
+            "reference_chain": [_s(r) for r in d.reference_chain],
+        },
+        "certificate": [{"identity": c.identity, "holds": c.holds, "method": c.method,
+                         "max_residual": residual_bound(c.max_residual)} for c in s.certificate],
+        "operation_counts": {"U": s.operation_count_U(), "U_without_cse": int(sympy.count_ops(d.U))},
+        "linearization": linearization_dict(s),
+        "friction": friction_effects(m, rf),
+    }
+
+
+@per_synthesis
+def linearization_dict(s: Synthesis) -> dict[str, Any]:
+    """The closed loop linearized at the equilibrium, IBISMC and LQR (ibismc_sym.analysis.linearization).
+
+    Eigenvalues, slowest time constant, smallest damping ratio and a warning when the slowest
+    mode is slower than the simulation; numbers rounded to 8 significant digits so the file
+    does not depend on the last bits of the eigenvalue solver (the independent derivation of A
+    is checked in the test suite, `ibismc_sym.analysis.linearization.sympy_jacobian`).  Computed once
+    per synthesis.
+
+    Parameters
+    ----------
+    s : Synthesis
+
+    Returns
+    -------
+    dict
+    """
+    from ibismc_sym.analysis.linearization import (
+        LinearizationError,
+        closed_loop_linearization,
+        lqr_linearization,
+        slowest_mode_warning,
+    )
+    out: dict[str, Any] = {}
+    for name, make in (("ibismc", closed_loop_linearization), ("lqr", lqr_linearization)):
+        try:
+            lin = make(s)
+        except (LinearizationError, ValueError, ArithmeticError) as err:
+            out[name] = {"error": str(err)}
+            continue
+        entry = json_ready(lin.to_json(), digits=8)
+        entry.pop("A", None)  # the eigenvalues say it; A is in the Python API
+        entry["warning"] = slowest_mode_warning(lin, s.model.simulation.duration)
+        out[name] = entry
+    return out
+
+
+def timings_dict(s: Synthesis) -> dict[str, Any]:
+    """How long each stage of the synthesis took (the content of timings.json).
+
+    Parameters
+    ----------
+    s : Synthesis
+        A completed synthesis.
+
+    Returns
+    -------
+    dict
+        ``{"model": name, "stages_s": {stage: seconds}}``, stages in the order they ran,
+        seconds rounded to 0.1 ms.
+    """
+    return {"model": s.model.name, "stages_s": {k: round(v, 4) for k, v in s.timings_s.items()}}
+
+
+def derivation_markdown(s: Synthesis) -> str:
+    """The derivation of the law in LaTeX, with the paper's equation numbers (derivation.md).
+
+    Parameters
+    ----------
+    s : Synthesis
+        A completed synthesis.
+
+    Returns
+    -------
+    str
+        The Markdown text, rendered from the template derivation.md.j2.
+    """
+    # Not codegen.render.render: that strips trailing blanks, and the text must keep the
+    # model's description exactly as written.
+    template = environment().get_template(DERIVATION_TEMPLATE)
+    return template.render(
+        m=s.model, rf=s.regular_form, d=s.design, s=s, path=shown_path(s.model.path),
+        version=__version__, authors=", ".join(paper.AUTHORS), operation_count=s.operation_count_U(),
+        tex=_tex, name_tex=lambda name: sympy.latex(sympy.Symbol(name)),
+        description=markdown_text(s.model.description or ""),
+        friction=friction_effects(s.model, s.regular_form))
+
+
+def write_synthesis(s: Synthesis, outdir: str | os.PathLike) -> Path:
+    """Write synthesis.json, derivation.md and timings.json into OUTDIR/<name>/.
+
+    Parameters
+    ----------
+    s : Synthesis
+        A completed synthesis.
+    outdir : str or os.PathLike
+        The output folder; the model's folder in it is created when missing.
+
+    Returns
+    -------
+    Path
+        The folder OUTDIR/<name>.
+    """
+    folder = Path(outdir) / s.model.name
+    folder.mkdir(parents=True, exist_ok=True)
+    write_json(folder / "synthesis.json", synthesis_dict(s), digits=None)
+    write_atomic(folder / "derivation.md", derivation_markdown(s))
+    write_json(folder / "timings.json", timings_dict(s))
+    return folder

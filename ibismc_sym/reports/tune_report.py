@@ -1,0 +1,138 @@
+"""What `ibismc-synth tune` writes: tuned.yaml, tune.md, tune.json and the convergence plot.
+
+tuned.yaml is the model file with only the gains changed: it is edited with
+ruamel.yaml's round-trip mode, so its comments, order and layout stay.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ibismc_sym.analysis.tuning import E1_BAND_FRACTION, NOISE_RMS_FRACTION, Objective, TuneResult
+from ibismc_sym.core.escaping import markdown_text
+from ibismc_sym.core.outputs import write_atomic, write_json
+from ibismc_sym.core.symbols import GAIN_NAMES
+from ibismc_sym.core.templating import render
+
+__all__ = ["write_tuned_yaml", "write_tune_outputs", "plot_convergence", "rounded"]
+
+
+def rounded(value: float, digits: int = 5) -> float:
+    """A gain rounded to `digits` significant digits (a readable model file).
+
+    Parameters
+    ----------
+    value : float
+    digits : int, optional
+
+    Returns
+    -------
+    float
+    """
+    return float(f"{value:.{digits}g}")
+
+
+def write_tuned_yaml(model_path: str, gains: dict[str, float], path: Path) -> dict[str, float]:
+    """The model file with its design.gains replaced, comments kept.
+
+    Parameters
+    ----------
+    model_path : str
+        The model file.
+    gains : dict
+        The new gains (all of GAIN_NAMES).
+    path : pathlib.Path
+        Where tuned.yaml goes.
+
+    Returns
+    -------
+    dict
+        The gains as written (rounded).
+    """
+    from ruamel.yaml import YAML
+    yaml = YAML(typ="rt")
+    yaml.preserve_quotes = True
+    yaml.width = 4096  # keep a flow mapping of gains on its line
+    with open(model_path, encoding="utf-8") as f:
+        data = yaml.load(f)
+    written = {n: rounded(gains[n]) for n in GAIN_NAMES}
+    target = data["design"]["gains"]
+    for n in GAIN_NAMES:
+        target[n] = written[n]
+    with open(path, "w", encoding="utf-8") as f:
+        yaml.dump(data, f)
+    return written
+
+
+def plot_convergence(result: TuneResult, path: Path) -> Path:
+    """Best settled share and worst settling time against wall time.
+
+    Parameters
+    ----------
+    result : TuneResult
+    path : pathlib.Path
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    t = [h["elapsed_s"] for h in result.history]
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 3.6))
+    a.step(t, [100 * h["settled"] for h in result.history], where="post")
+    a.set_xlabel("wall time [s]")
+    a.set_ylabel("scenarios settled [%]")
+    a.set_ylim(-2, 102)
+    a.set_title("best so far: share settled")
+    b.step(t, [h["worst_settle"] for h in result.history], where="post", color="C1")
+    b.set_xlabel("wall time [s]")
+    b.set_ylabel("worst settling time [s]")
+    b.set_title("best so far: worst settling (unsettled: 2x run)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110, metadata={"Software": None})
+    plt.close(fig)
+    return path
+
+
+def write_tune_outputs(synthesis, result: TuneResult, folder: Path, args: argparse.Namespace) -> list[Path]:
+    """tuned.yaml, tune.md, tune.json and tune_convergence.png in `folder`.
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+    result : TuneResult
+    folder : pathlib.Path
+    args : argparse.Namespace
+        The command's arguments (budget, seed), recorded in the outputs.
+
+    Returns
+    -------
+    list of pathlib.Path
+    """
+    m = synthesis.model
+    written = write_tuned_yaml(m.path, result.gains, folder / "tuned.yaml")
+    png = plot_convergence(result, folder / "tune_convergence.png")
+    low_noise = getattr(args, "low_noise", False)
+    command = (f"ibismc-synth tune {Path(m.path).name} --budget {args.budget:g} --seed {args.seed}"
+               + (" --low-noise" if low_noise else ""))
+    data = {"model": m.name, "command": command, "budget_s": args.budget, "seed": args.seed, "low_noise": low_noise,
+            "wall_s": result.wall_s, "evaluations": result.evaluations, "scenarios": result.n_scenarios,
+            "gains_before": {n: float(m.gains[n]) for n in GAIN_NAMES}, "gains_after": written,
+            "before": result.before, "after": result.after}
+    write_json(folder / "tune.json", data)
+    rows = [("scenarios settled [%]", "settled", 100.0), ("worst settling time [s]", "worst_settle", 1.0),
+            ("median settling time [s]", "median_settle", 1.0), ("ITAE (normalized, mean)", "itae", 1.0),
+            ("min \\|b\\| / b_min", "margin", 1.0), ("median TV(u)", "tv", 1.0), ("median peak \\|u\\|", "peak", 1.0),
+            ("slowest integral time constant [s]", "tau_slow", 1.0),
+            ("noise gain / LQR's", "noise_ratio", 1.0),
+            ("objective", "J", 1.0)]
+    rows = [r for r in rows if r[1] in result.before and r[1] in result.after]
+    text = render("reports/tune.md.j2", name=m.name, description=markdown_text(m.description or ""),
+                  command=command, data=data, rows=rows, gains=GAIN_NAMES, png=png.name,
+                  noise_percent=100 * NOISE_RMS_FRACTION, e1_percent=100 * E1_BAND_FRACTION,
+                  tau_cap_fraction=Objective().tau_cap_fraction)
+    write_atomic(folder / "tune.md", text)
+    return [folder / "tuned.yaml", folder / "tune.md", folder / "tune.json", png]

@@ -1,0 +1,423 @@
+"""The sampled closed loop, the way firmware runs it.
+
+The controller is sampled every `controller_period`: it computes its output from
+the state at t_k, then advances its integrators by the period; its physical
+output u is held over the period (zero-order hold) while the plant
+(ibismc_sym.simulation.plant) integrates the model's equations with RK4.
+
+A run ends early, with its status and time, when the state is not finite
+("diverged"), leaves the validity domain ("left_domain") or the controller
+reports a fault ("controller_fault", any status bit but the informational ones
+of ibismc_sym.core.interface).
+
+With the double-precision C backend, a C plant kernel and a constant reference,
+the whole loop runs in C (templates/closed_loop.c.j2); it computes exactly what
+the Python loop computes.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+import sympy
+
+from ibismc_sym.core import interface
+from ibismc_sym.core.cbuild import CompileError, build_shared
+from ibismc_sym.core.symbols import T
+from ibismc_sym.core.templating import render
+from ibismc_sym.simulation.controllers import Controller
+from ibismc_sym.simulation.plant import DEFAULT_SUBSTEPS, Plant
+
+__all__ = ["RUN_OK", "RUN_DIVERGED", "RUN_LEFT_DOMAIN", "RUN_FAULT", "DIVERGENCE_BOUND", "FAULT_MASK", "SimResult",
+           "simulate", "reference_chain", "reference_from_chain", "reference_function", "initial_state",
+           "domain_checker", "state_names"]
+
+RUN_OK = "ok"
+RUN_DIVERGED = "diverged"
+RUN_LEFT_DOMAIN = "left_domain"
+RUN_FAULT = "controller_fault"
+
+DIVERGENCE_BOUND = 1e6  # |state| beyond this counts as diverged
+FAULT_MASK = ~int(interface.INFORMATIONAL_STATUS)
+
+Reference = Callable[[float], tuple[float, ...]]
+
+
+def state_names(model) -> tuple[str, str, str, str]:
+    """(p1, p1', p2, p2') names of the model, the order of q.
+
+    Parameters
+    ----------
+    model : Model
+
+    Returns
+    -------
+    tuple of str
+    """
+    return (model.unactuated.name, model.unactuated.velocity, model.actuated.name, model.actuated.velocity)
+
+
+def reference_chain(synthesis) -> tuple[sympy.Expr, ...]:
+    """(r0..r4) as expressions of t with the model's parameter values (they pickle).
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+
+    Returns
+    -------
+    tuple of sympy.Expr
+    """
+    values = synthesis.model.parameter_values()
+    return tuple(sympy.sympify(r).subs(values) for r in synthesis.design.reference_chain)
+
+
+def reference_from_chain(chain) -> Reference:
+    """t -> (r0..r4) from `reference_chain`.
+
+    Parameters
+    ----------
+    chain : sequence of sympy.Expr
+
+    Returns
+    -------
+    callable
+        With the attribute ``constant`` (bool): whether the reference is constant.
+    """
+    if all(not sympy.sympify(r).free_symbols for r in chain):
+        const = tuple(float(r) for r in chain)
+
+        def constant(t: float) -> tuple[float, ...]:
+            return const
+        constant.constant = True  # type: ignore[attr-defined]
+        return constant
+    f = sympy.lambdify(T, list(chain), modules="math")
+
+    def varying(t: float) -> tuple[float, ...]:
+        return tuple(float(v) for v in f(t))
+    varying.constant = False  # type: ignore[attr-defined]
+    return varying
+
+
+def reference_function(synthesis) -> Reference:
+    """t -> (r0..r4) with the model's parameter values.
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+
+    Returns
+    -------
+    callable
+        With the attribute ``constant`` (bool): whether the reference is constant.
+    """
+    return reference_from_chain(reference_chain(synthesis))
+
+
+def initial_state(synthesis, initial: Mapping[str, float] | None = None) -> tuple[float, float, float, float]:
+    """q at t = 0: the model's `simulation.initial`, with the entries of `initial` replaced.
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+    initial : mapping, optional
+        Values by coordinate or velocity name.
+
+    Returns
+    -------
+    tuple of 4 floats
+    """
+    m = synthesis.model
+    values = dict(m.simulation.initial)
+    values.update(initial or {})
+    return tuple(float(values.get(n, 0.0)) for n in state_names(m))  # type: ignore[return-value]
+
+
+def domain_checker(synthesis) -> tuple[Callable[[Sequence[float]], str | None], dict[str, tuple[float, float]]]:
+    """A function q -> None inside the validity domain, else the name of the first limit left.
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+
+    Returns
+    -------
+    tuple
+        The function, and the limits by name.
+    """
+    names = state_names(synthesis.model)
+    checks = [(i, n, float(lo), float(hi)) for i, n in enumerate(names)
+              for lo, hi in [synthesis.domain.limits.get(n, (None, None))] if lo is not None]
+
+    def outside(q: Sequence[float]) -> str | None:
+        for i, n, lo, hi in checks:
+            if not lo <= q[i] <= hi:
+                return n
+        return None
+    return outside, {n: (lo, hi) for _, n, lo, hi in checks}
+
+
+@dataclass
+class SimResult:
+    """Samples at the controller instants t_k = k * period (the last one at the end of the run).
+
+    Attributes
+    ----------
+    t : numpy.ndarray
+    q : numpy.ndarray
+        (n, 4) physical state.
+    u, U, sigma : numpy.ndarray
+        Held physical input from t_k, transformed input, sliding variable.
+    e, x : numpy.ndarray
+        (n, 4) errors e1..e4 and the regular-form state as the controller computed them.
+    ref : numpy.ndarray
+        (n, 5) the reference chain r0..r4 at t_k.
+    ctrl_status : numpy.ndarray
+        The controller's status bits at each sample (-1 after divergence).
+    status : str
+        ok, diverged, left_domain or controller_fault.
+    end_time : float
+    message : str
+    settings : dict
+    wall_time_s : float
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    u: np.ndarray
+    U: np.ndarray
+    sigma: np.ndarray
+    e: np.ndarray
+    x: np.ndarray
+    ctrl_status: np.ndarray
+    status: str
+    end_time: float
+    message: str
+    settings: dict = field(default_factory=dict)
+    wall_time_s: float = 0.0
+    ref: np.ndarray | None = None
+
+    @property
+    def ok(self) -> bool:
+        """Whether the run completed without a fault."""
+        return self.status == RUN_OK
+
+
+class _Recorder:
+    """The samples of a run, appended one controller instant at a time."""
+
+    def __init__(self) -> None:
+        self.rows: list[tuple] = []
+
+    def add(self, t: float, q: Sequence[float], c: Controller | None, ref: Sequence[float]) -> None:
+        if c is None:  # the state diverged: nothing the controller computed is kept
+            nan4 = (math.nan,) * 4
+            self.rows.append((t, tuple(v if math.isfinite(v) else math.nan for v in q), math.nan, math.nan,
+                              math.nan, nan4, nan4, -1, tuple(ref)))
+        else:
+            self.rows.append((t, tuple(q), float(c.u), float(c.U), float(c.sigma), tuple(c.e), tuple(c.x),
+                              int(c.status), tuple(ref)))
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        cols = list(zip(*self.rows))
+        names = ("t", "q", "u", "U", "sigma", "e", "x", "ctrl_status", "ref")
+        out = {n: np.asarray(c, dtype=float) for n, c in zip(names, cols)}
+        out["ctrl_status"] = out["ctrl_status"].astype(int)
+        return out
+
+
+def _fault_message(status: int, t: float) -> str:
+    return f"the controller reported status {status} ({interface.describe_status(status)}) at t = {t:.4f} s"
+
+
+def _diverged_message(t: float) -> str:
+    return f"the state is not finite (or beyond {DIVERGENCE_BOUND:g}) at t = {t:.4f} s"
+
+
+def _left_message(name: str, value: float, limits: tuple[float, float], t: float) -> str:
+    return f"{name} = {value:.4g} left the domain [{limits[0]:g}, {limits[1]:g}] at t = {t:.4f} s"
+
+
+def simulate(synthesis, controller: Controller, *, duration: float | None = None,
+             period: float | None = None, initial: Mapping[str, float] | None = None,
+             substeps: int = DEFAULT_SUBSTEPS, plant: Plant | None = None, progress: bool = False,
+             label: str = "simulating", fused: bool = True) -> SimResult:
+    """Run the sampled closed loop from the model's initial state (or `initial`).
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+    controller : Controller
+        A backend of ibismc_sym.simulation.controllers, or a baseline.
+    duration, period : float, optional
+        Run length and controller period (default: the model's `simulation` section).
+    initial : mapping, optional
+        Initial values by name that replace the model's.
+    substeps : int, optional
+        RK4 steps per period when no `plant` is given.
+    plant : Plant, optional
+        The plant (e.g. with other parameter values).
+    progress : bool, optional
+        A tqdm bar on a terminal, for runs that take more than a second.
+    label : str, optional
+        The bar's label.
+    fused : bool, optional
+        Allow the all-C loop where it applies.
+
+    Returns
+    -------
+    SimResult
+    """
+    m = synthesis.model
+    duration = float(m.simulation.duration if duration is None else duration)
+    h = float(m.simulation.controller_period if period is None else period)
+    plant = plant or Plant(synthesis, substeps)
+    n_steps = int(round(duration / h))
+    ref_fn = reference_function(synthesis)
+    q = initial_state(synthesis, initial)
+    settings = {"duration_s": duration, "controller_period_s": h, "substeps": plant.substeps,
+                "integrator": f"fixed-step RK4, {plant.substeps} steps per controller period ({plant.kernel} kernel)",
+                "initial": dict(zip(("p1", "dp1", "p2", "dp2"), q)),
+                "input_limit": m.input_limit, "zero_order_hold": True}
+    wall = time.perf_counter()
+    result = _fused(synthesis, controller, plant, ref_fn, n_steps, h, q) if fused else None
+    if result is None:
+        settings["loop"] = "Python"
+        result = _python_loop(synthesis, controller, plant, ref_fn, n_steps, h, q, duration,
+                              progress, label)
+    else:
+        settings["loop"] = "C (generated controller and plant kernel in one library)"
+    result.settings = settings
+    result.wall_time_s = time.perf_counter() - wall
+    return result
+
+
+def _python_loop(synthesis, controller: Controller, plant: Plant, ref_fn: Reference, n_steps: int, h: float,
+                 q: tuple[float, ...], duration: float, progress: bool, label: str) -> SimResult:
+    outside, limits = domain_checker(synthesis)
+    names = state_names(synthesis.model)
+    rec = _Recorder()
+    status, message, end_time = RUN_OK, "completed", n_steps * h
+    bar = _progress_bar(duration, progress, label)
+    controller.reset(q, ref_fn(0.0))
+    try:
+        for k in range(n_steps + 1):
+            t = k * h
+            last = k == n_steps
+            ref = ref_fn(t)
+            u = controller.step(q, ref, 0.0 if last else h)
+            rec.add(t, q, controller, ref)
+            cs = int(controller.status)
+            if cs & FAULT_MASK:
+                status, end_time, message = RUN_FAULT, t, _fault_message(cs, t)
+                break
+            if last:
+                break
+            q = plant.period(q, u, t, h)
+            t_next = t + h
+            if not all(math.isfinite(v) and abs(v) < DIVERGENCE_BOUND for v in q):
+                status, end_time, message = RUN_DIVERGED, t_next, _diverged_message(t_next)
+                rec.add(t_next, q, None, ref_fn(t_next))
+                break
+            name = outside(q)
+            if name is not None:
+                status, end_time = RUN_LEFT_DOMAIN, t_next
+                message = _left_message(name, q[names.index(name)], limits[name], t_next)
+                controller.step(q, ref_fn(t_next), 0.0)  # the state that left, evaluated, no advance
+                rec.add(t_next, q, controller, ref_fn(t_next))
+                break
+            if bar is not None and (k & 255) == 0:
+                bar.n = min(t, duration)
+                bar.refresh()
+    finally:
+        if bar is not None:
+            bar.close()
+    return SimResult(**rec.arrays(), status=status, end_time=end_time, message=message)
+
+
+def _progress_bar(total: float, enabled: bool, label: str):
+    """A tqdm bar on stderr, shown on a terminal once the run has taken a second."""
+    if not (enabled and sys.stderr.isatty()):
+        return None
+    from tqdm import tqdm
+    return tqdm(total=total, unit="s(sim)", desc=label, leave=False, delay=1.0, mininterval=0.1)
+
+
+class _FusedLoop:
+    """The generated controller's C and the plant kernel linked into one library."""
+
+    def __init__(self, plant: Plant, code: Mapping[str, bytes], name: str):
+        sources = {f"{name}.c": code[f"{name}.c"], f"{name}.h": code[f"{name}.h"],
+                   "loop.c": render("closed_loop.c.j2", name=name), "plant.c": plant.c_source or ""}
+        lib = build_shared(sources, [f"{name}.c", "loop.c", "plant.c"], f"loop_{name}")
+        self._dll = ctypes.CDLL(str(lib))
+        self.fn = self._dll.closed_loop
+        self.fn.restype = ctypes.c_int
+
+
+_FUSED: dict[tuple[bytes, bytes, str], _FusedLoop | None] = {}
+
+
+def _fused_loop(plant: Plant, code: Mapping[str, bytes], name: str) -> _FusedLoop | None:
+    key = (code[f"{name}.c"], code[f"{name}.h"], plant.c_source or "")
+    if key not in _FUSED:
+        try:
+            _FUSED[key] = _FusedLoop(plant, code, name)
+        except (OSError, CompileError):
+            _FUSED[key] = None
+    return _FUSED[key]
+
+
+def _fused(synthesis, controller: Controller, plant: Plant, ref_fn: Reference, n_steps: int, h: float,
+           q0: Sequence[float]) -> SimResult | None:
+    """The loop in C when the controller is the double-precision C backend; None otherwise."""
+    code = getattr(controller, "sources", None)
+    params = getattr(controller, "_params", None)
+    if code is None or params is None or getattr(controller, "single", True) or plant.kernel != "c" \
+            or not getattr(ref_fn, "constant", False):
+        return None
+    loop = _fused_loop(plant, code, synthesis.model.name)
+    if loop is None:
+        return None
+    _, limits = domain_checker(synthesis)
+    names = state_names(synthesis.model)
+    n = n_steps + 2
+    T_, Q = np.zeros(n), np.zeros((n, 4))
+    Uo, UT, SIG = np.zeros(n), np.zeros(n), np.zeros(n)
+    E, X_ = np.zeros((n, 4)), np.zeros((n, 4))
+    ST = np.zeros(n, dtype=np.intc)
+    has, lo, hi = np.zeros(4, dtype=np.intc), np.zeros(4), np.zeros(4)
+    for name, (l_, h_) in limits.items():
+        i = names.index(name)
+        has[i], lo[i], hi[i] = 1, l_, h_
+    n_out, which = ctypes.c_int(0), ctypes.c_int(-1)
+
+    def ptr(a: np.ndarray, kind=ctypes.c_double):
+        return a.ctypes.data_as(ctypes.POINTER(kind))
+    q0a = np.array(q0, dtype=float)
+    ref = np.array(ref_fn(0.0), dtype=float)
+    pp = np.array(plant.param_vector or [0.0], dtype=float)
+    code = loop.fn(ctypes.byref(params), ptr(q0a), ptr(ref), ctypes.c_double(h), ctypes.c_int(n_steps),
+                   ctypes.c_int(plant.substeps), ptr(pp), ptr(has, ctypes.c_int), ptr(lo), ptr(hi),
+                   ctypes.c_double(DIVERGENCE_BOUND), ctypes.c_int(FAULT_MASK), ptr(T_), ptr(Q), ptr(Uo),
+                   ptr(UT), ptr(SIG), ptr(E), ptr(X_), ptr(ST, ctypes.c_int), ctypes.byref(n_out),
+                   ctypes.byref(which))
+    w = n_out.value
+    end_time = float(T_[w - 1])
+    status, message = RUN_OK, "completed"
+    if code == 1:
+        status, message = RUN_DIVERGED, _diverged_message(end_time)
+    elif code == 2:
+        name = names[which.value]
+        status, message = RUN_LEFT_DOMAIN, _left_message(name, Q[w - 1, which.value], limits[name], end_time)
+    elif code == 3:
+        status, message = RUN_FAULT, _fault_message(int(ST[w - 1]), end_time)
+    return SimResult(t=T_[:w], q=Q[:w], u=Uo[:w], U=UT[:w], sigma=SIG[:w], e=E[:w], x=X_[:w],
+                     ctrl_status=ST[:w].astype(int), status=status, end_time=end_time, message=message,
+                     ref=np.tile(ref, (w, 1)))

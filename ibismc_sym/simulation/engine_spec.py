@@ -1,0 +1,174 @@
+"""What the batch engine needs to run one controller on one model's plant, as data.
+
+    spec = engine_spec(synthesis, "lqr")      # or "ibismc", "sosmc"
+    engine = BatchEngine(spec)                # the same engine as BatchEngine(synthesis, controller="lqr")
+
+An `EngineSpec` holds the controller's generated code (C and the numpy module), its flat
+parameters, the plant's equations (sympy expressions) and compiled-kernel source, the
+reference chain, the start, the period and the domain: everything a process needs to run
+the closed loops, nothing it must derive.  It pickles, so a dask worker receives it once
+and builds the engine from it, without the model file, the synthesis or its certificate.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import pickle
+from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING, Mapping
+
+import sympy
+
+from ibismc_sym.codegen.baselines import BaselineCode
+from ibismc_sym.core import interface
+from ibismc_sym.core.cache import per_synthesis
+from ibismc_sym.simulation.closed_loop import domain_checker, initial_state, reference_chain, state_names
+from ibismc_sym.simulation.plant import PlantEquations, plant_c_source, plant_equations
+from ibismc_sym.synthesis.dynamics import EXTRA_NAMES
+
+if TYPE_CHECKING:
+    from ibismc_sym.synthesis.stages import Synthesis
+
+__all__ = ["CONTROLLERS", "EngineSpec", "engine_spec"]
+
+CONTROLLERS = ("ibismc", "lqr", "sosmc")
+
+
+@dataclass(frozen=True, eq=False)
+class EngineSpec:
+    """One controller on one plant, as the batch engine runs it (see the module docstring).
+
+    Attributes
+    ----------
+    model : str
+        The model's name.
+    controller : str
+        One of `CONTROLLERS`.
+    prefix : str
+        The controller's C prefix (`<prefix>_step`, `<prefix>_params`, ...).
+    param_fields : tuple of interface.Field
+        The members of `<prefix>_params`, in order; their flat names are `param_names`.
+    param_defaults : tuple of float
+        The flat parameter vector of the model file.
+    state_names : tuple of str
+        The names of q = (p1, p1', p2, p2').
+    q0 : tuple of float
+        The model's start.
+    period, duration : float
+        The model's controller period and run length, s.
+    limits : tuple of (int, float, float)
+        (index in q, low, high) of each coordinate the domain bounds.
+    reference : tuple of sympy.Expr
+        r0..r4 in t, the parameters' values substituted.
+    plant : PlantEquations
+        The accelerations with the extra accelerations as trailing parameters.
+    plant_c : str
+        The same plant as C (templates/plant.c.j2).
+    controller_c : mapping of str to bytes
+        ``<prefix>.c`` and ``<prefix>.h``.
+    controller_py : str
+        The controller's numpy module (`reset_arrays`, `step_arrays`).
+    digest : str
+        A hash of all of the above: equal specs build equal engines.
+    """
+
+    model: str
+    controller: str
+    prefix: str
+    param_fields: tuple[interface.Field, ...]
+    param_defaults: tuple[float, ...]
+    state_names: tuple[str, ...]
+    q0: tuple[float, ...]
+    period: float
+    duration: float
+    limits: tuple[tuple[int, float, float], ...]
+    reference: tuple[sympy.Expr, ...]
+    plant: PlantEquations
+    plant_c: str
+    controller_c: Mapping[str, bytes]
+    controller_py: str
+    digest: str = field(default="")
+
+    @property
+    def param_names(self) -> tuple[str, ...]:
+        """The flat parameter vector's names, in struct order."""
+        return tuple(n for f in self.param_fields for n in f.flat_names())
+
+    @property
+    def plant_param_names(self) -> tuple[str, ...]:
+        """The model parameters of the plant, the order of `Runs.plant_params`."""
+        return self.plant.param_names[:len(self.plant.param_names) - len(EXTRA_NAMES)]
+
+
+def _with_digest(spec: EngineSpec) -> EngineSpec:
+    text = pickle.dumps((spec.model, spec.controller, spec.prefix, spec.param_fields, spec.param_defaults,
+                         spec.q0, spec.period, spec.duration, spec.limits, [str(r) for r in spec.reference],
+                         [str(e) for e in spec.plant.exprs], spec.plant_c, sorted(spec.controller_c.items()),
+                         spec.controller_py))
+    return replace(spec, digest=hashlib.sha256(text).hexdigest())
+
+
+def _ibismc_code(synthesis: Synthesis) -> tuple[str, tuple[interface.Field, ...], tuple[float, ...],
+                                                   dict[str, bytes], str]:
+    from ibismc_sym import codegen
+    le = codegen.law_expressions(synthesis)
+    name = synthesis.model.name
+    files = codegen.render_all(synthesis, casadi=False)
+    return (name, interface.param_fields(le.param_names), tuple(float(v) for v in le.flat_param_defaults),
+            {f"{name}.c": files[f"{name}.c"], f"{name}.h": files[f"{name}.h"]}, files[f"{name}.py"].decode("utf-8"))
+
+
+def _baseline_code(synthesis: Synthesis, kind: str) -> tuple[str, tuple[interface.Field, ...], tuple[float, ...],
+                                                              dict[str, bytes], str]:
+    from ibismc_sym.simulation.baselines import baseline_code
+    code: BaselineCode = baseline_code(synthesis, kind)
+    p = code.prefix
+    fields = tuple(interface.Field(n, 1, "") for n in code.param_names)
+    return (p, fields, tuple(code.defaults), {f"{p}.c": code.files[f"{p}.c"].encode(),
+                                              f"{p}.h": code.files[f"{p}.h"].encode()}, code.files[f"{p}.py"])
+
+
+@per_synthesis
+def _specs(synthesis: Synthesis) -> dict[tuple[str, bool], EngineSpec]:
+    return {}
+
+
+def engine_spec(synthesis: Synthesis, controller: str = "ibismc", with_disturbance: bool = True) -> EngineSpec:
+    """The `EngineSpec` of a controller of the synthesis, built once per synthesis.
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+    controller : str, optional
+        "ibismc" (the generated law), "lqr" or "sosmc" (the baselines).
+    with_disturbance : bool, optional
+        Include the model's `simulation.disturbance` in the plant.
+
+    Returns
+    -------
+    EngineSpec
+
+    Raises
+    ------
+    ValueError
+        An unknown controller.
+    """
+    if controller not in CONTROLLERS:
+        raise ValueError(f"unknown controller {controller!r}; choose one of {', '.join(CONTROLLERS)}")
+    specs = _specs(synthesis)
+    key = (controller, with_disturbance)
+    if key not in specs:
+        prefix, fields, defaults, c_files, py = (_ibismc_code(synthesis) if controller == "ibismc"
+                                                 else _baseline_code(synthesis, controller))
+        m = synthesis.model
+        names = state_names(m)
+        _, limits = domain_checker(synthesis)
+        specs[key] = _with_digest(EngineSpec(
+            model=m.name, controller=controller, prefix=prefix, param_fields=fields, param_defaults=defaults,
+            state_names=names, q0=tuple(initial_state(synthesis)), period=float(m.simulation.controller_period),
+            duration=float(m.simulation.duration),
+            limits=tuple((names.index(n), float(lo), float(hi)) for n, (lo, hi) in limits.items()),
+            reference=reference_chain(synthesis), plant=plant_equations(synthesis, with_disturbance, extra=True),
+            plant_c=plant_c_source(synthesis, with_disturbance, extra=True), controller_c=c_files,
+            controller_py=py))
+    return specs[key]

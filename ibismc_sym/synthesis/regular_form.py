@@ -1,0 +1,430 @@
+"""The regular-form transformation (paper eq. 3-4, docs/method.md, section 2).
+
+    G'(p2) = M12/M22,  G(0) = 0,  x = (p1 - G(p2), p1' - G'(p2) p2', p2, p2')
+    x1' = x2,  x2' = H1(x),  x3' = x4,  x4' = H2(x) + G2(x) U
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import sympy
+
+from ibismc_sym.core.errors import RegularFormError
+from ibismc_sym.core.symbols import U_SYM, X
+from ibismc_sym.model.loading import Model
+from ibismc_sym.synthesis.simplify import cancel_trig, compact
+from ibismc_sym.synthesis.singularities import describe, find_removable, sample_points
+from ibismc_sym.synthesis.smoothness import check_smooth
+
+__all__ = ["SEARCH_BOUND", "DEFAULT_HALF_WIDTH", "RegularForm", "g_prime_of", "singular_mask",
+           "actuated_interval", "antiderivative", "sampling_box", "without_removable", "invert_input_map",
+           "derive_regular_form"]
+
+
+# Where no domain is given, G is checked on the largest interval around 0 on
+# which G' stays finite, searched up to this bound.
+SEARCH_BOUND = 2 * np.pi
+# Unactuated coordinate and velocities are sampled in +-DEFAULT_HALF_WIDTH
+# where the model's domain does not bound them.
+DEFAULT_HALF_WIDTH = 1.0
+
+
+@dataclass(frozen=True)
+class RegularForm:
+    """Regular form of a model, every expression in x1..x4 and the parameters."""
+
+    p2: sympy.Symbol  # the actuated coordinate G is a function of
+    G: sympy.Expr  # in p2, real on the domain, G(0) = 0
+    G_prime: sympy.Expr  # M12/M22, in p2
+    H1: sympy.Expr
+    H2: sympy.Expr
+    G2: sympy.Expr
+    H1d: sympy.Expr  # H1 at x4 = 0 (assumption 3)
+    delta2: sympy.Expr  # H1 - H1d
+    q_to_x: tuple[sympy.Expr, sympy.Expr, sympy.Expr, sympy.Expr]  # x in (p1, p1', p2, p2')
+    x_to_q: tuple[sympy.Expr, sympy.Expr, sympy.Expr, sympy.Expr]  # (p1, p1', p2, p2') in x
+    physical_input: sympy.Expr  # u in x, U and the parameters
+    G_check: str  # how G was checked real, and the largest deviation from quadrature
+    notes: tuple[str, ...]
+    transformed_input: sympy.Expr | None = None  # U in q, u and the parameters (the model's symbols)
+
+
+QUADRATURE_TOLERANCE = 1e-8  # G against quadrature of G' (relative, or absolute below 1)
+QUADRATURE_NODES = 96  # Gauss-Legendre nodes of that quadrature
+
+
+def _numeric(expr: sympy.Expr, arg: sympy.Symbol, model: Model):
+    return sympy.lambdify(arg, expr.subs(model.parameter_values()), modules="numpy")
+
+
+def g_prime_of(model: Model) -> sympy.Expr:
+    """M12/M22 as a function of p2 alone, or RegularFormError naming what it depends on.
+
+    Parameters
+    ----------
+    model : Model
+        The model, with the input coefficients M12 and M22 of eq. 2.
+
+    Returns
+    -------
+    sympy.Expr
+        G'(p2) = M12/M22 (eq. 3), in p2 and the parameters; 0 where M12 = 0.
+
+    Raises
+    ------
+    RegularFormError
+        Where M22 is identically 0, or M12/M22 depends on anything but the actuated
+        coordinate p2 and the parameters (docs/method.md, section 2).
+    """
+    p2 = model.symbol(model.actuated.name)
+    if model.M22 == 0:
+        raise RegularFormError("dynamics.M22: M22 is identically 0: the actuated coordinate is not driven by U")
+    if model.M12 == 0:
+        return sympy.Integer(0)
+    ratio = sympy.simplify(model.M12 / model.M22)
+    offending = sorted(ratio.free_symbols - {p2} - set(model.parameter_symbols), key=str)
+    if offending:
+        names = ", ".join(f"'{s}'" for s in offending)
+        raise RegularFormError(
+            f"dynamics.M12, dynamics.M22: no regular form: M12/M22 = {ratio} depends on {names}, "
+            f"it may depend on the actuated coordinate '{p2}' alone (docs/method.md, section 2)")
+    return ratio
+
+
+def _log_pairs_to_atanh(expr: sympy.Expr) -> sympy.Expr:
+    """c log(k + s) - c log(k - s) -> 2 c atanh(s / k): the real form of a log difference."""
+    terms = list(sympy.Add.make_args(sympy.expand(expr)))
+    logs = [(t.as_independent(sympy.log)[0], t.as_independent(sympy.log)[1]) for t in terms]
+    used: set[int] = set()
+    out = []
+    for i, (ci, li) in enumerate(logs):
+        if i in used or not isinstance(li, sympy.log):
+            continue
+        for j in range(i + 1, len(logs)):
+            cj, lj = logs[j]
+            if j in used or not isinstance(lj, sympy.log) or sympy.simplify(ci + cj) != 0:
+                continue
+            a, b = li.args[0], lj.args[0]
+            k = sympy.simplify((a + b) / 2)
+            if k.free_symbols - expr.free_symbols == set() and k.is_positive:
+                s = sympy.simplify((a - b) / 2)
+                out.append(2 * ci * sympy.atanh(sympy.simplify(s / k)))
+                used.update((i, j))
+                break
+    rest = [t for i, t in enumerate(terms) if i not in used]
+    return sympy.Add(*out, *rest)
+
+
+def _realify_logs(expr: sympy.Expr, p2: sympy.Symbol, model: Model, grid: np.ndarray) -> sympy.Expr:
+    """Replace log(A) by log(-A) + i pi where A < 0 all over the grid (principal branch)."""
+    replacements = {}
+    for lg in expr.atoms(sympy.log):
+        values = np.asarray(_numeric(lg.args[0], p2, model)(grid), dtype=complex) * np.ones_like(grid)
+        if np.all(np.abs(values.imag) < 1e-12) and np.all(values.real < 0):
+            replacements[lg] = sympy.log(sympy.expand(-lg.args[0])) + sympy.I * sympy.pi
+    return sympy.expand(expr.xreplace(replacements)) if replacements else expr
+
+
+def singular_mask(values: np.ndarray) -> np.ndarray:
+    """Grid points at or next to a pole of a sampled function: not finite, far larger than at
+    the first point, or a sign change between two large values.
+
+    Parameters
+    ----------
+    values : numpy.ndarray
+        A function sampled on a grid, ordered outwards from the first point (the reference
+        scale).
+
+    Returns
+    -------
+    numpy.ndarray
+        Boolean mask, True where a value is not finite, exceeds 1e4 times the scale
+        max(1, |values[0]|), or is one of two consecutive values larger than 100 times the
+        scale with opposite signs (the first of the pair).
+    """
+    scale = max(1.0, abs(values[0])) if np.isfinite(values[0]) else 1.0
+    with np.errstate(invalid="ignore"):
+        big = np.abs(values) > 100.0 * scale
+        flip = np.sign(values[1:]) != np.sign(values[:-1])
+        pole = np.append(flip & big[1:] & big[:-1], False)
+        return ~np.isfinite(values) | (np.abs(values) > 1e4 * scale) | pole
+
+
+def _finite_interval(f, lo: float, hi: float) -> tuple[float, float]:
+    """Largest interval around 0 inside [lo, hi] on which f has no pole, found on a fine grid."""
+    def edge(bound: float) -> float:
+        grid = np.linspace(0.0, bound, 4001)
+        with np.errstate(all="ignore"):
+            vals = np.asarray(f(grid), dtype=float) * np.ones_like(grid)
+        bad = np.flatnonzero(singular_mask(vals))
+        return float(grid[bad[0] - 1]) * 0.98 if bad.size else float(grid[-1])
+    return edge(lo), edge(hi)
+
+
+def actuated_interval(g_prime: sympy.Expr, p2: sympy.Symbol, model: Model) -> tuple[float, float]:
+    """The model's interval of p2 (else +-SEARCH_BOUND), cut to where G' is finite.
+
+    A domain reaching a singularity of G' is the assumption checks' to report (G2 or
+    H12' vanish there too).
+
+    Parameters
+    ----------
+    g_prime : sympy.Expr
+        G'(p2) = M12/M22 (eq. 3).
+    p2 : sympy.Symbol
+        The actuated coordinate G' is a function of.
+    model : Model
+        Gives the domain of the actuated coordinate and the parameter values.
+
+    Returns
+    -------
+    tuple of float
+        (lo, hi): the model's interval, or +-SEARCH_BOUND, each end cut, where G' has a pole
+        on that side, to 98% of the last grid point before the first pole found from 0;
+        unchanged where G' = 0.
+    """
+    lo, hi = model.domain.get(model.actuated.name, (-SEARCH_BOUND, SEARCH_BOUND))
+    if g_prime == 0:
+        return float(lo), float(hi)
+    return _finite_interval(_numeric(g_prime, p2, model), lo, hi)
+
+
+def antiderivative(g_prime: sympy.Expr, p2: sympy.Symbol, model: Model) -> tuple[sympy.Expr, str]:
+    """Real G with G' = g_prime and G(0) = 0, checked against quadrature on the domain.
+
+    Logarithms negative all over the interval are taken on their real branch and pairs
+    c log(k + s) - c log(k - s) are written 2 c atanh(s/k) (eq. 3, docs/method.md, section 2).
+
+    Parameters
+    ----------
+    g_prime : sympy.Expr
+        G'(p2) = M12/M22.
+    p2 : sympy.Symbol
+        The actuated coordinate.
+    model : Model
+        Gives the domain and the parameter values for the check.
+
+    Returns
+    -------
+    tuple of (sympy.Expr, str)
+        G in p2, and how it was checked: real at 41 points of `actuated_interval`, and within
+        `QUADRATURE_TOLERANCE` of quadrature there.
+
+    Raises
+    ------
+    RegularFormError
+        Where sympy finds no closed-form antiderivative, G is not real or not finite at a
+        checked point, or it deviates from quadrature by more than `QUADRATURE_TOLERANCE`.
+    """
+    if g_prime == 0:
+        return sympy.Integer(0), "G = 0 (M12 = 0: the model is already regular)"
+    F = sympy.integrate(g_prime, p2)
+    if F.has(sympy.Integral):
+        raise RegularFormError(f"dynamics.M12, dynamics.M22: no closed-form antiderivative G of M12/M22 = {g_prime}")
+    G = F - F.subs(p2, 0)
+    lo, hi = actuated_interval(g_prime, p2, model)
+    grid = np.linspace(lo, hi, 41)
+    if G.has(sympy.log):
+        G = _realify_logs(G, p2, model, grid)
+        G = _log_pairs_to_atanh(G)
+    G = compact(G)
+    gp = _numeric(g_prime, p2, model)
+    gf = _numeric(G, p2, model)
+    worst = 0.0
+    nodes, weights = np.polynomial.legendre.leggauss(QUADRATURE_NODES)
+    for p in grid:
+        # Gauss-Legendre on [0, p]: G' is smooth on the working interval, so the rule is exact to
+        # round-off far inside the tolerance
+        exact = 0.5 * p * float(np.sum(weights * np.asarray(gp(0.5 * p * (nodes + 1.0)), dtype=float)))
+        value = complex(gf(p))
+        if abs(value.imag) > 1e-9 or not np.isfinite(value.real):
+            raise RegularFormError(
+                f"dynamics.M12, dynamics.M22: G = {G} is not real at {p2} = {p:.6g}; no real antiderivative of M12/M22 was found")
+        worst = max(worst, abs(value.real - exact) / max(1.0, abs(exact)))
+    if worst > QUADRATURE_TOLERANCE:
+        raise RegularFormError(f"dynamics.M12, dynamics.M22: G = {G} disagrees with quadrature of M12/M22 by {worst:.3g} on the domain")
+    # the tolerance, not the deviation: its digits are round-off, and differ with the machine's libm
+    return G, (f"real on [{lo:.6g}, {hi:.6g}], within {QUADRATURE_TOLERANCE:g} (relative) of quadrature "
+               f"at 41 points")
+
+
+def sampling_box(model: Model, p2_interval: tuple[float, float]) -> dict[sympy.Symbol, tuple[float, float]]:
+    """x1..x4 -> interval where removable singularities are looked for: the model's domain of
+    p1, p1', p2' (else +-DEFAULT_HALF_WIDTH) and the interval of p2.
+
+    Parameters
+    ----------
+    model : Model
+        Gives the domain of the unactuated coordinate and of both velocities.
+    p2_interval : tuple of float
+        The interval of the actuated coordinate p2 = x3, e.g. from `actuated_interval`.
+
+    Returns
+    -------
+    dict
+        Each of the symbols x1..x4 -> its (lo, hi) interval.
+    """
+    names = (model.unactuated.name, model.unactuated.velocity, None, model.actuated.velocity)
+    box = {x: tuple(model.domain.get(n, (-DEFAULT_HALF_WIDTH, DEFAULT_HALF_WIDTH)))
+           for x, n in zip(X, names) if n is not None}
+    box[X[2]] = p2_interval
+    return box
+
+
+def without_removable(exprs: dict[str, sympy.Expr], model: Model,
+                      box: dict[sympy.Symbol, tuple[float, float]], extra: tuple[sympy.Symbol, ...] = (),
+                      error: type[Exception] = RegularFormError) -> dict[str, sympy.Expr]:
+    """exprs, with each one found 0/0 somewhere in the box (where its limit is finite)
+    rewritten by cancelling common factors; the error names what no rewrite cures.
+
+    Parameters
+    ----------
+    exprs : name -> expression in x1..x4, the `extra` symbols and the parameters.
+    model : gives the parameter values.
+    box : interval of each of x1..x4 and of the extra symbols.
+    extra : further variables (e.g. U), bounded in `box`.
+    error : the exception raised for a removable singularity that survives.
+
+    Returns
+    -------
+    dict
+        The same names, every expression finite wherever its limit is, on the checked points.
+    """
+    symbols = (*X, *extra)
+    values = model.parameter_values()
+    numeric = {k: sympy.sympify(e).subs(values) for k, e in exprs.items()}
+    points = sample_points(list(numeric.values()), symbols, box)
+    scale = np.array([max(abs(box[s][0]), abs(box[s][1]), 1e-3) for s in symbols])
+    found = find_removable(numeric, symbols, points, scale)
+    if not found:
+        return exprs
+    repaired = dict(exprs)
+    for r in found:
+        candidate = compact(cancel_trig(exprs[r.name]))
+        retry = find_removable({r.name: candidate.subs(values)}, symbols, points, scale)
+        if retry:
+            raise error(describe(retry[0], exprs[r.name]) + "; cancelling the common factors of its "
+                        "numerator and denominator (trigonometric ones included) did not remove it: "
+                        "write the model without the 0/0")
+        repaired[r.name] = candidate
+    return repaired
+
+
+def _check_finite_at_rest(model: Model) -> None:
+    """M11..M22 must be finite at the equilibrium with the model's parameter values.
+
+    A vanishing mass or length makes the inertia matrix singular: refused here, naming the key,
+    before anything divides by it.
+    """
+    at_rest = {**model.parameter_values(), **{s: 0 for s in model.state_symbols}}
+    for key in ("M11", "M12", "M21", "M22"):
+        value = sympy.sympify(getattr(model, key)).xreplace(at_rest)
+        if value is sympy.nan:
+            continue  # 0/0 at rest: a removable singularity, cancelled by without_removable below
+        try:
+            finite = bool(value.is_finite) and math.isfinite(float(value))
+        except (TypeError, ValueError):
+            finite = False
+        if not finite:
+            raise RegularFormError(f"dynamics.{key} is {value} at the equilibrium with these parameter values "
+                                   "(a mass, inertia or length of 0?): the model has no regular form there")
+
+
+def invert_input_map(model: Model, U: sympy.Symbol) -> sympy.Expr:
+    """U from the physical input: input.u solved for U, which must be unique.
+
+    The simulation and the saturation recompute U from the held u.
+
+    Parameters
+    ----------
+    model : Model
+    U : sympy.Symbol
+        The model's transformed-input symbol.
+
+    Returns
+    -------
+    sympy.Expr
+        U in q, u and the parameters.
+
+    Raises
+    ------
+    RegularFormError
+        When input.u has no unique solution for U.
+    """
+    u = model.symbol(model.physical_input)
+    try:
+        solutions = sympy.solve(sympy.Eq(u, model.physical_input_expr), U, dict=True)
+    except NotImplementedError:
+        solutions = []
+    if len(solutions) != 1:
+        raise RegularFormError(f"input.u = {model.physical_input_expr} is not uniquely invertible for "
+                               f"{model.transformed_input} ({len(solutions)} solutions): write u as a function "
+                               f"of {model.transformed_input} that can be solved for it, e.g. affine in it")
+    return solutions[0][U]
+
+
+def derive_regular_form(model: Model) -> RegularForm:
+    """Derive G, H1, H2, G2 (docs/method.md, section 2) and check that U has cancelled from H1.
+
+    Refuses (ModelError, located) sign() and abs() of the state in the plant, and returns
+    every expression without a removable 0/0 on the domain (RegularFormError where one
+    cannot be cancelled).
+
+    Parameters
+    ----------
+    model : Model
+        The model: the dynamics p1'' = M11 + M12 U, p2'' = M21 + M22 U (eq. 2), the physical
+        input map u(U), the domain and the parameter values.
+
+    Returns
+    -------
+    RegularForm
+        G, G', H1, H1d, delta2, H2, G2 (eq. 3-4), the maps between x and the physical
+        coordinates, and u in x and U.
+
+    Raises
+    ------
+    ModelError
+        Where the plant uses sign() or abs() of the state.
+    RegularFormError
+        Where M11..M22 are not finite at the equilibrium, input.u cannot be solved uniquely
+        for U, M12/M22 is not a function of p2 alone, G has no real closed form, U does not
+        cancel from H1, or a removable 0/0 cannot be cancelled.
+    """
+    check_smooth(model)
+    _check_finite_at_rest(model)
+    p1, dp1, p2, dp2 = model.state_symbols
+    U = model.symbol(model.transformed_input)
+    U_of_u = invert_input_map(model, U)
+    g_prime = g_prime_of(model)
+    G, G_check = antiderivative(g_prime, p2, model)
+    notes = ("M12 = 0: the model is already in regular form (G = 0)",) if g_prime == 0 else ()
+
+    x_to_q = (X[0] + G.subs(p2, X[2]), X[1] + g_prime.subs(p2, X[2]) * X[3], X[2], X[3])
+    q_to_x = (p1 - G, dp1 - g_prime * dp2, p2, dp2)
+    to_x = dict(zip((p1, dp1, p2, dp2), x_to_q))
+
+    # r'' = p1'' - G'' p2'^2 - G' p2'' along eq. 2 (docs/method.md, section 2)
+    r_ddot = (model.M11 + model.M12 * U - sympy.diff(g_prime, p2) * dp2**2
+              - g_prime * (model.M21 + model.M22 * U))
+    H1_with_U = r_ddot.xreplace(to_x) if to_x else r_ddot
+    if sympy.simplify(sympy.diff(H1_with_U, U)) != 0:
+        raise RegularFormError("dynamics.M12, dynamics.M22: U does not cancel from H1 = r'': M12/M22 is not G'")
+    box = sampling_box(model, actuated_interval(g_prime, p2, model))
+    H1 = without_removable({"H1": compact(H1_with_U.subs(U, 0))}, model, box)["H1"]
+    H1d = compact(H1.subs(X[3], 0))
+    forms = without_removable({
+        "G": G.subs(p2, X[2]), "G'": g_prime.subs(p2, X[2]), "H1d": H1d, "delta2": compact(H1 - H1d),
+        "H2": compact(model.M21.xreplace(to_x)), "G2": compact(model.M22.xreplace(to_x)),
+        "u": model.physical_input_expr.xreplace(to_x),
+    }, model, {**box, U: (-1.0, 1.0)}, extra=(U,))
+    return RegularForm(
+        p2=p2, G=forms["G"].subs(X[2], p2), G_prime=forms["G'"].subs(X[2], p2),
+        H1=H1, H2=forms["H2"], G2=forms["G2"], H1d=forms["H1d"], delta2=forms["delta2"],
+        q_to_x=q_to_x, x_to_q=x_to_q,
+        physical_input=forms["u"].xreplace({U: U_SYM}),  # the design's own U, whatever the file calls it
+        G_check=G_check, notes=notes, transformed_input=U_of_u,
+    )

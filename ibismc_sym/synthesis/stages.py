@@ -1,0 +1,224 @@
+"""The synthesis pipeline: model -> regular form -> assumptions -> design -> certificate."""
+
+from __future__ import annotations
+
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from typing import Callable, Iterator
+
+import sympy
+
+from ibismc_sym.core.budget import symbolic_budget, time_budget
+from ibismc_sym.core.cache import per_synthesis
+from ibismc_sym.core.errors import AssumptionError, CertificateError
+from ibismc_sym.model.loading import Model, load_model
+from ibismc_sym.synthesis.assumptions import (
+    AssumptionResult,
+    Domain,
+    Factorization,
+    check_design_gain,
+    check_equilibrium,
+    check_factorization,
+    check_input_channel,
+    check_velocity_free,
+    factorize,
+    working_domain,
+)
+from ibismc_sym.synthesis.certificate import IdentityResult, certify
+from ibismc_sym.synthesis.design import Design, derive_design
+from ibismc_sym.synthesis.regular_form import RegularForm, derive_regular_form
+
+Progress = Callable[[str], None]
+
+
+@dataclass(eq=False)  # identity, so derived artefacts can be cached per synthesis
+class Synthesis:
+    """Everything one synthesis derived from a model, in the order the stages produce it.
+
+    Attributes
+    ----------
+    model : Model
+        The validated model the synthesis started from.
+    regular_form : RegularForm
+        The regular form x1' = x2, x2' = H1, x3' = x4, x4' = H2 + G2 U (paper eq. 3-4).
+    factorization : Factorization or None
+        H1d = H10 + H11 H12(x3), or None where H1d does not factor (Case II then designs on the
+        acceleration path; Case I does not use it).
+    domain : Domain
+        The working domain the assumptions and the certificate are checked on.
+    assumptions : list of AssumptionResult
+        The assumption checks, none of them failed.
+    design : Design
+        The control law (paper eq. 20-36 for Case II, eq. 7-18 for Case I).
+    certificate : list of IdentityResult
+        The Lyapunov identities, every one of them holding.
+    timings_s : dict of str to float
+        Wall time of each stage in seconds ("regular form", "assumptions", "design", "certificate").
+    """
+
+    model: Model
+    regular_form: RegularForm
+    factorization: Factorization | None
+    domain: Domain
+    assumptions: list[AssumptionResult]
+    design: Design
+    certificate: list[IdentityResult]
+    timings_s: dict[str, float] = field(default_factory=dict)
+
+    def operation_count_U(self) -> int:
+        """Operations of U after common-subexpression elimination (computed once).
+
+        Returns
+        -------
+        int
+            ``sympy.count_ops`` of the CSE temporaries and of the reduced U, summed.
+        """
+        return _operation_count_U(self)
+
+
+@per_synthesis
+def _operation_count_U(s: Synthesis) -> int:
+    replacements, reduced = sympy.cse(s.design.U)
+    return int(sum(sympy.count_ops(v) for _, v in replacements) + sympy.count_ops(reduced[0]))
+
+
+# What to simplify when the budget runs out in a stage.
+_HINTS = {
+    "reading model": "a parameter or expression is too large to evaluate",
+    "regular form": "simplify M11..M22 (fewer nested functions; name repeated parts in `definitions`)",
+    "assumptions": "narrow `domain`, or simplify M21 and M22",
+    "design": "simplify the unactuated dynamics M11, M12 (H1 is differentiated three times)",
+    "certificate": "simplify the model: the identities could not be checked in time",
+}
+
+
+@contextmanager
+def _timed(timings: dict[str, float], stage: str, progress: Progress | None) -> Iterator[None]:
+    if progress:
+        progress(stage)
+    start = time.perf_counter()
+    with time_budget(stage, hint=_HINTS.get(stage, "")):
+        yield
+    timings[stage] = time.perf_counter() - start
+
+
+# The model keys each assumption is about: where the user changes something.
+ASSUMPTION_KEYS = {
+    "A2": "dynamics.M11, dynamics.M21",
+    "A3": "dynamics.M11, dynamics.M12",
+    "A4": "dynamics.M11, dynamics.M12, domain",
+    "A5": "dynamics.M22, domain, design.gains",
+}
+
+
+def _raise_on_failure(results: list[AssumptionResult]) -> None:
+    failed = [r for r in results if r.status == "fail"]
+    if failed:
+        raise AssumptionError("\n".join(f"{ASSUMPTION_KEYS.get(r.id, 'dynamics')}: assumption {r.id} fails: {r.detail}"
+                                        for r in failed))
+
+
+def synthesize(model: Model, progress: Progress | None = None,
+               symbolic_max_ops: int | None = None) -> Synthesis:
+    """Run every stage; raises RegularFormError, AssumptionError or CertificateError.
+
+    The stages are the regular form (paper eq. 3-4), the assumption checks, the design
+    (Case II: eq. 20-36; Case I: eq. 7-18) and the certificate (the Lyapunov identities).
+    They share one time budget (`ibismc_sym.core.budget.symbolic_budget`): the caller's run where
+    one is open (`synthesize_file` opens one that includes reading the model), else their own.
+
+    Parameters
+    ----------
+    model : Model
+        The validated model.
+    progress : callable, optional
+        Called with the name of each stage as it starts ("regular form", "assumptions",
+        "design", "certificate").
+    symbolic_max_ops : int, optional
+        The largest residual (``sympy.count_ops``) the certificate tries to prove exactly;
+        default `ibismc_sym.synthesis.certificate.SYMBOLIC_MAX_OPS`.  Identities not proved are checked
+        numerically.
+
+    Returns
+    -------
+    Synthesis
+        The model, its regular form, assumptions, design, certificate and stage timings.
+
+    Raises
+    ------
+    RegularFormError
+        The model has no regular form: M12/M22 depends on more than p2, has no closed-form real
+        antiderivative G, or U does not cancel from H1.
+    AssumptionError
+        One of the assumptions fails; the message lists every failed one.
+    CertificateError
+        An identity of the certificate does not hold; the error carries the synthesis.
+    BudgetExceeded
+        The stages did not finish within the symbolic budget.
+    """
+    with symbolic_budget():
+        return _synthesize(model, progress, symbolic_max_ops)
+
+
+def synthesize_file(path: str, progress: Progress | None = None) -> Synthesis:
+    """Read a model file and synthesize it, the reading and every stage under one time budget.
+
+    Parameters
+    ----------
+    path : str
+        The model file.
+    progress : callable, optional
+        Called with "reading model", then with the name of each stage of `synthesize` as it starts.
+
+    Returns
+    -------
+    Synthesis
+        As `synthesize` returns it.
+
+    Raises
+    ------
+    ModelError
+        The model file is invalid.
+    RegularFormError, AssumptionError, CertificateError
+        As `synthesize` raises them.
+    BudgetExceeded
+        Reading the file and the stages did not finish within the symbolic budget.
+    """
+    with symbolic_budget():
+        t: dict[str, float] = {}
+        with _timed(t, "reading model", progress):
+            model = load_model(path)
+        return _synthesize(model, progress, None)
+
+
+def _synthesize(model: Model, progress: Progress | None, symbolic_max_ops: int | None) -> Synthesis:
+    t: dict[str, float] = {}
+    with _timed(t, "regular form", progress):
+        rf = derive_regular_form(model)
+    with _timed(t, "assumptions", progress):
+        equilibrium = check_equilibrium(model, rf)
+        _raise_on_failure([equilibrium])  # cheap, and the domain search below assumes it
+        fact = factorize(rf)
+        domain = working_domain(model, rf, fact)
+        results = [equilibrium, check_velocity_free(rf),
+                   check_factorization(model, rf, fact, domain),
+                   check_input_channel(model, rf, domain)]
+        _raise_on_failure(results)
+    with _timed(t, "design", progress):
+        design = derive_design(model, rf, fact, domain=domain)
+        results[3] = check_design_gain(model, rf, design.b, domain, results[3])
+        _raise_on_failure(results)
+    with _timed(t, "certificate", progress):
+        kwargs = {} if symbolic_max_ops is None else {"max_ops": symbolic_max_ops}
+        cert = certify(model, rf, design, domain, **kwargs)
+    synthesis = Synthesis(model, rf, fact, domain, results, design, cert, t)
+    failed = [c for c in cert if not c.holds]
+    if failed:
+        raise CertificateError(
+            "\n".join(f"design: certificate fails: {c.identity} (largest residual {c.max_residual:.3g}, {c.method})"
+                      for c in failed), synthesis)
+    return synthesis
+
+
+__all__ = ["Synthesis", "synthesize", "synthesize_file"]
