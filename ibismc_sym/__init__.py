@@ -23,7 +23,8 @@ __all__ = ["__version__", "load_model", "synthesize", "write_code", "make_contro
 
 
 def __getattr__(name: str):
-    # Lazy: `import ibismc_sym` stays cheap (sympy and casadi load on first use).
+    # The package's face imports its entry points on first use: `import ibismc_sym` stays cheap
+    # (sympy, scipy and casadi load only when one of them is asked for).
     if name == "load_model":
         from ibismc_sym.model.loading import load_model
         return load_model

@@ -1,8 +1,9 @@
 """`ibismc-synth`: the command line.
 
-Exit status: 0 ok, 1 internal error, 2 invalid model file,
-3 regular form or assumption fails, 4 certificate fails, 5 a tool or build fails (C compiler, cross compiler,
-emulator), 6 file-system error, 7 too large or too slow, 130 interrupted, 143 terminated.
+    ibismc-synth MODEL.yaml                    synthesize, write the code, simulate and report
+    ibismc-synth simulate|tune|robustness|firmware MODEL.yaml
+
+The exit statuses and their meanings are ibismc_sym.core.errors.EXIT_MEANINGS.
 """
 
 from __future__ import annotations
@@ -17,19 +18,26 @@ from pathlib import Path
 from typing import Sequence
 
 import numpy as np
+from tqdm import tqdm
 
-from ibismc_sym.core.errors import IbismcError, ModelError
+from ibismc_sym.analysis.firmware import check_tools, firmware
+from ibismc_sym.analysis.fmu import build_fmu
+from ibismc_sym.analysis.tuning import tune
+from ibismc_sym.codegen import write_code
+from ibismc_sym.core.errors import ExitStatus, IbismcError, ModelError, UsageError, exit_statuses_text
 from ibismc_sym.core.version import __version__
-from ibismc_sym.pipeline import Terminated
+from ibismc_sym.pipeline import Terminated, run_pipeline, staged_output
+from ibismc_sym.reports.robustness_report import robustness_report
+from ibismc_sym.reports.synthesis_report import linearization_dict, write_synthesis
+from ibismc_sym.reports.tune_report import write_tune_outputs
+from ibismc_sym.simulation.controllers import BACKENDS as CONTROLLER_BACKENDS
 from ibismc_sym.simulation.metrics import unsettled_text
+from ibismc_sym.synthesis.baseline_laws import BASELINES
+from ibismc_sym.synthesis.stages import synthesize_file
 
-__all__ = ["main", "run", "EXIT_INTERNAL", "EXIT_FILESYSTEM"]
+__all__ = ["main", "run", "run_firmware", "run_tune", "run_robustness", "SUBCOMMANDS"]
 
-EXIT_INTERNAL = 1
-EXIT_FILESYSTEM = 6
-
-BACKENDS = ("auto", "python", "c", "casadi")
-BASELINES = ("sosmc", "lqr")
+BACKENDS = ("auto", *CONTROLLER_BACKENDS)
 
 
 def _compare_list(text: str) -> tuple[str, ...]:
@@ -40,46 +48,41 @@ def _compare_list(text: str) -> tuple[str, ...]:
     return names
 
 
-def _common(p: argparse.ArgumentParser) -> None:
+EPILOG = f"Exit status: {exit_statuses_text()}; on any failure nothing is written."
+
+
+def _parser(name: str | None, description: str, simulation: bool = False, epilog: str = "") -> argparse.ArgumentParser:
+    """A command's parser with what every command takes: the model file, -o, -q, --version; with
+    `simulation` also the simulation's --backend and --compare."""
+    p = argparse.ArgumentParser(prog="ibismc-synth" + (f" {name}" if name else ""), description=description,
+                                epilog=EPILOG + epilog)
     p.add_argument("model", help="model file (YAML), e.g. examples/cart_pendulum.yaml")
     p.add_argument("-o", "--outdir", default="generated",
                    help="output folder; results go to OUTDIR/<name>/ (default: ./generated)")
     p.add_argument("-q", "--quiet", action="store_true", help="print errors only")
-    p.add_argument("--backend", choices=BACKENDS, default="auto",
-                   help="generated controller code the simulation runs (default: auto, the C where a "
-                        "compiler works, else python); a named backend that cannot be built is an error")
-    p.add_argument("--compare", type=_compare_list, default=BASELINES, metavar="LIST",
-                   help="baselines beside the IBISMC, comma separated, from sosmc,lqr (default: sosmc,lqr; '' for none)")
     p.add_argument("--version", action="version", version=f"ibismc-synth {__version__}")
+    if simulation:
+        p.add_argument("--backend", choices=BACKENDS, default="auto",
+                       help="generated controller code the simulation runs (default: auto, the C where a "
+                            "compiler works, else python); a named backend that cannot be built is an error")
+        p.add_argument("--compare", type=_compare_list, default=BASELINES, metavar="LIST",
+                       help="baselines beside the IBISMC, comma separated, from sosmc,lqr "
+                            "(default: sosmc,lqr; '' for none)")
+    return p
 
 
-EPILOG = ("Exit status: 0 ok, 1 internal error, 2 invalid model file, "
-          "3 regular form or assumption fails, 4 certificate fails, 5 a tool or build fails (C compiler, "
-          "cross compiler, emulator), 6 file-system error (permission, disk full), 7 too large or too slow, "
-          "130 interrupted, 143 terminated; on any failure nothing is written.")
-
-
-def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="ibismc-synth",
-        description="Derive, certify and write the integral backstepping integral sliding mode "
-                    "controller (IBISMC) of a 2-DOF underactuated model: synthesis.json, derivation.md, "
-                    "C99, Python and CasADi code, then simulate it and write the report. "
-                    "'ibismc-synth simulate MODEL.yaml' runs the simulation alone.",
-        epilog=EPILOG)
-    _common(p)
+def _main_parser() -> argparse.ArgumentParser:
+    p = _parser(None, "Derive, certify and write the integral backstepping integral sliding mode "
+                      "controller (IBISMC) of a 2-DOF underactuated model: synthesis.json, derivation.md, "
+                      "C99, Python and CasADi code, then simulate it and write the report. "
+                      "'ibismc-synth simulate MODEL.yaml' runs the simulation alone.", simulation=True)
     p.add_argument("--no-simulate", action="store_true", help="skip the closed-loop simulation and report")
     return p
 
 
 def _simulate_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="ibismc-synth simulate",
-        description="Simulate the closed loop of a model's IBISMC (synthesizing it first) beside "
-                    "the baselines; write metrics.json, report.md and plots.",
-        epilog=EPILOG)
-    _common(p)
-    return p
+    return _parser("simulate", "Simulate the closed loop of a model's IBISMC (synthesizing it first) beside "
+                               "the baselines; write metrics.json, report.md and plots.", simulation=True)
 
 
 class _Reporter:
@@ -130,7 +133,6 @@ def run(args: argparse.Namespace, simulate_only: bool = False) -> int:
     -------
     int
     """
-    from ibismc_sym.pipeline import run_pipeline
 
     report = _Reporter(args.quiet)
     result = run_pipeline(args.model, args.outdir, backend=args.backend, compare=args.compare,
@@ -141,7 +143,6 @@ def run(args: argparse.Namespace, simulate_only: bool = False) -> int:
         report.info(f"  {r.id} {r.status}: {r.detail}")
     proved = sum(c.holds for c in synthesis.certificate)
     report.info(f"  certificate: {proved}/{len(synthesis.certificate)} identities hold")
-    from ibismc_sym.reports.synthesis_report import linearization_dict
     for name, lin in linearization_dict(synthesis).items():
         if "error" in lin:
             report.info(f"  linearization ({name}): {lin['error']}")
@@ -159,27 +160,17 @@ def run(args: argparse.Namespace, simulate_only: bool = False) -> int:
     return 0
 
 
-def _subcommand_parser(name: str, description: str, epilog: str = EPILOG) -> argparse.ArgumentParser:
-    """A subcommand's parser with what every subcommand takes: the model file, -o, -q."""
-    p = argparse.ArgumentParser(prog=f"ibismc-synth {name}", description=description, epilog=epilog)
-    p.add_argument("model", help="model file (YAML)")
-    p.add_argument("-o", "--outdir", default="generated", help="output folder (default: ./generated)")
-    p.add_argument("-q", "--quiet", action="store_true", help="print errors only")
-    return p
-
-
 def _synthesize(args: argparse.Namespace, report: "_Reporter"):
     """The model file of `args`, read and synthesized under one symbolic budget, with progress."""
-    from ibismc_sym.synthesis.stages import synthesize_file
     return synthesize_file(args.model, progress=report)
 
 
 def _firmware_parser() -> argparse.ArgumentParser:
-    return _subcommand_parser(
+    return _parser(
         "firmware", "Synthesize, build lib<name>.a and a bare-metal Cortex-M4F image, run the closed loop on "
                     "QEMU's mps2-an386 (processor in the loop), write firmware.md with its flash, RAM, stack and "
                     "instructions per step, and <name>.fmu.",
-        EPILOG + " A missing cross compiler or emulator names its Debian package.")
+        epilog=" A missing cross compiler or emulator names its Debian package.")
 
 
 def run_firmware(args: argparse.Namespace) -> int:
@@ -193,11 +184,6 @@ def run_firmware(args: argparse.Namespace) -> int:
     -------
     int
     """
-    from ibismc_sym.analysis.firmware import check_tools, firmware
-    from ibismc_sym.analysis.fmu import build_fmu
-    from ibismc_sym.codegen import write_code
-    from ibismc_sym.pipeline import staged_output
-    from ibismc_sym.reports.synthesis_report import write_synthesis
 
     report = _Reporter(args.quiet)
     check_tools()  # before the synthesis: a missing tool is told at once
@@ -222,7 +208,7 @@ def run_firmware(args: argparse.Namespace) -> int:
 
 
 def _tune_parser() -> argparse.ArgumentParser:
-    p = _subcommand_parser(
+    p = _parser(
         "tune", "Search the gains of a model's IBISMC on its scenarios (starts, parameter error, rates, "
                     "disturbances, noise: the model file's `scenarios` section or its defaults), ranked by the "
                     "share that settle, worst and median settling time, ITAE, the margin from the singular law "
@@ -249,9 +235,6 @@ def run_tune(args: argparse.Namespace) -> int:
     -------
     int
     """
-    from ibismc_sym.analysis.tuning import tune
-    from ibismc_sym.pipeline import staged_output
-    from ibismc_sym.reports.tune_report import write_tune_outputs
 
     if not args.budget > 0:
         raise UsageError("--budget must be a positive number of seconds")
@@ -284,7 +267,6 @@ class _TuneBar:
         self.bar = None
         self.last = -math.inf
         if sys.stderr.isatty():
-            from tqdm import tqdm
             self.bar = tqdm(total=round(budget), unit="s", desc="tuning", leave=False, file=sys.stderr)
 
     def update(self, best: dict) -> None:
@@ -307,7 +289,7 @@ def _tune_bar(budget: float, quiet: bool) -> _TuneBar | None:
 
 
 def _robustness_parser() -> argparse.ArgumentParser:
-    p = _subcommand_parser(
+    p = _parser(
         "robustness", "Judge a model's IBISMC beside LQR: a region-of-attraction map over the (p1_0, p2_0) box, a "
                     "Monte Carlo of parameter errors, a sweep of controller rates and measurement noise with a "
                     "velocity estimator. Writes robustness.md, robustness.json and the plots into OUTDIR/<name>/.")
@@ -327,8 +309,6 @@ def run_robustness(args: argparse.Namespace) -> int:
     -------
     int
     """
-    from ibismc_sym.pipeline import staged_output
-    from ibismc_sym.reports.robustness_report import robustness_report
 
     report = _Reporter(args.quiet)
     synthesis = _synthesize(args, report)
@@ -340,12 +320,6 @@ def run_robustness(args: argparse.Namespace) -> int:
         report.info(f"  {line}")
     report.info(f"wrote {Path(args.outdir) / synthesis.model.name / 'robustness.md'}")
     return 0
-
-
-class UsageError(IbismcError):
-    """A command-line value that cannot be used."""
-
-    exit_status = 2
 
 
 SUBCOMMANDS = {
@@ -373,7 +347,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         make_parser, command = SUBCOMMANDS[argv[0]]
         args = make_parser().parse_args(argv[1:])
     else:
-        args = _parser().parse_args(argv)
+        args = _main_parser().parse_args(argv)
         command = run
     try:
         with warnings.catch_warnings():
@@ -391,18 +365,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         return err.exit_status
     except Terminated:
         print("terminated: nothing was written", file=sys.stderr)
-        return 143
+        return ExitStatus.TERMINATED
     except KeyboardInterrupt:
         print("interrupted: nothing was written", file=sys.stderr)
-        return 130
+        return ExitStatus.INTERRUPTED
     except OSError as err:
         where = f" ({err.filename})" if getattr(err, "filename", None) else ""
         print(f"ibismc-synth: cannot write the results{where}: {err.strerror or err}", file=sys.stderr)
-        return EXIT_FILESYSTEM
+        return ExitStatus.FILESYSTEM
     except Exception as err:  # noqa: BLE001 -- an internal error is reported, not dumped
         print(f"ibismc-synth: internal error: {type(err).__name__}: {err}\n"
               "please report this with the model file", file=sys.stderr)
-        return EXIT_INTERNAL
+        return ExitStatus.INTERNAL
 
 
 if __name__ == "__main__":

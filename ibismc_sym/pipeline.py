@@ -21,6 +21,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Iterator, Sequence
 
+from ibismc_sym.codegen import write_code
+from ibismc_sym.reports.simulation_report import simulate_and_report
+from ibismc_sym.reports.synthesis_report import write_synthesis
+from ibismc_sym.synthesis.stages import synthesize_file
+
 __all__ = ["PipelineResult", "run_pipeline", "staged_output", "Progress", "Terminated"]
 
 Progress = Callable[[str], None]
@@ -173,11 +178,6 @@ def run_pipeline(model_path: str | os.PathLike, outdir: str | os.PathLike = "gen
     IbismcError
         A located problem of the model, the method or the code (see ibismc_sym.core.errors).
     """
-    from ibismc_sym.codegen import write_code
-    from ibismc_sym.reports.simulation_report import simulate_and_report
-    from ibismc_sym.reports.synthesis_report import write_synthesis
-    from ibismc_sym.synthesis.stages import synthesize_file
-
     def stage(text: str) -> None:
         if progress is not None:
             progress(text)

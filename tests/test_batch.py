@@ -97,7 +97,7 @@ def _simulate(engine, runs, i, backend, tmp_path, kernel="auto"):
     params = dict(zip(engine.param_names, runs.ctrl_params[i]))
     ctrl = make_controller(engine.synthesis, backend, tmp_path / backend, params=params)
     return S.simulate(engine.synthesis, ctrl, duration=float(runs.duration[i]), period=float(runs.period[i]),
-                      initial=dict(zip(S.state_names(engine.synthesis.model), runs.q0[i])),
+                      initial=dict(zip(engine.synthesis.model.state_names, runs.q0[i])),
                       plant=_plant_for(engine, runs, i, kernel))
 
 
@@ -151,7 +151,7 @@ def test_each_baseline_through_the_engine_is_the_scalar_simulate(cart_synthesis,
     for i in range(len(runs)):
         ctrl = make_baseline(kind, cart_synthesis, dict(zip(engine.param_names, runs.ctrl_params[i])), backend)
         res = S.simulate(cart_synthesis, ctrl, duration=float(runs.duration[i]), period=float(runs.period[i]),
-                         initial=dict(zip(S.state_names(cart_synthesis.model), runs.q0[i])),
+                         initial=dict(zip(cart_synthesis.model.state_names, runs.q0[i])),
                          plant=_plant_for(engine, runs, i, kernel))
         want = _expected(res, BAND, RMS_AFTER, float(runs.period[i]))
         want.pop("e1_final")  # e1 of a baseline is its own error, not the IBISMC's

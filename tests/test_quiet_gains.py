@@ -9,8 +9,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ibismc_sym.simulation import closed_loop
-
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -27,7 +25,7 @@ def test_no_louder_than_lqr_on_the_same_noisy_run(quiet):
     m = quiet.model
     engine = BatchEngine(quiet)
     bands = settle_bands(quiet, m.scenarios)
-    std = m.scenarios.noise_std(closed_loop.state_names(m))
+    std = m.scenarios.noise_std(m.state_names)
     runs = engine.runs(noise_std=std, seed=1, filtered_velocity=True, tau=m.scenarios.velocity_tau)
     ib = run_batch(engine, runs, bands, None)
     lqr_engine = BatchEngine(quiet, controller="lqr")

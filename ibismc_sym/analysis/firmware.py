@@ -28,12 +28,16 @@ from typing import Sequence
 import numpy as np
 import sympy
 
+from ibismc_sym.codegen.cloader import load_c_controller
+from ibismc_sym.codegen.plant import plant_expressions
 from ibismc_sym.codegen.printers import CPrinter, float_literal
 from ibismc_sym.core import interface
-from ibismc_sym.core.errors import IbismcError
+from ibismc_sym.core.errors import ExitStatus, IbismcError
 from ibismc_sym.core.symbols import T
 from ibismc_sym.core.templating import render
 from ibismc_sym.core.version import __version__
+from ibismc_sym.simulation.closed_loop import domain_checker, initial_state, simulate
+from ibismc_sym.simulation.plant import DEFAULT_SUBSTEPS
 
 __all__ = ["FirmwareError", "ToolMissingError", "FloatConditioningWarning", "CPU_FLAGS", "ICOUNT_SHIFT",
            "SYSTICK_HZ", "LIBM_GRID", "PilRun", "FirmwareBuild", "FirmwareResult", "check_tools", "write_project",
@@ -68,7 +72,7 @@ _PACKAGES = {"arm-none-eabi-gcc": "gcc-arm-none-eabi", "arm-none-eabi-size": "bi
 class FirmwareError(IbismcError):
     """Building or running the firmware image failed."""
 
-    exit_status = 5
+    exit_status = ExitStatus.TOOL
 
 
 class ToolMissingError(FirmwareError):
@@ -120,15 +124,10 @@ def check_tools(emulator: bool = True) -> dict[str, str]:
 
 def _plant_c(synthesis) -> dict:
     """Template context of plant.c: the accelerations in float, with CSE, and the reference."""
-    from ibismc_sym.synthesis.dynamics import plant_accelerations
     m = synthesis.model
-    Q = sympy.symbols("q0:4", real=True)
-    usub, tsub = sympy.Symbol("u", real=True), sympy.Symbol("t", real=True)
-    P = sympy.symbols(f"p0:{max(len(m.parameter_symbols), 1)}", real=True)
-    rename = {**dict(zip(m.state_symbols, Q)), m.symbol(m.physical_input): usub, T: tsub,
-              **dict(zip(m.parameter_symbols, P))}
-    exprs = [sympy.sympify(a).xreplace(rename) for a in plant_accelerations(synthesis)]
-    reps, (a1, a2) = sympy.cse(exprs, symbols=sympy.numbered_symbols("w"))
+    pe = plant_expressions(synthesis)
+    Q, P, usub, tsub, reps = pe.q, pe.p, pe.u, pe.t, pe.temps
+    a1, a2 = pe.accelerations
     names = {**{q: f"q[{i}]" for i, q in enumerate(Q)}, usub: "u", tsub: "t",
              **{p: str(p) for p in P}, **{s: str(s) for s, _ in reps}}
     printer = CPrinter("plant", names)
@@ -147,12 +146,10 @@ def _plant_c(synthesis) -> dict:
 
 
 def _loop_context(synthesis) -> dict:
-    from ibismc_sym.simulation.closed_loop import domain_checker, initial_state, state_names
-    from ibismc_sym.simulation.plant import DEFAULT_SUBSTEPS
     m = synthesis.model
     h = float(m.simulation.controller_period)
     _, limits = domain_checker(synthesis)
-    names = state_names(m)
+    names = m.state_names
     return {"n_steps": int(round(float(m.simulation.duration) / h)), "substeps": DEFAULT_SUBSTEPS,
             "h": float_literal(h), "q0": [float_literal(v) for v in initial_state(synthesis)],
             "limits": [(names.index(n), float_literal(lo), float_literal(hi)) for n, (lo, hi) in limits.items()]}
@@ -526,8 +523,6 @@ def float_vs_double(synthesis, folder: Path) -> dict:
         rel_diff (max over the state of max |q_float - q_double| / max |q_double|), the two
         SimResults and the float controller.
     """
-    from ibismc_sym.codegen.cloader import load_c_controller
-    from ibismc_sym.simulation.closed_loop import simulate
     name = synthesis.model.name
     c32 = load_c_controller(folder, name, single=True)
     c64 = load_c_controller(folder, name, single=False)

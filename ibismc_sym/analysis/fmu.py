@@ -24,11 +24,15 @@ import uuid
 import zipfile
 from pathlib import Path
 
+import fmpy
+
+from ibismc_sym.codegen.cloader import load_c_controller
 from ibismc_sym.codegen.printers import float_literal
-from ibismc_sym.core.errors import IbismcError
+from ibismc_sym.core.errors import ExitStatus, IbismcError
 from ibismc_sym.core.outputs import write_atomic
 from ibismc_sym.core.templating import render
 from ibismc_sym.core.version import __version__
+from ibismc_sym.simulation.closed_loop import initial_state, reference_function
 
 __all__ = ["FmuError", "fmi_headers", "variables", "build_fmu", "VR_Q", "VR_REF", "VR_U", "VR_UT",
            "VR_SIGMA", "VR_STATUS", "VR_PARAM"]
@@ -42,7 +46,7 @@ _ZIP_TIME = (2020, 1, 1, 0, 0, 0)  # fixed member times: the same model gives th
 class FmuError(IbismcError):
     """The FMU cannot be built."""
 
-    exit_status = 5
+    exit_status = ExitStatus.TOOL
 
 
 def fmi_headers() -> Path:
@@ -55,12 +59,8 @@ def fmi_headers() -> Path:
     Raises
     ------
     FmuError
-        FMPy is not installed.
+        FMPy's wheel has no FMI 2.0 headers.
     """
-    try:
-        import fmpy
-    except ImportError as err:
-        raise FmuError("the FMU needs the FMI 2.0 headers of FMPy: pip install fmpy") from err
     folder = Path(fmpy.__file__).parent / "c-code"
     if not all((folder / h).is_file() for h in FMI2_HEADERS):
         raise FmuError(f"FMPy at {folder.parent} has no FMI 2.0 headers in c-code/")
@@ -95,13 +95,11 @@ def variables(synthesis, folder: Path) -> tuple[list[dict], list[int], list[str]
     -------
     tuple
     """
-    from ibismc_sym.codegen.cloader import load_c_controller
-    from ibismc_sym.simulation.closed_loop import initial_state, reference_function, state_names
     m = synthesis.model
     name = m.name
     members = _param_members((Path(folder) / f"{name}.h").read_text(), name)
     defaults = load_c_controller(folder, name).params  # the values <name>_default_params sets
-    coords = list(state_names(m))
+    coords = list(m.state_names)
     fixed = {"u", "U", "sigma", "status", *(f"r{i}" for i in range(5))}
     if len(set(coords)) < 4 or fixed & set(coords) or {p for p, _ in members} & (set(coords) | fixed):
         coords = [f"q{i}" for i in range(4)]  # a clash with a fixed name: neutral names

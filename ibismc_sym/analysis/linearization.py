@@ -39,13 +39,22 @@ import math
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
+import casadi as ca
 import numpy as np
 import scipy.optimize
 import sympy
 
+from ibismc_sym.codegen import law_expressions
+from ibismc_sym.codegen.casadi_export import SympyToCasadi, functions
 from ibismc_sym.core.cache import per_synthesis
-from ibismc_sym.core.errors import IbismcError
+from ibismc_sym.core.errors import ExitStatus, IbismcError
 from ibismc_sym.core.symbols import CHI, ETA, KAPPA, R, X, Z
+from ibismc_sym.model.scenarios import CHANNELS
+from ibismc_sym.simulation.baselines import make_baseline
+from ibismc_sym.simulation.closed_loop import reference_function, simulate
+from ibismc_sym.simulation.controllers import make_controller
+from ibismc_sym.simulation.plant import DEFAULT_SUBSTEPS, Plant
+from ibismc_sym.synthesis.dynamics import input_maps, plant_accelerations
 from ibismc_sym.synthesis.lqr import lqr_design, plant_linearization
 
 __all__ = ["CHANNELS", "Linearization", "LinearizationError", "SteadyState", "DisturbanceResponse",
@@ -53,7 +62,6 @@ __all__ = ["CHANNELS", "Linearization", "LinearizationError", "SteadyState", "Di
            "disturbance_steady_state", "disturbance_steady_states", "structural_floor",
            "disturbance_response"]
 
-CHANNELS = ("unactuated", "actuated", "matched")
 CONTROLLERS = ("ibismc", "lqr")
 # |Re lambda| below this fraction of max |A| (or 1) counts as 0: a marginal mode, no time constant.
 MARGINAL_FRACTION = 1e-12
@@ -64,7 +72,7 @@ RESIDUAL_TOL = 1e-10
 class LinearizationError(IbismcError):
     """The closed loop has no equilibrium the solver can find, or a parameter name is unknown."""
 
-    exit_status = 1
+    exit_status = ExitStatus.INTERNAL
 
 
 # ---------------------------------------------------------------------------------------
@@ -284,7 +292,6 @@ class _Loop:
 
 def _disturbed_accelerations(synthesis) -> tuple[sympy.Expr, sympy.Expr, tuple[sympy.Symbol, ...]]:
     """(p1'', p2'') of the nominal plant in q, u, the parameters and D = (d_unact, d_act, d_matched)."""
-    from ibismc_sym.synthesis.dynamics import plant_accelerations
     m = synthesis.model
     D = sympy.symbols("d_unactuated d_actuated d_matched", real=True)
     a1, a2 = plant_accelerations(synthesis, with_disturbance=False)
@@ -293,10 +300,7 @@ def _disturbed_accelerations(synthesis) -> tuple[sympy.Expr, sympy.Expr, tuple[s
 
 def _plant_functions(synthesis, names: Sequence[str]):
     """CasADi Functions acc(q, u, P, d) and U_of_u(q, u, P) from the model's sympy expressions."""
-    import casadi as ca
 
-    from ibismc_sym.codegen.casadi_export import SympyToCasadi
-    from ibismc_sym.synthesis.dynamics import input_maps
     m = synthesis.model
     q, u, d = ca.SX.sym("q", 4), ca.SX.sym("u"), ca.SX.sym("d", 3)
     P = ca.SX.sym("P", len(names))
@@ -314,10 +318,7 @@ def _plant_functions(synthesis, names: Sequence[str]):
 
 @per_synthesis
 def _ibismc_loop(synthesis) -> _Loop:
-    import casadi as ca
 
-    from ibismc_sym.codegen import law_expressions
-    from ibismc_sym.codegen.casadi_export import functions
     le = law_expressions(synthesis)
     names = tuple(le.flat_param_names)
     law = functions(le)["law"]
@@ -336,7 +337,6 @@ def _ibismc_loop(synthesis) -> _Loop:
 
 def _lqr_loop(synthesis, K: np.ndarray, u_limit: float) -> _Loop:
     """The LQR loop u = -K (q - q_ref); P carries the model parameters only."""
-    import casadi as ca
     m = synthesis.model
     names = tuple(m.parameters)
     acc, U_fn = _plant_functions(synthesis, names)
@@ -363,7 +363,6 @@ def _param_vector(loop: _Loop, params: Mapping[str, float] | None) -> np.ndarray
 
 def _reference(synthesis) -> tuple[np.ndarray, tuple[str, ...]]:
     """(r0, 0, 0, 0, 0) of the reference at t = 0, and a note when the reference varies in time."""
-    from ibismc_sym.simulation.closed_loop import reference_function
     fn = reference_function(synthesis)
     r = np.zeros(5)
     r[0] = fn(0.0)[0]
@@ -442,7 +441,6 @@ def _sliding_equilibrium(loop: _Loop, w0: np.ndarray, P, ref, dvec, tol: float):
     The equivalent value s of sign(sigma) that U then needs must lie in [-1, 1].  Returns
     (w, u, s, max |residual|) or None.
     """
-    import casadi as ca
     y = ca.SX.sym("y", 6)
     q = ca.vertcat(y[0], 0, y[1], 0)
     w = ca.vertcat(q, y[2:5], 0)
@@ -555,7 +553,6 @@ def sympy_jacobian(synthesis, w: np.ndarray, params: Mapping[str, float] | None 
     loop = _ibismc_loop(synthesis)
     P = _param_vector(loop, params)
     ref, _ = _reference(synthesis)
-    from ibismc_sym.synthesis.dynamics import input_maps, plant_accelerations
     m, rf, des = synthesis.model, synthesis.regular_form, synthesis.design
     qs = list(m.state_symbols)
     ps = list(m.parameter_symbols)
@@ -884,7 +881,6 @@ def disturbance_steady_states(synthesis, d: float, channels: Sequence[str] = CHA
 
 def _disturbed_plant(synthesis, d: float, channel: str, substeps: int, params: Mapping[str, float] | None):
     """The simulator's Plant with the constant disturbance in place of simulation.disturbance."""
-    from ibismc_sym.simulation.plant import Plant
     m = synthesis.model
     p1, p2 = m.unactuated.name, m.actuated.name
     d_ = sympy.Float(d)
@@ -928,10 +924,6 @@ def disturbance_response(synthesis, d: float, channel: str, controller: str = "i
     DisturbanceResponse
         e1, p1 - r and p2 at each instant (nan after a run that ended early), and the run's status.
     """
-    from ibismc_sym.simulation.baselines import make_baseline
-    from ibismc_sym.simulation.closed_loop import reference_function, simulate, state_names
-    from ibismc_sym.simulation.controllers import make_controller
-    from ibismc_sym.simulation.plant import DEFAULT_SUBSTEPS
     if controller not in CONTROLLERS:
         raise LinearizationError(f"unknown controller {controller!r}; choose one of {', '.join(CONTROLLERS)}")
     m = synthesis.model
@@ -947,7 +939,7 @@ def disturbance_response(synthesis, d: float, channel: str, controller: str = "i
                              backend="c" if backend == "c" else "python")
     r0 = reference_function(synthesis)(0.0)[0]
     q0 = _guess(synthesis, loop, 8, P, np.array([r0, 0, 0, 0, 0]))[:4]
-    names = state_names(m)
+    names = m.state_names
     res = simulate(synthesis, ctrl, duration=float(max(times)), period=period, plant=plant,
                    initial=dict(zip(names, (float(v) for v in q0))))
     x1 = _numeric_in_q(synthesis, synthesis.regular_form.q_to_x[0], P, loop.names)

@@ -12,6 +12,7 @@ import sympy
 
 from ibismc_sym.core import interface
 from ibismc_sym.core.symbols import CHI, ETA, GAIN_NAMES, KAPPA, R, X, Z
+from ibismc_sym.model.scenarios import Scenarios
 from ibismc_sym.simulation import closed_loop
 
 __all__ = ["disturbance_in_sigma", "slowest_settling_rate", "robustness_check", "OUTCOME_CLASSES", "classify",
@@ -117,7 +118,7 @@ def classify(outcome: np.ndarray, status: np.ndarray, settled: np.ndarray) -> np
 
 
 def _grid(synthesis, quick: bool) -> tuple[np.ndarray, np.ndarray]:
-    names = closed_loop.state_names(synthesis.model)
+    names = synthesis.model.state_names
     q0 = closed_loop.initial_state(synthesis)
     # five times the model's start in p1 (a TORA's 2 cm is not a cart-pendulum's 20 cm), inside
     # p1's own domain where it has one
@@ -231,9 +232,8 @@ def noise_sensor(synthesis) -> tuple[np.ndarray, float]:
     tau : float
         The velocity filter's time constant, s.
     """
-    from ibismc_sym.model.scenarios import Scenarios
     m = synthesis.model
-    names = closed_loop.state_names(m)
+    names = m.state_names
     scen = getattr(m, "scenarios", None) or Scenarios()
     if scen.noise:
         std = np.array(scen.noise_std(names))

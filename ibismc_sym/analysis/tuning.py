@@ -35,9 +35,14 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 import scipy.optimize
+import sympy
 
-from ibismc_sym.core.errors import IbismcError
-from ibismc_sym.core.symbols import GAIN_NAMES
+from ibismc_sym.analysis.robustness import noise_sensor
+from ibismc_sym.codegen.casadi_export import functions
+from ibismc_sym.codegen.law import law_expressions
+from ibismc_sym.core.errors import ExitStatus, IbismcError
+from ibismc_sym.core.interface import flat_param_names
+from ibismc_sym.core.symbols import GAIN_NAMES, X
 from ibismc_sym.model.scenarios import Scenarios
 from ibismc_sym.simulation.batch import BatchEngine
 from ibismc_sym.simulation.distributed import run_batch
@@ -64,7 +69,7 @@ LOCAL_SPREAD = 0.3  # decades: the spread of the random phase's draws around the
 class TuningError(IbismcError):
     """The search cannot run as asked (e.g. --low-noise without an LQR baseline)."""
 
-    exit_status = 1
+    exit_status = ExitStatus.INTERNAL
 
 
 def velocity_gains(synthesis, gains: np.ndarray, du_dq=None) -> np.ndarray:
@@ -86,9 +91,6 @@ def velocity_gains(synthesis, gains: np.ndarray, du_dq=None) -> np.ndarray:
     numpy.ndarray
         (G, 2)
     """
-    from ibismc_sym.codegen.casadi_export import functions
-    from ibismc_sym.codegen.law import law_expressions
-    from ibismc_sym.core.interface import flat_param_names
     le = law_expressions(synthesis)
     du_dq = functions(le)["du_dq"] if du_dq is None else du_dq
     names = flat_param_names(le.param_names)
@@ -173,9 +175,7 @@ def integral_time_constants(synthesis, gains: np.ndarray) -> np.ndarray | None:
     numpy.ndarray or None
         (G,) -1 / max Re lambda (inf where a mode is not stable); None in Case I.
     """
-    import sympy
 
-    from ibismc_sym.core.symbols import X
     d = synthesis.design
     if d.case != "II":
         return None
@@ -471,11 +471,8 @@ class Evaluator:
         self.noise_std: np.ndarray | None = None
         self.lqr_noise_gain = math.nan
         if low_noise:
-            from ibismc_sym.analysis.robustness import noise_sensor
             self.noise_std = noise_sensor(synthesis)[0]
             self.lqr_noise_gain = lqr_noise_gain(synthesis, self.noise_std)
-            from ibismc_sym.codegen.casadi_export import functions
-            from ibismc_sym.codegen.law import law_expressions
             self._du_dq = functions(law_expressions(synthesis))["du_dq"]
         self.scheduler = scheduler
         self._client = None

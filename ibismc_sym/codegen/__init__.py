@@ -18,7 +18,10 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from ibismc_sym.codegen.c import render_c
+from ibismc_sym.codegen.casadi_export import serialize
 from ibismc_sym.codegen.law import CodegenError, LawExpressions, law_expressions
+from ibismc_sym.codegen.python import render_python
 from ibismc_sym.core import interface
 from ibismc_sym.core.outputs import write_atomic
 
@@ -65,8 +68,6 @@ def render_all(synthesis, casadi: bool = True) -> dict[str, bytes]:
     -------
     dict of str to bytes
     """
-    from ibismc_sym.codegen.c import render_c
-    from ibismc_sym.codegen.python import render_python
 
     le = law_expressions(synthesis)
     files: dict[str, bytes] = {}
@@ -74,7 +75,6 @@ def render_all(synthesis, casadi: bool = True) -> dict[str, bytes]:
         files[fname] = text.encode("utf-8")
     files[f"{le.name}_interface.json"] = (json.dumps(contract(le), indent=2) + "\n").encode("utf-8")
     if casadi:
-        from ibismc_sym.codegen.casadi_export import serialize
         files[f"{le.name}.casadi"] = serialize(le)
     return files
 

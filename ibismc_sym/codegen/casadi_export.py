@@ -22,6 +22,7 @@ import tempfile
 from pathlib import Path
 from typing import Mapping
 
+import casadi as ca
 import sympy
 
 from ibismc_sym.codegen.law import B_MIN, LAW_OUTPUTS, FloorB, LawExpressions
@@ -61,7 +62,6 @@ class SympyToCasadi:
     """
 
     def __init__(self, env: Mapping[sympy.Symbol, object]):
-        import casadi as ca
         self.ca = ca
         self.env = dict(env)
         self.memo: dict[sympy.Basic, object] = {}
@@ -152,7 +152,6 @@ def functions(le: LawExpressions) -> dict[str, object]:
     ValueError
         An expression contains what `SympyToCasadi` cannot convert.
     """
-    import casadi as ca
     q = ca.SX.sym("q", 4)
     chi = ca.SX.sym("chi", 3)
     z = ca.SX.sym("z")
@@ -200,7 +199,6 @@ def serialize(le: LawExpressions) -> bytes:
     bytes
         The output of casadi.FileSerializer, written through a temporary file that is removed.
     """
-    import casadi as ca
     fs = functions(le)
     fd, tmp = tempfile.mkstemp(suffix=".casadi")
     os.close(fd)
@@ -226,7 +224,6 @@ def load(path: str | os.PathLike) -> dict[str, object]:
     dict of str to casadi.Function
         Keyed by each Function's name (`FUNCTION_NAMES` for a file of this module).
     """
-    import casadi as ca
     d = ca.FileDeserializer(str(path))
     fs = d.unpack()
     return {f.name(): f for f in fs}

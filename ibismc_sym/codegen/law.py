@@ -21,12 +21,13 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Mapping, Sequence
 
+import numpy as np
 import sympy
 from sympy.simplify import cse_opts
 
 from ibismc_sym.core import interface
 from ibismc_sym.core.cache import per_synthesis
-from ibismc_sym.core.errors import IbismcError
+from ibismc_sym.core.errors import ExitStatus, IbismcError
 from ibismc_sym.core.symbols import CHI, ETA, KAPPA, SIGMA, U_SYM, R, X, Z
 from ibismc_sym.synthesis.lqr import LQRError, lqr_design
 
@@ -89,7 +90,7 @@ STATE_LIMIT = 1e6
 class CodegenError(IbismcError):
     """The synthesis cannot be emitted as code (e.g. a parameter name the C API cannot carry)."""
 
-    exit_status = 1
+    exit_status = ExitStatus.INTERNAL
 
 
 @dataclass(frozen=True)
@@ -397,7 +398,6 @@ def _structured_law(model, rf, design, floor: bool = False) -> tuple[list[sympy.
 
 
 def _agree(a: Sequence[sympy.Expr], b: Sequence[sympy.Expr], model, points: int = 16) -> bool:
-    import numpy as np
     syms = (*X, *CHI, Z, *R[:5], *model.parameter_symbols, *KAPPA, *ETA)
     rng = np.random.default_rng(1)
     fa = sympy.lambdify(syms, list(a), modules="numpy")

@@ -25,7 +25,7 @@ from contextvars import ContextVar
 from dataclasses import dataclass
 from typing import Iterator
 
-from ibismc_sym.core.errors import IbismcError
+from ibismc_sym.core.errors import ExitStatus, IbismcError
 
 __all__ = ["BudgetExceeded", "SymbolicRun", "symbolic_budget", "time_budget", "DEFAULT_SYMBOLIC_BUDGET_S",
            "DEFAULT_STAGE_BUDGET_S", "BUDGET_VARIABLE", "OLD_BUDGET_VARIABLE", "symbolic_budget_s",
@@ -44,7 +44,7 @@ REPEAT_S = 0.25
 class BudgetExceeded(IbismcError):
     """The symbolic stages took longer than their budget, or a model is too large to handle."""
 
-    exit_status = 7
+    exit_status = ExitStatus.TOO_LARGE
 
 
 def symbolic_budget_s() -> float:

@@ -2,10 +2,11 @@
 
     lib = build_shared({"plant.c": text}, ["plant.c"], "plant")
 
-The library is built with `$CC` (default cc) and cached under
-$XDG_CACHE_HOME/ibismc-sym/ (default ~/.cache/ibismc-sym/) by the sha256 of the
-sources, the flags and the compiler's version; it is written atomically, so
-parallel processes may build the same library at once.
+The library is built with `$CC` (default cc) and cached in the user's cache folder
+of the platform (platformdirs: $XDG_CACHE_HOME/ibismc-sym on Linux, default
+~/.cache/ibismc-sym) by the sha256 of the sources, the flags and the compiler's
+version; it is written atomically, so parallel processes may build the same
+library at once.
 """
 
 from __future__ import annotations
@@ -19,6 +20,8 @@ import sys
 import tempfile
 from pathlib import Path
 from typing import Mapping, Sequence
+
+import platformdirs
 
 __all__ = ["BASE_FLAGS", "CompileError", "cache_dir", "build_shared", "compiler_available"]
 
@@ -35,10 +38,9 @@ def cache_dir() -> Path:
     Returns
     -------
     pathlib.Path
-        $XDG_CACHE_HOME/ibismc-sym, or ~/.cache/ibismc-sym.
+        The platform's user cache folder for ibismc-sym ($XDG_CACHE_HOME/ibismc-sym on Linux).
     """
-    root = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(root) / "ibismc-sym"
+    return platformdirs.user_cache_path("ibismc-sym", appauthor=False)
 
 
 def _compiler(cc: str | None) -> str:

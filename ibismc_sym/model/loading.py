@@ -98,6 +98,11 @@ class Model:
         return self.symbols[name]
 
     @property
+    def state_names(self) -> tuple[str, str, str, str]:
+        """(p1, p1', p2, p2') as named in the file: the order of q everywhere."""
+        return (self.unactuated.name, self.unactuated.velocity, self.actuated.name, self.actuated.velocity)
+
+    @property
     def state_symbols(self) -> tuple[sympy.Symbol, sympy.Symbol, sympy.Symbol, sympy.Symbol]:
         """(p1, p1', p2, p2') as symbols."""
         s = self.symbols
@@ -137,6 +142,7 @@ from yaml.constructor import SafeConstructor  # noqa: E402
 from ibismc_sym.core.errors import ModelError, Problem  # noqa: E402
 from ibismc_sym.model.expressions import FUNCTIONS, ExpressionError, ParsedExpression, parse_number, parse_with_calls
 from ibismc_sym.model.realness import ACTUATED_SEARCH_BOUND, Range, not_real_message  # noqa: E402
+from ibismc_sym.model.scenarios import CHANNELS, Disturbance, Scenarios
 
 MAX_FILE_SIZE = 1 << 20  # bytes
 MAX_YAML_DEPTH = 20  # nesting of YAML collections (the schema needs 4)
@@ -1402,7 +1408,6 @@ def _read_scenarios(ld: _Loader, draft: _Draft) -> None:
     draft : _Draft
         Receives ``scenarios`` (a `ibismc_sym.model.scenarios.Scenarios`, defaults where absent).
     """
-    from ibismc_sym.model.scenarios import CHANNELS, Disturbance, Scenarios
     if "scenarios" not in draft.top:
         return
     sec = ld.mapping(draft.top["scenarios"], "scenarios", (), _SCENARIO_KEYS)

@@ -4,14 +4,15 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING, Mapping
+from typing import TYPE_CHECKING, Mapping, Sequence
 
 import numpy as np
 
 if TYPE_CHECKING:
     from ibismc_sym.simulation.closed_loop import SimResult
 
-__all__ = ["STYLES", "LABELS", "plot_outputs", "plot_errors", "angle_scale", "plot_outputs_single"]
+__all__ = ["STYLES", "LABELS", "plot_outputs", "plot_errors", "angle_scale", "plot_outputs_single", "plot_convergence",
+           "plot_outcome_maps", "OUTCOME_COLORS"]
 
 STYLES = {
     "ibismc": {"color": "#1f4e9c", "lw": 1.8, "ls": "-"},
@@ -24,6 +25,8 @@ LABELS = {"ibismc": "IBISMC (this tool)", "sosmc": "SOSMC (twisting stand-in)", 
 
 
 def _pyplot():
+    # matplotlib's import takes 1 to 2 s; only a command that draws pays for it, not the basic
+    # command a user runs on every edit of a model file (bench/bench_cli.py)
     import matplotlib
     matplotlib.use("Agg", force=True)
     import matplotlib.pyplot as plt
@@ -36,8 +39,7 @@ def _pyplot():
 def _save(fig, path: Path) -> Path:
     fig.tight_layout()
     fig.savefig(path, metadata={"Software": None})
-    import matplotlib.pyplot as plt
-    plt.close(fig)
+    _pyplot().close(fig)
     return path
 
 
@@ -212,3 +214,76 @@ def plot_outputs_single(published: SimResult, reference_run: SimResult, folder: 
     axes[0].set_title("published gains vs shipped gains (x: where a run ended)")
     axes[0].legend(loc="best", fontsize=9)
     return _save(fig, folder / fname)
+
+
+def plot_convergence(history: Sequence[Mapping[str, float]], path: Path) -> Path:
+    """A tuning run's best settled share and worst settling time against wall time.
+
+    Parameters
+    ----------
+    history : sequence of mapping
+        Per step of the search: elapsed_s, settled, worst_settle (ibismc_sym.analysis.tuning.TuneResult).
+    path : pathlib.Path
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    plt = _pyplot()
+    t = [h["elapsed_s"] for h in history]
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 3.6))
+    a.step(t, [100 * h["settled"] for h in history], where="post")
+    a.set_xlabel("wall time [s]")
+    a.set_ylabel("scenarios settled [%]")
+    a.set_ylim(-2, 102)
+    a.set_title("best so far: share settled")
+    b.step(t, [h["worst_settle"] for h in history], where="post", color="C1")
+    b.set_xlabel("wall time [s]")
+    b.set_ylabel("worst settling time [s]")
+    b.set_title("best so far: worst settling (unsettled: 2x run)")
+    return _save(fig, path)
+
+
+# One color per outcome class of ibismc_sym.analysis.robustness.OUTCOME_CLASSES, in its order.
+OUTCOME_COLORS = ("#2ca02c", "#bcbd22", "#9467bd", "#ff7f0e", "#d62728", "#7f7f7f")
+
+
+def plot_outcome_maps(g1: np.ndarray, g2: np.ndarray, classes: Mapping[str, np.ndarray], labels: Sequence[str],
+                      axis_names: tuple[str, str], scale2: float, path: Path) -> Path:
+    """Region-of-attraction maps: each start's outcome class on the (p1(0), p2(0)) grid, one panel per controller.
+
+    Parameters
+    ----------
+    g1, g2 : numpy.ndarray
+        The grid's p1(0) and p2(0) values.
+    classes : mapping of str to numpy.ndarray
+        Panel title -> the class index of each start, p1 major.
+    labels : sequence of str
+        The classes' names, in index order (the legend).
+    axis_names : tuple of str
+        The names of p1 and p2.
+    scale2 : float
+        p2's display scale (180/pi for an angle shown in degrees).
+    path : pathlib.Path
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    plt = _pyplot()
+    from matplotlib.colors import ListedColormap  # with pyplot: see _pyplot
+    cmap = ListedColormap(OUTCOME_COLORS)
+    fig, axes = plt.subplots(1, len(classes), figsize=(5.2 * len(classes), 4.2), squeeze=False)
+    for ax, (title, cls) in zip(axes[0], classes.items()):
+        ax.pcolormesh(g1, g2 * scale2, cls.reshape(len(g1), len(g2)).T, cmap=cmap, vmin=-0.5, vmax=5.5,
+                      shading="nearest")
+        share = 100.0 * np.mean(cls == 0)
+        ax.set_title(f"{title}: {share:.0f} % settle")
+        ax.set_xlabel(f"{axis_names[0]}(0)")
+        ax.set_ylabel(f"{axis_names[1]}(0)" + (" [deg]" if scale2 != 1.0 else ""))
+    handles = [plt.Rectangle((0, 0), 1, 1, color=c) for c in OUTCOME_COLORS]
+    fig.legend(handles, list(labels), loc="lower center", ncol=6, fontsize=8)
+    fig.tight_layout(rect=(0, 0.08, 1, 1))
+    fig.savefig(path, metadata={"Software": None})
+    plt.close(fig)
+    return path

@@ -11,7 +11,6 @@ import json
 import math
 from pathlib import Path
 
-import matplotlib
 import numpy as np
 
 from ibismc_sym.analysis.robustness import (
@@ -26,35 +25,14 @@ from ibismc_sym.analysis.robustness import (
 from ibismc_sym.core.outputs import json_ready, write_atomic
 from ibismc_sym.core.templating import render
 from ibismc_sym.model.scenarios import Scenarios
+from ibismc_sym.reports.plots import plot_outcome_maps
 from ibismc_sym.simulation import closed_loop
 from ibismc_sym.simulation.batch import BatchEngine
 from ibismc_sym.simulation.distributed import run_batch
 from ibismc_sym.simulation.metrics import settle_dwell
 from ibismc_sym.simulation.scenario_runs import settle_bands
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402  (after the backend is chosen)
-from matplotlib.colors import ListedColormap  # noqa: E402
-
 __all__ = ["robustness_report"]
-
-
-def _heat_maps(g1, g2, classes: dict[str, np.ndarray], names, scale2: float, path) -> None:
-    colors = ["#2ca02c", "#bcbd22", "#9467bd", "#ff7f0e", "#d62728", "#7f7f7f"]
-    cmap = ListedColormap(colors)
-    fig, axes = plt.subplots(1, len(classes), figsize=(5.2 * len(classes), 4.2), squeeze=False)
-    for ax, (title, cls) in zip(axes[0], classes.items()):
-        ax.pcolormesh(g1, g2 * scale2, cls.reshape(len(g1), len(g2)).T, cmap=cmap, vmin=-0.5, vmax=5.5,
-                      shading="nearest")
-        share = 100.0 * np.mean(cls == 0)
-        ax.set_title(f"{title}: {share:.0f} % settle")
-        ax.set_xlabel(f"{names[0]}(0)")
-        ax.set_ylabel(f"{names[2]}(0)" + (" [deg]" if scale2 != 1.0 else ""))
-    handles = [plt.Rectangle((0, 0), 1, 1, color=c) for c in colors]
-    fig.legend(handles, OUTCOME_CLASSES, loc="lower center", ncol=6, fontsize=8)
-    fig.tight_layout(rect=(0, 0.08, 1, 1))
-    fig.savefig(path, dpi=110, metadata={"Software": None})
-    plt.close(fig)
 
 
 def _num(v) -> str:
@@ -91,7 +69,7 @@ def robustness_report(synthesis, folder, *, scheduler: str | None = None, quick:
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     m = synthesis.model
-    names = closed_loop.state_names(m)
+    names = m.state_names
     engine = BatchEngine(synthesis)
     lqr = BatchEngine(synthesis, controller="lqr")
     scen = getattr(m, "scenarios", None) or Scenarios()
@@ -109,7 +87,8 @@ def robustness_report(synthesis, folder, *, scheduler: str | None = None, quick:
     ib, lq = both(engine.runs(q0=starts), "roa")
     c_ib = classify(ib.outcome, ib.status, ib.settled)
     c_lq = classify(lq.outcome, lq.status, lq.settled)
-    _heat_maps(g1, g2, {"IBISMC": c_ib, "LQR": c_lq}, names, scale2, folder / "robustness_roa.png")
+    plot_outcome_maps(g1, g2, {"IBISMC": c_ib, "LQR": c_lq}, OUTCOME_CLASSES, (names[0], names[2]), scale2,
+                      folder / "robustness_roa.png")
 
     def largest_settling(cls, row_value):
         j = int(np.argmin(np.abs(g1 - row_value)))

@@ -15,6 +15,7 @@ from typing import Any, Mapping, Sequence
 
 import sympy
 
+from ibismc_sym.analysis.linearization import LinearizationError, disturbance_steady_states
 from ibismc_sym.analysis.robustness import robustness_check
 from ibismc_sym.core import paper
 from ibismc_sym.core.escaping import markdown_text
@@ -174,7 +175,6 @@ def simulate_and_report(synthesis, folder: Path, backend: str = "python",
 def _steady_states(synthesis) -> list[dict]:
     """The rest state under each constant disturbance of the model's scenarios (or 5 % of g-like
     0.5 on the actuated channel when it names none), IBISMC and LQR (ibismc_sym.analysis.linearization)."""
-    from ibismc_sym.analysis.linearization import LinearizationError, disturbance_steady_states
     scen = getattr(synthesis.model, "scenarios", None)
     cases = [(d.channel, d.value) for d in scen.disturbances] if scen and scen.disturbances else []
     out = []
@@ -245,7 +245,7 @@ def _report(synthesis, out, runs, published, pngs, benchmark) -> str:
                 f"peak |u| {_f(ib['u']['max_abs'])} N"]
     bl = out.get("baselines", {})
     lqr = bl.get("lqr")
-    names = closed_loop.state_names(m)
+    names = m.state_names
     return render(
         "reports/simulation.md.j2", filters={"f": _f, "md": markdown_text},
         model=m, settings=st, names=st["names"], units=st["units"], ctrls=ctrls, order=order, titles=titles,

@@ -18,6 +18,12 @@ from typing import Any
 
 import sympy
 
+from ibismc_sym.analysis.linearization import (
+    LinearizationError,
+    closed_loop_linearization,
+    lqr_linearization,
+    slowest_mode_warning,
+)
 from ibismc_sym.core import paper
 from ibismc_sym.core.cache import per_synthesis
 from ibismc_sym.core.escaping import markdown_text
@@ -162,12 +168,6 @@ def linearization_dict(s: Synthesis) -> dict[str, Any]:
     -------
     dict
     """
-    from ibismc_sym.analysis.linearization import (
-        LinearizationError,
-        closed_loop_linearization,
-        lqr_linearization,
-        slowest_mode_warning,
-    )
     out: dict[str, Any] = {}
     for name, make in (("ibismc", closed_loop_linearization), ("lqr", lqr_linearization)):
         try:

@@ -9,11 +9,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from ruamel.yaml import YAML
+
 from ibismc_sym.analysis.tuning import E1_BAND_FRACTION, NOISE_RMS_FRACTION, Objective, TuneResult
 from ibismc_sym.core.escaping import markdown_text
 from ibismc_sym.core.outputs import write_atomic, write_json
 from ibismc_sym.core.symbols import GAIN_NAMES
 from ibismc_sym.core.templating import render
+from ibismc_sym.reports.plots import plot_convergence
 
 __all__ = ["write_tuned_yaml", "write_tune_outputs", "plot_convergence", "rounded"]
 
@@ -50,7 +53,6 @@ def write_tuned_yaml(model_path: str, gains: dict[str, float], path: Path) -> di
     dict
         The gains as written (rounded).
     """
-    from ruamel.yaml import YAML
     yaml = YAML(typ="rt")
     yaml.preserve_quotes = True
     yaml.width = 4096  # keep a flow mapping of gains on its line
@@ -63,38 +65,6 @@ def write_tuned_yaml(model_path: str, gains: dict[str, float], path: Path) -> di
     with open(path, "w", encoding="utf-8") as f:
         yaml.dump(data, f)
     return written
-
-
-def plot_convergence(result: TuneResult, path: Path) -> Path:
-    """Best settled share and worst settling time against wall time.
-
-    Parameters
-    ----------
-    result : TuneResult
-    path : pathlib.Path
-
-    Returns
-    -------
-    pathlib.Path
-    """
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    t = [h["elapsed_s"] for h in result.history]
-    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 3.6))
-    a.step(t, [100 * h["settled"] for h in result.history], where="post")
-    a.set_xlabel("wall time [s]")
-    a.set_ylabel("scenarios settled [%]")
-    a.set_ylim(-2, 102)
-    a.set_title("best so far: share settled")
-    b.step(t, [h["worst_settle"] for h in result.history], where="post", color="C1")
-    b.set_xlabel("wall time [s]")
-    b.set_ylabel("worst settling time [s]")
-    b.set_title("best so far: worst settling (unsettled: 2x run)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110, metadata={"Software": None})
-    plt.close(fig)
-    return path
 
 
 def write_tune_outputs(synthesis, result: TuneResult, folder: Path, args: argparse.Namespace) -> list[Path]:
@@ -114,7 +84,7 @@ def write_tune_outputs(synthesis, result: TuneResult, folder: Path, args: argpar
     """
     m = synthesis.model
     written = write_tuned_yaml(m.path, result.gains, folder / "tuned.yaml")
-    png = plot_convergence(result, folder / "tune_convergence.png")
+    png = plot_convergence(result.history, folder / "tune_convergence.png")
     low_noise = getattr(args, "low_noise", False)
     command = (f"ibismc-synth tune {Path(m.path).name} --budget {args.budget:g} --seed {args.seed}"
                + (" --low-noise" if low_noise else ""))

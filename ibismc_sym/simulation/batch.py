@@ -58,10 +58,11 @@ from dataclasses import dataclass, fields
 from typing import Any, Mapping, Sequence
 
 import numpy as np
+from tqdm import tqdm
 
 from ibismc_sym.core import interface
 from ibismc_sym.core.cbuild import CompileError, build_shared, compiler_available
-from ibismc_sym.core.errors import IbismcError
+from ibismc_sym.core.errors import ExitStatus, IbismcError
 from ibismc_sym.core.templating import render
 from ibismc_sym.simulation.batch_numpy import ArrayController, NumpyGroup
 from ibismc_sym.simulation.batch_runs import OUTCOMES, RUN_DTYPE, RUN_WIDTH, EngineResult, Runs, empty_result, run_noise
@@ -70,10 +71,11 @@ from ibismc_sym.simulation.controllers import module_from_source
 from ibismc_sym.simulation.engine_spec import EngineSpec, engine_spec
 from ibismc_sym.simulation.plant import DEFAULT_SUBSTEPS
 
-__all__ = ["OUTCOMES", "BACKENDS", "DEFAULT_SETTLE_BAND", "BatchError", "Runs", "EngineResult", "BatchEngine",
+__all__ = ["OUTCOMES", "ENGINE_PATHS", "DEFAULT_SETTLE_BAND", "BatchError", "Runs", "EngineResult", "BatchEngine",
            "run_noise"]
 
-BACKENDS = ("auto", "c", "numpy")
+# The engine's two paths for the generated step: compiled C on threads, or numpy over arrays.
+ENGINE_PATHS = ("auto", "c", "numpy")
 # Absolute settling band per coordinate (p1, p1', p2, p2') in model units, when a batch names none.
 DEFAULT_SETTLE_BAND = (0.01, 0.01, 0.01, 0.01)
 _SATURATED = int(interface.Status.SATURATED)
@@ -82,7 +84,7 @@ _SATURATED = int(interface.Status.SATURATED)
 class BatchError(IbismcError):
     """A batch description is invalid, or the requested backend cannot run."""
 
-    exit_status = 1
+    exit_status = ExitStatus.INTERNAL
 
 
 @dataclass(frozen=True)
@@ -222,8 +224,8 @@ class BatchEngine:
 
     def __init__(self, source, backend: str = "auto", *, controller: str = "ibismc", with_disturbance: bool = True,
                  threads: int | None = None):
-        if backend not in BACKENDS:
-            raise BatchError(f"unknown batch backend {backend!r}; choose one of {', '.join(BACKENDS)}")
+        if backend not in ENGINE_PATHS:
+            raise BatchError(f"unknown batch backend {backend!r}; choose one of {', '.join(ENGINE_PATHS)}")
         if isinstance(source, EngineSpec):
             self.spec, self.synthesis = source, None
         else:
@@ -525,5 +527,4 @@ class _NullBar:
 def _bar(total: int, enabled: bool):
     if not enabled:
         return _NullBar()
-    from tqdm import tqdm
     return tqdm(total=total, unit="run", desc="batch", leave=False, mininterval=0.2)

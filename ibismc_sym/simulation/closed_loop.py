@@ -26,6 +26,7 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 import sympy
+from tqdm import tqdm
 
 from ibismc_sym.core import interface
 from ibismc_sym.core.cbuild import CompileError, build_shared
@@ -36,7 +37,7 @@ from ibismc_sym.simulation.plant import DEFAULT_SUBSTEPS, Plant
 
 __all__ = ["RUN_OK", "RUN_DIVERGED", "RUN_LEFT_DOMAIN", "RUN_FAULT", "DIVERGENCE_BOUND", "FAULT_MASK", "SimResult",
            "simulate", "reference_chain", "reference_from_chain", "reference_function", "initial_state",
-           "domain_checker", "state_names"]
+           "domain_checker"]
 
 RUN_OK = "ok"
 RUN_DIVERGED = "diverged"
@@ -47,20 +48,6 @@ DIVERGENCE_BOUND = 1e6  # |state| beyond this counts as diverged
 FAULT_MASK = ~int(interface.INFORMATIONAL_STATUS)
 
 Reference = Callable[[float], tuple[float, ...]]
-
-
-def state_names(model) -> tuple[str, str, str, str]:
-    """(p1, p1', p2, p2') names of the model, the order of q.
-
-    Parameters
-    ----------
-    model : Model
-
-    Returns
-    -------
-    tuple of str
-    """
-    return (model.unactuated.name, model.unactuated.velocity, model.actuated.name, model.actuated.velocity)
 
 
 def reference_chain(synthesis) -> tuple[sympy.Expr, ...]:
@@ -136,7 +123,7 @@ def initial_state(synthesis, initial: Mapping[str, float] | None = None) -> tupl
     m = synthesis.model
     values = dict(m.simulation.initial)
     values.update(initial or {})
-    return tuple(float(values.get(n, 0.0)) for n in state_names(m))  # type: ignore[return-value]
+    return tuple(float(values.get(n, 0.0)) for n in m.state_names)  # type: ignore[return-value]
 
 
 def domain_checker(synthesis) -> tuple[Callable[[Sequence[float]], str | None], dict[str, tuple[float, float]]]:
@@ -151,7 +138,7 @@ def domain_checker(synthesis) -> tuple[Callable[[Sequence[float]], str | None], 
     tuple
         The function, and the limits by name.
     """
-    names = state_names(synthesis.model)
+    names = synthesis.model.state_names
     checks = [(i, n, float(lo), float(hi)) for i, n in enumerate(names)
               for lo, hi in [synthesis.domain.limits.get(n, (None, None))] if lo is not None]
 
@@ -301,7 +288,7 @@ def simulate(synthesis, controller: Controller, *, duration: float | None = None
 def _python_loop(synthesis, controller: Controller, plant: Plant, ref_fn: Reference, n_steps: int, h: float,
                  q: tuple[float, ...], duration: float, progress: bool, label: str) -> SimResult:
     outside, limits = domain_checker(synthesis)
-    names = state_names(synthesis.model)
+    names = synthesis.model.state_names
     rec = _Recorder()
     status, message, end_time = RUN_OK, "completed", n_steps * h
     bar = _progress_bar(duration, progress, label)
@@ -345,7 +332,6 @@ def _progress_bar(total: float, enabled: bool, label: str):
     """A tqdm bar on stderr, shown on a terminal once the run has taken a second."""
     if not (enabled and sys.stderr.isatty()):
         return None
-    from tqdm import tqdm
     return tqdm(total=total, unit="s(sim)", desc=label, leave=False, delay=1.0, mininterval=0.1)
 
 
@@ -386,7 +372,7 @@ def _fused(synthesis, controller: Controller, plant: Plant, ref_fn: Reference, n
     if loop is None:
         return None
     _, limits = domain_checker(synthesis)
-    names = state_names(synthesis.model)
+    names = synthesis.model.state_names
     n = n_steps + 2
     T_, Q = np.zeros(n), np.zeros((n, 4))
     Uo, UT, SIG = np.zeros(n), np.zeros(n), np.zeros(n)

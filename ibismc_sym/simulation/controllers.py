@@ -17,9 +17,12 @@ from typing import Any, Callable, Mapping, Protocol, Sequence, runtime_checkable
 
 import numpy as np
 
+from ibismc_sym import codegen
+from ibismc_sym.codegen.casadi_export import loads
+from ibismc_sym.codegen.cloader import load_c_controller
 from ibismc_sym.core import interface
 from ibismc_sym.core.cbuild import CompileError, compiler_available
-from ibismc_sym.core.errors import IbismcError
+from ibismc_sym.core.errors import ExitStatus, IbismcError
 
 __all__ = ["Controller", "BACKENDS", "BackendError", "make_controller", "resolve_backend",
            "GeneratedPythonController", "import_module_from_path", "module_from_source", "generated_module"]
@@ -30,7 +33,7 @@ BACKENDS = ("python", "c", "casadi")
 class BackendError(IbismcError):
     """A requested controller backend cannot be built or loaded."""
 
-    exit_status = 5
+    exit_status = ExitStatus.TOOL
 
 
 @runtime_checkable
@@ -129,7 +132,6 @@ def generated_module(synthesis) -> ModuleType:
     module
         With `step_arrays`, `reset_arrays`, `param_vector`, `PARAM_NAMES`, `Controller`, ...
     """
-    from ibismc_sym import codegen
     name = synthesis.model.name
     text = codegen.render_all(synthesis, casadi=False)[f"{name}.py"].decode("utf-8")
     return module_from_source(text, f"ibismc_generated_{name}")
@@ -162,7 +164,6 @@ def make_controller(synthesis, backend: str = "python", workdir: str | os.PathLi
     BackendError
         When the requested backend cannot be built (no fallback).
     """
-    from ibismc_sym import codegen
     backend = resolve_backend(backend)
     name = synthesis.model.name
     if workdir is not None:
@@ -174,7 +175,6 @@ def make_controller(synthesis, backend: str = "python", workdir: str | os.PathLi
     if backend in ("python", "casadi"):
         casadi = sources[f"{name}.casadi"] if backend == "casadi" else None
         return GeneratedPythonController(sources[f"{name}.py"].decode("utf-8"), name, _known(params, names), casadi)
-    from ibismc_sym.codegen.cloader import load_c_controller
     try:
         ctrl = load_c_controller(sources, name=name, params=_known(params, names), single=single)
     except (CompileError, OSError) as err:
@@ -219,7 +219,6 @@ class GeneratedPythonController:
 
 def _casadi_raw_law(data: bytes, module: ModuleType) -> Callable:
     """The generated module's raw law (the tuple module.OUTPUTS) evaluated by CasADi."""
-    from ibismc_sym.codegen.casadi_export import loads
     law = loads(data)["law"]
     eta4 = list(module.PARAM_NAMES).index("eta4")
     index = interface.law_index

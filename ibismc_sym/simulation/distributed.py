@@ -55,6 +55,7 @@ _SCATTERED: dict[tuple[str, str], Any] = {}
 
 def _client(address: str):
     if address not in _CLIENTS:
+        # dask.distributed's import takes about a second: only a run with --scheduler pays for it
         from dask.distributed import Client
         _CLIENTS[address] = Client(address)
     return _CLIENTS[address]

@@ -19,10 +19,12 @@ from typing import TYPE_CHECKING, Mapping
 
 import sympy
 
+from ibismc_sym import codegen
 from ibismc_sym.codegen.baselines import BaselineCode
 from ibismc_sym.core import interface
 from ibismc_sym.core.cache import per_synthesis
-from ibismc_sym.simulation.closed_loop import domain_checker, initial_state, reference_chain, state_names
+from ibismc_sym.simulation.baselines import baseline_code
+from ibismc_sym.simulation.closed_loop import domain_checker, initial_state, reference_chain
 from ibismc_sym.simulation.plant import PlantEquations, plant_c_source, plant_equations
 from ibismc_sym.synthesis.dynamics import EXTRA_NAMES
 
@@ -110,7 +112,6 @@ def _with_digest(spec: EngineSpec) -> EngineSpec:
 
 def _ibismc_code(synthesis: Synthesis) -> tuple[str, tuple[interface.Field, ...], tuple[float, ...],
                                                    dict[str, bytes], str]:
-    from ibismc_sym import codegen
     le = codegen.law_expressions(synthesis)
     name = synthesis.model.name
     files = codegen.render_all(synthesis, casadi=False)
@@ -120,7 +121,6 @@ def _ibismc_code(synthesis: Synthesis) -> tuple[str, tuple[interface.Field, ...]
 
 def _baseline_code(synthesis: Synthesis, kind: str) -> tuple[str, tuple[interface.Field, ...], tuple[float, ...],
                                                               dict[str, bytes], str]:
-    from ibismc_sym.simulation.baselines import baseline_code
     code: BaselineCode = baseline_code(synthesis, kind)
     p = code.prefix
     fields = tuple(interface.Field(n, 1, "") for n in code.param_names)
@@ -161,7 +161,7 @@ def engine_spec(synthesis: Synthesis, controller: str = "ibismc", with_disturban
         prefix, fields, defaults, c_files, py = (_ibismc_code(synthesis) if controller == "ibismc"
                                                  else _baseline_code(synthesis, controller))
         m = synthesis.model
-        names = state_names(m)
+        names = m.state_names
         _, limits = domain_checker(synthesis)
         specs[key] = _with_digest(EngineSpec(
             model=m.name, controller=controller, prefix=prefix, param_fields=fields, param_defaults=defaults,

@@ -25,6 +25,7 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 import sympy
 
+from ibismc_sym.codegen.plant import plant_expressions
 from ibismc_sym.core.cbuild import CompileError, build_shared
 from ibismc_sym.core.symbols import T
 from ibismc_sym.core.templating import render
@@ -217,18 +218,12 @@ def plant_c_source(synthesis, with_disturbance: bool = True, extra: bool = False
         The C source defining ``plant_period``.
     """
     m = synthesis.model
-    a1, a2 = plant_accelerations(synthesis, with_disturbance, extra)
-    ps = [*m.parameter_symbols, *(extra_symbols() if extra else ())]
-    Q = sympy.symbols("q0:4", real=True)
-    P = sympy.symbols(f"p0:{max(len(ps), 1)}", real=True)
-    rename = {**dict(zip(m.state_symbols, Q)), m.symbol(m.physical_input): sympy.Symbol("u", real=True),
-              T: sympy.Symbol("t", real=True), **dict(zip(ps, P))}
-    reps, reduced = sympy.cse([sympy.sympify(a).xreplace(rename) for a in (a1, a2)],
-                              symbols=sympy.numbered_symbols("w"))
+    pe = plant_expressions(synthesis, with_disturbance, extra)
+
     def c(e):
         return sympy.ccode(e, standard="c99")
-    return render("plant.c.j2", name=m.name, q_names=[str(s) for s in m.state_symbols], n_params=len(ps),
-                  temps=[(str(s), c(e)) for s, e in reps], acc=[c(e) for e in reduced])
+    return render("plant.c.j2", name=m.name, q_names=[str(s) for s in m.state_symbols], n_params=len(pe.p),
+                  temps=[(str(s), c(e)) for s, e in pe.temps], acc=[c(e) for e in pe.accelerations])
 
 
 class Plant:

@@ -18,7 +18,7 @@ import numpy as np
 from ibismc_sym.model.scenarios import Scenarios
 from ibismc_sym.simulation.batch import BatchEngine
 from ibismc_sym.simulation.batch_runs import Runs
-from ibismc_sym.simulation.closed_loop import initial_state, reference_function, state_names
+from ibismc_sym.simulation.closed_loop import initial_state, reference_function
 
 __all__ = ["ScenarioSet", "settle_bands", "scenario_runs"]
 
@@ -58,7 +58,7 @@ def settle_bands(synthesis, scenarios: Scenarios) -> np.ndarray:
     numpy.ndarray
         (4,)
     """
-    names = state_names(synthesis.model)
+    names = synthesis.model.state_names
     q0 = np.abs(np.array(initial_state(synthesis), dtype=float))
     out = np.zeros(4)
     for i in (0, 2):
@@ -71,7 +71,7 @@ def settle_bands(synthesis, scenarios: Scenarios) -> np.ndarray:
 
 
 def _box(synthesis, scenarios: Scenarios) -> list[tuple[float, float]]:
-    names = state_names(synthesis.model)
+    names = synthesis.model.state_names
     q0 = initial_state(synthesis)
     box = []
     for i, n in enumerate(names):
@@ -119,7 +119,7 @@ def scenario_runs(engine: BatchEngine, synthesis, scenarios: Scenarios) -> Scena
     """
     m = synthesis.model
     rng = np.random.default_rng(scenarios.seed)
-    names = state_names(m)
+    names = m.state_names
     starts = _starts(synthesis, scenarios, rng)
     duration = float(m.simulation.duration if scenarios.duration is None else scenarios.duration)
     nominal = np.array([m.parameters[n] for n in engine.plant_param_names], dtype=float)

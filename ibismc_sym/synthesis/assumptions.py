@@ -401,7 +401,7 @@ def check_design_gain(model: Model, rf: RegularForm, b: sympy.Expr, domain: Doma
     if result.status == "fail":
         return result
     detail = f"{result.detail}; b = {b0.real:.6g} at the equilibrium"
-    names = (model.unactuated.name, model.unactuated.velocity, model.actuated.name, model.actuated.velocity)
+    names = model.state_names
     box = {n: domain.limits.get(n, tuple(VELOCITY_SCAN * v for v in domain.box[n])
                                 if n in names[1::2] else domain.box[n]) for n in names}
     rng = np.random.default_rng(1)

@@ -37,7 +37,7 @@ from typing import TYPE_CHECKING, Mapping
 import sympy
 
 from ibismc_sym.core.cache import per_synthesis
-from ibismc_sym.core.errors import IbismcError
+from ibismc_sym.core.errors import ExitStatus, IbismcError
 from ibismc_sym.core.symbols import X
 from ibismc_sym.synthesis.dynamics import input_maps
 from ibismc_sym.synthesis.lqr import LQRWeights, lqr_design
@@ -61,7 +61,7 @@ U_TRANS = sympy.Symbol("_U", real=True)
 class BaselineError(IbismcError):
     """A baseline cannot be built for this model (no stabilizing LQR, no linear sliding surface)."""
 
-    exit_status = 3
+    exit_status = ExitStatus.METHOD
 
 
 @dataclass(frozen=True)

@@ -272,7 +272,7 @@ def sample_points(model: Model, rf: RegularForm, domain: Domain, n: int,
         not in it: `check_numerically` substitutes the model's values.
     """
     rng = np.random.default_rng(seed)
-    names = (model.unactuated.name, model.unactuated.velocity, model.actuated.name, model.actuated.velocity)
+    names = model.state_names
     q = {model.symbol(nm): rng.uniform(*domain.box[nm], size=n) for nm in names}
     points: dict[sympy.Symbol, np.ndarray] = {}
     for xi, expr in zip(X, rf.q_to_x):

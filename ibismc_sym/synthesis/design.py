@@ -232,7 +232,7 @@ def check_removable(model: Model, rf: RegularForm, design: Design, fact: Factori
     domain : the working domain; where None, the model's (with the interval of p2 on which
         G' is finite).
     """
-    names = (model.unactuated.name, model.unactuated.velocity, model.actuated.name, model.actuated.velocity)
+    names = model.state_names
     if domain is not None:
         box = {x: tuple(domain.box[n]) for x, n in zip(X, names)}
     else:

@@ -24,7 +24,7 @@ import scipy.linalg
 import sympy
 
 from ibismc_sym.core.cache import per_synthesis
-from ibismc_sym.core.errors import IbismcError
+from ibismc_sym.core.errors import ExitStatus, IbismcError
 from ibismc_sym.synthesis.dynamics import parameter_values, plant_accelerations
 
 if TYPE_CHECKING:
@@ -39,7 +39,7 @@ GAIN_DIGITS = 12
 class LQRError(IbismcError):
     """The linearization at rest has no stabilizing LQR (it is not stabilizable, or not finite)."""
 
-    exit_status = 3
+    exit_status = ExitStatus.METHOD
 
 
 def significant(value: float, digits: int = GAIN_DIGITS) -> float:
