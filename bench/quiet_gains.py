@@ -64,8 +64,8 @@ def main() -> int:
     gain_index = [engine.param_names.index(n) for n in GAIN_NAMES]
     base = np.array(engine.runs().ctrl_params[0])
     du_dq = functions(law_expressions(s))["du_dq"]
-    std, tau = noise_sensor(s)  # the robustness report's noise test, run for run
-    noisy = engine.runs(q0=q0, noise_std=std, seed=1, filtered_velocity=True, tau=tau)
+    # the robustness report's noise test, run for run
+    noisy = engine.runs(q0=q0, noise_std=engine.sensing.noise_for(noise_sensor(s)), seed=1, sensed=True)
     lqr_engine = BatchEngine(s, controller="lqr")
     lqr_noise = float(lqr_engine.run(lqr_engine.own(noisy), settle_band=bands).u_rms[0])
     k_lqr = np.abs(lqr_design(s).K)

@@ -11,10 +11,12 @@ import pytest
 from ibismc_sym.core.cbuild import compiler_available
 from ibismc_sym.core.interface import Status
 from ibismc_sym.model.loading import load_model
+from ibismc_sym.model.sensors import EstimatorSpec, Sensors, SignalSensor
 from ibismc_sym.simulation import closed_loop as S
 from ibismc_sym.simulation.batch import OUTCOMES, BatchEngine, BatchError, run_noise
 from ibismc_sym.simulation.controllers import make_controller
 from ibismc_sym.simulation.plant import ExtraAcceleration, Plant
+from ibismc_sym.simulation.sensing import sensing_for
 from ibismc_sym.synthesis.stages import synthesize
 
 MODELS = Path(__file__).resolve().parent / "models"
@@ -209,29 +211,31 @@ def test_a_diverging_run_is_reported_as_simulate_reports_it(tmp_path):
 
 
 class _Measured:
-    """A controller behind the measurement the engine models, written out here on its own:
-    positions + the run's noise, velocities by (tau v + y_k - y_(k-1)) / (tau + h) from v_0 = the truth."""
+    """A controller behind the sensor and estimator the engine models, written out here on its own
+    (not the generated estimator): positions taken `delay` samples earlier, plus the run's noise,
+    quantized half up; velocities by (tau v + y_k - y_(k-1)) / (tau + h) from v_0 = 0."""
 
-    def __init__(self, inner, noise, tau, h, filtered):
-        self.inner, self.noise, self.tau, self.h, self.filtered = inner, noise, tau, h, filtered
-        self.k = 0
+    def __init__(self, inner, noise, tau, h, delay=0, resolution=(0.0, 0.0)):
+        self.inner, self.noise, self.tau, self.h = inner, noise, tau, h
+        self.delay, self.res = delay, np.array(resolution)
+        self.k, self.past = 0, []
         self.b_seen: list[float] = []
 
     def _q(self, q):
-        y = np.array([q[0] + self.noise[self.k, 0], q[2] + self.noise[self.k, 1]])
-        if self.k == 0 or not self.filtered:
-            self.v = np.array([q[1], q[3]])
-        else:
-            self.v = (self.tau * self.v + (y - self.y)) / (self.tau + self.h)
+        self.past.append((q[0], q[2]))
+        y = np.array(self.past[max(0, self.k - self.delay)]) + self.noise[self.k]
+        y = np.where(self.res > 0, np.floor(y / np.where(self.res > 0, self.res, 1) + 0.5) * self.res, y)
+        self.v = np.zeros(2) if self.k == 0 else (self.tau * self.v + (y - self.y)) / (self.tau + self.h)
         self.y = y
         return (y[0], self.v[0], y[1], self.v[1])
 
     def reset(self, q, ref=None):
-        self.k = 0
-        return self.inner.reset(self._q(q), ref)
+        self.k, self.past = 0, []
+        self.first = self._q(q)
+        return self.inner.reset(self.first, ref)
 
     def step(self, q, ref=None, dt=0.0):
-        qm = self._q(q) if self.b_seen else (self.y[0], self.v[0], self.y[1], self.v[1])
+        qm = self._q(q) if self.b_seen else self.first
         u = self.inner.step(qm, ref, dt)
         self.b_seen.append(self.inner.b)
         self.k += 1
@@ -241,29 +245,45 @@ class _Measured:
         return getattr(self.inner, item)
 
 
+def _fd_sensing(synthesis, tau, delay=0, resolution=(0.0, 0.0)):
+    names = synthesis.model.state_names
+    return sensing_for(synthesis, Sensors((SignalSensor(names[0], resolution[0]), SignalSensor(names[2], resolution[1])),
+                                          delay, EstimatorSpec("filtered_difference", tau=tau)))
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("filtered", [False, True])
-def test_noise_and_the_velocity_filter_are_those_of_a_scalar_loop(engines, tmp_path, filtered):
-    engine = engines["numpy"]
-    runs = engine.runs(n=1, duration=0.4, noise_std=[2e-3, 0.01], seed=7, filtered_velocity=filtered, tau=0.02)
+@pytest.mark.parametrize("path,delay,resolution", [
+    ("numpy", 0, (0.0, 0.0)),
+    # a quantized signal is as exact as the arithmetic before it (1e-16 flips a count): C against C
+    pytest.param("c", 3, (1e-3, 2 * math.pi / 4096), marks=needs_cc)])
+def test_sensor_and_estimator_are_those_of_a_scalar_loop(cart_synthesis, tmp_path, path, delay, resolution):
+    """The engine's sensed run against the chain written out by hand: the delay, the noise, the
+    quantization and the filtered difference."""
+    engine = BatchEngine(cart_synthesis, path, sensing=_fd_sensing(cart_synthesis, 0.02, delay, resolution))
+    runs = engine.runs(n=1, duration=0.4, noise_std=[2e-3, 0.01], seed=7, sensed=True)
     got = engine.run(runs, settle_band=BAND, rms_after=0.2)
     noise = run_noise(runs, 0)
     h = float(runs.period[0])
-    ctrl = _Measured(make_controller(engine.synthesis, "python", tmp_path), noise, 0.02, h, filtered)
-    res = S.simulate(engine.synthesis, ctrl, duration=0.4, plant=_plant_for(engine, runs, 0, "python"))
+    backend, kernel = ("python", "python") if path == "numpy" else ("c", "c")
+    ctrl = _Measured(make_controller(engine.synthesis, backend, tmp_path), noise, 0.02, h, delay, resolution)
+    res = S.simulate(engine.synthesis, ctrl, duration=0.4, plant=_plant_for(engine, runs, 0, kernel), sensed=False,
+                     fused=False)
     _compare(got, 0, _expected(res, BAND, 0.2, h))
     assert np.isfinite(got.u_rms[0])
     assert np.isclose(got.b_abs_min[0], np.min(np.abs(ctrl.b_seen)), rtol=1e-12)
-    # the noise is felt
-    quiet = engine.run(engine.runs(n=1, duration=0.4), settle_band=BAND, rms_after=0.2)
+    # the noise is felt, and a run that is not sensed does not feel it
+    quiet = engine.run(engine.runs(n=1, duration=0.4, sensed=True), settle_band=BAND, rms_after=0.2)
     assert abs(got.u_tv[0] - quiet.u_tv[0]) > 1.0
+    exact, unsensed = (engine.run(engine.runs(n=1, duration=0.4, noise_std=std, seed=7, sensed=False),
+                                  settle_band=BAND, rms_after=0.2) for std in ([0.0, 0.0], [2e-3, 0.01]))
+    assert unsensed.u_tv[0] == exact.u_tv[0] != quiet.u_tv[0]
 
 
 @pytest.mark.slow
 @needs_cc
 def test_c_and_numpy_paths_agree_with_noise_and_are_reproducible(engines):
     runs = engines["c"].runs(n=3, duration=1.0, noise_std=[[1e-3, 0.0], [1e-3, 0.017], [0.0, 0.0]],
-                             seed=[1, 2, 3], filtered_velocity=[True, False, True], tau=[0.01, 0.0, 0.0])
+                             seed=[1, 2, 3], sensed=[True, True, False])
     a = engines["c"].run(runs, chunk_size=1)
     b = engines["numpy"].run(runs)
     again = engines["c"].run(runs)
@@ -273,7 +293,7 @@ def test_c_and_numpy_paths_agree_with_noise_and_are_reproducible(engines):
     parts = engines["c"].run(runs.take(slice(0, 2))), engines["c"].run(runs.take([2]))
     joined = type(a).concat(parts)
     assert np.array_equal(joined.u_tv, a.u_tv) and np.array_equal(joined.take([1]).q_final, a.q_final[[1]])
-    other = engines["c"].run(engines["c"].runs(n=1, duration=1.0, noise_std=[1e-3, 0.017], seed=99))
+    other = engines["c"].run(engines["c"].runs(n=1, duration=1.0, noise_std=[1e-3, 0.017], seed=99, sensed=True))
     assert other.u_tv[0] != a.u_tv[1]
 
 
@@ -290,7 +310,8 @@ def test_runs_broadcast_and_cross(engines):
 
 
 @pytest.mark.parametrize("fields,match", [({"period": 0.0}, "period"), ({"substeps": 0}, "substeps"),
-                                          ({"tau": -1.0}, "tau"), ({"noise_std": [-1.0, 0.0]}, "noise_std"),
+                                          ({"est_params": [np.inf, 10.0]}, "est_params"),
+                                          ({"noise_std": [-1.0, 0.0]}, "noise_std"),
                                           ({"seed": -3}, "seed"), ({"q0": [0.0, np.nan, 0.0, 0.0]}, "q0")])
 def test_invalid_runs_are_refused_clearly(engines, fields, match):
     e = engines["numpy"]

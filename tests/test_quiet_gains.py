@@ -25,8 +25,7 @@ def test_no_louder_than_lqr_on_the_same_noisy_run(quiet):
     m = quiet.model
     engine = BatchEngine(quiet)
     bands = settle_bands(quiet, m.scenarios)
-    std = m.scenarios.noise_std(m.state_names)
-    runs = engine.runs(noise_std=std, seed=1, filtered_velocity=True, tau=m.scenarios.velocity_tau)
+    runs = engine.runs(noise_std=engine.sensing.noise_for(m.scenarios.noise), seed=1, sensed=True)
     ib = run_batch(engine, runs, bands, None)
     lqr_engine = BatchEngine(quiet, controller="lqr")
     lqr = run_batch(lqr_engine, lqr_engine.own(runs), bands, None)
@@ -48,9 +47,9 @@ def test_velocity_gains_at_rest_are_lqrs(quiet):
     K = np.abs(lqr_design(quiet).K)
     assert abs(J[1]) <= K[1] and abs(J[3]) <= K[3]
     # the measure `tune --low-noise` ranks first says the same
-    from ibismc_sym.analysis.robustness import noise_sensor
+    from ibismc_sym.analysis.robustness import position_noise
     from ibismc_sym.analysis.tuning import lqr_noise_gain, noise_gains
     from ibismc_sym.core.symbols import GAIN_NAMES
-    std = noise_sensor(quiet)[0]
+    std = position_noise(quiet)
     g = np.array([[quiet.model.gains[n] for n in GAIN_NAMES]])
     assert noise_gains(quiet, g, std)[0] <= lqr_noise_gain(quiet, std)

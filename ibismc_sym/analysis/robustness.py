@@ -16,7 +16,7 @@ from ibismc_sym.model.scenarios import Scenarios
 from ibismc_sym.simulation import closed_loop
 
 __all__ = ["disturbance_in_sigma", "slowest_settling_rate", "robustness_check", "OUTCOME_CLASSES", "classify",
-           "roa_starts", "parameter_draws", "noise_sensor", "p2_is_angle"]
+           "roa_starts", "parameter_draws", "noise_sensor", "position_noise", "p2_is_angle"]
 
 
 def disturbance_in_sigma(synthesis):
@@ -216,10 +216,8 @@ def p2_is_angle(m, names) -> bool:
     return any(f.has(m.symbol(names[2])) for f in sympy.sympify(m.M21).atoms(sympy.sin, sympy.cos))
 
 
-def noise_sensor(synthesis) -> tuple[np.ndarray, float]:
-    """The report's noisy sensor: the model's own (its scenarios' noise) where it names one, else
-    1 mm on p1 and 0.1 deg on p2 (1e-3 where p2 is not an angle); velocities by a filtered
-    difference with the scenarios' time constant.
+def position_noise(synthesis) -> np.ndarray:
+    """`noise_sensor`'s standard deviations on the positions (p1, p2), 0 where it has none.
 
     Parameters
     ----------
@@ -227,16 +225,33 @@ def noise_sensor(synthesis) -> tuple[np.ndarray, float]:
 
     Returns
     -------
-    std : numpy.ndarray
-        (2,) standard deviations on (p1, p2).
-    tau : float
-        The velocity filter's time constant, s.
+    numpy.ndarray
+        (2,)
+    """
+    noise, names = noise_sensor(synthesis), synthesis.model.state_names
+    return np.array([noise.get(names[0], 0.0), noise.get(names[2], 0.0)], dtype=float)
+
+
+def noise_sensor(synthesis) -> dict[str, float]:
+    """The report's noisy sensor, the standard deviation of the noise per signal name: the
+    scenarios' noise where it names any; else the noise the model's `sensors` declare, where
+    they declare one; else 1 mm on p1 and 0.1 deg on p2 (1e-3 where p2 is not an angle).
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+
+    Returns
+    -------
+    dict of str to float
+        Signal name -> standard deviation (a measured signal it does not name has none).
     """
     m = synthesis.model
     names = m.state_names
     scen = getattr(m, "scenarios", None) or Scenarios()
     if scen.noise:
-        std = np.array(scen.noise_std(names))
-    else:
-        std = np.array([1e-3, (0.1 * math.pi / 180.0) if p2_is_angle(m, names) else 1e-3])
-    return std, float(scen.velocity_tau)
+        return {k: float(v) for k, v in scen.noise.items()}
+    sensors = getattr(m, "sensors", None)
+    if sensors is not None and any(s.noise > 0 for s in sensors.signals):
+        return {s.name: float(s.noise) for s in sensors.signals}
+    return {names[0]: 1e-3, names[2]: (0.1 * math.pi / 180.0) if p2_is_angle(m, names) else 1e-3}

@@ -37,7 +37,7 @@ import numpy as np
 import scipy.optimize
 import sympy
 
-from ibismc_sym.analysis.robustness import noise_sensor
+from ibismc_sym.analysis.robustness import position_noise
 from ibismc_sym.codegen.casadi_export import functions
 from ibismc_sym.codegen.law import law_expressions
 from ibismc_sym.core.errors import ExitStatus, IbismcError
@@ -471,7 +471,7 @@ class Evaluator:
         self.noise_std: np.ndarray | None = None
         self.lqr_noise_gain = math.nan
         if low_noise:
-            self.noise_std = noise_sensor(synthesis)[0]
+            self.noise_std = position_noise(synthesis)
             self.lqr_noise_gain = lqr_noise_gain(synthesis, self.noise_std)
             self._du_dq = functions(law_expressions(synthesis))["du_dq"]
         self.scheduler = scheduler

@@ -21,6 +21,7 @@ __all__ = [
     "LawOutput", "LAW_OUTPUTS", "N_LAW", "law_index", "Field", "TUNING_FIELDS", "STATE_FIELDS",
     "OUTPUT_FIELDS", "Status", "STATUS_DOC", "STATUS_SHORT", "STATUS_MEMBERS", "INFORMATIONAL_STATUS", "describe_status", "is_fault",
     "SINGULAR_LAWS", "DEFAULT_SINGULAR_LAW", "param_fields", "flat_param_names", "N_Q", "N_REF", "N_CHI",
+    "estimator_param_fields", "estimator_state_fields", "estimator_member_is_array",
 ]
 
 N_Q = 4  # q = (p1, p1', p2, p2')
@@ -152,6 +153,75 @@ def flat_param_names(model_parameters: Sequence[str]) -> tuple[str, ...]:
     return tuple(n for f in param_fields(model_parameters) for n in f.flat_names())
 
 
+def estimator_param_fields(kind: str, n_y: int) -> tuple[Field, ...]:
+    """The members of `<name>_estimator_params` for an estimator kind with n_y measured signals.
+
+    Parameters
+    ----------
+    kind : str
+        ibismc_sym.model.sensors.ESTIMATORS.
+    n_y : int
+
+    Returns
+    -------
+    tuple of Field
+    """
+    own = {
+        "filtered_difference": (Field("tau", 1, "the filter's time constant, s"),),
+        "levant": (Field("lambda0", 1, "the differentiator's gain on sign(e)"),
+                   Field("lambda1", 1, "the differentiator's gain on |e|^(1/2) sign(e)"),
+                   Field("L", 2, "bound of |p1''| and |p2''|")),
+        "kalman": (Field("Ad", 16, "e^(A h), row major"), Field("Bd", 4, "integral of e^(A s) ds B"),
+                   Field("M", 4 * n_y, "the correction gain, row major (4 x n_y)")),
+    }
+    own["luenberger"] = own["kalman"]
+    return (*own[kind], Field("stale_limit", 1, "samples in a row without a fresh measurement before "
+                                                "MEASUREMENT_LOST"))
+
+
+def estimator_state_fields(kind: str, n_y: int, delay: int) -> tuple[Field, ...]:
+    """The members of `<name>_estimator_state` (every one a real), for an estimator kind.
+
+    Parameters
+    ----------
+    kind : str
+    n_y : int
+        Measured signals.
+    delay : int
+        Samples of measurement delay (the observers keep the inputs of the last delay + 1 periods).
+
+    Returns
+    -------
+    tuple of Field
+    """
+    own = {
+        "filtered_difference": (Field("y_last", n_y, "the last fresh measurement"),
+                                Field("v", 2, "the velocity estimates")),
+        "levant": (Field("y_last", n_y, "the last fresh measurement"), Field("z0", 2, "the positions' estimates"),
+                   Field("z1", 2, "the velocities' estimates")),
+        "kalman": (Field("e", 4, "the estimate of the delayed state"),
+                   Field("u_hist", delay + 1, "the inputs of the last periods, oldest first")),
+    }
+    own["luenberger"] = own["kalman"]
+    return (*own[kind], Field("u_last", 1, "the input applied over the last period"),
+            Field("stale", 1, "samples in a row without a fresh measurement"))
+
+
+def estimator_member_is_array(f: Field) -> bool:
+    """Whether an estimator struct member is a C array (also where one entry is enough: the delay's
+    input buffer, the last measurement and the gain keep their shape for every n_y and delay).
+
+    Parameters
+    ----------
+    f : Field
+
+    Returns
+    -------
+    bool
+    """
+    return f.length > 1 or f.name in ("u_hist", "y_last", "M")
+
+
 class Status(enum.IntFlag):
     """The status bit set of `<name>_init` and `<name>_step` (0: ok)."""
 
@@ -165,6 +235,8 @@ class Status(enum.IntFlag):
     NULL_ARGUMENT = 64
     B_FLOORED = 128
     FALLBACK = 256
+    MEASUREMENT_STALE = 512
+    MEASUREMENT_LOST = 1024
 
 
 STATUS_DOC: dict[Status, str] = {
@@ -183,6 +255,9 @@ STATUS_DOC: dict[Status, str] = {
     Status.FALLBACK: "design.singular lqr: |b| < b_min or a value of the law is not finite, "
                      "u = -lqr_k (q - q_ref) with q_ref = (r, r', 0, 0), clamped to +-u_limit, U = 0, "
                      "the integrators are not advanced",
+    Status.MEASUREMENT_STALE: "the estimator had no fresh, finite measurement this sample: the state is "
+                              "its prediction",
+    Status.MEASUREMENT_LOST: "more than stale_limit samples in a row without a fresh, finite measurement",
 }
 # Short meanings, for messages and reports.
 STATUS_SHORT: dict[Status, str] = {
@@ -190,12 +265,13 @@ STATUS_SHORT: dict[Status, str] = {
     Status.SINGULAR: "singular law (|b| below b_min, or a non-finite value)", Status.SATURATED: "saturated",
     Status.STATE_LIMIT: "integrator state limit", Status.BAD_PARAMS: "bad parameters",
     Status.NULL_ARGUMENT: "NULL argument", Status.B_FLOORED: "b floored at b_min",
-    Status.FALLBACK: "LQR fallback while singular",
+    Status.FALLBACK: "LQR fallback while singular", Status.MEASUREMENT_STALE: "stale measurement",
+    Status.MEASUREMENT_LOST: "measurement lost",
 }
 # Every member, OK included (iterating a Flag class skips 0 on Python >= 3.11).
 STATUS_MEMBERS: tuple[Status, ...] = tuple(Status.__members__.values())
 # Bits that describe a working step; any other bit is a fault (a simulation run ends on it).
-INFORMATIONAL_STATUS = Status.SATURATED | Status.B_FLOORED | Status.FALLBACK
+INFORMATIONAL_STATUS = Status.SATURATED | Status.B_FLOORED | Status.FALLBACK | Status.MEASUREMENT_STALE
 # What a controller does where the law is singular (|b| < b_min): model key `design.singular`.
 SINGULAR_LAWS = ("zero", "floor", "lqr")
 # The default: floor and lqr settle equally often (region of attraction and Monte Carlo of

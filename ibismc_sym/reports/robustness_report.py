@@ -122,11 +122,14 @@ def robustness_report(synthesis, folder, *, scheduler: str | None = None, quick:
     tests["rates"] = {"rates_hz": rates, "ibismc_settled": [bool(v) for v in ib.settled],
                       "lqr_settled": [bool(v) for v in lq.settled],
                       "ibismc_outcome": [ib.describe(i) for i in range(len(rates))]}
-    # 4. noise with the velocity estimator
-    std, tau = noise_sensor(synthesis)
-    runs = engine.runs(q0=q0, noise_std=std, seed=1, filtered_velocity=True, tau=tau)
+    # 4. noise through the sensor model and the estimator
+    noise = noise_sensor(synthesis)
+    std = engine.sensing.noise_for(noise)
+    runs = engine.runs(q0=q0, noise_std=std, seed=1, sensed=True)
     ib, lq = both(runs, "noise")
-    tests["noise"] = {"std": std.tolist(), "tau_s": tau, "rms_after_s": float(0.5 * m.simulation.duration),
+    tests["noise"] = {"std": dict(zip(engine.sensing.names, std.tolist())),
+                      "estimator": "; ".join(engine.sensing.design.notes),
+                      "rms_after_s": float(0.5 * m.simulation.duration),
                       "ibismc": {"settled": bool(ib.settled[0]), "u_rms": float(ib.u_rms[0]),
                                  "u_tv": float(ib.u_tv[0])},
                       "lqr": {"settled": bool(lq.settled[0]), "u_rms": float(lq.u_rms[0]),

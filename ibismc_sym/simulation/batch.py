@@ -18,13 +18,13 @@ dask worker builds the same engine from it (ibismc_sym.simulation.distributed).
 
 A run adds to `simulate`: its own plant parameters (parameter error), constant extra
 accelerations on p1'', on p2'' and a matched one (added to U), switched on at a step
-time, and measurement noise on the positions with velocities either exact or from a
-first-order filtered backward difference of the noisy positions,
-
-    v_k = (tau v_(k-1) + y_k - y_(k-1)) / (tau + h),   v_0 = the true initial velocity.
-
-The noise of a run is drawn with numpy from its seed (standard normals, (n_steps + 1) x 2,
-scaled by the run's std) and passed to the C loop, so both paths see the same numbers.
+time, and, for a *sensed* run, the sensor model and the generated estimator of
+ibismc_sym.simulation.sensing between the plant and the controller: at sample k the
+measured signals of the true state taken `delay` samples earlier, plus the run's noise row
+k, quantized, then the estimator (its init at the first sample, its step after), whose
+estimate is what the controller reads; the metrics are of the true state.  The noise of a
+run is drawn with numpy from its seed (standard normals, (n_steps + 1) x n_y, scaled by the
+run's std per measured signal) and passed to the C loop, so both paths see the same numbers.
 
 Two paths run the one generated step: "c" links the controller's C with the batch loop
 (templates/batch_loop.c.j2) and the plant kernel, and runs chunks of runs on threads
@@ -61,7 +61,7 @@ import numpy as np
 from tqdm import tqdm
 
 from ibismc_sym.core import interface
-from ibismc_sym.core.cbuild import CompileError, build_shared, compiler_available
+from ibismc_sym.core.cbuild import BASE_FLAGS, CompileError, build_shared, compiler_available
 from ibismc_sym.core.errors import ExitStatus, IbismcError
 from ibismc_sym.core.templating import render
 from ibismc_sym.simulation.batch_numpy import ArrayController, NumpyGroup
@@ -70,6 +70,7 @@ from ibismc_sym.simulation.closed_loop import DIVERGENCE_BOUND, FAULT_MASK, refe
 from ibismc_sym.simulation.controllers import module_from_source
 from ibismc_sym.simulation.engine_spec import EngineSpec, engine_spec
 from ibismc_sym.simulation.plant import DEFAULT_SUBSTEPS
+from ibismc_sym.simulation.sensing import Sensing, estimator_module, estimator_params_at
 
 __all__ = ["OUTCOMES", "ENGINE_PATHS", "DEFAULT_SETTLE_BAND", "BatchError", "Runs", "EngineResult", "BatchEngine",
            "run_noise"]
@@ -107,8 +108,9 @@ _IO_FIELDS: tuple[_IoField, ...] = (
     _IoField("ref", "const double *", "reference tables, 5 values a row"),
     _IoField("ref_offset", "const long long *", "runs: where a run's table starts in ref"),
     _IoField("ref_stride", "const int *", "runs: 5 (a row per sample) or 0 (constant)"),
-    _IoField("filtered", "const int *", "runs: 1 = velocities by filtered backward difference"),
-    _IoField("tau", "const double *", "runs: the filter's time constant"),
+    _IoField("sensed", "const int *", "runs: 1 = the controller reads the estimator's estimate"),
+    _IoField("n_est", "int", "length of an estimator parameter vector"),
+    _IoField("est_params", "const double *", "runs x n_est"),
     _IoField("rms_after", "const double *", "runs: RMS of u over the samples at t >= this"),
     _IoField("band", "const double *", "4: absolute settling band per coordinate"),
     _IoField("has_lim", "const int *", "4: the domain limits this coordinate"),
@@ -165,10 +167,17 @@ class _CLoop:
     """The controller's C, the batch loop and the plant kernel in one library."""
 
     def __init__(self, spec: EngineSpec):
-        p = spec.prefix
-        loop = render("batch_loop.c.j2", name=p, io_fields=_IO_FIELDS, assign=_param_assignments(spec.param_fields))
-        files = {**spec.controller_c, "batch.c": loop, "plant.c": spec.plant_c}
-        lib = build_shared(files, [f"{p}.c", "batch.c", "plant.c"], f"batch_{p}")
+        p, est = spec.prefix, spec.model
+        sensing = spec.sensing
+        loop = render("batch_loop.c.j2", name=p, io_fields=_IO_FIELDS, assign=_param_assignments(spec.param_fields),
+                      est=est, EST=est.upper(), est_assign=_param_assignments(sensing.param_fields),
+                      n_y=sensing.n_y, measured=list(sensing.measured), delay=sensing.design.delay,
+                      resolution=[repr(float(r)) for r in sensing.design.resolution])
+        files = {f"{est}.h": spec.law_header, **spec.controller_c, "batch.c": loop, "plant.c": spec.plant_c,
+                 **{n: t for n, t in sensing.files.items() if not n.endswith(".py")}}
+        # the estimator without <model>_step_measured: a baseline's engine has no IBISMC step to call
+        flags = (*BASE_FLAGS, f"-D{est.upper()}_ESTIMATOR_ONLY")
+        lib = build_shared(files, [f"{p}.c", f"{est}_estimator.c", "batch.c", "plant.c"], f"batch_{p}", flags)
         self._dll = ctypes.CDLL(str(lib))
         self.fn = self._dll.batch_run
         self.fn.restype = ctypes.c_int
@@ -208,6 +217,9 @@ class BatchEngine:
         With a synthesis: include the model's `simulation.disturbance` in the plant.
     threads : int, optional
         Threads for the C path (default: the CPUs this process may use).
+    sensing : Sensing, optional
+        With a synthesis: the sensor model and estimator of the sensed runs (default the
+        model's, ibismc_sym.simulation.sensing.model_sensing).
 
     Attributes
     ----------
@@ -220,21 +232,27 @@ class BatchEngine:
         The controller parameter vector's names.
     plant_param_names : tuple of str
         The model parameters, the order of `Runs.plant_params`.
+    sensing : Sensing
+        The sensor model and the estimator of the sensed runs.
+    est_param_names : tuple of str
+        The estimator parameter vector's names, the order of `Runs.est_params`.
     """
 
     def __init__(self, source, backend: str = "auto", *, controller: str = "ibismc", with_disturbance: bool = True,
-                 threads: int | None = None):
+                 threads: int | None = None, sensing: Sensing | None = None):
         if backend not in ENGINE_PATHS:
             raise BatchError(f"unknown batch backend {backend!r}; choose one of {', '.join(ENGINE_PATHS)}")
         if isinstance(source, EngineSpec):
             self.spec, self.synthesis = source, None
         else:
-            self.spec, self.synthesis = engine_spec(source, controller, with_disturbance), source
+            self.spec, self.synthesis = engine_spec(source, controller, with_disturbance, sensing), source
         spec = self.spec
         self.name, self.controller = spec.model, spec.controller
         self.param_names: tuple[str, ...] = spec.param_names
         self._default_params = np.array(spec.param_defaults, dtype=float)
         self.plant_param_names: tuple[str, ...] = spec.plant_param_names
+        self.sensing = spec.sensing
+        self.est_param_names: tuple[str, ...] = spec.sensing.param_names
         self._default_plant = np.array([float(v) for v in self._plant_defaults()], dtype=float)
         self.threads = max(1, int(threads or _usable_cpus()))
         self._ref_fn = reference_from_chain(spec.reference)
@@ -245,6 +263,7 @@ class BatchEngine:
         self._c: _CLoop | None = None
         self._law: ArrayController | None = None
         self._acc = None
+        self._estimator = None
         chosen = backend
         if backend in ("auto", "c"):
             try:
@@ -260,6 +279,7 @@ class BatchEngine:
             module = module_from_source(spec.controller_py, f"ibismc_engine_{spec.prefix}")
             self._law = ArrayController(module, spec.controller)
             self._acc = spec.plant.function("numpy")
+            self._estimator = estimator_module(spec.sensing)
         self.backend = chosen
 
     def _plant_defaults(self) -> list[float]:
@@ -305,12 +325,16 @@ class BatchEngine:
         if unknown:
             raise BatchError(f"unknown run field(s) {unknown}; known: {[f.name for f in fields(Runs)]}")
         spec = self.spec
-        width = {**RUN_WIDTH, "ctrl_params": len(self.param_names), "plant_params": len(self.plant_param_names)}
+        sensing = spec.sensing
+        width = {**RUN_WIDTH, "ctrl_params": len(self.param_names), "plant_params": len(self.plant_param_names),
+                 "noise_std": sensing.n_y, "est_params": len(self.est_param_names)}
         defaults = {
             "ctrl_params": self._default_params, "plant_params": self._default_plant,
             "q0": np.array(spec.q0, dtype=float), "period": spec.period, "duration": spec.duration,
             "substeps": DEFAULT_SUBSTEPS, "accel_p1": 0.0, "accel_p2": 0.0, "accel_matched": 0.0,
-            "accel_t_on": 0.0, "noise_std": np.zeros(2), "seed": 0, "filtered_velocity": False, "tau": 0.0,
+            "accel_t_on": 0.0, "sensed": sensing.declared,
+            "noise_std": np.array(sensing.noise if sensing.declared else np.zeros(sensing.n_y), dtype=float),
+            "seed": 0, "est_params": self._est_params(values.get("period")),
         }
         arrays = {}
         for f in fields(Runs):
@@ -330,6 +354,25 @@ class BatchEngine:
             except ValueError as err:
                 raise BatchError(f"run field {name!r} of shape {a.shape} does not fit {R} runs") from err
         return Runs(**out)
+
+    def _est_params(self, period: Any) -> np.ndarray:
+        """The estimator's parameters for runs of these periods: an observer's redesigned per period."""
+        sensing = self.spec.sensing
+        default = np.array(sensing.param_defaults, dtype=float)
+        if period is None or not sensing.discrete:
+            return default
+        h = np.asarray(period, dtype=float)
+        distinct = {float(v) for v in np.atleast_1d(h)} - {float(sensing.design.period)}
+        if not distinct:
+            return default
+        if self.synthesis is None:
+            raise BatchError(f"the {sensing.design.kind} estimator holds its sample period: give est_params designed "
+                             "for each period (ibismc_sym.simulation.sensing.estimator_params_at)")
+        table = {v: np.array(estimator_params_at(self.synthesis, sensing, v)) for v in distinct}
+        table[float(sensing.design.period)] = default
+        if h.ndim == 0:
+            return table[float(h)]
+        return np.stack([table[float(v)] for v in h])
 
     def own(self, runs: Runs) -> Runs:
         """`runs` with this engine's controller parameters (the model file's): the same scenarios
@@ -361,8 +404,12 @@ class BatchEngine:
             bad.append("duration must be finite and >= 0")
         if not np.all(runs.substeps >= 1):
             bad.append("substeps must be >= 1")
-        if not np.all(np.isfinite(runs.tau) & (runs.tau >= 0)):
-            bad.append("tau must be finite and >= 0")
+        if runs.noise_std.shape[1:] != (self.sensing.n_y,):
+            bad.append(f"noise_std must have {self.sensing.n_y} columns ({', '.join(self.sensing.names)})")
+        if runs.est_params.shape[1:] != (len(self.est_param_names),):
+            bad.append(f"est_params must have {len(self.est_param_names)} columns ({', '.join(self.est_param_names)})")
+        elif not np.all(np.isfinite(runs.est_params)):
+            bad.append("est_params must be finite")
         if not np.all(np.isfinite(runs.noise_std) & (runs.noise_std >= 0)):
             bad.append("noise_std must be finite and >= 0")
         if not np.all(np.isfinite(runs.q0)):
@@ -456,12 +503,13 @@ class BatchEngine:
             "period": np.ascontiguousarray(runs.period, dtype=float), "n_steps": n_steps,
             "substeps": np.ascontiguousarray(runs.substeps, dtype=np.intc), "ref": np.ascontiguousarray(ref),
             "ref_offset": ref_off, "ref_stride": ref_stride,
-            "filtered": np.ascontiguousarray(runs.filtered_velocity, dtype=np.intc),
-            "tau": np.ascontiguousarray(runs.tau, dtype=float), "rms_after": after, "band": band,
+            "sensed": np.ascontiguousarray(runs.sensed, dtype=np.intc),
+            "est_params": np.ascontiguousarray(runs.est_params, dtype=float), "rms_after": after, "band": band,
             "has_lim": self._has_lim, "lo": self._lo, "hi": self._hi,
         }
         io = _BatchIo()
         io.n_param, io.n_plant = keep["ctrl_params"].shape[1], keep["plant_params"].shape[1]
+        io.n_est = keep["est_params"].shape[1]
         io.bound, io.fault_mask, io.saturated_bit = DIVERGENCE_BOUND, FAULT_MASK, _SATURATED
         for f in _IO_FIELDS:
             if "*" not in f.ctype:
@@ -470,7 +518,7 @@ class BatchEngine:
                 setattr(io, f.name, _ptr(keep[f.name], f.ctype))
             else:
                 setattr(io, f.name, _ptr(out[_RESULT_OF.get(f.name, f.name)], f.ctype))
-        noisy = np.any(runs.noise_std > 0, axis=1)
+        noisy = np.any(runs.noise_std > 0, axis=1) & runs.sensed
 
         def chunk(bounds: tuple[int, int]) -> int:
             a, b = bounds
@@ -509,7 +557,7 @@ class BatchEngine:
         with _bar(len(runs), progress) as bar:
             for (h, n, sub), idx in jobs:
                 NumpyGroup(self._law, self._acc, self._ref_fn, self.spec.limits, runs, idx, plant[idx], h, n, sub,
-                           band, after[idx]).run(out)
+                           band, after[idx], self.sensing, self._estimator).run(out)
                 bar.update(idx.size)
 
 

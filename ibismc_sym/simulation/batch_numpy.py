@@ -1,8 +1,9 @@
 """The batch engine's numpy path: runs with one period, length and substeps stepped together over arrays.
 
-Exactly the loop of the C path (templates/batch_loop.c.j2), written over numpy arrays: the
-measurement (noise, filtered velocities), the controller's `reset_arrays` / `step_arrays`
-(its generated numpy module), the metrics accumulated sample by sample, and the plant's RK4
+Exactly the loop of the C path (templates/batch_loop.c.j2), written over numpy arrays: for a
+sensed run the sensor model (delay, noise, quantization) and the estimator's generated numpy
+module, the controller's `reset_arrays` / `step_arrays` (its generated numpy module), the
+metrics accumulated sample by sample, and the plant's RK4
 (`ibismc_sym.simulation.plant.rk4_period`).  Any controller with the contract of ibismc_sym.core.interface
 runs here: the IBISMC and the baselines alike (`ArrayController`).
 """
@@ -18,6 +19,7 @@ from ibismc_sym.core import interface
 from ibismc_sym.simulation.batch_runs import Runs, run_noise
 from ibismc_sym.simulation.closed_loop import DIVERGENCE_BOUND, FAULT_MASK
 from ibismc_sym.simulation.plant import rk4_period
+from ibismc_sym.simulation.sensing import Sensing, SensorChain
 
 __all__ = ["ArrayController", "Accumulator", "NumpyGroup"]
 
@@ -159,11 +161,15 @@ class NumpyGroup:
         Period, samples after the first, RK4 steps per period.
     band, rms_after : numpy.ndarray
         The settling bands (4,) and the RMS start per run.
+    sensing : Sensing
+        The sensor model of the sensed runs.
+    estimator : module
+        The estimator's generated numpy module (`init_arrays`, `step_arrays`).
     """
 
     def __init__(self, law: ArrayController, acc: Callable, ref_fn: Callable, limits: Sequence[tuple[int, float, float]],
                  runs: Runs, idx: np.ndarray, plant: np.ndarray, h: float, n: int, sub: int, band: np.ndarray,
-                 rms_after: np.ndarray):
+                 rms_after: np.ndarray, sensing: Sensing, estimator: ModuleType):
         self.law, self.acc, self.limits = law, acc, tuple(limits)
         self.idx, self.h, self.n, self.sub = idx, h, n, sub
         self.P = [np.ascontiguousarray(runs.ctrl_params[idx, j]) for j in range(runs.ctrl_params.shape[1])]
@@ -174,35 +180,17 @@ class NumpyGroup:
         else:
             self.ref = np.array([ref_fn(k * h) for k in range(n + 1)], dtype=float)
         noises = [run_noise(runs, int(i)) for i in idx]
-        self.has_noise = np.array([nz is not None for nz in noises])
-        self.noise = np.stack([np.zeros((n + 1, 2)) if nz is None else nz for nz in noises]) \
-            if self.has_noise.any() else None
-        self.filtered = np.asarray(runs.filtered_velocity[idx], bool)
-        self.tau = np.asarray(runs.tau[idx], float)
-        self.acc_metrics = Accumulator(idx.size, band, rms_after)
+        noise = np.stack([np.zeros((n + 1, sensing.n_y)) if nz is None else nz for nz in noises]) \
+            if any(nz is not None for nz in noises) else None
+        self.sensor = SensorChain(sensing, estimator, [np.ascontiguousarray(runs.est_params[idx, j])
+                                                       for j in range(runs.est_params.shape[1])],
+                                  noise, runs.sensed[idx], h)
+        K = idx.size
+        self.acc_metrics = Accumulator(K, band, rms_after)
 
     def _ref_row(self, k: int, K: int) -> np.ndarray:
         row = self.ref[k if self.ref.shape[0] > 1 else 0]
         return np.broadcast_to(row[:, None], (5, K))
-
-    def _measure(self, s: np.ndarray, q: Sequence[np.ndarray], k: int, y_prev: np.ndarray,
-                 v: np.ndarray) -> np.ndarray:
-        """The controller's q of the runs s at sample k (as the C loop's measure); updates y_prev, v."""
-        y = [q[0], q[2]]
-        if self.noise is not None:
-            nz = self.noise[s, k]
-            hn = self.has_noise[s]
-            y = [np.where(hn, q[0] + nz[:, 0], q[0]), np.where(hn, q[2] + nz[:, 1], q[2])]
-        vel = [q[1], q[3]]
-        f = self.filtered[s]
-        for j in range(2):
-            if k > 0:
-                est = (self.tau[s] * v[j, s] + (y[j] - y_prev[j, s])) / (self.tau[s] + self.h)
-                v[j, s] = np.where(f, est, vel[j])
-            else:
-                v[j, s] = vel[j]
-            y_prev[j, s] = y[j]
-        return np.stack([y[0], v[0, s], y[1], v[1, s]])
 
     def _left(self, qa: np.ndarray, bad: np.ndarray) -> np.ndarray:
         """The index in q of the first coordinate outside the domain (as the C loop reports it), else -1."""
@@ -217,19 +205,20 @@ class NumpyGroup:
         law, h, n = self.law, self.h, self.n
         K = self.idx.size
         act = np.arange(K)  # group indices of the runs still going
-        y_prev, v = np.zeros((2, K)), np.zeros((2, K))
         q, P, pp = self.q, self.P, self.pp
         acc = self.acc_metrics
         with np.errstate(all="ignore"):
-            qm = self._measure(act, q, 0, y_prev, v)
+            qm, se = self.sensor.observe(act, np.stack(q), 0)
             state = law.reset(P, qm, self._ref_row(0, K))
             for k in range(n + 1):
                 t = k * h
                 last = k == n
                 rk = self._ref_row(k, act.size)
                 if k > 0:
-                    qm = self._measure(act, q, k, y_prev, v)
+                    qm, se = self.sensor.observe(act, np.stack(q), k)
                 o, state = law.step(P, qm, rk, state, 0.0 if last else h)
+                o = {**o, "status": np.asarray(o["status"]) | se}
+                self.sensor.applied(act, o["u"])
                 acc.add(act, t, q, rk, o)
                 status = np.asarray(o["status"])
                 fault = (status & FAULT_MASK) != 0
@@ -253,9 +242,10 @@ class NumpyGroup:
                 if left.any():
                     s = act[left]
                     ql = tuple(c[left] for c in q)
-                    qm = self._measure(s, ql, k + 1, y_prev, v)
+                    qm, se = self.sensor.observe(s, np.stack(ql), k + 1)
                     Pl = [c[left] if np.ndim(c) else c for c in P]
                     ol, _ = law.step(Pl, qm, self._ref_row(k + 1, s.size), tuple(c[left] for c in state), 0.0)
+                    ol = {**ol, "status": np.asarray(ol["status"]) | se}
                     acc.add(s, t + h, ql, self._ref_row(k + 1, s.size), ol)
                     acc.store(out, self.idx[s], s, 2, t + h, which=which[left])
                 keep = ~(bad | left)

@@ -21,6 +21,7 @@ import numpy as np
 from ibismc_sym.core import interface
 from ibismc_sym.simulation.closed_loop import RUN_DIVERGED, RUN_FAULT, RUN_LEFT_DOMAIN, RUN_OK
 from ibismc_sym.simulation.metrics import held_to_the_end
+from ibismc_sym.simulation.sensing import sensor_noise
 
 __all__ = ["OUTCOMES", "Runs", "EngineResult", "run_noise", "RUN_WIDTH", "RUN_DTYPE", "empty_result"]
 
@@ -48,14 +49,15 @@ class Runs:
         (R,) int, RK4 steps per period.
     accel_p1, accel_p2, accel_matched, accel_t_on : numpy.ndarray
         (R,) extra accelerations on p1'', on p2'', added to U (matched), and their step time.
+    sensed : numpy.ndarray
+        (R,) bool: the controller reads the estimate from the measured signals (the sensor
+        model and the estimator, ibismc_sym.simulation.sensing); else the exact state.
     noise_std : numpy.ndarray
-        (R, 2) standard deviation of the measurement noise on p1 and p2.
+        (R, n_y) standard deviation of the noise on each measured signal.
     seed : numpy.ndarray
         (R,) int, the seed of the run's noise.
-    filtered_velocity : numpy.ndarray
-        (R,) bool: velocities by filtered backward difference (else exact).
-    tau : numpy.ndarray
-        (R,) the filter's time constant, s (0: plain backward difference).
+    est_params : numpy.ndarray
+        (R, n_est) the estimator's flat parameter vectors (`BatchEngine.est_param_names`).
     """
 
     ctrl_params: np.ndarray
@@ -68,10 +70,10 @@ class Runs:
     accel_p2: np.ndarray
     accel_matched: np.ndarray
     accel_t_on: np.ndarray
+    sensed: np.ndarray
     noise_std: np.ndarray
     seed: np.ndarray
-    filtered_velocity: np.ndarray
-    tau: np.ndarray
+    est_params: np.ndarray
 
     def __len__(self) -> int:
         return int(self.period.shape[0])
@@ -124,12 +126,13 @@ class Runs:
         return Runs(**{f.name: np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(Runs)})
 
 
-RUN_WIDTH = {"q0": 4, "noise_std": 2}
-RUN_DTYPE = {"substeps": np.intc, "seed": np.int64, "filtered_velocity": bool}
+RUN_WIDTH = {"q0": 4}
+RUN_DTYPE = {"substeps": np.intc, "seed": np.int64, "sensed": bool}
 
 
 def run_noise(runs: Runs, i: int) -> np.ndarray | None:
-    """The measurement noise of run i: (n_steps + 1, 2) on (p1, p2), or None when it has none.
+    """The measurement noise of run i: (n_steps + 1, n_y), one row a sample, or None when it has none
+    (a run that is not sensed has none).
 
     Parameters
     ----------
@@ -142,10 +145,9 @@ def run_noise(runs: Runs, i: int) -> np.ndarray | None:
     numpy.ndarray or None
     """
     std = runs.noise_std[i]
-    if not np.any(std > 0):
+    if not runs.sensed[i] or not np.any(std > 0):
         return None
-    n = int(np.rint(runs.duration[i] / runs.period[i]))
-    return np.random.default_rng(int(runs.seed[i])).standard_normal((n + 1, 2)) * std
+    return sensor_noise(int(runs.seed[i]), int(np.rint(runs.duration[i] / runs.period[i])), std)
 
 
 @dataclass

@@ -10,7 +10,12 @@ A run ends early, with its status and time, when the state is not finite
 reports a fault ("controller_fault", any status bit but the informational ones
 of ibismc_sym.core.interface).
 
-With the double-precision C backend, a C plant kernel and a constant reference,
+A *sensed* run (the default where the model file has a `sensors` section) puts the sensor
+model and the generated estimator between the plant and the controller
+(ibismc_sym.simulation.sensing.SensorChain): the controller reads the estimate, the
+recorded q is the true state, `SimResult.q_read` what the controller read.
+
+With the double-precision C backend, a C plant kernel, a constant reference and no sensing,
 the whole loop runs in C (templates/closed_loop.c.j2); it computes exactly what
 the Python loop computes.
 """
@@ -34,6 +39,8 @@ from ibismc_sym.core.symbols import T
 from ibismc_sym.core.templating import render
 from ibismc_sym.simulation.controllers import Controller
 from ibismc_sym.simulation.plant import DEFAULT_SUBSTEPS, Plant
+from ibismc_sym.simulation.sensing import (Sensing, SensorChain, estimator_module, estimator_params_at,
+                                           model_sensing, sensor_noise)
 
 __all__ = ["RUN_OK", "RUN_DIVERGED", "RUN_LEFT_DOMAIN", "RUN_FAULT", "DIVERGENCE_BOUND", "FAULT_MASK", "SimResult",
            "simulate", "reference_chain", "reference_from_chain", "reference_function", "initial_state",
@@ -166,7 +173,8 @@ class SimResult:
     ref : numpy.ndarray
         (n, 5) the reference chain r0..r4 at t_k.
     ctrl_status : numpy.ndarray
-        The controller's status bits at each sample (-1 after divergence).
+        The controller's status bits at each sample, with the estimator's for a sensed run
+        (-1 after divergence).
     status : str
         ok, diverged, left_domain or controller_fault.
     end_time : float
@@ -189,6 +197,11 @@ class SimResult:
     settings: dict = field(default_factory=dict)
     wall_time_s: float = 0.0
     ref: np.ndarray | None = None
+    q_read: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.q_read is None:
+            self.q_read = self.q
 
     @property
     def ok(self) -> bool:
@@ -202,18 +215,19 @@ class _Recorder:
     def __init__(self) -> None:
         self.rows: list[tuple] = []
 
-    def add(self, t: float, q: Sequence[float], c: Controller | None, ref: Sequence[float]) -> None:
+    def add(self, t: float, q: Sequence[float], c: Controller | None, ref: Sequence[float],
+            read: Sequence[float] | None = None, extra_status: int = 0) -> None:
         if c is None:  # the state diverged: nothing the controller computed is kept
             nan4 = (math.nan,) * 4
             self.rows.append((t, tuple(v if math.isfinite(v) else math.nan for v in q), math.nan, math.nan,
-                              math.nan, nan4, nan4, -1, tuple(ref)))
+                              math.nan, nan4, nan4, -1, tuple(ref), nan4))
         else:
             self.rows.append((t, tuple(q), float(c.u), float(c.U), float(c.sigma), tuple(c.e), tuple(c.x),
-                              int(c.status), tuple(ref)))
+                              int(c.status) | int(extra_status), tuple(ref), tuple(q if read is None else read)))
 
     def arrays(self) -> dict[str, np.ndarray]:
         cols = list(zip(*self.rows))
-        names = ("t", "q", "u", "U", "sigma", "e", "x", "ctrl_status", "ref")
+        names = ("t", "q", "u", "U", "sigma", "e", "x", "ctrl_status", "ref", "q_read")
         out = {n: np.asarray(c, dtype=float) for n, c in zip(names, cols)}
         out["ctrl_status"] = out["ctrl_status"].astype(int)
         return out
@@ -234,7 +248,8 @@ def _left_message(name: str, value: float, limits: tuple[float, float], t: float
 def simulate(synthesis, controller: Controller, *, duration: float | None = None,
              period: float | None = None, initial: Mapping[str, float] | None = None,
              substeps: int = DEFAULT_SUBSTEPS, plant: Plant | None = None, progress: bool = False,
-             label: str = "simulating", fused: bool = True) -> SimResult:
+             label: str = "simulating", fused: bool = True, sensed: bool | None = None,
+             sensing: Sensing | None = None, noise: Mapping[str, float] | None = None, seed: int = 0) -> SimResult:
     """Run the sampled closed loop from the model's initial state (or `initial`).
 
     Parameters
@@ -256,6 +271,16 @@ def simulate(synthesis, controller: Controller, *, duration: float | None = None
         The bar's label.
     fused : bool, optional
         Allow the all-C loop where it applies.
+    sensed : bool, optional
+        Put the sensor model and the estimator between the plant and the controller (default:
+        where the model file has a `sensors` section).
+    sensing : Sensing, optional
+        The sensor model and estimator (default the model's,
+        ibismc_sym.simulation.sensing.model_sensing).
+    noise : mapping of str to float, optional
+        The noise's standard deviation per measured signal (default: the sensors' own).
+    seed : int, optional
+        The seed of the noise.
 
     Returns
     -------
@@ -272,12 +297,20 @@ def simulate(synthesis, controller: Controller, *, duration: float | None = None
                 "integrator": f"fixed-step RK4, {plant.substeps} steps per controller period ({plant.kernel} kernel)",
                 "initial": dict(zip(("p1", "dp1", "p2", "dp2"), q)),
                 "input_limit": m.input_limit, "zero_order_hold": True}
+    sensing = sensing or model_sensing(synthesis)
+    chain = None
+    if sensing.declared if sensed is None else sensed:
+        std = sensing.noise_for(noise) if noise is not None else np.array(sensing.noise, dtype=float)
+        chain = _sensor_chain(synthesis, sensing, std, seed, n_steps, h)
+        settings["sensing"] = {"measured": list(sensing.names), "resolution": list(sensing.design.resolution),
+                               "delay_samples": sensing.design.delay, "estimator": "; ".join(sensing.design.notes),
+                               "noise_std": std.tolist(), "noise_seed": int(seed)}
     wall = time.perf_counter()
-    result = _fused(synthesis, controller, plant, ref_fn, n_steps, h, q) if fused else None
+    result = _fused(synthesis, controller, plant, ref_fn, n_steps, h, q) if fused and chain is None else None
     if result is None:
         settings["loop"] = "Python"
         result = _python_loop(synthesis, controller, plant, ref_fn, n_steps, h, q, duration,
-                              progress, label)
+                              progress, label, chain)
     else:
         settings["loop"] = "C (generated controller and plant kernel in one library)"
     result.settings = settings
@@ -285,22 +318,45 @@ def simulate(synthesis, controller: Controller, *, duration: float | None = None
     return result
 
 
+def _sensor_chain(synthesis, sensing: Sensing, std: np.ndarray, seed: int, n_steps: int, h: float) -> SensorChain:
+    draws = sensor_noise(seed, n_steps, std)[None] if np.any(std > 0) else None
+    return SensorChain(sensing, estimator_module(sensing), estimator_params_at(synthesis, sensing, h), draws,
+                       np.array([True]), h)
+
+
+_ONE = np.array([0])
+
+
+def _read(chain: SensorChain | None, q: Sequence[float], k: int) -> tuple[list[float], int]:
+    """What the controller reads at sample k (the true q without sensing) and the estimator's status."""
+    if chain is None:
+        return list(q), 0
+    qm, status = chain.observe(_ONE, np.array(q, dtype=float)[:, None], k)
+    return [float(v) for v in qm[:, 0]], int(np.asarray(status).ravel()[0])
+
+
 def _python_loop(synthesis, controller: Controller, plant: Plant, ref_fn: Reference, n_steps: int, h: float,
-                 q: tuple[float, ...], duration: float, progress: bool, label: str) -> SimResult:
+                 q: tuple[float, ...], duration: float, progress: bool, label: str,
+                 chain: SensorChain | None = None) -> SimResult:
     outside, limits = domain_checker(synthesis)
     names = synthesis.model.state_names
     rec = _Recorder()
     status, message, end_time = RUN_OK, "completed", n_steps * h
     bar = _progress_bar(duration, progress, label)
-    controller.reset(q, ref_fn(0.0))
+    read, se = _read(chain, q, 0)
+    controller.reset(read, ref_fn(0.0))
     try:
         for k in range(n_steps + 1):
             t = k * h
             last = k == n_steps
             ref = ref_fn(t)
-            u = controller.step(q, ref, 0.0 if last else h)
-            rec.add(t, q, controller, ref)
-            cs = int(controller.status)
+            if k > 0:
+                read, se = _read(chain, q, k)
+            u = controller.step(read, ref, 0.0 if last else h)
+            if chain is not None:
+                chain.applied(_ONE, np.array([float(u)]))
+            rec.add(t, q, controller, ref, read, se)
+            cs = int(controller.status) | se
             if cs & FAULT_MASK:
                 status, end_time, message = RUN_FAULT, t, _fault_message(cs, t)
                 break
@@ -316,8 +372,9 @@ def _python_loop(synthesis, controller: Controller, plant: Plant, ref_fn: Refere
             if name is not None:
                 status, end_time = RUN_LEFT_DOMAIN, t_next
                 message = _left_message(name, q[names.index(name)], limits[name], t_next)
-                controller.step(q, ref_fn(t_next), 0.0)  # the state that left, evaluated, no advance
-                rec.add(t_next, q, controller, ref_fn(t_next))
+                read, se = _read(chain, q, k + 1)
+                controller.step(read, ref_fn(t_next), 0.0)  # the state that left, evaluated, no advance
+                rec.add(t_next, q, controller, ref_fn(t_next), read, se)
                 break
             if bar is not None and (k & 255) == 0:
                 bar.n = min(t, duration)

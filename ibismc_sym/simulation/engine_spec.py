@@ -5,8 +5,10 @@
 
 An `EngineSpec` holds the controller's generated code (C and the numpy module), its flat
 parameters, the plant's equations (sympy expressions) and compiled-kernel source, the
-reference chain, the start, the period and the domain: everything a process needs to run
-the closed loops, nothing it must derive.  It pickles, so a dask worker receives it once
+reference chain, the start, the period, the domain and the sensor model with its generated
+estimator (ibismc_sym.simulation.sensing): everything a process needs to run the closed
+loops, nothing it must derive.  Every controller of a model gets the same sensing, so a
+comparison sees one sensor and one estimator (LQR with the Kalman filter is LQG).  It pickles, so a dask worker receives it once
 and builds the engine from it, without the model file, the synthesis or its certificate.
 """
 
@@ -21,11 +23,13 @@ import sympy
 
 from ibismc_sym import codegen
 from ibismc_sym.codegen.baselines import BaselineCode
+from ibismc_sym.codegen.c import render_c
 from ibismc_sym.core import interface
 from ibismc_sym.core.cache import per_synthesis
 from ibismc_sym.simulation.baselines import baseline_code
 from ibismc_sym.simulation.closed_loop import domain_checker, initial_state, reference_chain
 from ibismc_sym.simulation.plant import PlantEquations, plant_c_source, plant_equations
+from ibismc_sym.simulation.sensing import Sensing, model_sensing
 from ibismc_sym.synthesis.dynamics import EXTRA_NAMES
 
 if TYPE_CHECKING:
@@ -70,6 +74,10 @@ class EngineSpec:
         ``<prefix>.c`` and ``<prefix>.h``.
     controller_py : str
         The controller's numpy module (`reset_arrays`, `step_arrays`).
+    sensing : Sensing
+        The sensor model and the generated estimator of the sensed runs.
+    law_header : bytes
+        The IBISMC's ``<model>.h``, which the estimator's C includes (for every controller).
     digest : str
         A hash of all of the above: equal specs build equal engines.
     """
@@ -89,6 +97,8 @@ class EngineSpec:
     plant_c: str
     controller_c: Mapping[str, bytes]
     controller_py: str
+    sensing: Sensing
+    law_header: bytes
     digest: str = field(default="")
 
     @property
@@ -106,7 +116,8 @@ def _with_digest(spec: EngineSpec) -> EngineSpec:
     text = pickle.dumps((spec.model, spec.controller, spec.prefix, spec.param_fields, spec.param_defaults,
                          spec.q0, spec.period, spec.duration, spec.limits, [str(r) for r in spec.reference],
                          [str(e) for e in spec.plant.exprs], spec.plant_c, sorted(spec.controller_c.items()),
-                         spec.controller_py))
+                         spec.controller_py, sorted(spec.sensing.files.items()), spec.sensing.param_defaults,
+                         repr(spec.sensing.sensors), spec.sensing.declared, spec.law_header))
     return replace(spec, digest=hashlib.sha256(text).hexdigest())
 
 
@@ -129,11 +140,12 @@ def _baseline_code(synthesis: Synthesis, kind: str) -> tuple[str, tuple[interfac
 
 
 @per_synthesis
-def _specs(synthesis: Synthesis) -> dict[tuple[str, bool], EngineSpec]:
+def _specs(synthesis: Synthesis) -> dict[tuple[str, bool, str], EngineSpec]:  # by controller, plant, sensing
     return {}
 
 
-def engine_spec(synthesis: Synthesis, controller: str = "ibismc", with_disturbance: bool = True) -> EngineSpec:
+def engine_spec(synthesis: Synthesis, controller: str = "ibismc", with_disturbance: bool = True,
+                sensing: Sensing | None = None) -> EngineSpec:
     """The `EngineSpec` of a controller of the synthesis, built once per synthesis.
 
     Parameters
@@ -143,6 +155,9 @@ def engine_spec(synthesis: Synthesis, controller: str = "ibismc", with_disturban
         "ibismc" (the generated law), "lqr" or "sosmc" (the baselines).
     with_disturbance : bool, optional
         Include the model's `simulation.disturbance` in the plant.
+    sensing : Sensing, optional
+        The sensor model and estimator of the sensed runs (default the model's,
+        `ibismc_sym.simulation.sensing.model_sensing`).
 
     Returns
     -------
@@ -156,11 +171,14 @@ def engine_spec(synthesis: Synthesis, controller: str = "ibismc", with_disturban
     if controller not in CONTROLLERS:
         raise ValueError(f"unknown controller {controller!r}; choose one of {', '.join(CONTROLLERS)}")
     specs = _specs(synthesis)
-    key = (controller, with_disturbance)
+    sensing = model_sensing(synthesis) if sensing is None else sensing
+    key = (controller, with_disturbance, repr((sensing.sensors, sensing.declared)))
     if key not in specs:
         prefix, fields, defaults, c_files, py = (_ibismc_code(synthesis) if controller == "ibismc"
                                                  else _baseline_code(synthesis, controller))
         m = synthesis.model
+        law_header = (c_files[f"{m.name}.h"] if controller == "ibismc"
+                      else render_c(codegen.law_expressions(synthesis))[f"{m.name}.h"].encode("utf-8"))
         names = m.state_names
         _, limits = domain_checker(synthesis)
         specs[key] = _with_digest(EngineSpec(
@@ -170,5 +188,5 @@ def engine_spec(synthesis: Synthesis, controller: str = "ibismc", with_disturban
             limits=tuple((names.index(n), float(lo), float(hi)) for n, (lo, hi) in limits.items()),
             reference=reference_chain(synthesis), plant=plant_equations(synthesis, with_disturbance, extra=True),
             plant_c=plant_c_source(synthesis, with_disturbance, extra=True), controller_c=c_files,
-            controller_py=py))
+            controller_py=py, sensing=sensing, law_header=law_header))
     return specs[key]

@@ -150,8 +150,9 @@ def scenario_runs(engine: BatchEngine, synthesis, scenarios: Scenarios) -> Scena
         add(engine.runs(q0=q_rest, duration=duration, accel_t_on=d.at, **{key: d.value}),
             [f"{d.value:g} on the {d.channel} channel from t = {d.at:g} s, from rest"], "disturbance")
     if scenarios.noise:
-        std = scenarios.noise_std(names)
-        add(engine.runs(q0=q_model, duration=duration, noise_std=std, seed=scenarios.seed,
-                        filtered_velocity=True, tau=scenarios.velocity_tau),
-            [f"noise {std[0]:g} / {std[1]:g}, filtered velocities (tau {scenarios.velocity_tau:g} s)"], "noise")
+        sensing = engine.sensing
+        std = sensing.noise_for(scenarios.noise)
+        add(engine.runs(q0=q_model, duration=duration, noise_std=std, seed=scenarios.seed, sensed=True),
+            [f"noise {', '.join(f'{n} {v:g}' for n, v in zip(sensing.names, std))}; "
+             f"{'; '.join(sensing.design.notes)}"], "noise")
     return ScenarioSet(Runs.concat(parts), labels, np.array(kinds))

@@ -1,0 +1,323 @@
+"""The estimator beside the law: its design against independent computations, its C against its
+Python reference, and its answers to hostile measurements."""
+
+from __future__ import annotations
+
+import ctypes
+import math
+
+import numpy as np
+import pytest
+
+from ibismc_sym.codegen.c import render_c
+from ibismc_sym.codegen.law import law_expressions
+from ibismc_sym.core import interface
+from ibismc_sym.core.cbuild import BASE_FLAGS, build_shared, compiler_available
+from ibismc_sym.core.interface import Status
+from ibismc_sym.model.sensors import EstimatorSpec, Sensors, SignalSensor
+from ibismc_sym.simulation.sensing import estimator_module, sensing_for
+from ibismc_sym.synthesis.estimators import (LEVANT_LAMBDA0, LEVANT_LAMBDA1, EstimatorError, acceleration_bounds,
+                                             design_estimator, discretize)
+from ibismc_sym.synthesis.lqr import lqr_design, plant_linearization
+
+needs_cc = pytest.mark.skipif(not compiler_available(), reason="no C compiler")
+D = ctypes.c_double
+ENCODERS = (SignalSensor("x", 2.275e-5, 1e-5), SignalSensor("theta", 2 * math.pi / 4096, 0.0))
+KINDS = {
+    "filtered_difference": EstimatorSpec("filtered_difference", tau=0.01),
+    "levant": EstimatorSpec("levant"),
+    "kalman": EstimatorSpec("kalman", process_noise={"x": 0.5, "theta": 2.0}),
+    "luenberger": EstimatorSpec("luenberger"),
+}
+
+
+def _sensors(kind: str, delay: int = 0, signals=ENCODERS) -> Sensors:
+    return Sensors(signals, delay, KINDS[kind])
+
+
+# --- the design ------------------------------------------------------------------------------
+
+def test_discretize_is_the_held_input_solution(cart_synthesis):
+    """Ad, Bd against the series of e^(A h) and of its integral (h small: 30 terms are exact)."""
+    A, B = plant_linearization(cart_synthesis)
+    h = 1e-3
+    Ad, Bd = discretize(A, B, h)
+    term, series, integral = np.eye(4), np.eye(4), np.eye(4) * h
+    for k in range(1, 30):
+        term = term @ A * h / k
+        series = series + term
+        integral = integral + term * h / (k + 1)
+    assert np.allclose(Ad, series, rtol=1e-13, atol=1e-15)
+    assert np.allclose(Bd, integral @ B, rtol=1e-12, atol=1e-16)
+
+
+def test_kalman_gain_is_the_steady_state_of_the_riccati_recursion(cart_synthesis):
+    """M against the filter's own recursion iterated to convergence, not the DARE solver."""
+    sensors = _sensors("kalman")
+    design = design_estimator(cart_synthesis, sensors)
+    A, B = plant_linearization(cart_synthesis)
+    h = design.period
+    Ad, _ = discretize(A, B, h)
+    E = np.zeros((4, 2))
+    E[1, 0] = E[3, 1] = 1.0
+    _, G = discretize(A, E, h)
+    Q = G @ np.diag([0.5 ** 2, 2.0 ** 2]) @ G.T
+    R = np.diag([s.noise ** 2 + s.resolution ** 2 / 12 for s in ENCODERS])
+    C = np.zeros((2, 4))
+    C[0, 0] = C[1, 2] = 1.0
+    P = np.eye(4)
+    for _ in range(200000):
+        Pm = Ad @ P @ Ad.T + Q
+        K = Pm @ C.T @ np.linalg.inv(C @ Pm @ C.T + R)
+        P_next = (np.eye(4) - K @ C) @ Pm
+        if np.allclose(P_next, P, rtol=1e-14, atol=0):
+            break
+        P = P_next
+    M = np.array(design.params["M"]).reshape(4, 2)
+    # the slow modes converge slowly (h = 1 ms): agreement to the gain's own scale
+    assert np.max(np.abs(M - K)) <= 1e-8 * np.max(np.abs(K))
+    assert np.allclose(design.params["Ad"], Ad.ravel(), rtol=1e-11)
+
+
+def test_luenberger_places_the_stated_poles(cart_synthesis):
+    poles = (-30.0, -35.0, -40.0, -45.0)
+    sensors = Sensors(ENCODERS, 0, EstimatorSpec("luenberger", poles=poles))
+    d = design_estimator(cart_synthesis, sensors)
+    Ad, M = np.array(d.params["Ad"]).reshape(4, 4), np.array(d.params["M"]).reshape(4, 2)
+    C = np.zeros((2, 4))
+    C[0, 0] = C[1, 2] = 1.0
+    placed = np.sort(np.linalg.eigvals((np.eye(4) - M @ C) @ Ad).real)
+    assert np.allclose(placed, np.sort(np.exp(np.array(poles) * d.period)), rtol=1e-9)
+
+
+def test_luenberger_default_poles_are_four_times_lqrs(cart_synthesis):
+    d = design_estimator(cart_synthesis, _sensors("luenberger"))
+    Ad, M = np.array(d.params["Ad"]).reshape(4, 4), np.array(d.params["M"]).reshape(4, 2)
+    C = np.zeros((2, 4))
+    C[0, 0] = C[1, 2] = 1.0
+    got = np.sort_complex(np.linalg.eigvals((np.eye(4) - M @ C) @ Ad))
+    want = np.sort_complex(np.exp(4.0 * np.asarray(lqr_design(cart_synthesis).poles, dtype=complex) * d.period))
+    assert np.allclose(got, want, rtol=1e-8, atol=1e-10)
+
+
+def test_levant_bound_is_derived_above_the_largest_acceleration(cart_synthesis):
+    d = design_estimator(cart_synthesis, _sensors("levant"))
+    bounds = acceleration_bounds(cart_synthesis)
+    assert d.params["lambda0"] == (LEVANT_LAMBDA0,) and d.params["lambda1"] == (LEVANT_LAMBDA1,)
+    for L, a in zip(d.params["L"], bounds):
+        assert L == pytest.approx(1.2 * a, rel=1e-5) and a > 0
+    # the plant's |x''| at the input limit from rest is inside it
+    given = design_estimator(cart_synthesis, Sensors(ENCODERS, 0, EstimatorSpec("levant",
+                                                                                 lipschitz={"x": 7.0, "theta": 9.0})))
+    assert given.params["L"] == (7.0, 9.0)
+    assert any("(given)" in n for n in given.notes)
+
+
+@pytest.mark.parametrize("sensors,match", [
+    (Sensors((SignalSensor("theta"),), 0, EstimatorSpec("filtered_difference")), "x is not measured"),
+    (Sensors(ENCODERS, 0, EstimatorSpec("kalman")), "process_noise"),
+    (Sensors((SignalSensor("x"), SignalSensor("theta")), 0, EstimatorSpec("kalman", process_noise={"x": 1, "theta": 1})),
+     "positive measurement noise"),
+    (Sensors(ENCODERS, 0, EstimatorSpec("luenberger", poles=(-1.0, -1.0, -1.0, -1.0))), "poles"),
+])
+def test_a_design_that_cannot_be_made_says_what_to_state(cart_synthesis, sensors, match):
+    with pytest.raises(EstimatorError, match=match) as err:
+        design_estimator(cart_synthesis, sensors)
+    assert err.value.exit_status == 3
+
+
+def test_levant_is_exact_on_a_smooth_signal(cart_synthesis):
+    """Without noise, |y''| <= L: the differentiator's velocity converges to y' within O(h)."""
+    est = estimator_module(sensing_for(cart_synthesis, _sensors("levant")))
+    h, L = 1e-3, 1.5
+    P = list(est.param_vector({"L1": L, "L2": L}))
+    s, _, _ = est.init_arrays(P, np.array([0.0, 1.0]))
+    err = []
+    for k in range(1, 3001):
+        t = k * h
+        s, qhat, status = est.step_arrays(P, s, np.array([math.sin(t), math.cos(t)]), True, h)
+        assert int(status) == 0
+        if t > 2.0:
+            err.append(max(abs(float(qhat[1]) - math.cos(t)), abs(float(qhat[3]) + math.sin(t))))
+    assert max(err) < 5e-3
+
+
+# --- the C against its Python reference ------------------------------------------------------
+
+def _structs(kind: str, n_y: int, delay: int, real=D):
+    def struct(fields):
+        return type("S", (ctypes.Structure,), {"_fields_": [
+            (f.name, real * f.length if interface.estimator_member_is_array(f) else real) for f in fields]})
+    return struct(interface.estimator_param_fields(kind, n_y)), struct(interface.estimator_state_fields(kind, n_y,
+                                                                                                       delay))
+
+
+def _estimator_library(synthesis, sensing, single: bool = False, with_law: bool = False):
+    name = synthesis.model.name
+    files = {f"{name}.h": render_c(law_expressions(synthesis))[f"{name}.h"],
+             **{k: v for k, v in sensing.files.items() if not k.endswith(".py")}}
+    flags = [*BASE_FLAGS, "-Wall", "-Wextra", "-Werror", "-pedantic"]
+    compile_files = [f"{name}_estimator.c"]
+    if with_law:
+        files.update(render_c(law_expressions(synthesis)))
+        compile_files.append(f"{name}.c")
+    else:
+        flags.append(f"-D{name.upper()}_ESTIMATOR_ONLY")
+    if single:
+        flags.append(f"-D{name.upper()}_SINGLE")
+    return ctypes.CDLL(str(build_shared(files, compile_files, "estimator-test", flags)))
+
+
+def _measurements(rng, n: int):
+    """A noisy walk of (x, theta), with stale samples and non-finite values mixed in."""
+    y = np.array([0.2, 0.7])
+    for _ in range(n):
+        y = y + rng.normal(0, 3e-3, 2)
+        v = list(y)
+        r = rng.random()
+        if r < 0.01:
+            v[0] = math.nan
+        elif r < 0.015:
+            v[1] = math.inf
+        yield v, int(rng.random() > 0.05), float(rng.normal(0, 20))
+
+
+@needs_cc
+@pytest.mark.parametrize("kind", list(KINDS))
+@pytest.mark.parametrize("delay", [0, 2])
+def test_c_matches_the_python_reference(cart_synthesis, kind, delay):
+    """Every estimate and status of the C equals the Python module's to 1e-12 (the issue's aim),
+    over 600 samples with stale and non-finite measurements."""
+    sensing = sensing_for(cart_synthesis, _sensors(kind, delay))
+    lib = _estimator_library(cart_synthesis, sensing)
+    name = cart_synthesis.model.name
+    Params, State = _structs(kind, 2, delay)
+    p, st = Params(), State()
+    getattr(lib, f"{name}_estimator_default_params")(ctypes.byref(p))
+    est = estimator_module(sensing).Estimator()
+    assert [getattr(p, f.name) if not interface.estimator_member_is_array(f) else list(getattr(p, f.name))
+            for f in interface.estimator_param_fields(kind, 2)]  # the defaults are set
+    qh, yy = (D * 4)(), (D * 2)(0.2, 0.7)
+    assert getattr(lib, f"{name}_estimator_init")(ctypes.byref(st), ctypes.byref(p), yy, qh) == 0
+    worst = max(abs(a - b) for a, b in zip(qh, est.init([0.2, 0.7])))
+    step = getattr(lib, f"{name}_estimator_step")
+    step.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int, D, ctypes.c_void_p]
+    applied = getattr(lib, f"{name}_estimator_applied")
+    applied.argtypes = [ctypes.c_void_p, D]
+    statuses = set()
+    for v, fresh, u in _measurements(np.random.default_rng(1), 600):
+        yy[:] = v
+        status = step(ctypes.byref(st), ctypes.byref(p), yy, fresh, 1e-3, qh)
+        q_py = est.step(v, fresh, 1e-3)
+        assert status == est.status
+        assert all(math.isfinite(a) for a in qh)
+        worst = max(worst, max(abs(a - b) / (1.0 + abs(b)) for a, b in zip(qh, q_py)))
+        applied(ctypes.byref(st), u)
+        est.applied(u)
+        statuses.add(status)
+    assert worst <= 1e-12
+    assert int(Status.MEASUREMENT_STALE) in statuses
+    assert any(s & Status.NONFINITE_INPUT for s in statuses)
+
+
+@needs_cc
+def test_single_precision_builds_and_stays_finite(cart_synthesis):
+    sensing = sensing_for(cart_synthesis, _sensors("kalman", 1))
+    lib = _estimator_library(cart_synthesis, sensing, single=True)
+    name = cart_synthesis.model.name
+    F = ctypes.c_float
+    Params, State = _structs("kalman", 2, 1, F)
+    p, st = Params(), State()
+    getattr(lib, f"{name}_estimator_default_params")(ctypes.byref(p))
+    est = estimator_module(sensing).Estimator()
+    qh, yy = (F * 4)(), (F * 2)(0.2, 0.7)
+    getattr(lib, f"{name}_estimator_init")(ctypes.byref(st), ctypes.byref(p), yy, qh)
+    est.init([0.2, 0.7])
+    step = getattr(lib, f"{name}_estimator_step")
+    step.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int, F, ctypes.c_void_p]
+    worst = 0.0
+    for v, fresh, u in _measurements(np.random.default_rng(2), 300):
+        yy[:] = v
+        step(ctypes.byref(st), ctypes.byref(p), yy, fresh, 1e-3, qh)
+        q_py = est.step(list(yy), fresh, 1e-3)
+        assert all(math.isfinite(a) for a in qh)
+        worst = max(worst, max(abs(a - b) / (1.0 + abs(b)) for a, b in zip(qh, q_py)))
+    assert worst < 1e-3  # float against double
+
+
+@needs_cc
+def test_lost_measurements_and_null_arguments_are_reported(cart_synthesis):
+    sensing = sensing_for(cart_synthesis, _sensors("filtered_difference"))
+    lib = _estimator_library(cart_synthesis, sensing)
+    name = cart_synthesis.model.name
+    Params, State = _structs("filtered_difference", 2, 0)
+    p, st = Params(), State()
+    getattr(lib, f"{name}_estimator_default_params")(ctypes.byref(p))
+    qh, yy = (D * 4)(), (D * 2)(0.1, 0.2)
+    init, step = getattr(lib, f"{name}_estimator_init"), getattr(lib, f"{name}_estimator_step")
+    step.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int, D, ctypes.c_void_p]
+    assert init(None, ctypes.byref(p), yy, qh) == Status.NULL_ARGUMENT
+    assert step(ctypes.byref(st), None, yy, 1, 1e-3, qh) == Status.NULL_ARGUMENT
+    assert init(ctypes.byref(st), ctypes.byref(p), (D * 2)(math.nan, 0.0), qh) == Status.NONFINITE_INPUT
+    assert init(ctypes.byref(st), ctypes.byref(p), yy, qh) == 0
+    limit = int(p.stale_limit)
+    got = [step(ctypes.byref(st), ctypes.byref(p), yy, 0, 1e-3, qh) for _ in range(limit + 1)]
+    assert got[:limit] == [Status.MEASUREMENT_STALE] * limit
+    assert got[limit] == Status.MEASUREMENT_STALE | Status.MEASUREMENT_LOST
+    assert step(ctypes.byref(st), ctypes.byref(p), yy, 1, 1e-3, qh) == 0  # a fresh sample recovers
+    assert not interface.is_fault(Status.MEASUREMENT_STALE) and interface.is_fault(Status.MEASUREMENT_LOST)
+
+
+@needs_cc
+def test_step_measured_is_the_estimator_then_the_law(cart_synthesis):
+    """The one firmware call equals its two parts, output for output."""
+    sensing = sensing_for(cart_synthesis, _sensors("levant", 1))
+    lib = _estimator_library(cart_synthesis, sensing, with_law=True)
+    name = cart_synthesis.model.name
+    le = law_expressions(cart_synthesis)
+    LawParams = type("LP", (ctypes.Structure,), {"_fields_": [
+        (f.name, D * f.length if f.length > 1 else D) for f in interface.param_fields(le.param_names)]})
+    n_state = sum(f.length for f in interface.STATE_FIELDS)
+    LawState = type("LS", (ctypes.Structure,), {"_fields_": [
+        (f.name, D * f.length if f.length > 1 else D) for f in interface.STATE_FIELDS]})
+    Out = type("O", (ctypes.Structure,), {"_fields_": [
+        *[(f.name, D * f.length if f.length > 1 else D) for f in interface.OUTPUT_FIELDS], ("status", ctypes.c_int)]})
+    assert n_state > 0
+    Params, State = _structs("levant", 2, 1)
+    lp = LawParams()
+    getattr(lib, f"{name}_default_params")(ctypes.byref(lp))
+    ep = Params()
+    getattr(lib, f"{name}_estimator_default_params")(ctypes.byref(ep))
+    ref = (D * 5)(0.0, 0.0, 0.0, 0.0, 0.0)
+    a = (LawState(), State(), Out())
+    b = (LawState(), State(), Out())
+    y = (D * 2)(0.2, 0.7)
+    init_m = getattr(lib, f"{name}_init_measured")
+    init_m.argtypes = [ctypes.c_void_p] * 5 + [ctypes.c_void_p, D, ctypes.c_void_p]
+    step_m = getattr(lib, f"{name}_step_measured")
+    step_m.argtypes = [ctypes.c_void_p] * 5 + [ctypes.c_int, ctypes.c_void_p, D, ctypes.c_void_p]
+    e_init, e_step = getattr(lib, f"{name}_estimator_init"), getattr(lib, f"{name}_estimator_step")
+    e_step.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int, D, ctypes.c_void_p]
+    l_init, l_step = getattr(lib, f"{name}_init"), getattr(lib, f"{name}_step")
+    l_step.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, D, ctypes.c_void_p]
+    applied = getattr(lib, f"{name}_estimator_applied")
+    applied.argtypes = [ctypes.c_void_p, D]
+    init_m(ctypes.byref(a[0]), ctypes.byref(lp), ctypes.byref(a[1]), ctypes.byref(ep), y, ref, 1e-3,
+           ctypes.byref(a[2]))
+    qh = (D * 4)()
+    se = e_init(ctypes.byref(b[1]), ctypes.byref(ep), y, qh)
+    sc = l_init(ctypes.byref(b[0]), ctypes.byref(lp), qh, ref)
+    sc |= l_step(ctypes.byref(b[0]), ctypes.byref(lp), qh, ref, 1e-3, ctypes.byref(b[2]))
+    applied(ctypes.byref(b[1]), b[2].u)
+    assert a[2].status == sc | se and a[2].u == b[2].u
+    rng = np.random.default_rng(3)
+    for k in range(200):
+        y[:] = [0.2 + 0.01 * math.sin(k / 9) + rng.normal(0, 1e-4), 0.7 * math.cos(k / 20)]
+        step_m(ctypes.byref(a[0]), ctypes.byref(lp), ctypes.byref(a[1]), ctypes.byref(ep), y, 1, ref, 1e-3,
+               ctypes.byref(a[2]))
+        se = e_step(ctypes.byref(b[1]), ctypes.byref(ep), y, 1, 1e-3, qh)
+        l_step(ctypes.byref(b[0]), ctypes.byref(lp), qh, ref, 1e-3, ctypes.byref(b[2]))
+        applied(ctypes.byref(b[1]), b[2].u)
+        assert a[2].u == b[2].u and a[2].sigma == b[2].sigma
+        assert a[2].status == b[2].status | se
+        assert list(a[2].e) == list(b[2].e)
