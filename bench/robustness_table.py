@@ -31,9 +31,9 @@ from ibismc_sym.model.scenarios import Scenarios  # noqa: E402
 from ibismc_sym.reports.robustness_report import robustness_report  # noqa: E402
 from ibismc_sym.synthesis.stages import synthesize  # noqa: E402
 
-EXAMPLES = ("cart_pendulum", "cart_pendulum_robust", "cart_pendulum_quiet", "cart_pendulum_friction", "cart_pendulum_dc_motor", "tora",
-            "tora_friction", "ball_and_beam", "ball_and_beam_friction", "inertia_wheel_pendulum",
-            "inertia_wheel_pendulum_friction")
+EXAMPLES = ("cart_pendulum", "cart_pendulum_robust", "cart_pendulum_quiet", "cart_pendulum_friction",
+            "cart_pendulum_dc_motor", "tora", "tora_friction", "ball_and_beam", "ball_and_beam_friction",
+            "inertia_wheel_pendulum", "inertia_wheel_pendulum_friction")
 
 
 def slowest(rates: list[float], settled: list[bool]) -> str:

@@ -58,7 +58,8 @@ def main() -> int:
     centers = np.log10([[robust.model.gains[n] for n in GAIN_NAMES], [paper.gains[n] for n in GAIN_NAMES]])
     rng = np.random.default_rng(args.seed)
     half = args.samples // 2
-    x = np.vstack([centers[0] + rng.normal(0, args.spread, (half, 9)), centers[1] + rng.normal(0, args.spread, (half, 9))])
+    x = np.vstack([centers[0] + rng.normal(0, args.spread, (half, 9)),
+                   centers[1] + rng.normal(0, args.spread, (half, 9))])
     gains = np.vstack([10 ** centers, 10 ** x])
     rows = []
     for k in range(0, len(gains), 64):

@@ -139,7 +139,8 @@ def test_the_generated_laws_are_the_formulas(cart, backend):
         assert lqr.status in (0, int(Status.SATURATED))
         u_o, U_o, s_o = oracle.step(q, ref, 1e-3)
         assert sosmc.step(q, ref, 1e-3) == pytest.approx(u_o, rel=1e-9, abs=1e-9), k
-        assert sosmc.U == pytest.approx(U_o, rel=1e-9, abs=1e-9) and sosmc.sigma == pytest.approx(s_o, rel=1e-9, abs=1e-12)
+        assert sosmc.U == pytest.approx(U_o, rel=1e-9, abs=1e-9)
+        assert sosmc.sigma == pytest.approx(s_o, rel=1e-9, abs=1e-12)
         assert (sosmc.status == int(Status.SATURATED)) == (abs(u_o) >= 100.0)
 
 

@@ -283,7 +283,8 @@ def test_function_calls_nested_within_the_bound_are_accepted():
 @pytest.mark.parametrize("depth", [MAX_CALL_DEPTH + 1, 55])
 def test_function_calls_nested_too_deeply_are_refused_at_the_first_call_too_deep(depth):
     text = "2*" + "sin(" * depth + "x" + ")" * depth
-    with pytest.raises(ExpressionError, match=rf"function calls are nested too deeply \(more than {MAX_CALL_DEPTH}") as err:
+    too_deep = rf"function calls are nested too deeply \(more than {MAX_CALL_DEPTH}"
+    with pytest.raises(ExpressionError, match=too_deep) as err:
         parse(text)
     assert err.value.offset == 2 + 4 * MAX_CALL_DEPTH  # the sin( one level beyond the bound
 

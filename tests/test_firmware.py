@@ -18,8 +18,9 @@ from ibismc_sym.simulation.closed_loop import simulate
 ROOT = Path(__file__).resolve().parents[1]
 
 MISSING = [t for t in ("arm-none-eabi-gcc", "qemu-system-arm") if shutil.which(t) is None]
-pytestmark = [pytest.mark.slow, pytest.mark.skipif(bool(MISSING), reason=f"{', '.join(MISSING)} not installed (Debian packages "
-                                "gcc-arm-none-eabi, libnewlib-arm-none-eabi, qemu-system-arm)")]
+pytestmark = [pytest.mark.slow,
+              pytest.mark.skipif(bool(MISSING), reason=f"{', '.join(MISSING)} not installed (Debian packages "
+                                 "gcc-arm-none-eabi, libnewlib-arm-none-eabi, qemu-system-arm)")]
 
 # The MCU and the host build of pil_main.c compute the same IEEE binary32 operations (no FMA on
 # either side); newlib's and glibc's sinf/cosf/atanhf differ by an ulp at some arguments, and the

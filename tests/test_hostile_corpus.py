@@ -121,8 +121,10 @@ case("realness", "sin-chain-in-definitions",
      sub("  Xi: 4/3*(M + m) - m*cos(theta)**2",
          "  Xi: 4/3*(M + m) - m*cos(theta)**2\n  S4: sin(sin(sin(sin(theta))))\n  S9: sin(sin(sin(sin(sin(S4)))))"), 2)
 case("realness", "sqrt-of-parameters-is-fine", line("M21:", f"{M21}*sqrt(M/(M + m))/sqrt(M/(M + m))"), 0)
-case("realness", "sqrt-always-positive-is-fine", line("u:", "U - m*l*dtheta**2*sin(theta)*sqrt(dx**2 + 1)/sqrt(1 + dx**2)"), 0)
-case("realness", "log-always-positive-is-fine", line("M11:", "-m*g*cos(theta)*sin(theta)/Xi*log(exp(1) + 0*theta**2)"), 0)
+case("realness", "sqrt-always-positive-is-fine",
+     line("u:", "U - m*l*dtheta**2*sin(theta)*sqrt(dx**2 + 1)/sqrt(1 + dx**2)"), 0)
+case("realness", "log-always-positive-is-fine",
+     line("M11:", "-m*g*cos(theta)*sin(theta)/Xi*log(exp(1) + 0*theta**2)"), 0)
 # the classes of held-out hostile files: these run with the default budget, not SYMBOLIC_BUDGET_S
 DEFAULT_BUDGET = {"sqrt-of-theta-too-slow", "sin-chain-55"}
 

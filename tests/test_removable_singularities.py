@@ -195,7 +195,8 @@ def test_without_removable_repairs_a_trig_zero_over_zero():
 
 
 def test_a_zero_over_zero_that_cannot_be_cancelled_is_refused_with_name_and_point():
-    with pytest.raises(RegularFormError, match=r"H2 = \(exp\(x3\) - 1\)/x3 is 0/0 at the equilibrium: .*its limit there is 1 "):
+    refused = r"H2 = \(exp\(x3\) - 1\)/x3 is 0/0 at the equilibrium: .*its limit there is 1 "
+    with pytest.raises(RegularFormError, match=refused):
         without_removable({"H2": (sympy.exp(x3) - 1) / x3}, _model(), BOX)
 
 

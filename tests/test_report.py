@@ -122,7 +122,8 @@ def test_acceleration_path_derivation(iwp_synthesis):
 
 @pytest.mark.slow
 def test_case_I_derivation():
-    s = synthesize(load_model_text(variant(CART, ("case: II", "case: I"), ("reference: {x: 0}", "reference: {theta: 0}"))))
+    s = synthesize(load_model_text(variant(CART, ("case: II", "case: I"),
+                                           ("reference: {x: 0}", "reference: {theta: 0}"))))
     text = report.derivation_markdown(s)
     design = _sections(text)["4"]
     assert "## 4. Design, case I (eq. 7-18; path: case I)" in text

@@ -213,7 +213,8 @@ def test_noise_gain_predicts_the_rms_of_u_under_noise(examples):
                            filtered_velocity=True, tau=tau)
         bands = settle_bands(s, s.model.scenarios)
         lqr = BatchEngine(s, controller="lqr")
-        rms = float(engine.run(runs, settle_band=bands).u_rms[0]) / float(lqr.run(lqr.own(runs), settle_band=bands).u_rms[0])
+        rms = (float(engine.run(runs, settle_band=bands).u_rms[0])
+               / float(lqr.run(lqr.own(runs), settle_band=bands).u_rms[0]))
         gain = noise_gains(s, np.array([[s.model.gains[n] for n in GAIN_NAMES]]), std)[0] / lqr_noise_gain(s, std)
         assert gain == pytest.approx(rms, rel=0.15), name
 

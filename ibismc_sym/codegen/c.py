@@ -118,8 +118,8 @@ def context(le: LawExpressions) -> dict:
         name and NAME, the preambles, the parameter struct (params, tuning_defaults), the
         limits, the domain checks, the output indices and status bits of the interface, the
         bodies x_lines, temp_lines and law_outputs (`body_lines`), the terms of the step's
-        finiteness test (`guard_terms`), every parameter entry (`param_members`), the libm functions used (fabs always) and
-        the operation counts after and before CSE.
+        finiteness test (`guard_terms`), every parameter entry (`param_members`), the libm
+        functions used (fabs always) and the operation counts after and before CSE.
     """
     printer = CPrinter(le.name, le.symbol_names(q="q[{i}]", chi="chi[{i}]", ref="ref[{i}]", param="p->{n}",
                                                 kappa="p->kappa[{i}]", eta="p->eta[{i}]"), own_atanh=True)

@@ -148,7 +148,8 @@ class LawExpressions:
     law_stage: Stage
     b_at_rest: float
     example_q: tuple[float, ...]  # the model's simulation.initial, in q order
-    singular: str = interface.DEFAULT_SINGULAR_LAW  # design.singular: "zero", "floor" or "lqr" (interface.SINGULAR_LAWS)
+    # design.singular: "zero", "floor" or "lqr" (interface.SINGULAR_LAWS)
+    singular: str = interface.DEFAULT_SINGULAR_LAW
     lqr_gain: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)  # K of the LQR of the linearization, in q order
 
     @property

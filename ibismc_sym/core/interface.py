@@ -19,7 +19,8 @@ from typing import Sequence
 
 __all__ = [
     "LawOutput", "LAW_OUTPUTS", "N_LAW", "law_index", "Field", "TUNING_FIELDS", "STATE_FIELDS",
-    "OUTPUT_FIELDS", "Status", "STATUS_DOC", "STATUS_SHORT", "STATUS_MEMBERS", "INFORMATIONAL_STATUS", "describe_status", "is_fault",
+    "OUTPUT_FIELDS", "Status", "STATUS_DOC", "STATUS_SHORT", "STATUS_MEMBERS", "INFORMATIONAL_STATUS",
+    "describe_status", "is_fault",
     "SINGULAR_LAWS", "DEFAULT_SINGULAR_LAW", "param_fields", "flat_param_names", "N_Q", "N_REF", "N_CHI",
 ]
 

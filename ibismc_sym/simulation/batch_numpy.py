@@ -161,9 +161,9 @@ class NumpyGroup:
         The settling bands (4,) and the RMS start per run.
     """
 
-    def __init__(self, law: ArrayController, acc: Callable, ref_fn: Callable, limits: Sequence[tuple[int, float, float]],
-                 runs: Runs, idx: np.ndarray, plant: np.ndarray, h: float, n: int, sub: int, band: np.ndarray,
-                 rms_after: np.ndarray):
+    def __init__(self, law: ArrayController, acc: Callable, ref_fn: Callable,
+                 limits: Sequence[tuple[int, float, float]], runs: Runs, idx: np.ndarray, plant: np.ndarray, h: float,
+                 n: int, sub: int, band: np.ndarray, rms_after: np.ndarray):
         self.law, self.acc, self.limits = law, acc, tuple(limits)
         self.idx, self.h, self.n, self.sub = idx, h, n, sub
         self.P = [np.ascontiguousarray(runs.ctrl_params[idx, j]) for j in range(runs.ctrl_params.shape[1])]

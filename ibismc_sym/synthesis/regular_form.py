@@ -242,10 +242,12 @@ def antiderivative(g_prime: sympy.Expr, p2: sympy.Symbol, model: Model) -> tuple
         value = complex(gf(p))
         if abs(value.imag) > 1e-9 or not np.isfinite(value.real):
             raise RegularFormError(
-                f"dynamics.M12, dynamics.M22: G = {G} is not real at {p2} = {p:.6g}; no real antiderivative of M12/M22 was found")
+                f"dynamics.M12, dynamics.M22: G = {G} is not real at {p2} = {p:.6g}; "
+                "no real antiderivative of M12/M22 was found")
         worst = max(worst, abs(value.real - exact) / max(1.0, abs(exact)))
     if worst > QUADRATURE_TOLERANCE:
-        raise RegularFormError(f"dynamics.M12, dynamics.M22: G = {G} disagrees with quadrature of M12/M22 by {worst:.3g} on the domain")
+        raise RegularFormError(f"dynamics.M12, dynamics.M22: G = {G} disagrees with quadrature of M12/M22 "
+                               f"by {worst:.3g} on the domain")
     # the tolerance, not the deviation: its digits are round-off, and differ with the machine's libm
     return G, (f"real on [{lo:.6g}, {hi:.6g}], within {QUADRATURE_TOLERANCE:g} (relative) of quadrature "
                f"at 41 points")

@@ -120,7 +120,8 @@ def compact(expr: sympy.Expr) -> sympy.Expr:
     rational = sympy.cancel(sympy.together(expr))
     cheap = [expr, rational, sympy.factor_terms(rational)]
     simplified = sympy.simplify(min(cheap, key=_size))
-    candidates = [simplified, sympy.factor_terms(simplified), sympy.factor(simplified), sympy.cancel(simplified), *cheap]
+    candidates = [simplified, sympy.factor_terms(simplified), sympy.factor(simplified), sympy.cancel(simplified),
+                  *cheap]
     if isinstance(simplified, sympy.Add):
         candidates += [_factored_by(simplified, f) for f in _trig_atoms(simplified)]
     return min((c for c in candidates if c is not None), key=_size)
