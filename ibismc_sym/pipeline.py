@@ -35,7 +35,7 @@ Progress = Callable[[str], None]
 class PipelineResult:
     """What a run produced.
 
-    Attributes
+    Parameters
     ----------
     synthesis : Synthesis
     folder : pathlib.Path

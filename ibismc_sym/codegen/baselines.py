@@ -94,9 +94,10 @@ def _printed(law: BaselineLaw, printer, declare: str) -> dict[str, dict[str, lis
 class BaselineCode:
     """A baseline's generated files and what the simulators need to load them.
 
-    Attributes
+    Parameters
     ----------
     kind, prefix : str
+        "lqr" or "sosmc"; the C prefix of its generated symbols.
     files : dict of str to str
         ``<prefix>.h``, ``<prefix>.c`` and ``<prefix>.py``.
     param_names : tuple of str

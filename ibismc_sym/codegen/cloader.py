@@ -253,6 +253,8 @@ class CController:
     params : mapping, optional
         Parameter values (flat names) that replace the model file's.
 
+    Notes
+    -----
     reset/step run through ctypes until `attach_fast` gives the extension's Controller.
     """
 

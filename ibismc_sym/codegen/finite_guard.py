@@ -72,7 +72,7 @@ def propagating_atoms(expr: sympy.Expr) -> frozenset[sympy.Symbol]:
 class FiniteGuard:
     """What the step's one isfinite() tests.
 
-    Attributes
+    Parameters
     ----------
     outputs : tuple of str
         Names (`interface.LAW_OUTPUTS`) of the law values that no other law value is computed

@@ -95,7 +95,19 @@ class CodegenError(IbismcError):
 
 @dataclass(frozen=True)
 class Stage:
-    """One CSE'd block: temporaries (symbol, expr) in order, then the outputs."""
+    """One CSE'd block: temporaries (symbol, expr) in order, then the outputs.
+
+    Parameters
+    ----------
+    outputs : tuple of str
+        The outputs' names.
+    exprs : tuple of sympy.Expr
+        The outputs before CSE.
+    temps : tuple of (sympy.Symbol, sympy.Expr)
+        The temporaries, in order.
+    reduced : tuple of sympy.Expr
+        The outputs in the temporaries.
+    """
 
     outputs: tuple[str, ...]
     exprs: tuple[sympy.Expr, ...]  # before CSE
@@ -115,7 +127,17 @@ class Stage:
 
 @dataclass(frozen=True)
 class DomainCheck:
-    """A bound of one physical coordinate that the generated code checks (the working domain)."""
+    """A bound of one physical coordinate that the generated code checks (the working domain).
+
+    Parameters
+    ----------
+    index : int
+        The coordinate's index in q.
+    name : str
+        The coordinate's name.
+    low, high : float
+        Its bounds.
+    """
 
     index: int  # index in q
     name: str
@@ -128,6 +150,43 @@ class LawExpressions:
     """Everything the code generators emit for one synthesis: names, defaults, limits, stages.
 
     Built by `law_expressions`; the field comments give the units and orders.
+
+    Parameters
+    ----------
+    name : str
+        The C identifier, the prefix of every generated symbol.
+    description, case, switching : str
+        The model's description, the design's case ("I" or "II") and switching function.
+    q_symbols : tuple of sympy.Symbol
+        (p1, p1', p2, p2').
+    q_names : tuple of str
+        Their names.
+    param_symbols : tuple of sympy.Symbol
+        The model's parameters.
+    param_names : tuple of str
+        Their names.
+    param_values : tuple of float
+        Their values in the model file.
+    gain_values : mapping of str to float
+        kappa1..kappa5, eta1..eta4.
+    u_limit : float
+        The input limit (0: none).
+    b_min : float
+        |b| below this is singular.
+    state_limit : float
+        The bound of |chi_i| and |z|.
+    domain : tuple of DomainCheck
+        The working domain's bounds the generated code checks.
+    x_stage, law_stage : Stage
+        x1..x4 in q; the law's outputs (`interface.LAW_OUTPUTS`), in one CSE with x(q).
+    b_at_rest : float
+        b at the equilibrium.
+    example_q : tuple of float
+        The model's simulation.initial, in q order.
+    singular : str, optional
+        design.singular: "zero", "floor" or "lqr" (`interface.SINGULAR_LAWS`).
+    lqr_gain : tuple of float, optional
+        K of the LQR of the linearization, in q order.
     """
 
     name: str  # C identifier, the prefix of every generated symbol
@@ -336,6 +395,10 @@ class FloorB(sympy.Function):
 
     The denominator of U under ``design.singular: floor``; every backend prints it as a
     comparison and a choice (C macro ``<NAME>_FLOOR_B``, Python ``_floor_b``, CasADi ``if_else``).
+
+    Parameters
+    ----------
+    b, b_min : sympy.Expr
     """
 
     nargs = 2

@@ -22,7 +22,7 @@ __all__ = ["PlantExpressions", "plant_expressions"]
 class PlantExpressions:
     """p1'' and p2'' after CSE, in canonical symbols.
 
-    Attributes
+    Parameters
     ----------
     q : tuple of sympy.Symbol
         q0..q3.

@@ -121,7 +121,17 @@ class _ControllerPrinting:
 
 
 class CPrinter(_ControllerPrinting, C99CodePrinter):
-    """C99 printer with precision-neutral constants and math macros."""
+    """C99 printer with precision-neutral constants and math macros.
+
+    Parameters
+    ----------
+    prefix : str
+        The controller's C prefix (its macros are ``<PREFIX>_...``).
+    names : mapping of sympy.Symbol to str
+        The C expression each symbol prints as.
+    own_atanh : bool, optional
+        atanh as the controller template's ``<prefix>_atanh`` (see `_print_atanh`).
+    """
 
     language = "C"
 
@@ -200,7 +210,15 @@ class CPrinter(_ControllerPrinting, C99CodePrinter):
 
 
 class PyPrinter(_ControllerPrinting, PythonCodePrinter):
-    """Python printer for scalars (`math`) or numpy arrays (`np`), the same numeric choices as the C."""
+    """Python printer for scalars (`math`) or numpy arrays (`np`), the same numeric choices as the C.
+
+    Parameters
+    ----------
+    names : mapping of sympy.Symbol to str
+        The Python expression each symbol prints as.
+    numpy : bool
+        Print for numpy arrays (else for floats, with `math`).
+    """
 
     language = "Python"
 

@@ -74,7 +74,7 @@ stage_budget_s = symbolic_budget_s  # the former name: what was one stage's budg
 class SymbolicRun:
     """The budget of one run: its total and what its stages have spent.
 
-    Attributes
+    Parameters
     ----------
     total_s : float
         The budget of every stage together.
@@ -146,6 +146,11 @@ def time_budget(stage: str, hint: str = "") -> Iterator[None]:
         What runs, for the message (e.g. "regular form").
     hint : str, optional
         What the user can simplify, appended to the message.
+
+    Yields
+    ------
+    None
+        The block runs under the run's timer.
 
     Raises
     ------

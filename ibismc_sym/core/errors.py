@@ -55,7 +55,18 @@ def exit_statuses_text() -> str:
 
 @dataclass(frozen=True)
 class Problem:
-    """One problem in a model file, located by the YAML node it came from."""
+    """One problem in a model file, located by the YAML node it came from.
+
+    Parameters
+    ----------
+    file : str
+        The model file, as the user named it.
+    line, column : int
+        1-based.
+    where : str
+        The dotted key path, e.g. "dynamics.M11".
+    message : str
+    """
 
     file: str
     line: int  # 1-based
@@ -74,7 +85,12 @@ class IbismcError(Exception):
 
 
 class ModelError(IbismcError):
-    """The model file is invalid; carries every problem found, not just the first."""
+    """The model file is invalid; carries every problem found, not just the first.
+
+    Parameters
+    ----------
+    problems : list of Problem
+    """
 
     exit_status = ExitStatus.INVALID_INPUT
 
@@ -96,7 +112,14 @@ class AssumptionError(IbismcError):
 
 
 class CertificateError(IbismcError):
-    """A Lyapunov identity of the certificate does not hold; carries the failed synthesis."""
+    """A Lyapunov identity of the certificate does not hold; carries the failed synthesis.
+
+    Parameters
+    ----------
+    message : str
+    synthesis : Synthesis, optional
+        The synthesis whose certificate failed, every identity's result in it.
+    """
 
     exit_status = ExitStatus.CERTIFICATE
 

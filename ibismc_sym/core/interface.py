@@ -33,7 +33,7 @@ N_CHI = 3  # chi1..chi3
 class LawOutput:
     """One entry of the raw law's output vector y (C `<name>_law`, Python `law_scalar`).
 
-    Attributes
+    Parameters
     ----------
     name : str
         Python name of the value, as in the generated module's `OUTPUTS`.
@@ -83,7 +83,7 @@ def law_index(name: str) -> int:
 class Field:
     """A member of one of the C structs (and the matching Python attribute).
 
-    Attributes
+    Parameters
     ----------
     name : str
         Member name.

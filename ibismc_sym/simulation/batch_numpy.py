@@ -59,7 +59,15 @@ class ArrayController:
 
 
 class Accumulator:
-    """The metrics of the C loop's batch_metrics, over arrays (one entry per run of a group)."""
+    """The metrics of the C loop's batch_metrics, over arrays (one entry per run of a group).
+
+    Parameters
+    ----------
+    K : int
+        The group's number of runs.
+    band, rms_after : numpy.ndarray
+        The settling bands (4,) and the RMS start per run.
+    """
 
     def __init__(self, K: int, band: np.ndarray, rms_after: np.ndarray):
         self.band, self.rms_after = band, rms_after

@@ -32,7 +32,7 @@ OUTCOMES = (RUN_OK, RUN_DIVERGED, RUN_LEFT_DOMAIN, RUN_FAULT)
 class Runs:
     """One row per run; build it with `BatchEngine.runs`, which fills the defaults and broadcasts.
 
-    Attributes
+    Parameters
     ----------
     ctrl_params : numpy.ndarray
         (R, n_param) the controller's flat parameter vectors (`BatchEngine.param_names`:
@@ -152,7 +152,7 @@ def run_noise(runs: Runs, i: int) -> np.ndarray | None:
 class EngineResult:
     """The metrics of every run (row i is run i); see the module docstring for the definitions.
 
-    Attributes
+    Parameters
     ----------
     outcome : numpy.ndarray
         (R,) int: the index in `OUTCOMES` (0 ok, 1 diverged, 2 left_domain, 3 controller_fault).

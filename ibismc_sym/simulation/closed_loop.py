@@ -154,7 +154,7 @@ def domain_checker(synthesis) -> tuple[Callable[[Sequence[float]], str | None], 
 class SimResult:
     """Samples at the controller instants t_k = k * period (the last one at the end of the run).
 
-    Attributes
+    Parameters
     ----------
     t : numpy.ndarray
     q : numpy.ndarray
@@ -163,16 +163,16 @@ class SimResult:
         Held physical input from t_k, transformed input, sliding variable.
     e, x : numpy.ndarray
         (n, 4) errors e1..e4 and the regular-form state as the controller computed them.
-    ref : numpy.ndarray
-        (n, 5) the reference chain r0..r4 at t_k.
     ctrl_status : numpy.ndarray
         The controller's status bits at each sample (-1 after divergence).
     status : str
         ok, diverged, left_domain or controller_fault.
     end_time : float
     message : str
-    settings : dict
-    wall_time_s : float
+    settings : dict, optional
+    wall_time_s : float, optional
+    ref : numpy.ndarray, optional
+        (n, 5) the reference chain r0..r4 at t_k.
     """
 
     t: np.ndarray

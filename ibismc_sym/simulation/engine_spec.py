@@ -40,7 +40,7 @@ CONTROLLERS = ("ibismc", "lqr", "sosmc")
 class EngineSpec:
     """One controller on one plant, as the batch engine runs it (see the module docstring).
 
-    Attributes
+    Parameters
     ----------
     model : str
         The model's name.

@@ -41,7 +41,7 @@ DEFAULT_SUBSTEPS = 4
 class ExtraAcceleration:
     """Constant accelerations added to the model's, from the time `t_on` on.
 
-    Attributes
+    Parameters
     ----------
     p1 : float
         Added to p1''.
@@ -70,7 +70,7 @@ Acceleration = Callable[..., Sequence[object]]
 class PlantEquations:
     """The plant's accelerations as data (sympy expressions pickle), turned into a function where used.
 
-    Attributes
+    Parameters
     ----------
     exprs : tuple of sympy.Expr
         (p1'', p2'').

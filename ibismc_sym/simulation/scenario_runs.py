@@ -27,7 +27,7 @@ __all__ = ["ScenarioSet", "settle_bands", "scenario_runs"]
 class ScenarioSet:
     """The runs of a scenario set, without the controller parameters (crossed in later).
 
-    Attributes
+    Parameters
     ----------
     runs : Runs
         One row per scenario (the controller's parameters are the model file's).

@@ -32,6 +32,18 @@ VELOCITY_SCAN = 10.0
 
 @dataclass(frozen=True)
 class AssumptionResult:
+    """The verdict on one of the method's assumptions (paper assumptions 2 to 5).
+
+    Parameters
+    ----------
+    id : str
+        "A2".."A5".
+    status : str
+        "pass", "warn" or "fail".
+    detail : str
+        Why, and where on the domain.
+    """
+
     id: str  # "A2".."A5"
     status: str  # "pass", "warn" or "fail"
     detail: str
@@ -39,7 +51,19 @@ class AssumptionResult:
 
 @dataclass(frozen=True)
 class Factorization:
-    """H1d = H10(x1,x2) + H11(x1,x2) H12(x3) (A4), or the acceleration-level path."""
+    """H1d = H10(x1,x2) + H11(x1,x2) H12(x3) (A4), or the acceleration-level path.
+
+    Parameters
+    ----------
+    kind : str
+        "product" or "acceleration".
+    H10, H11 : sympy.Expr
+        In x1, x2.
+    H12 : sympy.Expr
+        In x3; for "acceleration": H1d itself (H11 = 1, H10 = 0).
+    H12_inverse : sympy.Expr or None
+        H12^-1 at the symbol W, where sympy finds it.
+    """
 
     kind: str  # "product" or "acceleration"
     H10: sympy.Expr
@@ -55,6 +79,15 @@ class Domain:
     `limits` holds the real bounds: the model's, plus the actuated coordinate's
     interval found where the model gives none.  `box` bounds every coordinate
     and velocity for sampling: `limits`, else +-DEFAULT_HALF_WIDTH.
+
+    Parameters
+    ----------
+    box : mapping of str to (float, float)
+        The sampling box, by coordinate and velocity name.
+    limits : mapping of str to (float, float)
+        The real bounds, by name.
+    note : str
+        How the actuated coordinate's interval was found, for the report.
     """
 
     box: Mapping[str, tuple[float, float]]

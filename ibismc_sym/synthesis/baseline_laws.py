@@ -68,11 +68,11 @@ class BaselineError(IbismcError):
 class TwistingGains:
     """Gains of the twisting SOSMC.
 
-    Attributes
+    Parameters
     ----------
-    pole : float
+    pole : float, optional
         The sliding surface's triple pole p in rad/s: c3 = 3 p, c2 = 3 p^2 / a, c1 = p^3 / a.
-    r1, r2 : float
+    r1, r2 : float, optional
         The twisting gains of v' = -r1 sign(s) - r2 sign(s'); Levant's conditions are
         r1 > r2 + C and r2 > C.
     """
@@ -86,7 +86,7 @@ class TwistingGains:
 class BaselineLaw:
     """A baseline's law for the code generators.
 
-    Attributes
+    Parameters
     ----------
     kind : str
         "lqr" or "sosmc".
@@ -105,7 +105,7 @@ class BaselineLaw:
         x = q_to_x(q), the regular-form state.
     u_of_U, U_of_u : sympy.Expr
         The input map and its inverse, in q, `U_TRANS` and `U_PHYS`.
-    H : tuple of sympy.Expr
+    H : tuple of sympy.Expr, optional
         (H1, H2, G2) in x1..x4 (the SOSMC's equivalent control); empty for the LQR.
     """
 

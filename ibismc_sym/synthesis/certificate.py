@@ -58,7 +58,7 @@ SYMBOLIC_MAX_TERMS = 2_000
 class IdentityResult:
     """The outcome of checking one identity of the certificate.
 
-    Attributes
+    Parameters
     ----------
     identity : str
         The identity as written, e.g. ``"e1' = e2 - kappa1 e1 - eta1 chi1"``.
@@ -81,14 +81,14 @@ class IdentityResult:
 class Identity:
     """One identity lhs = rhs to prove along the closed loop.
 
-    Attributes
+    Parameters
     ----------
     name : str
         The identity as written in the report.
     lhs, rhs : sympy.Expr
         Its two sides; `lhs` is a Lie derivative along the closed-loop field (or, for the
         abstract identity, V' by the chain rule).
-    abstract : bool
+    abstract : bool, optional
         The sides are in abstract symbols (e_i, chi_i, sigma, H11, H12', delta2, sign(sigma)):
         proved by expansion alone, never sampled.
     """

@@ -28,7 +28,39 @@ __all__ = ["Design", "augmented_field", "lie", "switching_function", "reference_
 
 @dataclass(frozen=True)
 class Design:
-    """The designed law and the quantities the certificate and code generation need."""
+    """The designed law and the quantities the certificate and code generation need.
+
+    Parameters
+    ----------
+    case : str
+        "I" or "II".
+    path : str
+        "product", "acceleration" or "case I".
+    e : tuple of sympy.Expr
+        e1..e4.
+    x2_star : sympy.Expr
+    x3_star : sympy.Expr
+        H12^-1(zeta*), for the report; x3r in case I.
+    zeta_star : sympy.Expr
+        (v - H10)/H11, the target of H12(x3); v on the acceleration path; x3r in case I.
+    x4_star : sympy.Expr
+    sigma : sympy.Expr
+        e4 + z.
+    switch : sympy.Expr
+        sign(sigma), sat or tanh, of the symbol SIGMA.
+    a, b : sympy.Expr
+        sigma' = a + b U + z'.
+    U0, U1, U : sympy.Expr
+        U = U0 + U1.
+    z_dot : sympy.Expr
+        eta4 e4 = -b U0.
+    H11 : sympy.Expr
+        The coupling coefficient of e3 in e2' (1 on the acceleration path).
+    e3_slope : sympy.Expr
+        d e3 / d x3, H12'(x3) on the product path.
+    reference_chain : tuple of sympy.Expr
+        r0..r4 as functions of t.
+    """
 
     case: str  # "I" or "II"
     path: str  # "product", "acceleration" or "case I"

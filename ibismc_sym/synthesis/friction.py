@@ -27,7 +27,27 @@ __all__ = ["ViscousTerm", "viscous_terms", "friction_effects"]
 
 @dataclass(frozen=True)
 class ViscousTerm:
-    """The terms of the dynamics linear in one velocity, and what is left of them in H1."""
+    """The terms of the dynamics linear in one velocity, and what is left of them in H1.
+
+    Parameters
+    ----------
+    velocity : str
+        The velocity's name, e.g. "dx".
+    coordinate : str
+        The coordinate it is the velocity of.
+    role : str
+        "unactuated" or "actuated".
+    in_p1 : sympy.Expr
+        The term of M11 (p1'') linear in the velocity.
+    in_p2 : sympy.Expr
+        The term of M21 (p2'').
+    residual : sympy.Expr
+        Its contribution to H1, in x1..x4 (0: matched).
+    to_H1d : sympy.Expr
+        The part of the residual without x4.
+    to_delta2 : sympy.Expr
+        The part proportional to x4.
+    """
 
     velocity: str  # the velocity's name, e.g. "dx"
     coordinate: str  # the coordinate it is the velocity of

@@ -61,11 +61,11 @@ def significant(value: float, digits: int = GAIN_DIGITS) -> float:
 class LQRWeights:
     """Weights of the LQR cost integral (q - q_ref)' Q (q - q_ref) + R u^2 dt.
 
-    Attributes
+    Parameters
     ----------
-    Q : tuple of float
+    Q : tuple of float, optional
         The diagonal of Q, in the order p1, p1', p2, p2'.
-    R : float
+    R : float, optional
         The weight of the physical input u.
     """
 
@@ -77,7 +77,7 @@ class LQRWeights:
 class LQRDesign:
     """The LQR of the linearization at rest.
 
-    Attributes
+    Parameters
     ----------
     K : tuple of float
         u = -K (q - q_ref), in q order, rounded to `GAIN_DIGITS` significant digits.

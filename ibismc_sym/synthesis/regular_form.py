@@ -34,7 +34,35 @@ DEFAULT_HALF_WIDTH = 1.0
 
 @dataclass(frozen=True)
 class RegularForm:
-    """Regular form of a model, every expression in x1..x4 and the parameters."""
+    """Regular form of a model, every expression in x1..x4 and the parameters.
+
+    Parameters
+    ----------
+    p2 : sympy.Symbol
+        The actuated coordinate G is a function of.
+    G : sympy.Expr
+        In p2, real on the domain, G(0) = 0.
+    G_prime : sympy.Expr
+        M12/M22, in p2.
+    H1, H2, G2 : sympy.Expr
+        x2' = H1, x4' = H2 + G2 U.
+    H1d : sympy.Expr
+        H1 at x4 = 0 (assumption 3).
+    delta2 : sympy.Expr
+        H1 - H1d.
+    q_to_x : tuple of sympy.Expr
+        x in (p1, p1', p2, p2').
+    x_to_q : tuple of sympy.Expr
+        (p1, p1', p2, p2') in x.
+    physical_input : sympy.Expr
+        u in x, U and the parameters.
+    G_check : str
+        How G was checked real, and the largest deviation from quadrature.
+    notes : tuple of str
+        Remarks for the report.
+    transformed_input : sympy.Expr or None, optional
+        U in q, u and the parameters (the model's symbols).
+    """
 
     p2: sympy.Symbol  # the actuated coordinate G is a function of
     G: sympy.Expr  # in p2, real on the domain, G(0) = 0

@@ -72,6 +72,7 @@ def cancel_trig(expr: sympy.Expr) -> sympy.Expr:
 
     The result has no 0/0 that the factors of the two sides explain; it is not compact
     (numerator and denominator come out expanded): pass it to `compact`.
+
     Parameters
     ----------
     expr : sympy.Expr

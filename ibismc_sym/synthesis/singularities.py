@@ -35,7 +35,19 @@ ROOT_GRID = 801
 
 @dataclass(frozen=True)
 class Removable:
-    """An expression that is 0/0 (or wrongly evaluated) at a point where its limit is finite."""
+    """An expression that is 0/0 (or wrongly evaluated) at a point where its limit is finite.
+
+    Parameters
+    ----------
+    name : str
+        The expression's name.
+    point : mapping of str to float
+        The point: symbol name -> value.
+    value : float
+        What floating point gives there (nan, inf or a wrong number).
+    limit : float
+        The limit's estimate from nearby points.
+    """
 
     name: str
     point: Mapping[str, float]  # symbol name -> value

@@ -36,7 +36,7 @@ Progress = Callable[[str], None]
 class Synthesis:
     """Everything one synthesis derived from a model, in the order the stages produce it.
 
-    Attributes
+    Parameters
     ----------
     model : Model
         The validated model the synthesis started from.
@@ -53,7 +53,7 @@ class Synthesis:
         The control law (paper eq. 20-36 for Case II, eq. 7-18 for Case I).
     certificate : list of IdentityResult
         The Lyapunov identities, every one of them holding.
-    timings_s : dict of str to float
+    timings_s : dict of str to float, optional
         Wall time of each stage in seconds ("regular form", "assumptions", "design", "certificate").
     """
 
