@@ -41,12 +41,12 @@ def test_tune_low_noise_records_the_constraint_and_meets_it(tmp_path):
 
 @pytest.mark.slow
 def test_tune_low_noise_without_an_lqr_is_a_clear_error(tmp_path, capsys, monkeypatch):
-    from ibismc_sym.analysis import tuning
+    from ibismc_sym.analysis.tuning import noise as tuning_noise
     from ibismc_sym.synthesis import lqr
 
     def no_lqr(*a, **k):
         raise lqr.LQRError("not stabilizable")
-    monkeypatch.setattr(tuning, "lqr_design", no_lqr)
+    monkeypatch.setattr(tuning_noise, "lqr_design", no_lqr)  # where lqr_noise_gain looks it up
     assert main(["tune", str(MODELS / "sim_linear.yaml"), "-o", str(tmp_path), "--budget", "5", "--low-noise"]) == 1
     err = capsys.readouterr().err
     assert "LQR baseline" in err and "Traceback" not in err

@@ -12,14 +12,16 @@ import numpy as np
 import pytest
 
 from ibismc_sym.analysis import firmware as fw
+from ibismc_sym.analysis.firmware import measurements, toolchain
 from ibismc_sym.cli import main
 from ibismc_sym.simulation.closed_loop import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 
 MISSING = [t for t in ("arm-none-eabi-gcc", "qemu-system-arm") if shutil.which(t) is None]
-pytestmark = [pytest.mark.slow, pytest.mark.skipif(bool(MISSING), reason=f"{', '.join(MISSING)} not installed (Debian packages "
-                                "gcc-arm-none-eabi, libnewlib-arm-none-eabi, qemu-system-arm)")]
+pytestmark = [pytest.mark.slow,
+              pytest.mark.skipif(bool(MISSING), reason=f"{', '.join(MISSING)} not installed (Debian packages "
+                                 "gcc-arm-none-eabi, libnewlib-arm-none-eabi, qemu-system-arm)")]
 
 # The MCU and the host build of pil_main.c compute the same IEEE binary32 operations (no FMA on
 # either side); newlib's and glibc's sinf/cosf/atanhf differ by an ulp at some arguments, and the
@@ -83,7 +85,7 @@ def test_instruction_count_does_not_depend_on_the_icount_shift(run):
     # counts to instructions would show as a different mean.
     other = fw.run_qemu(run.build.image, icount_shift=3)
     assert np.array_equal(other.q.view(np.uint32), run.mcu.q.view(np.uint32))  # deterministic
-    mean3 = float(np.mean(fw._instructions(other.ticks.astype(float), 3)))
+    mean3 = float(np.mean(measurements._instructions(other.ticks.astype(float), 3)))
     assert abs(mean3 - run.figures["instr_mean"]) <= 5.0
 
 
@@ -102,7 +104,7 @@ def test_cmake_project_with_the_toolchain_file(run, tmp_path):
 
 def test_missing_emulator_is_a_clear_error(monkeypatch):
     real = shutil.which
-    monkeypatch.setattr(fw.shutil, "which", lambda n: None if n == "qemu-system-arm" else real(n))
+    monkeypatch.setattr(toolchain.shutil, "which", lambda n: None if n == "qemu-system-arm" else real(n))
     with pytest.raises(fw.ToolMissingError, match="Debian package qemu-system-arm"):
         fw.check_tools()
 
@@ -113,14 +115,14 @@ def test_conditioning_warning_carries_the_measured_difference(run, cart_synthesi
     again = fw.float_vs_double(cart_synthesis, run.build.folder)["rel_diff"]
     assert again == measured and 0 < measured < fw.CONDITIONING_TOLERANCE
     assert fw.warn_conditioning("cart_pendulum", measured) is False
-    monkeypatch.setattr(fw, "CONDITIONING_TOLERANCE", measured / 2)
+    monkeypatch.setattr(measurements, "CONDITIONING_TOLERANCE", measured / 2)  # where warn_conditioning reads it
     with pytest.warns(fw.FloatConditioningWarning, match=f"by {measured:.3g} "):
         assert fw.warn_conditioning("cart_pendulum", measured) is True
 
 
 def test_cli_names_the_missing_package(tmp_path, monkeypatch, capsys):
     real = shutil.which
-    monkeypatch.setattr(fw.shutil, "which", lambda n: None if n == "arm-none-eabi-gcc" else real(n))
+    monkeypatch.setattr(toolchain.shutil, "which", lambda n: None if n == "arm-none-eabi-gcc" else real(n))
     assert main(["firmware", str(ROOT / "examples" / "cart_pendulum.yaml"), "-o", str(tmp_path), "-q"]) == 5
     err = capsys.readouterr().err
     assert "Debian package gcc-arm-none-eabi" in err and "Traceback" not in err

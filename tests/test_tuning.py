@@ -213,7 +213,8 @@ def test_noise_gain_predicts_the_rms_of_u_under_noise(examples):
                            filtered_velocity=True, tau=tau)
         bands = settle_bands(s, s.model.scenarios)
         lqr = BatchEngine(s, controller="lqr")
-        rms = float(engine.run(runs, settle_band=bands).u_rms[0]) / float(lqr.run(lqr.own(runs), settle_band=bands).u_rms[0])
+        rms = float(engine.run(runs, settle_band=bands).u_rms[0]) \
+            / float(lqr.run(lqr.own(runs), settle_band=bands).u_rms[0])
         gain = noise_gains(s, np.array([[s.model.gains[n] for n in GAIN_NAMES]]), std)[0] / lqr_noise_gain(s, std)
         assert gain == pytest.approx(rms, rel=0.15), name
 
@@ -229,8 +230,8 @@ def test_low_noise_ranks_the_noise_constraint_before_the_settled_share():
 
 
 def test_low_noise_evaluator_reports_the_ratio_and_refuses_without_lqr(cart, monkeypatch):
-    from ibismc_sym.analysis import tuning
     from ibismc_sym.analysis.tuning import Evaluator, TuningError, lqr_noise_gain, noise_gains
+    from ibismc_sym.analysis.tuning import noise as tuning_noise
     from ibismc_sym.synthesis import lqr
     ev = Evaluator(cart, SMALL, low_noise=True)
     g = np.array([[cart.model.gains[n] for n in GAIN_NAMES]])
@@ -241,6 +242,6 @@ def test_low_noise_evaluator_reports_the_ratio_and_refuses_without_lqr(cart, mon
 
     def no_lqr(*a, **k):
         raise lqr.LQRError("not stabilizable")
-    monkeypatch.setattr(tuning, "lqr_design", no_lqr)
+    monkeypatch.setattr(tuning_noise, "lqr_design", no_lqr)  # where lqr_noise_gain looks it up
     with pytest.raises(TuningError, match="LQR baseline"):
         Evaluator(cart, SMALL, low_noise=True)

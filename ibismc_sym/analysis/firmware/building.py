@@ -1,0 +1,77 @@
+"""Building the firmware with arm-none-eabi-gcc: lib<name>.a (the controller in single precision,
+with its stack usage and call graph), the processor-in-the-loop image, the size images and the
+libm comparison image."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from ibismc_sym.analysis.firmware.toolchain import CPU_FLAGS, LINK_FLAGS, OPT_FLAGS, WARN_FLAGS, _run, check_tools
+
+__all__ = ["FirmwareBuild", "build"]
+
+
+@dataclass
+class FirmwareBuild:
+    """Paths of what `build` made, and the tools it used."""
+
+    folder: Path
+    name: str
+    lib: Path
+    obj: Path
+    stack_usage: Path
+    callgraph: Path
+    image: Path
+    size_images: tuple[Path, Path]  # the smallest image with the controller, and without it
+    libm_image: Path
+    tools: dict
+
+
+def build(folder: Path, name: str) -> FirmwareBuild:
+    """Build lib<name>.a and the images with arm-none-eabi-gcc into folder/firmware/build.
+
+    Parameters
+    ----------
+    folder : Path
+        OUTDIR/<name> (with <name>.c/.h and the project of `write_project`).
+    name : str
+        The model's name.
+
+    Returns
+    -------
+    FirmwareBuild
+    """
+    tools = check_tools(emulator=False)
+    gcc = tools["arm-none-eabi-gcc"]
+    folder = Path(folder).resolve()
+    project = folder / "firmware"
+    out = project / "build"
+    out.mkdir(parents=True, exist_ok=True)
+    single = f"-D{name.upper()}_SINGLE"
+    common = [*CPU_FLAGS, *OPT_FLAGS, "-ffunction-sections", "-fdata-sections", single, f"-I{folder}",
+              f"-I{project}"]
+    obj = out / f"{name}.o"
+    # -fstack-usage and the call graph of the controller alone: its worst stack path, statically
+    _run([gcc, *common, *WARN_FLAGS, "-fstack-usage", "-fcallgraph-info=su", "-c", folder / f"{name}.c",
+          "-o", obj], f"compiling {name}.c for the Cortex-M4F", cwd=out)
+    lib = out / f"lib{name}.a"
+    if lib.exists():
+        lib.unlink()
+    _run([tools["arm-none-eabi-ar"], "rcs", lib, obj], "archiving", cwd=out)
+    link = [*LINK_FLAGS, f"-T{project / 'mps2_an386.ld'}"]
+    image = out / f"{name}_pil.elf"
+    _run([gcc, *common, *link, project / "startup.c", project / "pil_main.c", project / "plant.c",
+          f"-L{out}", f"-l{name}", "-lm", "-o", image], "linking the processor-in-the-loop image", cwd=out)
+    sizes = []
+    for tag, extra in (("with", ["-DWITH_CONTROLLER"]), ("without", [])):
+        elf = out / f"size_{tag}_controller.elf"
+        _run([gcc, *common, *extra, *link, project / "startup.c", project / "size_main.c", f"-L{out}",
+              f"-l{name}", "-lm", "-o", elf], "linking the size images", cwd=out)
+        sizes.append(elf)
+    libm = out / "libm_check.elf"
+    _run([gcc, *common, *link, project / "startup.c", project / "libm_check.c", "-lm", "-o", libm],
+         "linking the libm comparison image", cwd=out)
+    return FirmwareBuild(folder=folder, name=name, lib=lib, obj=obj, stack_usage=out / f"{name}.su",
+                         callgraph=out / f"{name}.ci", image=image, size_images=(sizes[0], sizes[1]),
+                         libm_image=libm, tools=tools)

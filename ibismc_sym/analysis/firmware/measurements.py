@@ -1,0 +1,198 @@
+"""What the build and the runs measure: flash and RAM (arm-none-eabi-size), the step's stack
+(gcc's call graph, and painted on the MCU), instructions per step (QEMU's virtual clock read by the
+SysTick), and how far the float controller's trajectory is from the host's, simulate()'s and the
+double controller's."""
+
+from __future__ import annotations
+
+import re
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from ibismc_sym.analysis.firmware.building import FirmwareBuild
+from ibismc_sym.analysis.firmware.runs import ICOUNT_SHIFT, PilRun
+from ibismc_sym.analysis.firmware.toolchain import _run
+from ibismc_sym.codegen.cloader import load_c_controller
+from ibismc_sym.simulation.closed_loop import simulate
+from ibismc_sym.synthesis.stages import Synthesis
+
+__all__ = ["SYSTICK_HZ", "CONDITIONING_TOLERANCE", "FloatConditioningWarning", "stack_static", "measure",
+           "float_vs_double", "warn_conditioning"]
+
+SYSTICK_HZ = 25_000_000  # mps2-an386 SYSCLK, the SysTick's processor clock source
+# Float against double controller: a larger relative state difference warns.
+CONDITIONING_TOLERANCE = 1e-2
+
+
+class FloatConditioningWarning(UserWarning):
+    """The single-precision controller departs from the double one more than CONDITIONING_TOLERANCE."""
+
+
+def _size(tool: str, path: Path) -> list[tuple[int, int, int, str]]:
+    """(text, data, bss, file) rows of arm-none-eabi-size (Berkeley format)."""
+    rows = []
+    for line in _run([tool, path], "arm-none-eabi-size").splitlines()[1:]:
+        parts = line.split()
+        if len(parts) >= 6 and parts[0].isdigit():
+            rows.append((int(parts[0]), int(parts[1]), int(parts[2]), parts[5]))
+    return rows
+
+
+def stack_static(fb: FirmwareBuild) -> tuple[int, list[str], list[str]]:
+    """Worst static stack of <name>_step from gcc's call graph (-fcallgraph-info=su).
+
+    Parameters
+    ----------
+    fb : FirmwareBuild
+        The build, whose controller object was compiled with -fcallgraph-info=su.
+
+    Returns
+    -------
+    tuple
+        (bytes on the worst path through the controller's own functions, that path,
+        the external functions it calls, whose stack is not counted).
+    """
+    text = fb.callgraph.read_text()
+    frames, edges = {}, {}
+    for m in re.finditer(r'node: \{ title: "([^"]+)" label: "([^"]*)"', text):
+        size = re.search(r"(\d+) bytes", m.group(2))
+        frames[m.group(1)] = int(size.group(1)) if size else None
+    for m in re.finditer(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"', text):
+        edges.setdefault(m.group(1), []).append(m.group(2))
+    external: set[str] = set()
+
+    def worst(fn: str, seen: tuple) -> tuple[int, list[str]]:
+        if frames.get(fn) is None:
+            external.add(fn)
+            return 0, []
+        best, path = 0, []
+        for callee in edges.get(fn, []):
+            if callee not in seen:  # the generated code has no recursion; guard anyway
+                d, p = worst(callee, seen + (callee,))
+                if d > best:
+                    best, path = d, p
+        return frames[fn] + best, [fn, *path]
+    step = f"{fb.name}_step"
+    depth, path = worst(step, (step,))
+    return depth, path, sorted(external)
+
+
+def _rel_diff(a: np.ndarray, b: np.ndarray) -> float:
+    """max |a - b| / max |b| per state column, the largest over the columns."""
+    n = min(len(a), len(b))
+    a, b = np.asarray(a[:n], float), np.asarray(b[:n], float)
+    scale = np.maximum(np.max(np.abs(b), axis=0), 1e-12)
+    return float(np.max(np.max(np.abs(a - b), axis=0) / scale))
+
+
+def float_vs_double(synthesis: Synthesis, folder: Path) -> dict:
+    """The host simulation with the float and the double C controller (the plant in double).
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+    folder : Path
+        OUTDIR/<name> with the generated C.
+
+    Returns
+    -------
+    dict
+        rel_diff (max over the state of max |q_float - q_double| / max |q_double|), the two
+        SimResults and the float controller.
+    """
+    name = synthesis.model.name
+    c32 = load_c_controller(folder, name, single=True)
+    c64 = load_c_controller(folder, name, single=False)
+    r32, r64 = simulate(synthesis, c32), simulate(synthesis, c64)
+    return {"rel_diff": _rel_diff(r32.q, r64.q), "float": r32, "double": r64}
+
+
+def warn_conditioning(name: str, rel_diff: float) -> bool:
+    """Warn (FloatConditioningWarning) when the float controller departs from the double one.
+
+    Parameters
+    ----------
+    name : str
+        The model's name.
+    rel_diff : float
+        The measured relative state difference of `float_vs_double`.
+
+    Returns
+    -------
+    bool
+        Whether it warned.
+    """
+    if not rel_diff <= CONDITIONING_TOLERANCE:  # NaN warns too
+        warnings.warn(FloatConditioningWarning(
+            f"{name}: the single-precision controller is ill-conditioned here: over the simulation its "
+            f"state departs from the double-precision one by {rel_diff:.3g} (relative, max over the state), "
+            f"above {CONDITIONING_TOLERANCE:g}"), stacklevel=3)
+        return True
+    return False
+
+
+def _instructions(ticks: np.ndarray, shift: int) -> np.ndarray:
+    # a tick is 1e9 / SYSTICK_HZ ns of virtual time, an instruction 2**shift ns
+    return ticks * (1e9 / SYSTICK_HZ) / (1 << shift)
+
+
+def measure(fb: FirmwareBuild, mcu: PilRun) -> dict:
+    """Flash, RAM, stack and instructions per step, each with the command that gives it.
+
+    Parameters
+    ----------
+    fb : FirmwareBuild
+        What `build` made.
+    mcu : PilRun
+        The run of its image on QEMU (`run_qemu`, with ICOUNT_SHIFT).
+
+    Returns
+    -------
+    dict
+        Sizes in bytes (controller_*, image_*), stack_* in bytes, instr_* per step.
+    """
+    size = fb.tools["arm-none-eabi-size"]
+    (ctext, cdata, cbss, _), = _size(size, fb.obj)
+    with_c, = _size(size, fb.size_images[0])
+    without, = _size(size, fb.size_images[1])
+    image, = _size(size, fb.image)
+    undefined = sorted(_run([fb.tools["arm-none-eabi-nm"], "-u", fb.obj], "nm").split()[1::2])
+    heap = [s for s in undefined if s in ("malloc", "calloc", "realloc", "free", "_sbrk", "_sbrk_r", "_malloc_r")]
+    # rows "file:line:column:function<TAB>bytes<TAB>kind", in the order of the source
+    su = sorted((line.split("\t") for line in fb.stack_usage.read_text().splitlines() if line.count("\t") >= 2),
+                key=lambda r: int(r[0].rsplit(":", 3)[1]))
+    depth, path, external = stack_static(fb)
+    n = len(mcu.ticks) - (1 if mcu.code == 2 else 0)  # the sample after leaving the domain is not timed
+    instr = _instructions(mcu.ticks[:n].astype(float), ICOUNT_SHIFT)
+    return {
+        "controller_text": ctext, "controller_data": cdata, "controller_bss": cbss,
+        "controller_linked_text": with_c[0] - without[0], "controller_linked_data": with_c[1] - without[1],
+        "controller_linked_bss": with_c[2] - without[2],
+        "image_text": image[0], "image_data": image[1], "image_bss": image[2],
+        "undefined": [s for s in undefined if s not in heap], "heap_calls": heap,
+        "stack_usage": [(r[0].split(":")[-1], int(r[1]), r[2]) for r in su if len(r) >= 3],
+        "stack_static": depth, "stack_path": path, "stack_external": external,
+        "stack_measured": mcu.stack_bytes, "steps_timed": n,
+        "instr_mean": float(instr.mean()), "instr_max": float(instr.max()), "instr_min": float(instr.min()),
+        "instr_median": float(np.median(instr)), "overhead_ticks": mcu.overhead_ticks,
+        "size_cmd": f"arm-none-eabi-size {fb.obj.name} {fb.size_images[0].name} {fb.size_images[1].name} "
+                    f"{fb.image.name}",
+        # the command as a user would type it: program and image by their names
+        "qemu_cmd": " ".join(Path(c).name if i == 0 or c.endswith(".elf") else c for i, c in enumerate(mcu.command)),
+    }
+
+
+def _agreement(synthesis, folder: Path, mcu: PilRun, host: PilRun) -> dict:
+    """MCU against the host build (bits), and against simulate() with the float controller."""
+    n = min(len(mcu.q), len(host.q))
+    same = int(np.sum(np.all(mcu.q[:n].view(np.uint32) == host.q[:n].view(np.uint32), axis=1)))
+    first = next((i for i in range(n) if not np.array_equal(mcu.q[i].view(np.uint32), host.q[i].view(np.uint32))),
+                 None)
+    fd = float_vs_double(synthesis, folder)
+    r32 = fd["float"]
+    return {"samples": len(mcu.q), "host_samples": len(host.q), "bit_identical_samples": same,
+            "first_difference": first, "rel_diff_host": _rel_diff(mcu.q, host.q),
+            "rel_diff_sim": _rel_diff(mcu.q, r32.q), "sim_samples": len(r32.q),
+            "rel_diff_float_double": fd["rel_diff"], "sim_status": r32.status}

@@ -1,0 +1,109 @@
+"""The firmware project's files in folder/firmware: the image's C sources (startup code, linker
+script, the plant in float, the closed-loop main, the size and libm probes) and the CMake
+toolchain file and project, from the templates in templates/firmware/."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import sympy
+
+from ibismc_sym.analysis.firmware.toolchain import CPU_FLAGS, OPT_FLAGS, FirmwareError
+from ibismc_sym.codegen.plant import plant_expressions
+from ibismc_sym.codegen.printers import CPrinter, float_literal
+from ibismc_sym.core import interface
+from ibismc_sym.core.symbols import T
+from ibismc_sym.core.templating import render
+from ibismc_sym.core.version import __version__
+from ibismc_sym.simulation.closed_loop import domain_checker, initial_state
+from ibismc_sym.simulation.plant import DEFAULT_SUBSTEPS
+from ibismc_sym.synthesis.stages import Synthesis
+
+__all__ = ["LIBM_GRID", "LIBM_DOMAINS", "write_project"]
+
+# Arguments of the libm comparison (single-argument functions; the others are not compared).
+LIBM_GRID = 4001
+LIBM_DOMAINS = {"sin": ("-4.0", "4.0"), "cos": ("-4.0", "4.0"), "tan": ("-1.5", "1.5"), "atan": ("-4.0", "4.0"),
+                "asin": ("-1.0", "1.0"), "acos": ("-1.0", "1.0"), "sinh": ("-4.0", "4.0"),
+                "cosh": ("-4.0", "4.0"), "tanh": ("-4.0", "4.0"), "asinh": ("-4.0", "4.0"),
+                "acosh": ("1.0", "5.0"), "atanh": ("-0.999", "0.999"), "exp": ("-4.0", "4.0"),
+                "log": ("0.001", "4.0"), "sqrt": ("0.0", "4.0")}
+
+
+def _plant_c(synthesis) -> dict:
+    """Template context of plant.c: the accelerations in float, with CSE, and the reference."""
+    m = synthesis.model
+    pe = plant_expressions(synthesis)
+    Q, P, usub, tsub, reps = pe.q, pe.p, pe.u, pe.t, pe.temps
+    a1, a2 = pe.accelerations
+    names = {**{q: f"q[{i}]" for i, q in enumerate(Q)}, usub: "u", tsub: "t",
+             **{p: str(p) for p in P}, **{s: str(s) for s, _ in reps}}
+    printer = CPrinter("plant", names)
+    cse = [(str(s), printer.doprint(e)) for s, e in reps]
+    a1_text, a2_text = printer.doprint(a1), printer.doprint(a2)
+    values = m.parameter_values()
+    params = [(str(p), float_literal(float(values[s]))) for p, s in zip(P, m.parameter_symbols)]
+    chain = [sympy.sympify(r).subs(values).xreplace({T: tsub}) for r in synthesis.design.reference_chain]
+    ref_reps, ref_red = sympy.cse(chain, symbols=sympy.numbered_symbols("r"))
+    rprinter = CPrinter("plant", {tsub: "t", **{s: str(s) for s, _ in ref_reps}})
+    ref_cse = [(str(s), rprinter.doprint(e)) for s, e in ref_reps]
+    ref = [rprinter.doprint(e) for e in ref_red]
+    functions = sorted(printer.used_functions | rprinter.used_functions)
+    return {"cse": cse, "a1": a1_text, "a2": a2_text, "params": params, "ref_cse": ref_cse, "ref": ref,
+            "plant_functions": functions}
+
+
+def _loop_context(synthesis) -> dict:
+    m = synthesis.model
+    h = float(m.simulation.controller_period)
+    _, limits = domain_checker(synthesis)
+    names = m.state_names
+    return {"n_steps": int(round(float(m.simulation.duration) / h)), "substeps": DEFAULT_SUBSTEPS,
+            "h": float_literal(h), "q0": [float_literal(v) for v in initial_state(synthesis)],
+            "limits": [(names.index(n), float_literal(lo), float_literal(hi)) for n, (lo, hi) in limits.items()]}
+
+
+def _controller_functions(folder: Path, name: str) -> set[str]:
+    """libm base names the generated <name>.c calls in single precision (its <NAME>_SIN-style macros)."""
+    text = (Path(folder) / f"{name}.c").read_text()
+    return {m.group(1) for m in re.finditer(r"#define " + re.escape(name.upper()) + r"_[A-Z0-9]+ (\w+)f\n", text)}
+
+
+def write_project(synthesis: Synthesis, folder: Path) -> Path:
+    """Write the firmware project into folder/firmware (folder holds the generated <name>.c/.h).
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+        The synthesized controller.
+    folder : Path
+        OUTDIR/<name>, where `ibismc_sym.codegen.write_code` wrote the controller.
+
+    Returns
+    -------
+    Path
+        The project folder, folder/firmware.
+    """
+    name = synthesis.model.name
+    folder = Path(folder)
+    if not (folder / f"{name}.c").is_file():
+        raise FirmwareError(f"{folder / (name + '.c')} not found: write the generated code first")
+    project = folder / "firmware"
+    project.mkdir(parents=True, exist_ok=True)
+    plant = _plant_c(synthesis)
+    used = set(plant["plant_functions"]) | _controller_functions(folder, name)
+    ctx = {"name": name, "NAME": name.upper(), "version": __version__, "cpu_flags": " ".join(CPU_FLAGS),
+           "opt": " ".join(OPT_FLAGS), **plant, **_loop_context(synthesis), "n": LIBM_GRID,
+           "libm_functions": [(fn, *LIBM_DOMAINS[fn]) for fn in sorted(used) if fn in LIBM_DOMAINS],
+           "fault_mask": ~int(interface.INFORMATIONAL_STATUS)}
+    files = {"startup.c": "startup.c.j2", "mps2_an386.ld": "mps2_an386.ld.j2", "plant.c": "plant.c.j2",
+             "plant.h": "plant.h.j2", "pil_main.c": "pil_main.c.j2", "size_main.c": "size_main.c.j2",
+             "libm_check.c": "libm_check.c.j2", "arm-none-eabi.cmake": "arm-none-eabi.cmake.j2",
+             "CMakeLists.txt": "CMakeLists.txt.j2"}
+    for out, template in files.items():
+        text = render(f"firmware/{template}", **ctx)
+        path = project / out
+        if not path.exists() or path.read_text() != text:
+            path.write_text(text)
+    return project

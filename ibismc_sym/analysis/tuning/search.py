@@ -1,0 +1,187 @@
+"""The search itself: random candidates (half log-uniform within the bounds, half log-normal
+around the best so far), then scipy's differential evolution from the best of them, within a
+time budget and optionally a number of evaluations."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+import scipy.optimize
+
+from ibismc_sym.analysis.tuning.evaluator import Evaluator
+from ibismc_sym.analysis.tuning.objective import Evaluation
+from ibismc_sym.core.symbols import GAIN_NAMES
+from ibismc_sym.model.scenarios import Scenarios
+from ibismc_sym.synthesis.stages import Synthesis
+
+__all__ = ["BOUNDS", "LOCAL_SPREAD", "TuneResult", "tune"]
+
+# log-uniform search bounds per gain
+BOUNDS: dict[str, tuple[float, float]] = {
+    "kappa1": (1e-2, 3e1), "kappa2": (1e-2, 3e1), "kappa3": (1e-1, 1e2),
+    "kappa4": (1e-1, 3e2), "kappa5": (1e-5, 1e0),
+    "eta1": (1e-4, 3e2), "eta2": (1e-4, 3e2), "eta3": (1e-4, 3e2), "eta4": (1e-3, 3e2),
+}
+LOCAL_SPREAD = 0.3  # decades: the spread of the random phase's draws around the best so far
+
+
+@dataclass
+class TuneResult:
+    """What a search found.
+
+    Attributes
+    ----------
+    gains : dict
+        The best gain set.
+    before, after : dict
+        The measures of the model file's gains and of the best ones.
+    history : list of dict
+        Per step of the search: elapsed s, evaluations, best measures.
+    evaluations : int
+    wall_s : float
+    n_scenarios : int
+    """
+
+    gains: dict[str, float]
+    before: dict[str, float]
+    after: dict[str, float]
+    history: list[dict] = field(default_factory=list)
+    evaluations: int = 0
+    wall_s: float = 0.0
+    n_scenarios: int = 0
+
+
+def tune(synthesis: Synthesis, scenarios: Scenarios | None = None, *, budget_s: float = 240.0, seed: int = 0,
+         population: int = 32, backend: str = "auto", scheduler: str | None = None,
+         bounds: Mapping[str, tuple[float, float]] | None = None,
+         progress: Callable[[dict], None] | None = None, init: Sequence[Mapping[str, float]] = (),
+         max_evaluations: int | None = None, low_noise: bool = False) -> TuneResult:
+    """Search the gains of the model's design on its scenarios within a time budget.
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+    scenarios : Scenarios, optional
+        Default: the model file's (or the defaults).
+    budget_s : float, optional
+        Wall-time budget, s; kept within 10 % (the search stops before a step that would pass it).
+    seed : int, optional
+        Makes the search reproducible (for a given budget and machine speed, the number of
+        steps it fits may differ).
+    population : int, optional
+        Candidates per step.
+    backend : str, optional
+        The batch engine's backend.
+    scheduler : str, optional
+        A dask.distributed scheduler address.
+    bounds : mapping, optional
+        Log-uniform bounds per gain (default `BOUNDS`, widened to hold the model file's gains
+        with `LOCAL_SPREAD` decades around them).
+    progress : callable, optional
+        Called after each step with the best so far (plain units).
+    init : sequence of mapping, optional
+        Gain sets added to the first step (the model file's are always added).
+    max_evaluations : int, optional
+        Stop after this many gain sets as well (a search that does not depend on the
+        machine's speed: reproducible for a given seed).
+    low_noise : bool, optional
+        Rank first a noise gain at most the LQR baseline's (`Evaluator`).
+
+    Returns
+    -------
+    TuneResult
+
+    Raises
+    ------
+    TuningError
+        ``low_noise`` for a model without an LQR baseline.
+    """
+    start = time.perf_counter()
+    if scenarios is None:
+        scenarios = getattr(synthesis.model, "scenarios", None) or Scenarios()
+    ev = Evaluator(synthesis, scenarios, backend, scheduler, low_noise=low_noise)
+    explicit = bounds is not None
+    bounds = dict(BOUNDS if bounds is None else bounds)
+    shipped = np.array([[synthesis.model.gains[n] for n in GAIN_NAMES]])
+    # Unless bounds are given, the box holds the model file's gains with LOCAL_SPREAD decades
+    # around them: gains beyond the default bounds (a stiff plant's large etas) are refined, not
+    # clipped away.
+    with np.errstate(divide="ignore"):
+        g0 = np.log10(shipped[0])
+    lb = np.log10([bounds[n][0] for n in GAIN_NAMES])
+    ub = np.log10([bounds[n][1] for n in GAIN_NAMES])
+    if not explicit:
+        finite = np.isfinite(g0)
+        lb = np.where(finite, np.minimum(lb, g0 - LOCAL_SPREAD), lb)
+        ub = np.where(finite, np.maximum(ub, g0 + LOCAL_SPREAD), ub)
+    rng = np.random.default_rng(seed)
+    first = np.vstack([shipped, *[np.array([[g[n] for n in GAIN_NAMES]]) for g in init]])
+    history: list[dict] = []
+    best = {"J": math.inf, "gains": shipped[0], "ev": None}
+    step_s = [0.0]
+
+    def record(gains: np.ndarray, e: Evaluation) -> None:
+        i = int(np.argmin(e.J))
+        if e.J[i] < best["J"]:
+            best.update(J=float(e.J[i]), gains=gains[i].copy(), ev=e.row(i))
+        entry = {"elapsed_s": time.perf_counter() - start, "evaluations": ev.evaluations, **best["ev"]}
+        history.append(entry)
+        if progress is not None:
+            progress(entry)
+
+    t0 = time.perf_counter()
+    e0 = ev(first)
+    before = e0.row(0)
+    record(first, e0)
+    step_s[0] = (time.perf_counter() - t0) * population / max(1, len(first))
+
+    def fits() -> bool:
+        if max_evaluations is not None and ev.evaluations + population > max_evaluations:
+            return False
+        return time.perf_counter() - start + step_s[0] <= budget_s
+
+    # random phase, a third of the budget: half the candidates log-uniform in the bounds, half
+    # around the best so far (LOCAL_SPREAD decades), which refines a good start such as the
+    # model file's gains instead of waiting for the global draws to land near it
+    pool_x, pool_J = [np.log10(np.clip(first, 10 ** lb, 10 ** ub))], [e0.J]
+    random_steps = 0
+    while fits() and (time.perf_counter() - start < budget_s / 3 if max_evaluations is None
+                      else random_steps < 2):
+        random_steps += 1
+        t0 = time.perf_counter()
+        x = lb + (ub - lb) * rng.random((population, len(GAIN_NAMES)))
+        near = population // 2
+        x[:near] = np.clip(np.log10(best["gains"]) + rng.normal(0.0, LOCAL_SPREAD, (near, len(GAIN_NAMES))), lb, ub)
+        e = ev(10 ** x)
+        record(10 ** x, e)
+        pool_x.append(x)
+        pool_J.append(e.J)
+        step_s[0] = time.perf_counter() - t0
+    X, J = np.vstack(pool_x), np.concatenate(pool_J)
+    init_pop = X[np.argsort(J)[:max(5, population)]]
+    if len(init_pop) >= 5 and fits():
+        class _Stop(Exception):
+            pass
+
+        def f(xT: np.ndarray) -> np.ndarray:
+            if not fits():
+                raise _Stop
+            t0 = time.perf_counter()
+            x = np.asarray(xT).T
+            e = ev(10 ** x)
+            record(10 ** x, e)
+            step_s[0] = time.perf_counter() - t0
+            return e.J
+        try:
+            scipy.optimize.differential_evolution(
+                f, list(zip(lb, ub)), init=init_pop, maxiter=10 ** 6, seed=seed, vectorized=True,
+                updating="deferred", polish=False, tol=0.0, atol=0.0)
+        except _Stop:
+            pass
+    gains = dict(zip(GAIN_NAMES, (float(v) for v in best["gains"])))
+    return TuneResult(gains, before, dict(best["ev"]), history, ev.evaluations, time.perf_counter() - start,
+                      len(ev.set.runs))
