@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -62,6 +63,45 @@ def test_search_is_reproducible_and_turns_bad_gains_into_settling_ones(cart):
     ev = Evaluator(cart, SMALL)
     e = ev(np.array([[bad[n] for n in GAIN_NAMES], [r.gains[n] for n in GAIN_NAMES]]))
     assert e.settled[0] < e.settled[1] or e.J[1] < e.J[0]
+
+
+class _CountingEvaluator:
+    """Stands in for Evaluator in `tune`: J is a smooth function of the gains, nothing is simulated."""
+
+    def __init__(self, synthesis, scenarios, backend="auto", scheduler=None, low_noise=False):
+        self.evaluations = 0
+        self.calls: list[int] = []
+        self.set = SimpleNamespace(runs=[None])
+
+    def __call__(self, gains):
+        gains = np.atleast_2d(np.asarray(gains, dtype=float))
+        self.evaluations += len(gains)
+        self.calls.append(len(gains))
+        zeros = np.zeros(len(gains))
+        return Evaluation(settled=zeros, worst_settle=zeros, median_settle=zeros, itae=zeros, margin=zeros,
+                          tv=zeros, peak=zeros, J=np.sum(np.log10(gains) ** 2, axis=1))
+
+
+@pytest.mark.parametrize("max_evaluations", [30, 40, 49, 72, 100])
+def test_search_does_every_step_that_fits_max_evaluations_and_none_that_does_not(monkeypatch, max_evaluations):
+    """The differential evolution stops (through scipy's callback) before the first generation that
+    would pass max_evaluations, the one right after its initial population too."""
+    from ibismc_sym.analysis.tuning import search
+    made: list[_CountingEvaluator] = []
+
+    def evaluator(*args, **kwargs) -> _CountingEvaluator:
+        made.append(_CountingEvaluator(*args, **kwargs))
+        return made[-1]
+    monkeypatch.setattr(search, "Evaluator", evaluator)  # where tune looks it up
+    synthesis = SimpleNamespace(model=SimpleNamespace(gains={n: 1.0 for n in GAIN_NAMES}))
+    population = 12
+    r = tune(synthesis, Scenarios(), budget_s=600.0, seed=0, population=population, max_evaluations=max_evaluations)
+    # the model file's gains, then every step of `population` that fits: two random steps, then the
+    # evolution's initial population (12 of the 25 evaluated so far) and its generations
+    want = [1]
+    while sum(want) + population <= max_evaluations:
+        want.append(population)
+    assert made[0].calls == want and r.evaluations == sum(want)
 
 
 def test_tune_outputs_keep_the_model_file_and_its_comments(cart, tmp_path):

@@ -23,7 +23,8 @@ finds the most robust gains among those as quiet as the linear controller.
 The order is enforced by weights that separate the terms by orders of magnitude
 (`Objective`).  The search is seeded: random candidates, half log-uniform within `BOUNDS`
 and half log-normal around the best so far, then scipy's differential evolution from the
-best of them, stopped when the time budget would be exceeded.
+best of them, stopped by its callback before a generation that would pass the time budget (or
+the number of evaluations).
 
 One job per module, each importing only those before it:
 

@@ -164,24 +164,25 @@ def tune(synthesis: Synthesis, scenarios: Scenarios | None = None, *, budget_s: 
     X, J = np.vstack(pool_x), np.concatenate(pool_J)
     init_pop = X[np.argsort(J)[:max(5, population)]]
     if len(init_pop) >= 5 and fits():
-        class _Stop(Exception):
-            pass
-
         def f(xT: np.ndarray) -> np.ndarray:
+            # scipy asks `stop` after every generation but not between the initial population and
+            # the first generation: a first generation that does not fit is not evaluated (inf
+            # rejects every trial) and `stop`, asked right after it, ends the search
             if not fits():
-                raise _Stop
+                return np.full(np.shape(xT)[1], np.inf)
             t0 = time.perf_counter()
             x = np.asarray(xT).T
             e = ev(10 ** x)
             record(10 ** x, e)
             step_s[0] = time.perf_counter() - t0
             return e.J
-        try:
-            scipy.optimize.differential_evolution(
-                f, list(zip(lb, ub)), init=init_pop, maxiter=10 ** 6, seed=seed, vectorized=True,
-                updating="deferred", polish=False, tol=0.0, atol=0.0)
-        except _Stop:
-            pass
+
+        def stop(intermediate_result: scipy.optimize.OptimizeResult) -> bool:
+            return not fits()  # True: scipy ends the search before a generation that would not fit
+
+        scipy.optimize.differential_evolution(
+            f, list(zip(lb, ub)), init=init_pop, maxiter=10 ** 6, seed=seed, vectorized=True,
+            updating="deferred", polish=False, tol=0.0, atol=0.0, callback=stop)
     gains = dict(zip(GAIN_NAMES, (float(v) for v in best["gains"])))
     return TuneResult(gains, before, dict(best["ev"]), history, ev.evaluations, time.perf_counter() - start,
                       len(ev.set.runs))
