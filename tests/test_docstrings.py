@@ -53,15 +53,6 @@ NOT_CONSTRUCTED = {"PR01", "PR02", "PR03"}
 # The offenders in the two layers being rewritten (ibismc_sym/model/, ibismc_sym/analysis/) when
 # this check was introduced, with the codes they fail: strict xfails, so a fix shows up.
 KNOWN_OFFENDERS = {
-    "ibismc_sym.analysis.firmware.FirmwareBuild": {"PR01"},
-    "ibismc_sym.analysis.firmware.FirmwareResult": {"PR01"},
-    "ibismc_sym.analysis.firmware.PilRun": {"PR01"},
-    "ibismc_sym.analysis.linearization.DisturbanceResponse": {"PR01"},
-    "ibismc_sym.analysis.linearization.Linearization": {"PR01"},
-    "ibismc_sym.analysis.linearization.SteadyState": {"PR01"},
-    "ibismc_sym.analysis.tuning.Evaluation": {"PR01"},
-    "ibismc_sym.analysis.tuning.Objective": {"PR01"},
-    "ibismc_sym.analysis.tuning.TuneResult": {"PR01"},
     "ibismc_sym.model.expressions.DomainCall": {"PR01"},
     "ibismc_sym.model.expressions.ExpressionError": {"PR01"},
     "ibismc_sym.model.expressions.ParsedExpression": {"PR01"},
