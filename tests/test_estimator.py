@@ -5,9 +5,12 @@ from __future__ import annotations
 
 import ctypes
 import math
+import shutil
+import subprocess
 
 import numpy as np
 import pytest
+from cflags import SANITIZE, STRICT, single
 
 from ibismc_sym.codegen.c import render_c
 from ibismc_sym.codegen.law import law_expressions
@@ -156,7 +159,7 @@ def _estimator_library(synthesis, sensing, single: bool = False, with_law: bool 
     name = synthesis.model.name
     files = {f"{name}.h": render_c(law_expressions(synthesis))[f"{name}.h"],
              **{k: v for k, v in sensing.files.items() if not k.endswith(".py")}}
-    flags = [*BASE_FLAGS, "-Wall", "-Wextra", "-Werror", "-pedantic"]
+    flags = [*BASE_FLAGS, *STRICT]
     compile_files = [f"{name}_estimator.c"]
     if with_law:
         files.update(render_c(law_expressions(synthesis)))
@@ -321,3 +324,122 @@ def test_step_measured_is_the_estimator_then_the_law(cart_synthesis):
         assert a[2].u == b[2].u and a[2].sigma == b[2].sigma
         assert a[2].status == b[2].status | se
         assert list(a[2].e) == list(b[2].e)
+
+
+# --- strict builds and fuzzing under sanitizers -------------------------------------------------
+
+def _write_sources(synthesis, sensing, folder):
+    name = synthesis.model.name
+    for fname, text in {**render_c(law_expressions(synthesis)), **sensing.files}.items():
+        (folder / fname).write_text(text)
+    return name
+
+
+@pytest.mark.parametrize("compiler", ["gcc", "clang"])
+@pytest.mark.parametrize("precision", ["double", "single"])
+@pytest.mark.parametrize("kind", list(KINDS))
+def test_estimator_compiles_clean(cart_synthesis, tmp_path, compiler, precision, kind):
+    if not shutil.which(compiler):
+        pytest.skip(f"{compiler} is not installed")
+    name = _write_sources(cart_synthesis, sensing_for(cart_synthesis, _sensors(kind, 1)), tmp_path)
+    flags = STRICT + (single(name) if precision == "single" else [])
+    proc = subprocess.run([compiler, *flags, "-O2", "-c", str(tmp_path / f"{name}_estimator.c"), "-o",
+                           str(tmp_path / "e.o")], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    text = (tmp_path / f"{name}_estimator.c").read_text()
+    assert "malloc" not in text and "static " + f"{name}_real" not in text  # no heap, no state in globals
+
+
+FUZZ = r"""
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include "NAME_estimator.h"
+
+typedef NAME_real real;
+static uint64_t rng = 88172645463325252ULL;
+static uint64_t next(void) { rng ^= rng << 13; rng ^= rng >> 7; rng ^= rng << 17; return rng; }
+static double unit(void) { return (double)(next() >> 11) * (1.0 / 9007199254740992.0); }
+static real pick(double scale)
+{
+    switch (next() % 10) {
+    case 0: return (real)NAN;
+    case 1: return (real)INFINITY;
+    case 2: return -(real)INFINITY;
+    case 3: return (real)1e30 * (real)(unit() - 0.5);
+    case 4: return (real)0;
+    case 5: return (real)-1;
+    default: return (real)(scale * (unit() * 2.0 - 1.0));
+    }
+}
+int main(int argc, char **argv)
+{
+    long n = argc > 1 ? atol(argv[1]) : 100000, k;
+    NAME_estimator_params ep, def;
+    NAME_estimator_state es;
+    NAME_params lp;
+    NAME_state ls;
+    NAME_output out;
+    real y[NAME_N_Y], qhat[4], ref[5] = {0, 0, 0, 0, 0};
+    long counts[5] = {0};
+    int i, st;
+    NAME_estimator_default_params(&def);
+    NAME_default_params(&lp);
+    for (i = 0; i < NAME_N_Y; ++i) y[i] = (real)0.1;
+    NAME_init_measured(&ls, &lp, &es, &def, y, ref, (real)1e-3, &out);
+    for (k = 0; k < n; ++k) {
+        real dt = (next() % 8) ? (real)1e-3 : pick(1.0);
+        int fresh = (int)(next() % 10 != 0);
+        ep = def;
+        if (next() % 20 == 0) {  /* a perturbed or broken parameter */
+            real *raw = (real *)&ep;
+            raw[next() % (sizeof ep / sizeof(real))] = pick(10.0);
+        }
+        for (i = 0; i < NAME_N_Y; ++i) y[i] = (next() % 16) ? (real)((unit() * 2 - 1) * 0.5) : pick(5.0);
+        if (next() % 3 == 0) {
+            st = NAME_estimator_step(&es, &ep, y, fresh, dt, qhat);
+            for (i = 0; i < 4; ++i) if (!isfinite(qhat[i])) return 2;
+            NAME_estimator_applied(&es, (next() % 10) ? (real)((unit() - 0.5) * 40) : pick(1e3));
+        } else if (next() % 50 == 0) {
+            st = NAME_estimator_init(&es, &ep, y, qhat);
+            for (i = 0; i < 4; ++i) if (!isfinite(qhat[i])) return 3;
+        } else {
+            st = NAME_step_measured(&ls, &lp, &es, &ep, y, fresh, ref, dt, &out);
+            if (!(isfinite(out.u) && isfinite(out.U) && isfinite(out.sigma))) return 4;
+            if (out.status != st) return 5;
+        }
+        if (st < 0 || st >= 2048) return 6;
+        if (st & 1) counts[0]++;
+        if (st & 32) counts[1]++;
+        if (st & 512) counts[2]++;
+        if (st & 1024) counts[3]++;
+        if (st == 0) counts[4]++;
+    }
+    printf("nonfinite %ld badparams %ld stale %ld lost %ld ok %ld\n", counts[0], counts[1], counts[2], counts[3],
+           counts[4]);
+    return 0;
+}
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("precision", ["double", "single"])
+@pytest.mark.parametrize("kind", list(KINDS))
+def test_fuzz_under_sanitizers(cart_synthesis, tmp_path, precision, kind):
+    """Any measurement, period, input and parameter: a finite estimate and law output, or a status
+    bit; no sanitizer finding."""
+    cc = shutil.which("clang") or shutil.which("gcc")
+    if not cc:
+        pytest.skip("no C compiler")
+    name = _write_sources(cart_synthesis, sensing_for(cart_synthesis, _sensors(kind, 2)), tmp_path)
+    (tmp_path / "fuzz.c").write_text(FUZZ.replace("NAME_N_Y", f"{name.upper()}_N_Y").replace("NAME", name))
+    flags = [*SANITIZE, f"-I{tmp_path}"] + ([f"-D{name.upper()}_SINGLE"] if precision == "single" else [])
+    exe = tmp_path / "fuzz"
+    proc = subprocess.run([cc, *flags, str(tmp_path / "fuzz.c"), str(tmp_path / f"{name}_estimator.c"),
+                           str(tmp_path / f"{name}.c"), "-lm", "-o", str(exe)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    run = subprocess.run([str(exe), "100000"], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, f"exit {run.returncode}\n{run.stdout}\n{run.stderr[-3000:]}"
+    counts = dict(zip(run.stdout.split()[::2], map(int, run.stdout.split()[1::2])))
+    assert all(counts[k] > 0 for k in ("nonfinite", "badparams", "stale", "lost", "ok")), counts

@@ -23,7 +23,7 @@ from ibismc_sym.synthesis.estimators import EstimatorDesign
 __all__ = ["render_estimator", "estimator_context", "estimator_parameters", "STATUS_BITS", "DEFAULT_STALE_LIMIT"]
 
 # The status bits the estimator itself sets.
-STATUS_BITS = ("NONFINITE_INPUT", "MEASUREMENT_STALE", "MEASUREMENT_LOST", "NULL_ARGUMENT")
+STATUS_BITS = ("NONFINITE_INPUT", "BAD_PARAMS", "MEASUREMENT_STALE", "MEASUREMENT_LOST", "NULL_ARGUMENT")
 DEFAULT_STALE_LIMIT = 10
 
 
@@ -79,6 +79,7 @@ def estimator_context(design: EstimatorDesign, le: LawExpressions) -> dict:
         "defaults": {f.name: [float_literal(v) for v in values[f.name]] for f in params},
         "flat": [(n, float_literal(v)) for n, v in zip(flat_names, flat_values)], "offsets": offsets,
         "status": {b: int(interface.Status[b]) for b in STATUS_BITS},
+        "nonnegative": ["tau", "lambda0", "lambda1", "L", "stale_limit"],
         "notes": list(design.notes), "period": float_literal(design.period),
         "preamble_c": preamble(le, "c"), "preamble_py": preamble(le, "#"),
     }

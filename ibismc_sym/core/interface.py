@@ -19,7 +19,8 @@ from typing import Sequence
 
 __all__ = [
     "LawOutput", "LAW_OUTPUTS", "N_LAW", "law_index", "Field", "TUNING_FIELDS", "STATE_FIELDS",
-    "OUTPUT_FIELDS", "Status", "STATUS_DOC", "STATUS_SHORT", "STATUS_MEMBERS", "INFORMATIONAL_STATUS", "describe_status", "is_fault",
+    "OUTPUT_FIELDS", "Status", "STATUS_DOC", "STATUS_SHORT", "STATUS_MEMBERS", "INFORMATIONAL_STATUS",
+    "describe_status", "is_fault",
     "SINGULAR_LAWS", "DEFAULT_SINGULAR_LAW", "param_fields", "flat_param_names", "N_Q", "N_REF", "N_CHI",
     "estimator_param_fields", "estimator_state_fields", "estimator_member_is_array",
 ]
@@ -33,7 +34,7 @@ N_CHI = 3  # chi1..chi3
 class LawOutput:
     """One entry of the raw law's output vector y (C `<name>_law`, Python `law_scalar`).
 
-    Attributes
+    Parameters
     ----------
     name : str
         Python name of the value, as in the generated module's `OUTPUTS`.
@@ -83,7 +84,7 @@ def law_index(name: str) -> int:
 class Field:
     """A member of one of the C structs (and the matching Python attribute).
 
-    Attributes
+    Parameters
     ----------
     name : str
         Member name.
@@ -204,7 +205,8 @@ def estimator_state_fields(kind: str, n_y: int, delay: int) -> tuple[Field, ...]
     }
     own["luenberger"] = own["kalman"]
     return (*own[kind], Field("u_last", 1, "the input applied over the last period"),
-            Field("stale", 1, "samples in a row without a fresh measurement"))
+            Field("stale", 1, "samples in a row without a fresh measurement"),
+            Field("started", 1, "1 once a fresh, finite measurement started the estimate"))
 
 
 def estimator_member_is_array(f: Field) -> bool:

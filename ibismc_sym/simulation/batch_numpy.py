@@ -61,7 +61,15 @@ class ArrayController:
 
 
 class Accumulator:
-    """The metrics of the C loop's batch_metrics, over arrays (one entry per run of a group)."""
+    """The metrics of the C loop's batch_metrics, over arrays (one entry per run of a group).
+
+    Parameters
+    ----------
+    K : int
+        The group's number of runs.
+    band, rms_after : numpy.ndarray
+        The settling bands (4,) and the RMS start per run.
+    """
 
     def __init__(self, K: int, band: np.ndarray, rms_after: np.ndarray):
         self.band, self.rms_after = band, rms_after
@@ -167,9 +175,9 @@ class NumpyGroup:
         The estimator's generated numpy module (`init_arrays`, `step_arrays`).
     """
 
-    def __init__(self, law: ArrayController, acc: Callable, ref_fn: Callable, limits: Sequence[tuple[int, float, float]],
-                 runs: Runs, idx: np.ndarray, plant: np.ndarray, h: float, n: int, sub: int, band: np.ndarray,
-                 rms_after: np.ndarray, sensing: Sensing, estimator: ModuleType):
+    def __init__(self, law: ArrayController, acc: Callable, ref_fn: Callable,
+                 limits: Sequence[tuple[int, float, float]], runs: Runs, idx: np.ndarray, plant: np.ndarray, h: float,
+                 n: int, sub: int, band: np.ndarray, rms_after: np.ndarray, sensing: Sensing, estimator: ModuleType):
         self.law, self.acc, self.limits = law, acc, tuple(limits)
         self.idx, self.h, self.n, self.sub = idx, h, n, sub
         self.P = [np.ascontiguousarray(runs.ctrl_params[idx, j]) for j in range(runs.ctrl_params.shape[1])]

@@ -72,6 +72,7 @@ def cancel_trig(expr: sympy.Expr) -> sympy.Expr:
 
     The result has no 0/0 that the factors of the two sides explain; it is not compact
     (numerator and denominator come out expanded): pass it to `compact`.
+
     Parameters
     ----------
     expr : sympy.Expr
@@ -120,7 +121,8 @@ def compact(expr: sympy.Expr) -> sympy.Expr:
     rational = sympy.cancel(sympy.together(expr))
     cheap = [expr, rational, sympy.factor_terms(rational)]
     simplified = sympy.simplify(min(cheap, key=_size))
-    candidates = [simplified, sympy.factor_terms(simplified), sympy.factor(simplified), sympy.cancel(simplified), *cheap]
+    candidates = [simplified, sympy.factor_terms(simplified), sympy.factor(simplified), sympy.cancel(simplified),
+                  *cheap]
     if isinstance(simplified, sympy.Add):
         candidates += [_factored_by(simplified, f) for f in _trig_atoms(simplified)]
     return min((c for c in candidates if c is not None), key=_size)
