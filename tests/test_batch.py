@@ -247,8 +247,8 @@ class _Measured:
 
 def _fd_sensing(synthesis, tau, delay=0, resolution=(0.0, 0.0)):
     names = synthesis.model.state_names
-    return sensing_for(synthesis, Sensors((SignalSensor(names[0], resolution[0]), SignalSensor(names[2], resolution[1])),
-                                          delay, EstimatorSpec("filtered_difference", tau=tau)))
+    signals = (SignalSensor(names[0], resolution[0]), SignalSensor(names[2], resolution[1]))
+    return sensing_for(synthesis, Sensors(signals, delay, EstimatorSpec("filtered_difference", tau=tau)))
 
 
 @pytest.mark.slow

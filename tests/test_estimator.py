@@ -19,8 +19,14 @@ from ibismc_sym.core.cbuild import BASE_FLAGS, build_shared, compiler_available
 from ibismc_sym.core.interface import Status
 from ibismc_sym.model.sensors import EstimatorSpec, Sensors, SignalSensor
 from ibismc_sym.simulation.sensing import estimator_module, sensing_for
-from ibismc_sym.synthesis.estimators import (LEVANT_LAMBDA0, LEVANT_LAMBDA1, EstimatorError, acceleration_bounds,
-                                             design_estimator, discretize)
+from ibismc_sym.synthesis.estimators import (
+    LEVANT_LAMBDA0,
+    LEVANT_LAMBDA1,
+    EstimatorError,
+    acceleration_bounds,
+    design_estimator,
+    discretize,
+)
 from ibismc_sym.synthesis.lqr import lqr_design, plant_linearization
 
 needs_cc = pytest.mark.skipif(not compiler_available(), reason="no C compiler")
@@ -119,7 +125,8 @@ def test_levant_bound_is_derived_above_the_largest_acceleration(cart_synthesis):
 @pytest.mark.parametrize("sensors,match", [
     (Sensors((SignalSensor("theta"),), 0, EstimatorSpec("filtered_difference")), "x is not measured"),
     (Sensors(ENCODERS, 0, EstimatorSpec("kalman")), "process_noise"),
-    (Sensors((SignalSensor("x"), SignalSensor("theta")), 0, EstimatorSpec("kalman", process_noise={"x": 1, "theta": 1})),
+    (Sensors((SignalSensor("x"), SignalSensor("theta")), 0,
+             EstimatorSpec("kalman", process_noise={"x": 1, "theta": 1})),
      "positive measurement noise"),
     (Sensors(ENCODERS, 0, EstimatorSpec("luenberger", poles=(-1.0, -1.0, -1.0, -1.0))), "poles"),
 ])

@@ -36,6 +36,10 @@ typedef double cart_pendulum_real;
    CART_PENDULUM_STATUS_FALLBACK: design.singular lqr: |b| < b_min or a value of the law is not finite, u
        = -lqr_k (q - q_ref) with q_ref = (r, r', 0, 0), clamped to +-u_limit, U
        = 0, the integrators are not advanced.
+   CART_PENDULUM_STATUS_MEASUREMENT_STALE: the estimator had no fresh, finite measurement this sample: the state is
+       its prediction.
+   CART_PENDULUM_STATUS_MEASUREMENT_LOST: more than stale_limit samples in a row without a fresh, finite
+       measurement.
    The validity domain: theta in [-1.2, 1.2].
    Every output member is finite whatever the input.
    Where |b| < b_min this controller was generated with design.singular floor:
@@ -53,6 +57,8 @@ typedef double cart_pendulum_real;
 #define CART_PENDULUM_STATUS_NULL_ARGUMENT 64
 #define CART_PENDULUM_STATUS_B_FLOORED 128
 #define CART_PENDULUM_STATUS_FALLBACK 256
+#define CART_PENDULUM_STATUS_MEASUREMENT_STALE 512
+#define CART_PENDULUM_STATUS_MEASUREMENT_LOST 1024
 
 #define CART_PENDULUM_N_Q 4     /* q = (x, dx, theta, dtheta) */
 #define CART_PENDULUM_N_REF 5   /* ref = (r, r', r'', r''', r'''') of the reference of x */

@@ -36,7 +36,7 @@ MAX_DELAY = 8
 class SignalSensor:
     """One measured signal.
 
-    Attributes
+    Parameters
     ----------
     name : str
         A coordinate or velocity name of the model.
@@ -56,7 +56,7 @@ class SignalSensor:
 class EstimatorSpec:
     """The estimator and its settings (each kind reads its own).
 
-    Attributes
+    Parameters
     ----------
     kind : str
         One of `ESTIMATORS`.
@@ -88,7 +88,7 @@ class EstimatorSpec:
 class Sensors:
     """The `sensors` section: the measured signals, the delay and the estimator.
 
-    Attributes
+    Parameters
     ----------
     signals : tuple of SignalSensor
         The measured signals, in the order of q = (p1, p1', p2, p2').

@@ -39,8 +39,14 @@ from ibismc_sym.core.symbols import T
 from ibismc_sym.core.templating import render
 from ibismc_sym.simulation.controllers import Controller
 from ibismc_sym.simulation.plant import DEFAULT_SUBSTEPS, Plant
-from ibismc_sym.simulation.sensing import (Sensing, SensorChain, estimator_module, estimator_params_at,
-                                           model_sensing, sensor_noise)
+from ibismc_sym.simulation.sensing import (
+    Sensing,
+    SensorChain,
+    estimator_module,
+    estimator_params_at,
+    model_sensing,
+    sensor_noise,
+)
 
 __all__ = ["RUN_OK", "RUN_DIVERGED", "RUN_LEFT_DOMAIN", "RUN_FAULT", "DIVERGENCE_BOUND", "FAULT_MASK", "SimResult",
            "simulate", "reference_chain", "reference_from_chain", "reference_function", "initial_state",
@@ -181,6 +187,8 @@ class SimResult:
     wall_time_s : float, optional
     ref : numpy.ndarray, optional
         (n, 5) the reference chain r0..r4 at t_k.
+    q_read : numpy.ndarray, optional
+        (n, 4) what the controller read: the estimate of a sensed run, else q itself.
     """
 
     t: np.ndarray

@@ -8,8 +8,9 @@ parameters, the plant's equations (sympy expressions) and compiled-kernel source
 reference chain, the start, the period, the domain and the sensor model with its generated
 estimator (ibismc_sym.simulation.sensing): everything a process needs to run the closed
 loops, nothing it must derive.  Every controller of a model gets the same sensing, so a
-comparison sees one sensor and one estimator (LQR with the Kalman filter is LQG).  It pickles, so a dask worker receives it once
-and builds the engine from it, without the model file, the synthesis or its certificate.
+comparison sees one sensor and one estimator (LQR with the Kalman filter is LQG).  It
+pickles, so a dask worker receives it once and builds the engine from it, without the model
+file, the synthesis or its certificate.
 """
 
 from __future__ import annotations

@@ -28,14 +28,15 @@ from ibismc_sym.codegen.estimator import estimator_parameters, render_estimator
 from ibismc_sym.core import interface
 from ibismc_sym.core.cache import per_synthesis
 from ibismc_sym.model.scenarios import Scenarios
-from ibismc_sym.simulation.controllers import module_from_source
 from ibismc_sym.model.sensors import EstimatorSpec, Sensors, SignalSensor
+from ibismc_sym.simulation.controllers import module_from_source
 from ibismc_sym.synthesis.estimators import EstimatorDesign, design_estimator
 
 if TYPE_CHECKING:
     from ibismc_sym.synthesis.stages import Synthesis
 
-__all__ = ["Sensing", "SensorChain", "estimator_module", "model_sensors", "model_sensing", "sensing_for", "estimator_params_at",
+__all__ = ["Sensing", "SensorChain", "estimator_module", "model_sensors", "model_sensing", "sensing_for",
+           "estimator_params_at",
            "quantize", "sensor_noise"]
 
 
@@ -63,7 +64,7 @@ def quantize(value: np.ndarray, resolution: np.ndarray) -> np.ndarray:
 class Sensing:
     """A sensor model and its estimator, generated.
 
-    Attributes
+    Parameters
     ----------
     sensors : Sensors
         What it was designed from.

@@ -67,7 +67,7 @@ class EstimatorError(IbismcError):
 class EstimatorDesign:
     """An estimator, as the code generators and the simulators need it.
 
-    Attributes
+    Parameters
     ----------
     kind : str
         ibismc_sym.model.sensors.ESTIMATORS.
@@ -208,7 +208,8 @@ def _kalman_gain(synthesis: Synthesis, sensors: Sensors, measured: tuple[int, ..
                              "linearization at rest is not detectable from them") from None
     M = P @ C.T @ np.linalg.inv(C @ P @ C.T + R)
     note = (f"Kalman filter: process noise {', '.join(f'{c} {spec.process_noise[c]:g}' for c in coords)} (std of "
-            f"the acceleration), measurement noise {', '.join(f'{s.name} {v:.3g}' for s, v in zip(sensors.signals, r))}")
+            "the acceleration), measurement noise "
+            + ", ".join(f"{s.name} {v:.3g}" for s, v in zip(sensors.signals, r)))
     return Ad, Bd, M, note
 
 

@@ -87,8 +87,10 @@ STATUS_BAD_PARAMS = 32
 STATUS_NULL_ARGUMENT = 64
 STATUS_B_FLOORED = 128
 STATUS_FALLBACK = 256
+STATUS_MEASUREMENT_STALE = 512
+STATUS_MEASUREMENT_LOST = 1024
 # Bits that describe a working step; any other bit is a fault.
-INFORMATIONAL_STATUS = 392
+INFORMATIONAL_STATUS = 904
 
 # Where each value sits in the law's output tuple (as the C macros CART_PENDULUM_Y_*)
 Y_X1 = 0
