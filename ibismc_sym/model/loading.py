@@ -81,6 +81,7 @@ class Model:
     simulation: Simulation
     scenarios: Any = None  # ibismc_sym.model.scenarios.Scenarios from the `scenarios` section, None: the defaults
     singular: str = DEFAULT_SINGULAR_LAW  # design.singular: the law where |b| < b_min (interface.SINGULAR_LAWS)
+    sensors: Any = None  # ibismc_sym.model.sensors.Sensors from the `sensors` section, None: the exact state
 
     def symbol(self, name: str) -> sympy.Symbol:
         """The real Symbol of a declared name.

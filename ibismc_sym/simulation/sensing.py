@@ -262,7 +262,7 @@ def model_sensors(synthesis: Synthesis) -> tuple[Sensors, bool]:
         Whether the model file declares it.
     """
     m = synthesis.model
-    declared = getattr(m, "sensors", None)
+    declared = m.sensors
     if declared is not None:
         return declared, True
     tau = float((getattr(m, "scenarios", None) or Scenarios()).velocity_tau)
