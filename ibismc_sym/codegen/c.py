@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from ibismc_sym.codegen.finite_guard import finite_guard
 from ibismc_sym.codegen.law import B_MIN, LAW_OUTPUTS, LawExpressions
 from ibismc_sym.codegen.preamble import preamble
@@ -9,8 +11,9 @@ from ibismc_sym.codegen.printers import CPrinter, float_literal
 from ibismc_sym.core import interface
 from ibismc_sym.core.symbols import CHI, ETA, KAPPA, R, X, Z
 from ibismc_sym.core.templating import render
+from ibismc_sym.synthesis.estimators import EstimatorDesign
 
-__all__ = ["body_lines", "guard_terms", "param_members", "context", "render_c"]
+__all__ = ["body_lines", "guard_terms", "param_members", "context", "estimator_build_context", "render_c"]
 
 def body_lines(le: LawExpressions, printer: CPrinter) -> tuple[list[str], list[str], list[dict]]:
     """The C statements of the law, shared by <name>_law and the fast path of <name>_step.
@@ -153,20 +156,55 @@ def context(le: LawExpressions) -> dict:
     }
 
 
-def render_c(le: LawExpressions) -> dict[str, str]:
+def estimator_build_context(design: EstimatorDesign | None, le: LawExpressions) -> dict | None:
+    """What the example and the build files need of a declared estimator (None: no estimator).
+
+    Parameters
+    ----------
+    design : EstimatorDesign or None
+    le : LawExpressions
+
+    Returns
+    -------
+    dict or None
+        kind, n_y, the measured signals' names and, per measured signal, the example's reading
+        of q0 (``text``, a C expression: an encoder's count times its step where the signal has a
+        resolution, and ``comment``).
+    """
+    if design is None:
+        return None
+    real = f"{le.name}_real"
+    reads = []
+    for i, res in zip(design.measured, design.resolution):
+        if res > 0:  # an encoder's count at q0 times its step
+            count = math.floor(float(le.example_q[i]) / res + 0.5)
+            reads.append({"text": f"({real}){count}*({real}){float_literal(res)}",
+                          "comment": f"{le.q_names[i]}: {count} counts of {float_literal(res)}"})
+        else:
+            reads.append({"text": f"({real}){float_literal(float(le.example_q[i]))}",
+                          "comment": f"{le.q_names[i]}"})
+    return {"kind": design.kind, "n_y": design.n_y, "y_names": [le.q_names[i] for i in design.measured],
+            "reads": reads}
+
+
+def render_c(le: LawExpressions, estimator: EstimatorDesign | None = None) -> dict[str, str]:
     """File name -> text of the C sources and build files.
 
     Parameters
     ----------
     le : LawExpressions
         The controller's expressions.
+    estimator : EstimatorDesign, optional
+        The model's declared estimator: the example calls `<name>_init_measured` and
+        `<name>_step_measured`, and the Makefile and CMakeLists.txt build `<name>_estimator.c`
+        into the library (the estimator's own files come from ibismc_sym.codegen.estimator).
 
     Returns
     -------
     dict of str to str
         <name>.h, <name>.c, example_main.c, Makefile and CMakeLists.txt.
     """
-    ctx = context(le)
+    ctx = {**context(le), "estimator": estimator_build_context(estimator, le)}
     return {
         f"{le.name}.h": render("controller.h.j2", **ctx),
         f"{le.name}.c": render("controller.c.j2", **ctx),
