@@ -166,11 +166,17 @@ def _synthesize(args: argparse.Namespace, report: "_Reporter"):
 
 
 def _firmware_parser() -> argparse.ArgumentParser:
-    return _parser(
+    p = _parser(
         "firmware", "Synthesize, build lib<name>.a and a bare-metal Cortex-M4F image, run the closed loop on "
                     "QEMU's mps2-an386 (processor in the loop), write firmware.md with its flash, RAM, stack and "
-                    "instructions per step, and <name>.fmu.",
+                    "instructions per step, and <name>.fmu. Where the model declares its sensors the library "
+                    "holds the estimator too, and a second image runs the loop with <name>_step_measured "
+                    "(estimator and law), reported beside the law alone.",
         epilog=" A missing cross compiler or emulator names its Debian package.")
+    p.add_argument("--measured", action="store_true",
+                   help="also write <name>_measured.fmu, whose inputs are the measured signals only (the model's "
+                        "sensors section), with the estimator inside")
+    return p
 
 
 def run_firmware(args: argparse.Namespace) -> int:
@@ -188,6 +194,8 @@ def run_firmware(args: argparse.Namespace) -> int:
     report = _Reporter(args.quiet)
     check_tools()  # before the synthesis: a missing tool is told at once
     synthesis = _synthesize(args, report)
+    if args.measured and getattr(synthesis.model, "sensors", None) is None:
+        raise UsageError(f"{args.model}: --measured needs the model's sensors (a `sensors` section)")
     with staged_output(args.outdir, synthesis.model.name) as folder:
         write_synthesis(synthesis, folder.parent)
         write_code(synthesis, folder)
@@ -201,8 +209,15 @@ def run_firmware(args: argparse.Namespace) -> int:
         report.info(f"  controller {f['controller_text'] + f['controller_data']} B flash, stack "
                     f"{f['stack_measured']} B, {f['instr_mean']:.0f} instructions per step (max "
                     f"{f['instr_max']:.0f}); state within {f['rel_diff_host']:.1e} of the host build")
+        if f.get("measured"):
+            e = f["measured"]
+            report.info(f"  with the {e['kind']} estimator: {e['instr_mean']:.0f} instructions per "
+                        f"{synthesis.model.name}_step_measured (max {e['instr_max']:.0f}); u within "
+                        f"{e['replay_u_rel_diff']:.1e} of the host build on the same measurements")
         report("building the FMU")
         build_fmu(synthesis, folder)
+        if args.measured:
+            build_fmu(synthesis, folder, measured=True)
     report.info(f"wrote {Path(args.outdir) / synthesis.model.name}")
     return 0
 

@@ -9,12 +9,22 @@ and the reference r0..r4; outputs: u, U, sigma and status; the gains, the model 
 u_limit, b_min and state_limit are tunable parameters.  The semantics are those of a sampled
 controller (see templates/fmu/fmu.c.j2): a master that applies the u of t_k over [t_k, t_k + h]
 runs the loop of ibismc_sym.simulation.closed_loop.simulate.
+
+    path = build_fmu(synthesis, folder, measured=True)    # the model declares its sensors
+
+builds the FMU of the controller that reads its sensors: its inputs are the measured signals
+only (the positions, and a velocity where the `sensors` section measures one, named by the
+model's coordinates) and the reference; the generated estimator runs inside it
+(`<name>_init_measured` at the first doStep, `<name>_step_measured` at every later one, its
+outputs those of the call), and the estimator's parameters are tunable too, named
+``est_<name>`` (`est_tau`, `est_L1`, `est_M1` ...).
 """
 
 from __future__ import annotations
 
 import hashlib
 import io
+import math
 import os
 import re
 import shutil
@@ -26,7 +36,9 @@ from pathlib import Path
 
 import fmpy
 
+from ibismc_sym.codegen import declared_estimator
 from ibismc_sym.codegen.cloader import load_c_controller
+from ibismc_sym.codegen.estimator import estimator_parameters
 from ibismc_sym.codegen.printers import float_literal
 from ibismc_sym.core.errors import ExitStatus, IbismcError
 from ibismc_sym.core.outputs import write_atomic
@@ -35,10 +47,11 @@ from ibismc_sym.core.version import __version__
 from ibismc_sym.simulation.closed_loop import initial_state, reference_function
 
 __all__ = ["FmuError", "fmi_headers", "variables", "build_fmu", "VR_Q", "VR_REF", "VR_U", "VR_UT",
-           "VR_SIGMA", "VR_STATUS", "VR_PARAM"]
+           "VR_SIGMA", "VR_STATUS", "VR_PARAM", "VR_EST_PARAM", "EST_PREFIX"]
 
-# value references, as in fmu.c.j2
-VR_Q, VR_REF, VR_U, VR_UT, VR_SIGMA, VR_STATUS, VR_PARAM = 0, 4, 10, 11, 12, 13, 100
+# value references, as in fmu.c.j2 (the measured FMU's inputs y take those of q: VR_Q + r)
+VR_Q, VR_REF, VR_U, VR_UT, VR_SIGMA, VR_STATUS, VR_PARAM, VR_EST_PARAM = 0, 4, 10, 11, 12, 13, 100, 500
+EST_PREFIX = "est_"  # the measured FMU's names of the estimator's parameters
 FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 _ZIP_TIME = (2020, 1, 1, 0, 0, 0)  # fixed member times: the same model gives the same archive
 
@@ -67,11 +80,11 @@ def fmi_headers() -> Path:
     return folder
 
 
-def _param_members(header: str, name: str) -> list[tuple[str, str]]:
-    """(FMI name, C member) of <name>_params, in the struct's order."""
-    m = re.search(r"typedef struct \{\n(.*?)\n\} " + re.escape(name) + r"_params;", header, re.S)
+def _param_members(header: str, name: str, struct: str = "params") -> list[tuple[str, str]]:
+    """(FMI name, C member) of <name>_<struct>, in the struct's order."""
+    m = re.search(r"typedef struct \{\n(.*?)\n\} " + re.escape(name) + "_" + struct + ";", header, re.S)
     if not m:
-        raise FmuError(f"no {name}_params struct in {name}.h")
+        raise FmuError(f"no {name}_{struct} struct in the generated header")
     out = []
     for line in m.group(1).splitlines():
         mm = re.match(r"^\s*\w+_real\s+(\w+)(?:\[(\d+)\])?;", line)
@@ -82,7 +95,7 @@ def _param_members(header: str, name: str) -> list[tuple[str, str]]:
     return out
 
 
-def variables(synthesis, folder: Path) -> tuple[list[dict], list[int], list[str]]:
+def variables(synthesis, folder: Path, measured: bool = False) -> tuple[list[dict], list[int], list[str]]:
     """The FMU's scalar variables, the 1-based indices of its outputs, and the C members of the parameters.
 
     Parameters
@@ -90,6 +103,9 @@ def variables(synthesis, folder: Path) -> tuple[list[dict], list[int], list[str]
     synthesis : Synthesis
     folder : Path
         OUTDIR/<name> with the generated C.
+    measured : bool, optional
+        The FMU whose inputs are the measured signals (`build_fmu`): the inputs y in place of q,
+        and the estimator's parameters after the law's (C members ``ep.<member>``).
 
     Returns
     -------
@@ -104,9 +120,17 @@ def variables(synthesis, folder: Path) -> tuple[list[dict], list[int], list[str]
     if len(set(coords)) < 4 or fixed & set(coords) or {p for p, _ in members} & (set(coords) | fixed):
         coords = [f"q{i}" for i in range(4)]  # a clash with a fixed name: neutral names
     q0, ref0 = initial_state(synthesis), reference_function(synthesis)(0.0)
-    v = [dict(name=c, vr=VR_Q + i, description=f"measured q[{i}] ({label})", causality="input",
-              variability="continuous", initial=None, type="Real", start=float_literal(q0[i]))
-         for i, (c, label) in enumerate(zip(coords, ("p1", "p1'", "p2", "p2'")))]
+    labels = ("p1", "p1'", "p2", "p2'")
+    if measured:
+        design = declared_estimator(synthesis)
+        v = [dict(name=coords[i], vr=VR_Q + r, description=f"measured signal y[{r}] = {labels[i]}, as the sensor "
+                  "reads it", causality="input", variability="continuous", initial=None, type="Real",
+                  start=float_literal(_read(q0[i], res)))
+             for r, (i, res) in enumerate(zip(design.measured, design.resolution))]
+    else:
+        v = [dict(name=c, vr=VR_Q + i, description=f"measured q[{i}] ({label})", causality="input",
+                  variability="continuous", initial=None, type="Real", start=float_literal(q0[i]))
+             for i, (c, label) in enumerate(zip(coords, labels))]
     v += [dict(name=f"r{i}", vr=VR_REF + i, description=f"reference, derivative {i}", causality="input",
                variability="continuous", initial=None, type="Real", start=float_literal(ref0[i])) for i in range(5)]
     v += [dict(name=n, vr=vr, description=d, causality="output", variability="discrete", initial="calculated",
@@ -118,7 +142,26 @@ def variables(synthesis, folder: Path) -> tuple[list[dict], list[int], list[str]
     v += [dict(name=p, vr=VR_PARAM + i, description="gain or model parameter", causality="parameter",
                variability="tunable", initial="exact", type="Real", start=float_literal(defaults[p]))
           for i, (p, _) in enumerate(members)]
-    return v, outputs, [c for _, c in members]
+    c_members = [f"p.{c}" for _, c in members]
+    if measured:
+        est = _param_members((Path(folder) / f"{name}_estimator.h").read_text(), name, "estimator_params")
+        names, values = estimator_parameters(design)
+        if [p for p, _ in est] != list(names):
+            raise FmuError(f"{name}_estimator.h does not hold the estimator of the model's sensors section: "
+                           "write the generated code again")
+        taken = {x["name"] for x in v}
+        if any(EST_PREFIX + p in taken for p, _ in est):
+            raise FmuError(f"a model parameter's name clashes with an estimator parameter's ({EST_PREFIX}...)")
+        v += [dict(name=EST_PREFIX + p, vr=VR_EST_PARAM + j, description=f"estimator ({design.kind}) parameter",
+                   causality="parameter", variability="tunable", initial="exact", type="Real",
+                   start=float_literal(val)) for j, ((p, _), val) in enumerate(zip(est, values))]
+        c_members += [f"ep.{c}" for _, c in est]
+    return v, outputs, c_members
+
+
+def _read(value: float, resolution: float) -> float:
+    """What a sensor of this resolution reads at value (ibismc_sym.simulation.sensing.quantize)."""
+    return resolution * math.floor(value / resolution + 0.5) if resolution > 0 else float(value)
 
 
 def _zip(folder: Path, target: Path) -> None:
@@ -132,7 +175,7 @@ def _zip(folder: Path, target: Path) -> None:
     write_atomic(target, buffer.getvalue())
 
 
-def build_fmu(synthesis, folder: Path, cc: str | None = None) -> Path:
+def build_fmu(synthesis, folder: Path, cc: str | None = None, measured: bool = False) -> Path:
     """Write OUTDIR/<name>/<name>.fmu (FMI 2.0 co-simulation, sources and a linux64 binary).
 
     Parameters
@@ -142,11 +185,20 @@ def build_fmu(synthesis, folder: Path, cc: str | None = None) -> Path:
         OUTDIR/<name>, where `ibismc_sym.codegen.write_code` wrote the controller.
     cc : str, optional
         Host C compiler ($CC, else cc).
+    measured : bool, optional
+        The FMU of the controller that reads its sensors (the model must declare them): inputs
+        the measured signals and the reference, the estimator inside; written as
+        OUTDIR/<name>/<name>_measured.fmu.
 
     Returns
     -------
     Path
         The .fmu file.
+
+    Raises
+    ------
+    FmuError
+        No C compiler, the compiler failed, or `measured` for a model without sensors.
     """
     m = synthesis.model
     name = m.name
@@ -155,31 +207,37 @@ def build_fmu(synthesis, folder: Path, cc: str | None = None) -> Path:
     headers = fmi_headers()
     if shutil.which(cc.split()[0]) is None:
         raise FmuError(f"C compiler {cc!r} not found: install the Debian package gcc")
-    variables_, outputs, members = variables(synthesis, folder)
-    c_src, h_src = (folder / f"{name}.c").read_bytes(), (folder / f"{name}.h").read_bytes()
-    digest = hashlib.sha256(c_src + h_src + repr(variables_).encode() + __version__.encode()).hexdigest()
+    if measured and declared_estimator(synthesis) is None:
+        raise FmuError(f"{name}: the measured FMU needs the model's sensors (a `sensors` section)")
+    variables_, outputs, members = variables(synthesis, folder, measured)
+    sources = [f"{name}.c", f"{name}.h"] + ([f"{name}_estimator.c", f"{name}_estimator.h"] if measured else [])
+    blobs = {f: (folder / f).read_bytes() for f in sources}
+    digest = hashlib.sha256(b"".join(blobs.values()) + repr(variables_).encode() + __version__.encode()).hexdigest()
     guid = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"ibismc-sym:{name}:{digest}")) + "}"
-    ctx = {"name": name, "version": __version__, "guid": guid, "variables": variables_, "outputs": outputs,
-           "params": members, "duration": float_literal(m.simulation.duration),
-           "period": float_literal(m.simulation.controller_period),
-           "start_q": [x["start"] for x in variables_[:4]], "start_ref": [x["start"] for x in variables_[4:9]]}
+    n_in = sum(x["causality"] == "input" for x in variables_) - 5
+    ctx = {"name": name, "NAME": name.upper(), "version": __version__, "guid": guid, "variables": variables_,
+           "outputs": outputs, "duration": float_literal(m.simulation.duration),
+           "period": float_literal(m.simulation.controller_period), "measured": measured, "n_in": n_in,
+           "params": list(zip((x["vr"] for x in variables_ if x["causality"] == "parameter"), members)),
+           "start_q": [x["start"] for x in variables_[:n_in]],
+           "start_ref": [x["start"] for x in variables_[n_in:n_in + 5]]}
     with tempfile.TemporaryDirectory(prefix=f"fmu-{name}-") as tmp:
         root = Path(tmp)
         src = root / "sources"
         (root / "binaries" / "linux64").mkdir(parents=True)
         src.mkdir()
-        (src / f"{name}.c").write_bytes(c_src)
-        (src / f"{name}.h").write_bytes(h_src)
+        for f, data in blobs.items():
+            (src / f).write_bytes(data)
         (src / "fmu.c").write_text(render("fmu/fmu.c.j2", **ctx))
         for h in FMI2_HEADERS:
             shutil.copyfile(headers / h, src / h)
         (root / "modelDescription.xml").write_text(render("fmu/modelDescription.xml.j2", **ctx))
         so = root / "binaries" / "linux64" / f"{name}.so"
         cmd = [*cc.split(), "-O2", "-shared", "-fPIC", "-std=c99", "-Wall", "-Wextra", f"-I{src}",
-               str(src / "fmu.c"), str(src / f"{name}.c"), "-lm", "-o", str(so)]
+               str(src / "fmu.c"), *(str(src / f) for f in blobs if f.endswith(".c")), "-lm", "-o", str(so)]
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
         if proc.returncode != 0:
             raise FmuError(f"compiling the FMU failed ({' '.join(cmd)}):\n{proc.stderr.strip()}")
-        target = folder / f"{name}.fmu"
+        target = folder / f"{name}{'_measured' if measured else ''}.fmu"
         _zip(root, target)
     return target

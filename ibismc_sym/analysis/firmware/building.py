@@ -38,6 +38,10 @@ class FirmwareBuild:
         The image that checks newlib's libm against the host's.
     tools : dict
         Tool name -> its path and version.
+    estimator_obj : Path or None
+        The estimator's object file in lib<name>.a, where the model declares sensors.
+    measured_image : Path or None
+        The closed-loop image whose controller reads its sensors (`<name>_step_measured`).
     """
 
     folder: Path
@@ -50,10 +54,16 @@ class FirmwareBuild:
     size_images: tuple[Path, Path]  # the smallest image with the controller, and without it
     libm_image: Path
     tools: dict
+    estimator_obj: Path | None = None
+    measured_image: Path | None = None
 
 
 def build(folder: Path, name: str) -> FirmwareBuild:
     """Build lib<name>.a and the images with arm-none-eabi-gcc into folder/firmware/build.
+
+    Where folder holds `<name>_estimator.c` (the model declares its sensors) the library holds
+    the estimator too, and a second closed-loop image calls `<name>_step_measured`
+    (pil_main.c with -DPIL_MEASURED).
 
     Parameters
     ----------
@@ -79,14 +89,28 @@ def build(folder: Path, name: str) -> FirmwareBuild:
     # -fstack-usage and the call graph of the controller alone: its worst stack path, statically
     _run([gcc, *common, *WARN_FLAGS, "-fstack-usage", "-fcallgraph-info=su", "-c", folder / f"{name}.c",
           "-o", obj], f"compiling {name}.c for the Cortex-M4F", cwd=out)
+    objects = [obj]
+    estimator = folder / f"{name}_estimator.c"
+    est_obj = None
+    if estimator.is_file():  # the model declares its sensors: the estimator goes into the library too
+        est_obj = out / f"{name}_estimator.o"
+        _run([gcc, *common, *WARN_FLAGS, "-c", estimator, "-o", est_obj],
+             f"compiling {name}_estimator.c for the Cortex-M4F", cwd=out)
+        objects.append(est_obj)
     lib = out / f"lib{name}.a"
     if lib.exists():
         lib.unlink()
-    _run([tools["arm-none-eabi-ar"], "rcs", lib, obj], "archiving", cwd=out)
+    _run([tools["arm-none-eabi-ar"], "rcs", lib, *objects], "archiving", cwd=out)
     link = [*LINK_FLAGS, f"-T{project / 'mps2_an386.ld'}"]
     image = out / f"{name}_pil.elf"
     _run([gcc, *common, *link, project / "startup.c", project / "pil_main.c", project / "plant.c",
           f"-L{out}", f"-l{name}", "-lm", "-o", image], "linking the processor-in-the-loop image", cwd=out)
+    measured = None
+    if est_obj is not None:
+        measured = out / f"{name}_pil_measured.elf"
+        _run([gcc, *common, "-DPIL_MEASURED", *link, project / "startup.c", project / "pil_main.c",
+              project / "plant.c", f"-L{out}", f"-l{name}", "-lm", "-o", measured],
+             "linking the measured processor-in-the-loop image", cwd=out)
     sizes = []
     for tag, extra in (("with", ["-DWITH_CONTROLLER"]), ("without", [])):
         elf = out / f"size_{tag}_controller.elf"
@@ -98,4 +122,4 @@ def build(folder: Path, name: str) -> FirmwareBuild:
          "linking the libm comparison image", cwd=out)
     return FirmwareBuild(folder=folder, name=name, lib=lib, obj=obj, stack_usage=out / f"{name}.su",
                          callgraph=out / f"{name}.ci", image=image, size_images=(sizes[0], sizes[1]),
-                         libm_image=libm, tools=tools)
+                         libm_image=libm, tools=tools, estimator_obj=est_obj, measured_image=measured)

@@ -19,7 +19,7 @@ from ibismc_sym.simulation.closed_loop import simulate
 from ibismc_sym.synthesis.stages import Synthesis
 
 __all__ = ["SYSTICK_HZ", "CONDITIONING_TOLERANCE", "FloatConditioningWarning", "stack_static", "measure",
-           "float_vs_double", "warn_conditioning"]
+           "measure_measured", "float_vs_double", "warn_conditioning"]
 
 SYSTICK_HZ = 25_000_000  # mps2-an386 SYSCLK, the SysTick's processor clock source
 # Float against double controller: a larger relative state difference warns.
@@ -196,3 +196,57 @@ def _agreement(synthesis, folder: Path, mcu: PilRun, host: PilRun) -> dict:
             "first_difference": first, "rel_diff_host": _rel_diff(mcu.q, host.q),
             "rel_diff_sim": _rel_diff(mcu.q, r32.q), "sim_samples": len(r32.q),
             "rel_diff_float_double": fd["rel_diff"], "sim_status": r32.status}
+
+
+def measure_measured(fb: FirmwareBuild, mcu: PilRun, host: PilRun, replay: PilRun, kind: str) -> dict:
+    """The loop whose controller reads its sensors: instructions per `<name>_step_measured` (the
+    estimator and the law in one call), the estimator's flash, and the run against its host build.
+
+    Parameters
+    ----------
+    fb : FirmwareBuild
+        What `build` made, with the estimator (`FirmwareBuild.estimator_obj`).
+    mcu : PilRun
+        The run of `FirmwareBuild.measured_image` on QEMU.
+    host : PilRun
+        The same loop built for the host (`run_host(..., measured=True)`).
+    replay : PilRun
+        The host's controller on the MCU's trajectory (`run_host(..., measured=True, replay=mcu)`):
+        the same measurements, so its outputs are the MCU's up to the libm functions' ulps.
+    kind : str
+        The estimator's kind.
+
+    Returns
+    -------
+    dict
+        kind, estimator_text/data/bss (bytes of its object), instr_* per step (the first sample,
+        `<name>_init_measured`, not counted), the samples, how many of them are bit-identical to
+        the host's (state and input), the first that is not, the largest relative difference of
+        the state and of the input; on the replay (``replay_*``) the samples, those whose u, U,
+        sigma and status are bit-identical and the largest relative difference of u; the run's
+        code and its command.
+    """
+    (etext, edata, ebss, _), = _size(fb.tools["arm-none-eabi-size"], fb.estimator_obj)
+    n = len(mcu.ticks) - (1 if mcu.code == 2 else 0)
+    instr = _instructions(mcu.ticks[1:n].astype(float), ICOUNT_SHIFT)
+    m = min(len(mcu.q), len(host.q))
+    rows = np.column_stack([mcu.q[:m], mcu.u[:m]]).view(np.uint32)
+    host_rows = np.column_stack([host.q[:m], host.u[:m]]).view(np.uint32)
+    equal = np.all(rows == host_rows, axis=1)
+    u_scale = max(float(np.max(np.abs(host.u[:m]))), 1e-12)
+    r = min(len(mcu.u), len(replay.u))
+    same = np.all(np.column_stack([mcu.u[:r], mcu.U[:r], mcu.sigma[:r]]).view(np.uint32)
+                  == np.column_stack([replay.u[:r], replay.U[:r], replay.sigma[:r]]).view(np.uint32), axis=1)
+    same &= mcu.status[:r] == replay.status[:r]
+    return {"kind": kind, "estimator_text": etext, "estimator_data": edata, "estimator_bss": ebss,
+            "instr_mean": float(instr.mean()), "instr_median": float(np.median(instr)),
+            "instr_min": float(instr.min()), "instr_max": float(instr.max()), "steps_timed": len(instr),
+            "samples": len(mcu.q), "host_samples": len(host.q), "bit_identical_samples": int(np.sum(equal)),
+            "first_difference": next((i for i in range(m) if not equal[i]), None),
+            "rel_diff_host": _rel_diff(mcu.q, host.q),
+            "u_rel_diff_host": float(np.max(np.abs(mcu.u[:m] - host.u[:m]))) / u_scale,
+            "replay_samples": r, "replay_bit_identical": int(np.sum(same)),
+            "replay_u_rel_diff": float(np.max(np.abs(mcu.u[:r] - replay.u[:r]))) / u_scale,
+            "replay_status_equal": bool(np.array_equal(mcu.status[:r], replay.status[:r])), "code": mcu.code,
+            "qemu_cmd": " ".join(Path(c).name if i == 0 or c.endswith(".elf") else c
+                                 for i, c in enumerate(mcu.command))}

@@ -10,6 +10,7 @@ from pathlib import Path
 import sympy
 
 from ibismc_sym.analysis.firmware.toolchain import CPU_FLAGS, OPT_FLAGS, FirmwareError
+from ibismc_sym.codegen import declared_estimator
 from ibismc_sym.codegen.plant import plant_expressions
 from ibismc_sym.codegen.printers import CPrinter, float_literal
 from ibismc_sym.core import interface
@@ -70,6 +71,19 @@ def _controller_functions(folder: Path, name: str) -> set[str]:
     return {m.group(1) for m in re.finditer(r"#define " + re.escape(name.upper()) + r"_[A-Z0-9]+ (\w+)f\n", text)}
 
 
+def _estimator_context(synthesis, folder: Path) -> dict | None:
+    """The measured loop's sensors (None where the model declares none): per measured signal its
+    index in q and its quantization step, the delay, the estimator's kind."""
+    design = declared_estimator(synthesis)
+    if design is None:
+        return None
+    name = synthesis.model.name
+    if not (Path(folder) / f"{name}_estimator.c").is_file():
+        raise FirmwareError(f"{Path(folder) / (name + '_estimator.c')} not found: write the generated code first")
+    return {"kind": design.kind, "n_y": design.n_y, "delay": design.delay,
+            "signals": [(i, float_literal(r) if r > 0 else None) for i, r in zip(design.measured, design.resolution)]}
+
+
 def write_project(synthesis: Synthesis, folder: Path) -> Path:
     """Write the firmware project into folder/firmware (folder holds the generated <name>.c/.h).
 
@@ -96,7 +110,7 @@ def write_project(synthesis: Synthesis, folder: Path) -> Path:
     ctx = {"name": name, "NAME": name.upper(), "version": __version__, "cpu_flags": " ".join(CPU_FLAGS),
            "opt": " ".join(OPT_FLAGS), **plant, **_loop_context(synthesis), "n": LIBM_GRID,
            "libm_functions": [(fn, *LIBM_DOMAINS[fn]) for fn in sorted(used) if fn in LIBM_DOMAINS],
-           "fault_mask": ~int(interface.INFORMATIONAL_STATUS)}
+           "fault_mask": ~int(interface.INFORMATIONAL_STATUS), "estimator": _estimator_context(synthesis, folder)}
     files = {"startup.c": "startup.c.j2", "mps2_an386.ld": "mps2_an386.ld.j2", "plant.c": "plant.c.j2",
              "plant.h": "plant.h.j2", "pil_main.c": "pil_main.c.j2", "size_main.c": "size_main.c.j2",
              "libm_check.c": "libm_check.c.j2", "arm-none-eabi.cmake": "arm-none-eabi.cmake.j2",

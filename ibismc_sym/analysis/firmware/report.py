@@ -12,6 +12,7 @@ from ibismc_sym.analysis.firmware.measurements import (
     SYSTICK_HZ,
     _agreement,
     measure,
+    measure_measured,
     warn_conditioning,
 )
 from ibismc_sym.analysis.firmware.project import write_project
@@ -36,9 +37,13 @@ class FirmwareResult:
     host : PilRun
         The same loop built for the host.
     figures : dict
-        The measurements (instructions, cycles, memory, agreement) by name.
+        The measurements (instructions, cycles, memory, agreement) by name; where the model
+        declares its sensors, ``measured`` holds those of the loop that reads them
+        (`measure_measured`), else it is None.
     report : Path
         folder/firmware.md.
+    measured_mcu, measured_host : PilRun or None
+        The runs of the loop that reads its sensors, on the emulated MCU and on the host.
     """
 
     build: FirmwareBuild
@@ -46,6 +51,8 @@ class FirmwareResult:
     host: PilRun
     figures: dict
     report: Path
+    measured_mcu: PilRun | None = None
+    measured_host: PilRun | None = None
 
 
 def firmware(synthesis: Synthesis, folder: Path) -> FirmwareResult:
@@ -82,14 +89,23 @@ def firmware(synthesis: Synthesis, folder: Path) -> FirmwareResult:
     mcu = run_qemu(fb.image, qemu=tools["qemu-system-arm"])
     host = run_host(folder, name)
     figures = {**measure(fb, mcu), **_agreement(synthesis, folder, mcu, host), "code": mcu.code,
-               "libm": libm_agreement(fb)}
+               "libm": libm_agreement(fb), "measured": None}
+    measured_mcu = measured_host = None
+    if fb.measured_image is not None:  # the model declares its sensors: estimator and law together
+        measured_mcu = run_qemu(fb.measured_image, qemu=tools["qemu-system-arm"])
+        measured_host = run_host(folder, name, measured=True)
+        replay = run_host(folder, name, measured=True, replay=measured_mcu)
+        figures["measured"] = measure_measured(fb, measured_mcu, measured_host, replay,
+                                               synthesis.model.sensors.estimator.kind)
+        figures["measured"]["status"] = _CODES[measured_mcu.code]
     warn_conditioning(name, figures["rel_diff_float_double"])
     report = folder / "firmware.md"
     text = render("firmware/firmware.md.j2", name=name, f=figures, version=__version__, shift=ICOUNT_SHIFT,
                   tick_ns=1e9 / SYSTICK_HZ, instr_ns=1 << ICOUNT_SHIFT, cpu=" ".join(CPU_FLAGS),
                   opt=" ".join(OPT_FLAGS), tol=CONDITIONING_TOLERANCE, status=_CODES[mcu.code])
     report.write_text(text)
-    return FirmwareResult(build=fb, mcu=mcu, host=host, figures=figures, report=report)
+    return FirmwareResult(build=fb, mcu=mcu, host=host, figures=figures, report=report, measured_mcu=measured_mcu,
+                          measured_host=measured_host)
 
 
 _CODES = {0: "completed", 1: "diverged", 2: "left the domain", 3: "controller fault"}

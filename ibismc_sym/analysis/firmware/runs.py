@@ -124,7 +124,8 @@ def run_qemu(image: Path, icount_shift: int = ICOUNT_SHIFT, qemu: str | None = N
     return parse_run(proc.stdout, cmd)
 
 
-def run_host(folder: Path, name: str, cc: str | None = None) -> PilRun:
+def run_host(folder: Path, name: str, cc: str | None = None, measured: bool = False,
+             replay: PilRun | None = None) -> PilRun:
     """Compile pil_main.c, plant.c and <name>.c (single precision) for the host and run them.
 
     Parameters
@@ -135,6 +136,12 @@ def run_host(folder: Path, name: str, cc: str | None = None) -> PilRun:
         The model's name.
     cc : str, optional
         Host C compiler ($CC, else cc).
+    measured : bool, optional
+        The loop whose controller reads its sensors (-DPIL_MEASURED, with <name>_estimator.c).
+    replay : PilRun, optional
+        With `measured`: a run on the MCU whose state the host loop takes at every sample in
+        place of its own plant's (-DPIL_REPLAY), so that its controller sees the MCU's
+        measurements.
 
     Returns
     -------
@@ -144,12 +151,19 @@ def run_host(folder: Path, name: str, cc: str | None = None) -> PilRun:
     cc = cc or os.environ.get("CC", "cc")
     folder = Path(folder).resolve()
     project = folder / "firmware"
-    exe = project / "build" / f"{name}_pil_host"
+    tag = ("_measured" if measured else "") + ("_replay" if replay is not None else "")
+    exe = project / "build" / f"{name}_pil{tag}_host"
     exe.parent.mkdir(parents=True, exist_ok=True)
+    extra = ["-DPIL_MEASURED", folder / f"{name}_estimator.c"] if measured else []
+    extra += ["-DPIL_REPLAY"] if replay is not None else []
+    feed = None
+    if replay is not None:
+        bits = np.ascontiguousarray(replay.q[1:], dtype=np.float32).view(np.uint32)
+        feed = "".join(" ".join(f"{w:08x}" for w in row) + "\n" for row in bits)
     _run([cc, *OPT_FLAGS, "-DPIL_HOST", f"-D{name.upper()}_SINGLE", f"-I{folder}", f"-I{project}",
-          project / "pil_main.c", project / "plant.c", folder / f"{name}.c", "-lm", "-o", exe],
+          project / "pil_main.c", project / "plant.c", folder / f"{name}.c", *extra, "-lm", "-o", exe],
          "compiling the loop for the host")
-    proc = subprocess.run([str(exe)], capture_output=True, text=True, timeout=QEMU_TIMEOUT_S)
+    proc = subprocess.run([str(exe)], capture_output=True, text=True, timeout=QEMU_TIMEOUT_S, input=feed)
     if proc.returncode != 0:
         raise FirmwareError(f"the host loop exited with status {proc.returncode}")
     return parse_run(proc.stdout, [str(exe)])
