@@ -9,11 +9,13 @@ import math
 import shutil
 import subprocess
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from ibismc_sym.analysis import firmware as fw
+from ibismc_sym.cli import main
 from ibismc_sym.codegen import write_code
 from ibismc_sym.model.sensors import EstimatorSpec, Sensors, SignalSensor
 
@@ -76,3 +78,10 @@ def test_cmake_project_builds_the_measured_image(run, tmp_path):
         assert proc.returncode == 0, proc.stdout + proc.stderr
     again = fw.run_qemu(build / "cart_pendulum_pil_measured.elf")
     assert again.code == 0 and len(again.q) == run.figures["measured"]["samples"]
+
+
+def test_measured_fmu_needs_sensors(tmp_path, capsys):
+    model = Path(__file__).resolve().parents[1] / "examples" / "cart_pendulum.yaml"
+    assert main(["firmware", str(model), "-o", str(tmp_path), "-q", "--measured"]) == 2
+    assert "--measured needs the model's sensors" in capsys.readouterr().err
+    assert not (tmp_path / "cart_pendulum").exists()
