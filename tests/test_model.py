@@ -614,8 +614,8 @@ def test_an_expression_real_on_the_domain_loads(old, new):
 def test_an_unbounded_actuated_coordinate_ranges_over_the_interval_searched():
     text = edit("domain: {theta: [-1.2, 1.2]}", "domain: {x: [-1, 1]}")
     p = one(problems_of(edit(M21, M21 + "*sqrt(theta)", text)), "sqrt(theta)")
-    assert p.message == ("sqrt(theta) is not real for theta < 0, inside theta in [-6.28319, 6.28319], where the interval of "
-                         "the actuated coordinate is searched (the domain does not bound it)")
+    assert p.message == ("sqrt(theta) is not real for theta < 0, inside theta in [-6.28319, 6.28319], where the "
+                         "interval of the actuated coordinate is searched (the domain does not bound it)")
 
 
 def test_sympys_own_imaginary_values_are_refused():

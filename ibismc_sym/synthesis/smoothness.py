@@ -13,11 +13,11 @@ from __future__ import annotations
 from typing import Iterator
 
 import sympy
-import yaml
 
 from ibismc_sym.core.errors import ModelError, Problem
 from ibismc_sym.model.expressions import ExpressionError, nonsmooth_calls, nonsmooth_message, parse_expression
-from ibismc_sym.model.loading import Model
+from ibismc_sym.model.tree import Node, read_model_file, scalar_nodes
+from ibismc_sym.model.types import Model
 
 __all__ = ["nonsmooth_problems", "check_smooth"]
 
@@ -49,25 +49,13 @@ def _keyed_expressions(model: Model) -> Iterator[tuple[str, sympy.Expr]]:
                                  if a not in from_definitions])
 
 
-def _yaml_nodes(path: str) -> dict[str, yaml.Node]:
+def _scalar_nodes(path: str) -> dict[str, Node]:
     """dotted key -> scalar value node of the model file, where the file can be read again."""
     try:
-        with open(path, encoding="utf-8") as handle:
-            root = yaml.compose(handle.read(), Loader=yaml.SafeLoader)
-    except (OSError, UnicodeDecodeError, yaml.YAMLError):
+        text, _ = read_model_file(path)
+    except ModelError:
         return {}
-    nodes: dict[str, yaml.Node] = {}
-
-    def walk(node: yaml.Node, prefix: str) -> None:
-        if isinstance(node, yaml.MappingNode):
-            for key, value in node.value:
-                if isinstance(key, yaml.ScalarNode):
-                    walk(value, f"{prefix}{key.value}.")
-        elif isinstance(node, yaml.ScalarNode):
-            nodes[prefix[:-1]] = node
-    if root is not None:
-        walk(root, "")
-    return nodes
+    return scalar_nodes(text)
 
 
 def _argument_is_state(model: Model, argument: str) -> bool:
@@ -92,17 +80,17 @@ def nonsmooth_problems(model: Model) -> list[Problem]:
         Located at the call where the file can be read and the call is written as such,
         else at the key's value (e.g. sqrt(dx**2), which sympy turns into Abs(dx)).
     """
-    nodes = _yaml_nodes(model.path)
+    nodes = _scalar_nodes(model.path)
     problems = []
     for where, expr in _keyed_expressions(model):
         offenders = _offenders(model, expr)
         if not offenders:
             continue
         node = nodes.get(where)
-        text = node.value if node is not None else None
+        text = node.value if node is not None and isinstance(node.value, str) else None
         calls = [c for c in nonsmooth_calls(text) if _argument_is_state(model, c[2])] if text else []
-        line, column = (node.start_mark.line + 1, node.start_mark.column + 1) if node else (1, 1)
-        plain = node is not None and node.style is None and "\n" not in text
+        line, column = (node.line, node.column) if node else (1, 1)
+        plain = node is not None and node.plain
         if calls:
             for name, offset, argument in calls:
                 problems.append(Problem(model.path, line, column + (offset if plain else 0), where,

@@ -1,0 +1,197 @@
+"""The state of one file being read: its tree, its schema document, the problems, the parsed expressions,
+and the parts of the Model read so far (`Draft`).
+
+The loader's steps (`ibismc_sym.model.loading`) and its checks of meaning
+(`ibismc_sym.model.checks`) share it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Mapping, Sequence
+
+import sympy
+
+from ibismc_sym.core.interface import DEFAULT_SINGULAR_LAW
+from ibismc_sym.model.expressions import ExpressionError, ParsedExpression, parse_with_calls
+from ibismc_sym.model.schema import ModelFile
+from ibismc_sym.model.tree import Hole, Node, Problems
+
+__all__ = ["Declared", "Draft", "Reading", "valid"]
+
+
+class Reading:
+    """One file being read.
+
+    Parameters
+    ----------
+    root : Node
+        The file's positioned tree.
+    doc : ModelFile
+        Its sections as the schema read them (holes where a value has a problem).
+    problems : Problems
+        Collects every problem.
+    """
+
+    def __init__(self, root: Node, doc: ModelFile, problems: Problems):
+        self.root = root
+        self.doc = doc
+        self.problems = problems
+        # dotted key -> (value node, parsed expression): the calls the realness check judges
+        self.parsed: dict[str, tuple[Node, ParsedExpression]] = {}
+
+    def add(self, at: Node | tuple[int, int] | None, where: str, message: str) -> None:
+        """Record a problem (see `ibismc_sym.model.tree.Problems.add`).
+
+        Parameters
+        ----------
+        at : Node, (line, column) or None
+        where : str
+        message : str
+        """
+        self.problems.add(at, where, message)
+
+    def node(self, *loc: str | int) -> Node:
+        """The node at a key path, e.g. ``node("dynamics", "M11")``; ``"[key]"`` last: the key's own.
+
+        Parameters
+        ----------
+        *loc : str or int
+            Keys and indices from the root.
+
+        Returns
+        -------
+        Node
+        """
+        return self.root.find(loc)
+
+    @staticmethod
+    def located(node: Node, error: ExpressionError) -> tuple[int, int]:
+        """Where an expression's problem is: at its column inside a plain scalar, else at the value.
+
+        Parameters
+        ----------
+        node : Node
+            The expression's value node.
+        error : ExpressionError
+            The problem, with its offset in the text.
+
+        Returns
+        -------
+        (int, int)
+            Line and column.
+        """
+        return (node.line, node.column + error.offset) if node.plain else (node.line, node.column)
+
+    def expression(self, node: Node, where: str, names: Mapping[str, sympy.Expr]) -> sympy.Expr | None:
+        """Parse an expression's value (`ibismc_sym.model.expressions`), recording its calls.
+
+        Parameters
+        ----------
+        node : Node
+            The value node.
+        where : str
+            Its dotted key.
+        names : mapping of str to sympy.Expr
+            The names it may use.
+
+        Returns
+        -------
+        sympy.Expr or None
+            None where it has a problem: reported here, or by the schema already (a value that
+            is not an expression's text or number).
+        """
+        if node.kind != "scalar" or isinstance(node.value, (Hole, bool)) or node.value is None:
+            return None
+        try:
+            parsed = parse_with_calls(node.value, names)
+        except ExpressionError as error:
+            self.add(self.located(node, error), where, error.message)
+            return None
+        self.parsed[where] = (node, parsed)
+        return parsed.expr
+
+
+def valid(value: Any) -> bool:
+    """Whether a value of the schema's document has no problem (is not a hole)."""
+    return not isinstance(value, Hole)
+
+
+@dataclass(frozen=True)
+class Declared:
+    """A name the file declares, with the node and key path to report a clash at."""
+
+    name: str
+    category: str  # the section: "coordinates", "parameters", "definitions" or "input"
+    node: Node
+    where: str
+
+
+@dataclass
+class Draft:
+    """The parts of the Model read so far; None where a part is missing or invalid.
+
+    A step that finds a problem reports it and leaves its part None (or at its default), so
+    later steps still run and report their own problems.
+    """
+
+    name: str | None = None
+    description: str = ""
+    declared: list[Declared] = field(default_factory=list)
+    # role ("unactuated", "actuated") -> (coordinate name, velocity name)
+    coordinates: dict[str, tuple[str | None, str | None]] = field(default_factory=dict)
+    parameters: dict[str, float | None] = field(default_factory=dict)
+    definition_nodes: dict[str, Node] = field(default_factory=dict)
+    inputs: dict[str, str | None] = field(default_factory=lambda: {"transformed": None, "physical": None})
+    symbols: dict[str, sympy.Symbol] = field(default_factory=dict)
+    definitions: dict[str, sympy.Expr] = field(default_factory=dict)  # the valid ones, for the Model
+    # coordinates, velocities, parameters and every definition (placeholders for invalid ones)
+    with_definitions: dict[str, sympy.Expr] = field(default_factory=dict)
+    dynamics: dict[str, sympy.Expr | None] = field(default_factory=dict)
+    u_expr: sympy.Expr | None = None
+    limit: float | None = None
+    domain: dict[str, tuple[float, float]] = field(default_factory=dict)
+    case: str | None = None
+    gains: dict[str, float] = field(default_factory=dict)
+    switching: str = "sign"
+    boundary_layer: float | None = None
+    singular: str = DEFAULT_SINGULAR_LAW
+    reference_coordinate: str | None = None
+    reference: sympy.Expr | None = sympy.Integer(0)
+    initial: dict[str, float] = field(default_factory=dict)
+    duration: float | None = None
+    period: float | None = None
+    disturbance: dict[str, sympy.Expr] = field(default_factory=dict)
+    reference_node: Any = None
+    reference_where: str = "reference"
+    not_real: set[str] = field(default_factory=set)  # the keys refused by the realness check
+
+    @property
+    def state_names(self) -> list[str]:
+        """The valid names of (p1, p1', p2, p2'), in that order."""
+        p1, v1 = self.coordinates["unactuated"]
+        p2, v2 = self.coordinates["actuated"]
+        return [n for n in (p1, v1, p2, v2) if n is not None]
+
+    @property
+    def coordinate_names(self) -> list[str]:
+        """The valid names of (p1, p2)."""
+        return [n for n in (self.coordinates["unactuated"][0], self.coordinates["actuated"][0]) if n is not None]
+
+    @property
+    def parameter_names(self) -> list[str]:
+        """The parameters with a valid name, in file order."""
+        return [n for n in self.parameters if n in self.symbols]
+
+    def named(self, names: Sequence[str]) -> dict[str, sympy.Expr]:
+        """Name -> symbol for the given declared names.
+
+        Parameters
+        ----------
+        names : sequence of str
+
+        Returns
+        -------
+        dict of str to sympy.Expr
+        """
+        return {n: self.symbols[n] for n in names}

@@ -1,0 +1,111 @@
+"""The checked, immutable Model a model file yields, and its parts (Coordinate, Simulation).
+
+These are what every later stage reads; `ibismc_sym.model.loading` builds them from the file.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import sympy
+
+from ibismc_sym.core.interface import DEFAULT_SINGULAR_LAW
+
+__all__ = ["Coordinate", "Model", "Simulation"]
+
+
+@dataclass(frozen=True)
+class Coordinate:
+    """One generalized coordinate and its velocity, as named in the file."""
+
+    name: str
+    velocity: str
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """The `simulation` section; every key has its default filled in (the defaults are the schema's,
+    `ibismc_sym.model.schema.SimulationSection`)."""
+
+    initial: Mapping[str, float]  # every coordinate and velocity name -> value (default 0)
+    duration: float
+    controller_period: float
+    # coordinate name (unactuated or actuated) -> expression in x1..x4, coordinates,
+    # velocities, parameters and t; added to that coordinate's acceleration
+    disturbance: Mapping[str, sympy.Expr]
+
+
+@dataclass(frozen=True)
+class Model:
+    """A validated model (paper eq. 2): p1'' = M11 + M12 (U + d1), p2'' = M21 + M22 (U + d2)."""
+
+    path: str
+    name: str
+    description: str
+    unactuated: Coordinate  # p1
+    actuated: Coordinate  # p2
+    parameters: Mapping[str, float]  # name -> value, in file order
+    symbols: Mapping[str, sympy.Symbol]  # every declared name (coordinates, velocities,
+    #   parameters, transformed and physical input) and "t" -> its real Symbol
+    definitions: Mapping[str, sympy.Expr]  # name -> expression, earlier definitions expanded
+    M11: sympy.Expr  # definitions substituted; in coordinates, velocities, parameters
+    M12: sympy.Expr
+    M21: sympy.Expr
+    M22: sympy.Expr
+    transformed_input: str  # name of U
+    physical_input: str  # name of u
+    physical_input_expr: sympy.Expr  # u as an expression of U, the state and the parameters
+    input_limit: float | None  # |u| bound, None when absent
+    domain: Mapping[str, tuple[float, float]]  # coordinate/velocity name -> (low, high), as given
+    case: str  # "I" or "II"
+    gains: Mapping[str, float]  # all of GAIN_NAMES; absent etas are 0
+    switching: str  # "sign", "sat" or "tanh"
+    boundary_layer: float | None  # required for sat and tanh
+    reference_coordinate: str  # the coordinate the reference applies to
+    reference: sympy.Expr  # expression of t (and parameters)
+    simulation: Simulation
+    scenarios: Any = None  # ibismc_sym.model.scenarios.Scenarios from the `scenarios` section, None: the defaults
+    singular: str = DEFAULT_SINGULAR_LAW  # design.singular: the law where |b| < b_min (interface.SINGULAR_LAWS)
+
+    def symbol(self, name: str) -> sympy.Symbol:
+        """The real Symbol of a declared name.
+
+        Parameters
+        ----------
+        name : str
+            A coordinate, velocity, parameter or input name, or "t".
+
+        Returns
+        -------
+        sympy.Symbol
+            Its symbol (KeyError for any other name).
+        """
+        return self.symbols[name]
+
+    @property
+    def state_names(self) -> tuple[str, str, str, str]:
+        """(p1, p1', p2, p2') as named in the file: the order of q everywhere."""
+        return (self.unactuated.name, self.unactuated.velocity, self.actuated.name, self.actuated.velocity)
+
+    @property
+    def state_symbols(self) -> tuple[sympy.Symbol, sympy.Symbol, sympy.Symbol, sympy.Symbol]:
+        """(p1, p1', p2, p2') as symbols."""
+        s = self.symbols
+        return (s[self.unactuated.name], s[self.unactuated.velocity],
+                s[self.actuated.name], s[self.actuated.velocity])
+
+    @property
+    def parameter_symbols(self) -> tuple[sympy.Symbol, ...]:
+        """The parameters' symbols, in file order."""
+        return tuple(self.symbols[n] for n in self.parameters)
+
+    def parameter_values(self) -> dict[sympy.Symbol, float]:
+        """The parameters as a substitution.
+
+        Returns
+        -------
+        dict of sympy.Symbol to float
+            Parameter symbol -> value, in file order.
+        """
+        return {self.symbols[n]: v for n, v in self.parameters.items()}
