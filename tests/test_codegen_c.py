@@ -11,11 +11,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cflags import SANITIZE, STRICT, single
 
 NAME = "cart_pendulum"
-STRICT = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wshadow", "-Wconversion",
-          "-Wstrict-prototypes", "-Wmissing-prototypes", "-Wcast-qual", "-Wundef"]
-SINGLE = [f"-D{NAME.upper()}_SINGLE", "-Wdouble-promotion", "-Wfloat-conversion"]
+SINGLE = single(NAME)
 ALL_STATUS = 127
 # double-precision libm entry points and soft-float double helpers
 DOUBLE_FUNCTIONS = {"sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh", "asinh",
@@ -295,8 +294,7 @@ def test_fuzz_under_sanitizers(cart_generated, tmp_path, precision):
     if not cc:
         pytest.skip("no C compiler")
     (tmp_path / "fuzz.c").write_text(FUZZ_MAIN.replace("#include <string.h>", "#include <stdlib.h>"))
-    flags = ["-std=c99", "-O1", "-g", "-fsanitize=address,undefined,float-divide-by-zero",
-             "-fno-sanitize-recover=all", "-fno-omit-frame-pointer", f"-I{cart_generated}"]
+    flags = [*SANITIZE, f"-I{cart_generated}"]
     if precision == "single":
         flags.append(f"-D{NAME.upper()}_SINGLE")
     exe = tmp_path / "fuzz"
