@@ -52,17 +52,7 @@ NOT_CONSTRUCTED = {"PR01", "PR02", "PR03"}
 
 # The offenders in the two layers being rewritten (ibismc_sym/model/, ibismc_sym/analysis/) when
 # this check was introduced, with the codes they fail: strict xfails, so a fix shows up.
-KNOWN_OFFENDERS = {
-    "ibismc_sym.model.expressions.DomainCall": {"PR01"},
-    "ibismc_sym.model.expressions.ExpressionError": {"PR01"},
-    "ibismc_sym.model.expressions.ParsedExpression": {"PR01"},
-    "ibismc_sym.model.loading.Coordinate": {"PR01"},
-    "ibismc_sym.model.loading.Model": {"PR01"},
-    "ibismc_sym.model.loading.Simulation": {"PR01"},
-    "ibismc_sym.model.realness.Range": {"PR01"},
-    "ibismc_sym.model.scenarios.Disturbance": {"PR01"},
-    "ibismc_sym.model.scenarios.Scenarios": {"PR01"},
-}
+KNOWN_OFFENDERS: dict[str, set[str]] = {}
 BEING_REWRITTEN = ("ibismc_sym.model.", "ibismc_sym.analysis.")
 
 

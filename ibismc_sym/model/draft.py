@@ -113,13 +113,32 @@ class Reading:
 
 
 def valid(value: Any) -> bool:
-    """Whether a value of the schema's document has no problem (is not a hole)."""
+    """Whether a value of the schema's document has no problem (is not a hole).
+
+    Parameters
+    ----------
+    value : object
+
+    Returns
+    -------
+    bool
+    """
     return not isinstance(value, Hole)
 
 
 @dataclass(frozen=True)
 class Declared:
-    """A name the file declares, with the node and key path to report a clash at."""
+    """A name the file declares, with the node and key path to report a clash at.
+
+    Parameters
+    ----------
+    name : str
+    category : str
+        The section: "coordinates", "parameters", "definitions" or "input".
+    node : Node
+    where : str
+        The key path, for the message.
+    """
 
     name: str
     category: str  # the section: "coordinates", "parameters", "definitions" or "input"
@@ -132,7 +151,43 @@ class Draft:
     """The parts of the Model read so far; None where a part is missing or invalid.
 
     A step that finds a problem reports it and leaves its part None (or at its default), so
-    later steps still run and report their own problems.
+    later steps still run and report their own problems.  Each field is the Model's field of
+    the same name, or what builds it:
+
+    Parameters
+    ----------
+    name, description : str
+    declared : list of Declared
+        Every name declared so far.
+    coordinates : dict
+        Role ("unactuated", "actuated") -> (coordinate name, velocity name).
+    parameters : dict of str to float
+    definition_nodes : dict of str to Node
+    inputs : dict
+        "transformed" and "physical" -> their names.
+    symbols : dict of str to sympy.Symbol
+    definitions : dict of str to sympy.Expr
+        The valid definitions.
+    with_definitions : dict of str to sympy.Expr
+        Coordinates, velocities, parameters and every definition (placeholders for invalid ones).
+    dynamics : dict of str to sympy.Expr
+    u_expr : sympy.Expr
+    limit : float
+    domain : dict of str to (float, float)
+    case : str
+    gains : dict of str to float
+    switching : str
+    boundary_layer : float
+    singular : str
+    reference_coordinate : str
+    reference : sympy.Expr
+    initial : dict of str to float
+    duration, period : float
+    disturbance : dict of str to sympy.Expr
+    reference_node : Node
+    reference_where : str
+    not_real : set of str
+        The keys the realness check refused.
     """
 
     name: str | None = None

@@ -92,7 +92,14 @@ def _float_value(expr: sympy.Expr) -> float:
 
 
 class ExpressionError(ValueError):
-    """An expression is refused; offset is the 0-based column of the problem in the text."""
+    """An expression is refused.
+
+    Parameters
+    ----------
+    message : str
+    offset : int, optional
+        The 0-based column of the problem in the text.
+    """
 
     def __init__(self, message: str, offset: int = 0):
         super().__init__(message)
@@ -107,7 +114,7 @@ class ExpressionError(ValueError):
 class DomainCall:
     """A call (or a power) in an expression's text that is real only where its argument is in range.
 
-    Attributes
+    Parameters
     ----------
     function : str
         One of `DOMAIN_FUNCTIONS`: "sqrt", "log", "asin", "acos", "acosh", "atanh", or "**"
@@ -136,7 +143,7 @@ class DomainCall:
 class ParsedExpression:
     """An expression with what the loader checks beyond its syntax.
 
-    Attributes
+    Parameters
     ----------
     expr : sympy.Expr
         The expression, as `parse_expression` returns it.

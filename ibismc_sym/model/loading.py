@@ -10,9 +10,6 @@ together as one ModelError.
 
 from __future__ import annotations
 
-__all__ = ["Coordinate", "GAIN_NAMES", "MAX_FILE_SIZE", "Model", "RESERVED_NAMES", "Simulation",
-           "load_model", "load_model_text"]
-
 import os
 from typing import Callable, Sequence
 
@@ -27,6 +24,9 @@ from ibismc_sym.model.scenarios import Disturbance, Scenarios
 from ibismc_sym.model.schema import CASE_REQUIRED_GAINS, BadKey, SimulationSection, validate
 from ibismc_sym.model.tree import MAX_FILE_SIZE, Problems, compose, read_model_file
 from ibismc_sym.model.types import Coordinate, Model, Simulation
+
+__all__ = ["Coordinate", "GAIN_NAMES", "MAX_FILE_SIZE", "Model", "RESERVED_NAMES", "Simulation",
+           "load_model", "load_model_text"]
 
 DYNAMICS_KEYS = ("M11", "M12", "M21", "M22")
 

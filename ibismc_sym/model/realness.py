@@ -48,7 +48,7 @@ UNBOUNDED_PROBES = (0.0, 1e-3, 0.1, 0.5, 1.0, 2.0, 5.0, 10.0, 100.0, 1e3, 1e6)
 class Range:
     """Where one variable ranges for the check, and how the message names that range.
 
-    Attributes
+    Parameters
     ----------
     low, high : float
         The bounds; -inf and inf where nothing bounds the variable.

@@ -36,7 +36,7 @@ CHANNELS = ("unactuated", "actuated", "matched")
 class Disturbance:
     """A constant acceleration added on one channel from time `at` (a step; 0: from the start).
 
-    Attributes
+    Parameters
     ----------
     channel : str
         "unactuated" (p1''), "actuated" (p2'') or "matched" (added to U).
@@ -53,7 +53,7 @@ class Disturbance:
 class Scenarios:
     """What a controller is judged on (see the module docstring for the defaults).
 
-    Attributes
+    Parameters
     ----------
     box : mapping of str to (float, float)
         Initial-state box per coordinate or velocity name; absent names: the default box.

@@ -235,21 +235,43 @@ class Section(BaseModel):
 
 
 class CoordinateEntry(Section):
-    """`coordinates.unactuated` or `coordinates.actuated`."""
+    """`coordinates.unactuated` or `coordinates.actuated`.
+
+    Parameters
+    ----------
+    name : str
+        The coordinate's name (``x``, ``theta``).
+    velocity : str
+        Its velocity's name (``dx``, ``dtheta``).
+    """
 
     name: Name
     velocity: Name
 
 
 class Coordinates(Section):
-    """`coordinates`: p1 (unactuated) and p2 (actuated)."""
+    """`coordinates`: p1 (unactuated) and p2 (actuated).
+
+    Parameters
+    ----------
+    unactuated : CoordinateEntry
+        p1, the coordinate the input does not drive directly.
+    actuated : CoordinateEntry
+        p2, the driven one.
+    """
 
     unactuated: _section(CoordinateEntry)
     actuated: _section(CoordinateEntry)
 
 
 class Dynamics(Section):
-    """`dynamics`: paper eq. 2."""
+    """`dynamics`: p1'' = M11 + M12 (U + d1), p2'' = M21 + M22 (U + d2) (paper eq. 2).
+
+    Parameters
+    ----------
+    M11, M12, M21, M22 : str
+        Expressions of the state and the parameters (text here; parsed by the loader).
+    """
 
     M11: Expression
     M12: Expression
@@ -258,7 +280,19 @@ class Dynamics(Section):
 
 
 class Input(Section):
-    """`input`: the names of U and u, u as an expression of U, and an optional |u| bound."""
+    """`input`: the names of U and u, u as an expression of U, and an optional |u| bound.
+
+    Parameters
+    ----------
+    transformed : str
+        The name of U, the input of the M-form.
+    physical : str
+        The name of u, what the actuator applies.
+    u : str
+        u as an expression of U, the state and the parameters.
+    limit : float, optional
+        The bound on |u| (None: no limit).
+    """
 
     transformed: Name
     physical: Name
@@ -267,12 +301,34 @@ class Input(Section):
 
 
 # design.gains: the kappas > 0, the etas >= 0; absent ones are 0 (which the case requires: the loader)
-Gains = create_model("Gains", __base__=Section, __doc__="`design.gains`: kappa1..kappa5, eta1..eta4.",
+_GAINS_DOC = """`design.gains`: kappa1..kappa5 (> 0), eta1..eta4 (>= 0); an absent one is 0.
+
+    Parameters
+    ----------
+    kappa1, kappa2, kappa3, kappa4, kappa5 : float, optional
+        The backstepping gains of e1..e4 and the switching gain.
+    eta1, eta2, eta3, eta4 : float, optional
+        The gains of the integral terms chi1..chi3 and of the integral sliding variable z.
+    """
+Gains = create_model("Gains", __base__=Section, __doc__=_GAINS_DOC,
                      **{g: (Positive if g.startswith("kappa") else NonNegative, 0.0) for g in GAIN_NAMES})
 
 
 class Design(Section):
-    """`design`: the case, the gains, the switching function and the singular law."""
+    """`design`: the case, the gains, the switching function and the singular law.
+
+    Parameters
+    ----------
+    case : {"I", "II"}
+        Which coordinate the reference acts on (paper section 3).
+    gains : Gains
+    switching : {"sign", "sat", "tanh"}, optional
+        The switching function of the sliding term.
+    boundary_layer : float, optional
+        The layer width, with sat and tanh.
+    singular : str, optional
+        The law where |b| < b_min (one of ibismc_sym.core.interface.SINGULAR_LAWS).
+    """
 
     case: Case
     gains: _section(Gains)
@@ -282,7 +338,19 @@ class Design(Section):
 
 
 class SimulationSection(Section):
-    """`simulation`: initial state (0 where not given: the loader), duration, period, disturbance."""
+    """`simulation`: initial state (0 where not given: the loader), duration, period, disturbance.
+
+    Parameters
+    ----------
+    initial : dict of str to float, optional
+        Initial values by state name.
+    duration : float, optional
+        Seconds simulated.
+    controller_period : float, optional
+        The controller's sample period in seconds.
+    disturbance : dict of str to str, optional
+        d1, d2 as expressions of t, the state and the parameters.
+    """
 
     initial: _section(dict[str, Number]) = {}
     duration: Positive = 10.0
@@ -291,7 +359,16 @@ class SimulationSection(Section):
 
 
 class DisturbanceEntry(Section):
-    """One of `scenarios.disturbances`: a constant acceleration on a channel from time `at`."""
+    """One of `scenarios.disturbances`: a constant acceleration on a channel from time `at`.
+
+    Parameters
+    ----------
+    channel : {"unactuated", "actuated", "matched"}
+    value : float
+        The acceleration.
+    at : float, optional
+        The time it starts.
+    """
 
     channel: Channel
     value: Number
@@ -299,7 +376,34 @@ class DisturbanceEntry(Section):
 
 
 class ScenariosSection(Section):
-    """`scenarios`; an absent key (None) takes the default of `ibismc_sym.model.scenarios.Scenarios`."""
+    """`scenarios`; an absent key (None) takes the default of `ibismc_sym.model.scenarios.Scenarios`.
+
+    Parameters
+    ----------
+    box : dict of str to [float, float], optional
+        The initial-state box the start scenarios are drawn from.
+    count : int, optional
+        How many starts.
+    uncertainty : dict of str to float, optional
+        Relative parameter error per parameter for the draws.
+    default_uncertainty : float, optional
+        The relative error of the parameters not listed.
+    draws : int, optional
+        How many parameter draws.
+    rates : list of float, optional
+        Controller rates in Hz to run at.
+    disturbances : list of DisturbanceEntry, optional
+    noise : dict of str to float, optional
+        Sensor noise standard deviation per measured signal.
+    velocity_tau : float, optional
+        The filtered difference's time constant, without a `sensors` section.
+    seed : int, optional
+        The random generator's seed.
+    bands : dict of str to float, optional
+        The settling band per state.
+    duration : float, optional
+        Seconds per scenario run.
+    """
 
     box: _section(dict[str, Box]) = None
     count: Count = None
@@ -326,7 +430,27 @@ def _one_key(value: Any) -> str | None:
 
 
 class ModelFile(Section):
-    """The whole file (docs/model-file.md)."""
+    """The whole file (docs/model-file.md).
+
+    Parameters
+    ----------
+    name : str
+        The model's name, also the generated files' prefix.
+    description : str, optional
+    coordinates : Coordinates
+    parameters : dict of str to float
+    definitions : dict of str to str, optional
+        Named expressions, in file order, each may use the earlier ones.
+    dynamics : Dynamics
+    input : Input
+    domain : dict of str to [float, float], optional
+        Where the design must hold, per coordinate or velocity.
+    design : Design
+    reference : dict of str to str, optional
+        One coordinate's reference, an expression of t (None: 0 on the case's coordinate).
+    simulation : SimulationSection, optional
+    scenarios : ScenariosSection, optional
+    """
 
     name: ModelName
     description: Description = ""

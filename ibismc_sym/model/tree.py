@@ -59,18 +59,20 @@ REPORTED = Hole()  # a scalar the tree could not read (an unsupported tag, an un
 class Node:
     """A YAML node that keeps its location (1-based line and column).
 
-    Attributes
+    Parameters
     ----------
     kind : str
         "map", "seq" or "scalar".
     value : dict of str to Node, list of Node, or a scalar
         A scalar is str, int, float, bool, None, or `REPORTED`.
     line, column : int
-    plain : bool
+    plain : bool, optional
         A plain scalar on one line: offsets into its text are columns.
-    keys : dict of str to Node
-        For a mapping, the node of each key itself (to locate a bad key).
-    tag : str
+    tag : str, optional
+
+    Notes
+    -----
+    A mapping's ``keys`` holds the node of each key itself (to locate a bad key).
     """
 
     __slots__ = ("kind", "value", "line", "column", "plain", "keys", "tag")

@@ -17,7 +17,13 @@ __all__ = ["Coordinate", "Model", "Simulation"]
 
 @dataclass(frozen=True)
 class Coordinate:
-    """One generalized coordinate and its velocity, as named in the file."""
+    """One generalized coordinate and its velocity, as named in the file.
+
+    Parameters
+    ----------
+    name : str
+    velocity : str
+    """
 
     name: str
     velocity: str
@@ -26,7 +32,18 @@ class Coordinate:
 @dataclass(frozen=True)
 class Simulation:
     """The `simulation` section; every key has its default filled in (the defaults are the schema's,
-    `ibismc_sym.model.schema.SimulationSection`)."""
+    `ibismc_sym.model.schema.SimulationSection`).
+
+    Parameters
+    ----------
+    initial : mapping of str to float
+        Every coordinate and velocity name -> its initial value (default 0).
+    duration : float
+    controller_period : float
+    disturbance : mapping of str to sympy.Expr
+        Coordinate name -> an expression in the state, the parameters and t, added to that
+        coordinate's acceleration.
+    """
 
     initial: Mapping[str, float]  # every coordinate and velocity name -> value (default 0)
     duration: float
@@ -38,7 +55,46 @@ class Simulation:
 
 @dataclass(frozen=True)
 class Model:
-    """A validated model (paper eq. 2): p1'' = M11 + M12 (U + d1), p2'' = M21 + M22 (U + d2)."""
+    """A validated model (paper eq. 2): p1'' = M11 + M12 (U + d1), p2'' = M21 + M22 (U + d2).
+
+    Parameters
+    ----------
+    path, name, description : str
+    unactuated, actuated : Coordinate
+        p1 and p2.
+    parameters : mapping of str to float
+        Name -> value, in file order.
+    symbols : mapping of str to sympy.Symbol
+        Every declared name (coordinates, velocities, parameters, U and u) and "t".
+    definitions : mapping of str to sympy.Expr
+        Name -> expression, earlier definitions expanded.
+    M11, M12, M21, M22 : sympy.Expr
+        Definitions substituted: in coordinates, velocities and parameters.
+    transformed_input, physical_input : str
+        The names of U and u.
+    physical_input_expr : sympy.Expr
+        u as an expression of U, the state and the parameters.
+    input_limit : float or None
+        The bound on |u|.
+    domain : mapping of str to (float, float)
+        Coordinate or velocity name -> (low, high), as given.
+    case : {"I", "II"}
+    gains : mapping of str to float
+        All of GAIN_NAMES; absent ones are 0.
+    switching : {"sign", "sat", "tanh"}
+    boundary_layer : float or None
+        With sat and tanh.
+    reference_coordinate : str
+    reference : sympy.Expr
+        An expression of t and the parameters.
+    simulation : Simulation
+    scenarios : Scenarios, optional
+        The `scenarios` section (None: the defaults).
+    singular : str, optional
+        The law where |b| < b_min (interface.SINGULAR_LAWS).
+    sensors : Sensors, optional
+        The `sensors` section (None: the law reads the exact state).
+    """
 
     path: str
     name: str
@@ -67,6 +123,7 @@ class Model:
     simulation: Simulation
     scenarios: Any = None  # ibismc_sym.model.scenarios.Scenarios from the `scenarios` section, None: the defaults
     singular: str = DEFAULT_SINGULAR_LAW  # design.singular: the law where |b| < b_min (interface.SINGULAR_LAWS)
+    sensors: Any = None  # ibismc_sym.model.sensors.Sensors from the `sensors` section, None: the exact state
 
     def symbol(self, name: str) -> sympy.Symbol:
         """The real Symbol of a declared name.
