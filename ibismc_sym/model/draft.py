@@ -188,6 +188,7 @@ class Draft:
     reference_where : str
     not_real : set of str
         The keys the realness check refused.
+    sensors : Sensors
     """
 
     name: str | None = None
@@ -220,6 +221,7 @@ class Draft:
     reference_node: Any = None
     reference_where: str = "reference"
     not_real: set[str] = field(default_factory=set)  # the keys refused by the realness check
+    sensors: Any = None  # the `sensors` section's Sensors, None without one
 
     @property
     def state_names(self) -> list[str]:

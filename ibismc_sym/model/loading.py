@@ -10,8 +10,9 @@ together as one ModelError.
 
 from __future__ import annotations
 
+import math
 import os
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 import sympy
 
@@ -22,6 +23,7 @@ from ibismc_sym.model.draft import Declared, Draft, Reading, valid
 from ibismc_sym.model.names import RESERVED_NAMES, closest
 from ibismc_sym.model.scenarios import Disturbance, Scenarios
 from ibismc_sym.model.schema import CASE_REQUIRED_GAINS, BadKey, SimulationSection, validate
+from ibismc_sym.model.sensors import EstimatorSpec, Sensors, SignalSensor
 from ibismc_sym.model.tree import MAX_FILE_SIZE, Problems, compose, read_model_file
 from ibismc_sym.model.types import Coordinate, Model, Simulation
 
@@ -359,6 +361,107 @@ def _read_scenarios(rd: Reading, draft: Draft) -> None:
         _named_entries(rd, getattr(section, key), ("scenarios", key), names, what)
 
 
+# the settings each estimator reads; any other is refused at its key
+_ESTIMATOR_KEYS = {"filtered_difference": ("tau",), "levant": ("lipschitz",),
+                   "kalman": ("process_noise", "measurement_noise"), "luenberger": ("poles",)}
+_SETTINGS = ("tau", "lipschitz", "process_noise", "measurement_noise", "poles")
+
+
+def _read_sensors(rd: Reading, draft: Draft) -> None:
+    """The optional `sensors` section: measured signals named by the state, each estimator's own
+    settings, what the estimator needs (positions to differentiate, a process noise per
+    coordinate, four poles in conjugate pairs), and the noise stated in one place only."""
+    section = rd.doc.sensors
+    if section is None or not valid(section):
+        return
+    names, coords = draft.state_names, draft.coordinate_names
+    if len(names) < 4:
+        return  # the coordinates' problems are reported already
+    measured = {n: e for n, e in _named_entries(rd, section.measured, ("sensors", "measured"), names,
+                                                "coordinate or velocity").items() if valid(e)}
+    if section.measured is None:
+        measured = {c: None for c in coords}
+    signals = []
+    for name in (n for n in names if n in measured):
+        entry = measured[name]
+        signal = _signal(rd, name, entry)
+        if signal is not None:
+            signals.append(signal)
+    if section.measured == {}:
+        rd.add(rd.node("sensors", "measured"), "sensors.measured", "measure at least one signal")
+        return
+    spec = section.estimator
+    if not valid(spec) or not valid(spec.kind):
+        return
+    _check_estimator(rd, spec, names, coords, tuple(s.name for s in signals))
+    if valid(rd.doc.scenarios) and rd.doc.scenarios is not None and rd.doc.scenarios.noise is not None:
+        rd.add(rd.node("scenarios", "noise", "[key]"), "scenarios.noise",
+               "with a sensors section, give each signal's noise there (sensors.measured.<name>.noise)")
+    draft.sensors = Sensors(tuple(signals), section.delay if valid(section.delay) else 0, EstimatorSpec(
+        kind=spec.kind, tau=spec.tau if valid(spec.tau) and spec.tau is not None else EstimatorSpec.tau,
+        lipschitz=_valid_map(spec.lipschitz), process_noise=_valid_map(spec.process_noise),
+        measurement_noise=_valid_map(spec.measurement_noise),
+        poles=tuple(p for p in (spec.poles or ()) if valid(p)) if valid(spec.poles) else ()))
+
+
+def _valid_map(entries: dict | None) -> dict[str, float]:
+    return {k: v for k, v in entries.items() if valid(v)} if valid(entries) and entries is not None else {}
+
+
+def _signal(rd: Reading, name: str, entry: Any) -> SignalSensor | None:
+    """One measured signal: its step from counts per revolution or a step per count (not both)."""
+    if entry is None:
+        return SignalSensor(name)
+    counts, step = entry.counts_per_rev, entry.per_count
+    if counts is not None and step is not None and valid(counts) and valid(step):
+        rd.add(rd.node("sensors", "measured", name, "per_count", "[key]"), f"sensors.measured.{name}.per_count",
+               "give either counts_per_rev or per_count, not both")
+        return None
+    resolution = 2.0 * math.pi / counts if counts is not None and valid(counts) else (
+        step if step is not None and valid(step) else 0.0)
+    return SignalSensor(name, float(resolution), float(entry.noise) if valid(entry.noise) else 0.0)
+
+
+def _check_estimator(rd: Reading, spec: Any, names: Sequence[str], coords: Sequence[str],
+                     measured: Sequence[str]) -> None:
+    """What the chosen estimator reads, and what it needs of the measurements."""
+    kind, own = spec.kind, _ESTIMATOR_KEYS[spec.kind]
+    for key in _SETTINGS:
+        if key not in own and key in spec.model_fields_set:
+            rd.add(rd.node("sensors", "estimator", key, "[key]"), f"sensors.estimator.{key}",
+                   f"{key} is not a setting of {kind} (it reads {', '.join(own)})")
+    loc = ("sensors", "estimator")
+    if kind in ("filtered_difference", "levant"):
+        for position, velocity in ((names[0], names[1]), (names[2], names[3])):
+            if velocity not in measured and position not in measured:
+                rd.add(rd.node("sensors", "measured"), "sensors.measured",
+                       f"{kind} differentiates the measured positions: measure {position} (or {velocity}), "
+                       "or use kalman or luenberger")
+        _named_entries(rd, spec.lipschitz, (*loc, "lipschitz"), [c for c in coords if c in measured],
+                       "measured coordinate")
+    if kind == "kalman":
+        given = _named_entries(rd, spec.process_noise, (*loc, "process_noise"), coords, "coordinate")
+        missing = [c for c in coords if c not in given]
+        if missing and valid(spec.process_noise):
+            at = rd.node(*loc, "process_noise") if spec.process_noise is not None else rd.node(*loc)
+            rd.add(at, "sensors.estimator.process_noise",
+                   f"the Kalman filter needs the standard deviation of the unknown acceleration on "
+                   f"{' and '.join(missing)} (e.g. process_noise: {{{coords[0]}: 0.5, {coords[1]}: 2.0}})")
+        _named_entries(rd, spec.measurement_noise, (*loc, "measurement_noise"), measured, "measured signal")
+    if kind == "luenberger" and spec.poles is not None and valid(spec.poles):
+        poles = [p for p in spec.poles if valid(p)]
+        if len(spec.poles) != 4:
+            rd.add(rd.node(*loc, "poles"), "sensors.estimator.poles",
+                   f"expected four poles (the state's dimension), got {len(spec.poles)}")
+        elif len(poles) == 4 and sorted(poles, key=_pole_key) != sorted((p.conjugate() for p in poles), key=_pole_key):
+            rd.add(rd.node(*loc, "poles"), "sensors.estimator.poles",
+                   "complex poles must come in conjugate pairs (-30+5j with -30-5j)")
+
+
+def _pole_key(p: complex) -> tuple[float, float]:
+    return (round(p.real, 12), round(p.imag, 12))
+
+
 _Step = Callable[[Reading, Draft], None]
 
 # In the order they must run (see the comment at the top of this part).
@@ -366,7 +469,7 @@ _STEPS: tuple[_Step, ...] = (
     _read_name, _read_coordinates, _read_parameters, _declare_definitions, _declare_inputs,
     _check_unique_names, _check_generated_names, _make_symbols, _read_definitions, _read_dynamics, _read_input,
     _read_domain, _read_design, _read_reference, _read_simulation, check_simulation_size, check_real,
-    check_reference, _read_scenarios,
+    check_reference, _read_scenarios, _read_sensors,
 )
 
 
@@ -423,5 +526,6 @@ def _assemble(rd: Reading, path: str, d: Draft) -> Model:
                               disturbance=d.disturbance),
         scenarios=_scenarios(rd),
         singular=d.singular,
+        sensors=d.sensors,
     )
 

@@ -18,7 +18,8 @@ for the case, the gains the case needs, ...) are the loader's.
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Callable, get_args, get_origin
+import math
+from typing import Annotated, Any, Callable, Optional, get_args, get_origin
 
 from pydantic import (
     AfterValidator,
@@ -37,10 +38,12 @@ from ibismc_sym.core.symbols import GAIN_NAMES
 from ibismc_sym.model.expressions import ExpressionError, parse_number
 from ibismc_sym.model.names import closest, model_name_problem, name_problem
 from ibismc_sym.model.scenarios import CHANNELS
+from ibismc_sym.model.sensors import ESTIMATORS, MAX_DELAY
 from ibismc_sym.model.tree import REPORTED, Hole, Node, Problems, describe
 
 __all__ = ["BadKey", "CASE_REQUIRED_GAINS", "CoordinateEntry", "Coordinates", "Design", "DisturbanceEntry",
-           "Dynamics", "Gains", "Input", "ModelFile", "ScenariosSection", "Section", "SimulationSection",
+           "Dynamics", "EstimatorSection", "Gains", "Input", "MeasuredSignal", "ModelFile", "ScenariosSection",
+           "Section", "SensorsSection", "SimulationSection",
            "SWITCHING", "validate"]
 
 SWITCHING = ("sign", "sat", "tanh")
@@ -201,6 +204,40 @@ def _section(annotation: Any, *checks: Any) -> Any:
     return Annotated[(annotation, *checks, _HOLES)]
 
 
+def _delay(value: Any) -> Any:
+    value = _number(value)
+    if isinstance(value, Hole):
+        return value
+    if value != int(value) or not 0 <= value <= MAX_DELAY:
+        raise _refuse(f"expected a whole number of samples from 0 to {MAX_DELAY}, not {value:g}")
+    return int(value)
+
+
+def _counts(value: Any) -> Any:
+    value = _number(value)
+    if isinstance(value, Hole):
+        return value
+    if value != int(value) or not 1 <= value <= 2 ** 32:
+        raise _refuse(f"expected a whole number of counts from 1 to {2 ** 32}, not {value:g}")
+    return int(value)
+
+
+def _pole(value: Any) -> Any:
+    """A continuous-time pole: a number, or a complex one as text (``-20+10j``), left of the axis."""
+    if isinstance(value, Hole):
+        return value
+    if isinstance(value, str) and "j" in value:
+        try:
+            pole = complex(value.replace(" ", ""))  # complex() parses a literal; it never evaluates
+        except ValueError:
+            raise _refuse(f"expected a number or a complex number such as -20+10j, got {value!r}") from None
+    else:
+        pole = complex(_number(value))
+    if not (math.isfinite(pole.real) and math.isfinite(pole.imag)) or pole.real >= 0:
+        raise _refuse(f"an observer's pole must have a negative real part, got {value}")
+    return pole
+
+
 Number = Annotated[float, PlainValidator(_number)]
 Positive = Annotated[float, PlainValidator(_bounded(strict=True))]
 NonNegative = Annotated[float, PlainValidator(_bounded(strict=False))]
@@ -213,6 +250,10 @@ Switching = Annotated[str, PlainValidator(_choice("switching", SWITCHING))]
 Singular = Annotated[str, PlainValidator(_choice("singular", SINGULAR_LAWS))]
 Channel = Annotated[str, PlainValidator(_channel)]
 Expression = Annotated[Any, PlainValidator(_expression)]
+Delay = Annotated[int, PlainValidator(_delay)]
+Counts = Annotated[int, PlainValidator(_counts)]
+Pole = Annotated[complex, PlainValidator(_pole)]
+EstimatorKind = Annotated[str, PlainValidator(_choice("estimator kind", ESTIMATORS))]
 # domain: [low, high] with low < high; each bound's problem is named by its index
 Interval = _section(tuple[Number, Number], _shape(
     lambda v: f"expected [low, high], got {describe(v)}" if not isinstance(v, list)
@@ -423,6 +464,70 @@ class ScenariosSection(Section):
     duration: Positive = None
 
 
+class MeasuredSignal(Section):
+    """One entry of `sensors.measured`: the signal's quantization and noise (none where absent).
+
+    Parameters
+    ----------
+    counts_per_rev : int, optional
+        An encoder's counts per revolution: the step is 2 pi / counts, in radians.
+    per_count : float, optional
+        The step of one count in the signal's own unit (a length per count on a cart).
+    noise : float, optional
+        The standard deviation of the additive white noise, in the signal's unit.
+    """
+
+    counts_per_rev: Counts = None
+    per_count: Positive = None
+    noise: NonNegative = 0.0
+
+
+class EstimatorSection(Section):
+    """`sensors.estimator`: the kind and the settings it reads (the loader refuses another kind's).
+
+    Parameters
+    ----------
+    kind : str, optional
+        filtered_difference, levant, kalman or luenberger.
+    tau : float, optional
+        filtered_difference: the filter's time constant, s.
+    lipschitz : dict of str to float, optional
+        levant: a bound of |p''| per measured position (absent: derived).
+    process_noise : dict of str to float, optional
+        kalman: the standard deviation of the unknown acceleration on each coordinate.
+    measurement_noise : dict of str to float, optional
+        kalman: the measurement noise per measured signal (absent: from the sensor's noise and step).
+    poles : list of complex, optional
+        luenberger: the observer's four continuous-time poles (absent: four times the LQR's).
+    """
+
+    kind: EstimatorKind = "filtered_difference"
+    tau: Positive = None
+    lipschitz: _section(dict[str, Positive]) = None
+    process_noise: _section(dict[str, Positive]) = None
+    measurement_noise: _section(dict[str, Positive]) = None
+    poles: _section(tuple[Pole, ...], _shape(
+        lambda v: None if isinstance(v, list) else "expected a list of four poles, e.g. [-20, -25, -30+5j, -30-5j]")
+    ) = None
+
+
+class SensorsSection(Section):
+    """`sensors`: what the controller measures, how, how late, and the estimator of the rest.
+
+    Parameters
+    ----------
+    measured : dict of str to MeasuredSignal, optional
+        The measured signals by coordinate or velocity name (absent: both positions, exact).
+    delay : int, optional
+        Samples between taking a measurement and using it.
+    estimator : EstimatorSection, optional
+    """
+
+    measured: _section(dict[str, Optional[_section(MeasuredSignal)]]) = None
+    delay: Delay = 0
+    estimator: _section(EstimatorSection) = EstimatorSection()
+
+
 def _one_key(value: Any) -> str | None:
     if isinstance(value, dict) and len(value) != 1:
         return f"expected exactly one key (the reference coordinate), got {len(value)}"
@@ -450,6 +555,7 @@ class ModelFile(Section):
         One coordinate's reference, an expression of t (None: 0 on the case's coordinate).
     simulation : SimulationSection, optional
     scenarios : ScenariosSection, optional
+    sensors : SensorsSection, optional
     """
 
     name: ModelName
@@ -464,6 +570,7 @@ class ModelFile(Section):
     reference: _section(dict[str, Expression], _shape(_one_key)) = None  # None: 0, on the case's coordinate
     simulation: _section(SimulationSection) = SimulationSection()
     scenarios: _section(ScenariosSection) = None  # None: every default
+    sensors: _section(SensorsSection) = None  # None: the law reads the exact state
 
 
 # --- pydantic's errors, located --------------------------------------------------------------
