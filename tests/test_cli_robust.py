@@ -70,6 +70,14 @@ def test_robustness_report(tmp_path):
     assert (folder / "robustness_roa.png").stat().st_size > 1000
     text = (folder / "robustness.md").read_text()
     assert "| region of attraction" in text and "LQR" in text
+    # a row per estimator, the exact state's the same runs as the region of attraction above
+    rows = {r["kind"]: r for r in data["tests"]["estimators"]["rows"]}
+    assert list(rows) == ["exact state", "filtered_difference", "levant", "kalman", "luenberger"]
+    assert rows["exact state"]["ibismc"]["roa_settled_share"] == roa["ibismc_settled_share"]
+    assert rows["exact state"]["lqr"]["roa_settled_share"] == roa["lqr_settled_share"]
+    assert not rows["levant"]["designed"] and "input.limit" in rows["levant"]["note"]  # no bound to derive L from
+    assert rows["luenberger"]["designed"] and rows["filtered_difference"]["designed"]
+    assert "| filtered_difference |" in text and "not designed" in text
 
 
 def test_slowest_settling_rate_needs_every_faster_rate_to_settle():

@@ -4,6 +4,7 @@ kappa4 kappa5 >= sup |Delta db|)."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any, Mapping, Sequence
 
@@ -13,10 +14,18 @@ import sympy
 from ibismc_sym.core import interface
 from ibismc_sym.core.symbols import CHI, ETA, GAIN_NAMES, KAPPA, R, X, Z
 from ibismc_sym.model.scenarios import Scenarios
+from ibismc_sym.model.sensors import ESTIMATORS, EstimatorSpec, Sensors, SignalSensor
+from ibismc_sym.synthesis.estimators import EstimatorError, acceleration_bounds
 from ibismc_sym.simulation import closed_loop
+from ibismc_sym.simulation.sensing import Sensing, model_sensors, sensing_for
 
 __all__ = ["disturbance_in_sigma", "slowest_settling_rate", "robustness_check", "OUTCOME_CLASSES", "classify",
-           "roa_starts", "parameter_draws", "noise_sensor", "position_noise", "p2_is_angle"]
+           "roa_starts", "parameter_draws", "noise_sensor", "position_noise", "p2_is_angle", "KALMAN_SHARE",
+           "estimator_variants"]
+
+# The Kalman filter of the report's estimator rows, where the model states none: the process noise
+# on each coordinate, this share of the largest |p''| on the domain (the Levant bound's basis).
+KALMAN_SHARE = 0.01
 
 
 def disturbance_in_sigma(synthesis):
@@ -255,3 +264,53 @@ def noise_sensor(synthesis) -> dict[str, float]:
     if sensors is not None and any(s.noise > 0 for s in sensors.signals):
         return {s.name: float(s.noise) for s in sensors.signals}
     return {names[0]: 1e-3, names[2]: (0.1 * math.pi / 180.0) if p2_is_angle(m, names) else 1e-3}
+
+
+def _variant(sensors: Sensors, kind: str, synthesis) -> Sensors:
+    """The sensors with another estimator: the model's settings for its own kind, else the defaults
+    (a Kalman filter's process noise from `KALMAN_SHARE`, see `estimator_variants`)."""
+    if kind == sensors.estimator.kind:
+        return sensors
+    spec = EstimatorSpec(kind)
+    if kind == "kalman":
+        names = synthesis.model.state_names
+        bounds = acceleration_bounds(synthesis)
+        spec = EstimatorSpec(kind, process_noise={names[0]: KALMAN_SHARE * bounds[0],
+                                                  names[2]: KALMAN_SHARE * bounds[1]})
+    return dataclasses.replace(sensors, estimator=spec)
+
+
+def estimator_variants(synthesis) -> tuple[Sensors, list[tuple[str, Sensing | str]]]:
+    """The sensor the report's estimator rows see, and each estimator on it (or why it cannot be).
+
+    The sensor is the model's `sensors` section (its signals, quantization, noise and delay); a
+    model without one is read by its positions with `noise_sensor`'s noise, exactly and at once.
+    On it run the model's estimator, then every other of `ESTIMATORS` with its defaults: a
+    filtered difference of 10 ms, Levant's differentiator with the derived bound, a Kalman filter
+    whose process noise is `KALMAN_SHARE` of the largest |p''| on the domain, a Luenberger
+    observer at four times the LQR's poles.
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+
+    Returns
+    -------
+    sensors : Sensors
+        The sensor of the rows, with the model's estimator (or a filtered difference).
+    variants : list of (str, Sensing or str)
+        Estimator kind -> its sensing, or the reason it cannot be designed here.
+    """
+    sensors, declared = model_sensors(synthesis)
+    if not declared:
+        noise = noise_sensor(synthesis)
+        sensors = Sensors(tuple(SignalSensor(s.name, 0.0, float(noise.get(s.name, 0.0))) for s in sensors.signals),
+                          0, EstimatorSpec("filtered_difference"))
+    kinds = [sensors.estimator.kind] + [k for k in ESTIMATORS if k != sensors.estimator.kind]
+    variants: list[tuple[str, Sensing | str]] = []
+    for kind in kinds:
+        try:
+            variants.append((kind, sensing_for(synthesis, _variant(sensors, kind, synthesis), declared=True)))
+        except EstimatorError as err:
+            variants.append((kind, str(err)))
+    return sensors, variants

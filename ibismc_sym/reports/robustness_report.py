@@ -16,6 +16,7 @@ import numpy as np
 from ibismc_sym.analysis.robustness import (
     OUTCOME_CLASSES,
     classify,
+    estimator_variants,
     noise_sensor,
     p2_is_angle,
     parameter_draws,
@@ -39,6 +40,32 @@ def _num(v) -> str:
     return "—" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.4g}"
 
 
+def _estimator_rows(synthesis, starts: np.ndarray, draws: np.ndarray, q0: np.ndarray, bands: np.ndarray,
+                    scheduler: str | None) -> dict:
+    """The region of attraction, the parameter draws and the run from the model's start, each
+    estimator on the sensor of `estimator_variants`, the IBISMC and LQR on the same readings."""
+    sensors, variants = estimator_variants(synthesis)
+    rows = []
+    for kind, sensing in [("exact state", None), *variants]:
+        if isinstance(sensing, str):
+            rows.append({"kind": kind, "note": sensing, "designed": False})
+            continue
+        note = "the law reads the plant's state" if sensing is None else "; ".join(sensing.design.notes)
+        row: dict = {"kind": kind, "note": note, "designed": True}
+        for c in ("ibismc", "lqr"):
+            engine = BatchEngine(synthesis, controller=c, sensing=sensing)
+            read = {"sensed": False} if sensing is None else {
+                "sensed": True, "noise_std": np.array(sensing.noise, dtype=float), "seed": 1}
+            roa, mc, start = (run_batch(engine, engine.runs(q0=q, **read, **extra),
+                                        bands, scheduler)
+                              for q, extra in ((starts, {}), (q0, {"plant_params": draws}), (q0, {})))
+            row[c] = {"roa_settled_share": float(np.mean(roa.settled)), "mc_settled_share": float(np.mean(mc.settled)),
+                      "settled": bool(start.settled[0]), "u_rms": float(start.u_rms[0])}
+        rows.append(row)
+    return {"signals": [{"name": s.name, "resolution": s.resolution, "noise": s.noise} for s in sensors.signals],
+            "delay": sensors.delay, "rows": rows}
+
+
 def robustness_report(synthesis, folder, *, scheduler: str | None = None, quick: bool = False,
                       progress: bool = False) -> list[str]:
     """robustness.md, robustness.json and the PNGs: the IBISMC beside LQR on four tests.
@@ -47,7 +74,9 @@ def robustness_report(synthesis, folder, *, scheduler: str | None = None, quick:
     2. Monte Carlo: every model parameter but g drawn within +-20 %, from the model's start;
     3. controller rates from 1 kHz down to 50 Hz;
     4. measurement noise on the positions with velocities from a filtered backward
-       difference (tau = 10 ms): the RMS of u over the second half of the run.
+       difference (tau = 10 ms): the RMS of u over the second half of the run;
+    5. each estimator on the model's sensor (ibismc_sym.analysis.robustness.estimator_variants):
+       tests 1 and 2 and the run from the model's start, every run read through it.
 
     Parameters
     ----------
@@ -134,6 +163,8 @@ def robustness_report(synthesis, folder, *, scheduler: str | None = None, quick:
                                  "u_tv": float(ib.u_tv[0])},
                       "lqr": {"settled": bool(lq.settled[0]), "u_rms": float(lq.u_rms[0]),
                               "u_tv": float(lq.u_tv[0])}}
+    # 5. each estimator on the sensor the rig has
+    tests["estimators"] = _estimator_rows(synthesis, starts, draws, q0, bands, scheduler)
     data = json_ready({"model": m.name, "bands": dict(zip(names, bands.tolist())),
                        "dwell_s": float(settle_dwell(m.simulation.duration)), "tests": tests})
     write_atomic(folder / "robustness.json", json.dumps(data, indent=2) + "\n")

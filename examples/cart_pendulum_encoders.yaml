@@ -1,0 +1,49 @@
+name: cart_pendulum_encoders   # identifier; prefix of every generated symbol
+description: Cart with an inverted rod pendulum (Ullah et al., section 4), read by 4096-count encoders one sample late
+coordinates:
+  unactuated: {name: x, velocity: dx}          # p1
+  actuated: {name: theta, velocity: dtheta}    # p2
+parameters: {m: 0.23, M: 2.5, l: 0.36, g: 9.81}
+definitions:                   # helpers, evaluated in order
+  Xi: 4/3*(M + m) - m*cos(theta)**2
+dynamics:                      # paper eq. 2, U the transformed input
+  M11: -m*g*cos(theta)*sin(theta)/Xi
+  M12: 4/(3*Xi)
+  M21: (M + m)*g*sin(theta)/(l*Xi)
+  M22: -cos(theta)/(l*Xi)
+input:
+  transformed: U
+  physical: u
+  u: U - m*l*dtheta**2*sin(theta)   # physical input from U and the state
+  limit: 100                        # optional |u| bound
+domain: {theta: [-1.2, 1.2]}        # where the controller must be valid
+design:
+  case: II
+  # GAINS-COMMENT
+  gains: {kappa1: 0.71079, kappa2: 0.017475, kappa3: 17.055, kappa4: 0.37471, kappa5: 0.0053846,
+          eta1: 3.7231, eta2: 1.6484, eta3: 1.7164, eta4: 0.31608}
+  switching: sign                   # sign | sat | tanh (with boundary_layer)
+reference: {x: 0}                   # number, or expression of t
+simulation:
+  initial: {x: 0.2, dx: 0, theta: pi/4, dtheta: 0}
+  duration: 10
+  controller_period: 0.001
+  disturbance: {theta: x1 + 3*sin(x3)}   # matched, added to theta''; may use x1..x4, coordinates, parameters, t
+scenarios:                          # what `ibismc-synth tune` and `robustness` judge the gains on
+  box: {x: [-0.6, 0.6], theta: [-1.05, 1.05]}   # starts: the model's, the box's corners, `count` random
+  count: 6
+  uncertainty: {m: 0.2, M: 0.2, l: 0.2, g: 0}  # relative, drawn uniformly
+  draws: 1                          # parameter draws per start
+  rates: [100]                      # Hz, besides the model's 1 kHz
+  disturbances:
+    - {channel: actuated, value: 0.5}  # rad/s^2 on theta'' from t = 0: integral action must remove it
+  bands: {x: 0.02, dx: 0.05, theta: 0.0175, dtheta: 0.05}   # settled: inside from some time to the end
+  seed: 0
+sensors:                            # what the rig measures: the positions, by optical encoders
+  measured:
+    x: {per_count: 2.275e-5}        # m per count: 4096 counts per turn of a 14.83 mm encoder pinion
+    theta: {counts_per_rev: 4096}   # 0.088 deg per count
+  delay: 1                          # samples: the reading used at sample k was taken at k - 1
+  estimator:                        # the velocities: a steady-state Kalman filter of the linearization
+    kind: kalman
+    process_noise: {x: 0.3, theta: 3}   # std of the unknown acceleration, m/s^2 and rad/s^2
