@@ -15,9 +15,9 @@ from ibismc_sym.core import interface
 from ibismc_sym.core.symbols import CHI, ETA, GAIN_NAMES, KAPPA, R, X, Z
 from ibismc_sym.model.scenarios import Scenarios
 from ibismc_sym.model.sensors import ESTIMATORS, EstimatorSpec, Sensors, SignalSensor
-from ibismc_sym.synthesis.estimators import EstimatorError, acceleration_bounds
 from ibismc_sym.simulation import closed_loop
 from ibismc_sym.simulation.sensing import Sensing, model_sensors, sensing_for
+from ibismc_sym.synthesis.estimators import EstimatorError, acceleration_bounds
 
 __all__ = ["disturbance_in_sigma", "slowest_settling_rate", "robustness_check", "OUTCOME_CLASSES", "classify",
            "roa_starts", "parameter_draws", "noise_sensor", "position_noise", "p2_is_angle", "KALMAN_SHARE",
