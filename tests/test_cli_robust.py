@@ -25,6 +25,7 @@ def test_tune_writes_its_files_and_keeps_the_budget(tmp_path, capsys):
     assert data["wall_s"] <= 20 * 1.1
     assert took < 20 * 1.1 + 30  # the search's budget, plus synthesis and writing
     assert data["after"]["J"] <= data["before"]["J"]
+    assert "band over the last 1 s or 10 %, whichever is longer, of the run" in (folder / "tune.md").read_text()
     assert capsys.readouterr().err == ""  # -q: errors only
 
 

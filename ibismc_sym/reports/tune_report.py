@@ -17,6 +17,7 @@ from ibismc_sym.core.outputs import write_atomic, write_json
 from ibismc_sym.core.symbols import GAIN_NAMES
 from ibismc_sym.core.templating import render
 from ibismc_sym.reports.plots import plot_convergence
+from ibismc_sym.simulation.metrics import SETTLE_DWELL_FRACTION, SETTLE_DWELL_S
 
 __all__ = ["write_tuned_yaml", "write_tune_outputs", "plot_convergence", "rounded"]
 
@@ -103,6 +104,7 @@ def write_tune_outputs(synthesis, result: TuneResult, folder: Path, args: argpar
     text = render("reports/tune.md.j2", name=m.name, description=markdown_text(m.description or ""),
                   command=command, data=data, rows=rows, gains=GAIN_NAMES, png=png.name,
                   noise_percent=100 * NOISE_RMS_FRACTION, e1_percent=100 * E1_BAND_FRACTION,
-                  tau_cap_fraction=Objective().tau_cap_fraction)
+                  tau_cap_fraction=Objective().tau_cap_fraction,
+                  dwell_rule=f"{SETTLE_DWELL_S:g} s or {100 * SETTLE_DWELL_FRACTION:g} %, whichever is longer,")
     write_atomic(folder / "tune.md", text)
     return [folder / "tuned.yaml", folder / "tune.md", folder / "tune.json", png]
