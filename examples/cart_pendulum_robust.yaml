@@ -25,8 +25,8 @@ design:
   # all but the noisy sensor's.  They trade the paper's settling speed at its start
   # (examples/cart_pendulum.yaml keeps that point) for region of attraction, parameter error,
   # rate and integral action: README, "The cart-pendulum: two points of the trade-off".
-  gains: {kappa1: 0.61416, kappa2: 0.010252, kappa3: 65.339, kappa4: 0.75492, kappa5: 0.025316,
-          eta1: 3.0, eta2: 0.73442, eta3: 9.7936, eta4: 2.381}
+  gains: {kappa1: 1.3046, kappa2: 0.018202, kappa3: 44.789, kappa4: 0.33819, kappa5: 0.0053036,
+          eta1: 4.0631, eta2: 2.0761, eta3: 13.378, eta4: 1.0752}
   switching: sign                   # sign | sat | tanh (with boundary_layer)
 reference: {x: 0}                   # number, or expression of t
 simulation:
