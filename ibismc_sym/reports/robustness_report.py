@@ -33,17 +33,37 @@ from ibismc_sym.simulation.distributed import run_batch
 from ibismc_sym.simulation.metrics import settle_dwell
 from ibismc_sym.simulation.scenario_runs import settle_bands
 
-__all__ = ["robustness_report"]
+__all__ = ["estimator_rows", "robustness_report"]
 
 
 def _num(v) -> str:
     return "—" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.4g}"
 
 
-def _estimator_rows(synthesis, starts: np.ndarray, draws: np.ndarray, q0: np.ndarray, bands: np.ndarray,
+def estimator_rows(synthesis, starts: np.ndarray, draws: np.ndarray, q0: np.ndarray, bands: np.ndarray,
                     scheduler: str | None) -> dict:
     """The region of attraction, the parameter draws and the run from the model's start, each
-    estimator on the sensor of `estimator_variants`, the IBISMC and LQR on the same readings."""
+    estimator on the sensor of `estimator_variants`, the IBISMC and LQR on the same readings.
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+    starts : numpy.ndarray
+        (n, 4) the region of attraction's starts.
+    draws : numpy.ndarray
+        (n, n_plant_params) the parameter draws, run from `q0`.
+    q0 : numpy.ndarray
+        The model's start.
+    bands : numpy.ndarray
+        The settling bands.
+    scheduler : str or None
+        A dask.distributed scheduler.
+
+    Returns
+    -------
+    dict
+        The sensor (``signals``, ``delay``) and one row per estimator, the exact state's first.
+    """
     sensors, variants = estimator_variants(synthesis)
     rows = []
     for kind, sensing in [("exact state", None), *variants]:
@@ -164,7 +184,7 @@ def robustness_report(synthesis, folder, *, scheduler: str | None = None, quick:
                       "lqr": {"settled": bool(lq.settled[0]), "u_rms": float(lq.u_rms[0]),
                               "u_tv": float(lq.u_tv[0])}}
     # 5. each estimator on the sensor the rig has
-    tests["estimators"] = _estimator_rows(synthesis, starts, draws, q0, bands, scheduler)
+    tests["estimators"] = estimator_rows(synthesis, starts, draws, q0, bands, scheduler)
     data = json_ready({"model": m.name, "bands": dict(zip(names, bands.tolist())),
                        "dwell_s": float(settle_dwell(m.simulation.duration)), "tests": tests})
     write_atomic(folder / "robustness.json", json.dumps(data, indent=2) + "\n")
