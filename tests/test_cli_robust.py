@@ -25,6 +25,7 @@ def test_tune_writes_its_files_and_keeps_the_budget(tmp_path, capsys):
     assert data["wall_s"] <= 20 * 1.1
     assert took < 20 * 1.1 + 30  # the search's budget, plus synthesis and writing
     assert data["after"]["J"] <= data["before"]["J"]
+    assert "band over the last 1 s or 10 %, whichever is longer, of the run" in (folder / "tune.md").read_text()
     assert capsys.readouterr().err == ""  # -q: errors only
 
 
@@ -70,6 +71,14 @@ def test_robustness_report(tmp_path):
     assert (folder / "robustness_roa.png").stat().st_size > 1000
     text = (folder / "robustness.md").read_text()
     assert "| region of attraction" in text and "LQR" in text
+    # a row per estimator, the exact state's the same runs as the region of attraction above
+    rows = {r["kind"]: r for r in data["tests"]["estimators"]["rows"]}
+    assert list(rows) == ["exact state", "filtered_difference", "levant", "kalman", "luenberger"]
+    assert rows["exact state"]["ibismc"]["roa_settled_share"] == roa["ibismc_settled_share"]
+    assert rows["exact state"]["lqr"]["roa_settled_share"] == roa["lqr_settled_share"]
+    assert not rows["levant"]["designed"] and "input.limit" in rows["levant"]["note"]  # no bound to derive L from
+    assert rows["luenberger"]["designed"] and rows["filtered_difference"]["designed"]
+    assert "| filtered_difference |" in text and "not designed" in text
 
 
 def test_slowest_settling_rate_needs_every_faster_rate_to_settle():
