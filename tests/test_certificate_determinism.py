@@ -29,6 +29,8 @@ EXPECTED = {
     "ball_and_beam_friction": [SYMBOLIC] * 6,
     "cart_pendulum": [SYMBOLIC] * 6,
     "cart_pendulum_dc_motor": [SYMBOLIC, NUMERIC] + [SYMBOLIC] * 4,
+    "cart_pendulum_dc_motor_encoders": [SYMBOLIC, NUMERIC] + [SYMBOLIC] * 4,
+    "cart_pendulum_encoders": [SYMBOLIC] * 6,
     "cart_pendulum_friction": [SYMBOLIC, NUMERIC] + [SYMBOLIC] * 4,
     "cart_pendulum_quiet": [SYMBOLIC] * 6,
     "cart_pendulum_robust": [SYMBOLIC] * 6,
