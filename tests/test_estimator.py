@@ -450,3 +450,25 @@ def test_fuzz_under_sanitizers(cart_synthesis, tmp_path, precision, kind):
     assert run.returncode == 0, f"exit {run.returncode}\n{run.stdout}\n{run.stderr[-3000:]}"
     counts = dict(zip(run.stdout.split()[::2], map(int, run.stdout.split()[1::2])))
     assert all(counts[k] > 0 for k in ("nonfinite", "badparams", "stale", "lost", "ok")), counts
+
+
+# --- the scalar simulation -------------------------------------------------------------------
+
+@needs_cc
+@pytest.mark.parametrize("kind", ["kalman", "levant"])
+def test_a_sensed_simulation_runs_in_c_as_the_python_loop_does(cart_synthesis, tmp_path, kind):
+    """simulate's all-C loop with the sensor chain (templates/sensor_chain.c.j2) against its Python
+    loop with the estimator's numpy module: the same readings, estimates, inputs and statuses."""
+    from ibismc_sym.simulation.closed_loop import simulate
+    from ibismc_sym.simulation.controllers import make_controller
+    sensing = sensing_for(cart_synthesis, _sensors(kind, delay=1))
+    controller = make_controller(cart_synthesis, "c", tmp_path)
+    runs = [simulate(cart_synthesis, controller, duration=1.0, sensed=True, sensing=sensing, seed=3, fused=fused)
+            for fused in (True, False)]
+    c, py = runs
+    assert c.settings["loop"].startswith("C") and py.settings["loop"] == "Python"
+    assert c.settings["sensing"] == py.settings["sensing"]
+    assert np.array_equal(c.ctrl_status, py.ctrl_status)
+    for key in ("q", "q_read", "u", "sigma"):
+        np.testing.assert_allclose(getattr(c, key), getattr(py, key), rtol=1e-12, atol=1e-12, err_msg=key)
+    assert np.max(np.abs(c.q_read[:, 1] - c.q[:, 1])) > 0  # the velocity read is the estimate, not the state

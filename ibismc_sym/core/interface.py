@@ -22,7 +22,7 @@ __all__ = [
     "OUTPUT_FIELDS", "Status", "STATUS_DOC", "STATUS_SHORT", "STATUS_MEMBERS", "INFORMATIONAL_STATUS",
     "describe_status", "is_fault",
     "SINGULAR_LAWS", "DEFAULT_SINGULAR_LAW", "param_fields", "flat_param_names", "N_Q", "N_REF", "N_CHI",
-    "estimator_param_fields", "estimator_state_fields", "estimator_member_is_array",
+    "estimator_param_fields", "estimator_state_fields", "estimator_member_is_array", "param_assignments",
 ]
 
 N_Q = 4  # q = (p1, p1', p2, p2')
@@ -152,6 +152,26 @@ def flat_param_names(model_parameters: Sequence[str]) -> tuple[str, ...]:
     tuple of str
     """
     return tuple(n for f in param_fields(model_parameters) for n in f.flat_names())
+
+
+def param_assignments(fields: Sequence[Field]) -> list[tuple[str, int]]:
+    """How a flat parameter vector fills a params struct: (member lvalue, index in the vector), in
+    struct order (``kappa[2]`` for an array's entry).
+
+    Parameters
+    ----------
+    fields : sequence of Field
+
+    Returns
+    -------
+    list of (str, int)
+    """
+    out, i = [], 0
+    for f in fields:
+        for j in range(f.length):
+            out.append((f"{f.name}[{j}]" if f.length > 1 else f.name, i))
+            i += 1
+    return out
 
 
 def estimator_param_fields(kind: str, n_y: int) -> tuple[Field, ...]:

@@ -153,24 +153,15 @@ class _BatchIo(ctypes.Structure):
     _fields_ = [(f.name, _ctype(f.ctype)) for f in _IO_FIELDS]
 
 
-def _param_assignments(fields: Sequence[interface.Field]) -> list[tuple[str, int]]:
-    """(struct member lvalue, index in the flat vector), in struct order."""
-    out, i = [], 0
-    for f in fields:
-        for j in range(f.length):
-            out.append((f"{f.name}[{j}]" if f.length > 1 else f.name, i))
-            i += 1
-    return out
-
-
 class _CLoop:
     """The controller's C, the batch loop and the plant kernel in one library."""
 
     def __init__(self, spec: EngineSpec):
         p, est = spec.prefix, spec.model
         sensing = spec.sensing
-        loop = render("batch_loop.c.j2", name=p, io_fields=_IO_FIELDS, assign=_param_assignments(spec.param_fields),
-                      est=est, EST=est.upper(), est_assign=_param_assignments(sensing.param_fields),
+        loop = render("batch_loop.c.j2", name=p, io_fields=_IO_FIELDS,
+                      assign=interface.param_assignments(spec.param_fields),
+                      est=est, EST=est.upper(), est_assign=interface.param_assignments(sensing.param_fields),
                       n_y=sensing.n_y, measured=list(sensing.measured), delay=sensing.design.delay,
                       resolution=[repr(float(r)) for r in sensing.design.resolution])
         files = {f"{est}.h": spec.law_header, **spec.controller_c, "batch.c": loop, "plant.c": spec.plant_c,

@@ -34,7 +34,7 @@ import sympy
 from tqdm import tqdm
 
 from ibismc_sym.core import interface
-from ibismc_sym.core.cbuild import CompileError, build_shared
+from ibismc_sym.core.cbuild import BASE_FLAGS, CompileError, build_shared
 from ibismc_sym.core.symbols import T
 from ibismc_sym.core.templating import render
 from ibismc_sym.simulation.controllers import Controller
@@ -309,16 +309,17 @@ def simulate(synthesis, controller: Controller, *, duration: float | None = None
     chain = None
     if sensing.declared if sensed is None else sensed:
         std = sensing.noise_for(noise) if noise is not None else np.array(sensing.noise, dtype=float)
-        chain = _sensor_chain(synthesis, sensing, std, seed, n_steps, h)
+        chain = _SensedRun(sensing, estimator_params_at(synthesis, sensing, h),
+                           sensor_noise(seed, n_steps, std) if np.any(std > 0) else None)
         settings["sensing"] = {"measured": list(sensing.names), "resolution": list(sensing.design.resolution),
                                "delay_samples": sensing.design.delay, "estimator": "; ".join(sensing.design.notes),
                                "noise_std": std.tolist(), "noise_seed": int(seed)}
     wall = time.perf_counter()
-    result = _fused(synthesis, controller, plant, ref_fn, n_steps, h, q) if fused and chain is None else None
+    result = _fused(synthesis, controller, plant, ref_fn, n_steps, h, q, chain) if fused else None
     if result is None:
         settings["loop"] = "Python"
         result = _python_loop(synthesis, controller, plant, ref_fn, n_steps, h, q, duration,
-                              progress, label, chain)
+                              progress, label, None if chain is None else chain.python(h))
     else:
         settings["loop"] = "C (generated controller and plant kernel in one library)"
     result.settings = settings
@@ -326,10 +327,18 @@ def simulate(synthesis, controller: Controller, *, duration: float | None = None
     return result
 
 
-def _sensor_chain(synthesis, sensing: Sensing, std: np.ndarray, seed: int, n_steps: int, h: float) -> SensorChain:
-    draws = sensor_noise(seed, n_steps, std)[None] if np.any(std > 0) else None
-    return SensorChain(sensing, estimator_module(sensing), estimator_params_at(synthesis, sensing, h), draws,
-                       np.array([True]), h)
+class _SensedRun:
+    """A sensed run's sensor chain as data: the sensing, the estimator's parameters for the period,
+    and the noise (n_steps + 1, n_y), or None."""
+
+    def __init__(self, sensing: Sensing, est_params: Sequence[float], noise: np.ndarray | None):
+        self.sensing, self.est_params, self.noise = sensing, tuple(est_params), noise
+
+    def python(self, h: float) -> SensorChain:
+        """The chain for the Python loop (the estimator's generated numpy module)."""
+        draws = None if self.noise is None else self.noise[None]
+        return SensorChain(self.sensing, estimator_module(self.sensing), self.est_params, draws,
+                           np.array([True]), h)
 
 
 _ONE = np.array([0])
@@ -403,37 +412,49 @@ def _progress_bar(total: float, enabled: bool, label: str):
 class _FusedLoop:
     """The generated controller's C and the plant kernel linked into one library."""
 
-    def __init__(self, plant: Plant, code: Mapping[str, bytes], name: str):
-        sources = {f"{name}.c": code[f"{name}.c"], f"{name}.h": code[f"{name}.h"],
-                   "loop.c": render("closed_loop.c.j2", name=name), "plant.c": plant.c_source or ""}
-        lib = build_shared(sources, [f"{name}.c", "loop.c", "plant.c"], f"loop_{name}")
+    def __init__(self, plant: Plant, code: Mapping[str, bytes], name: str, sensing: Sensing | None = None):
+        sources = {f"{name}.c": code[f"{name}.c"], f"{name}.h": code[f"{name}.h"], "plant.c": plant.c_source or ""}
+        units, flags = [f"{name}.c", "loop.c", "plant.c"], BASE_FLAGS
+        if sensing is None:
+            sources["loop.c"] = render("closed_loop.c.j2", name=name, est=None)
+        else:
+            sources["loop.c"] = render("closed_loop.c.j2", name=name, est=name,
+                                       est_assign=interface.param_assignments(sensing.param_fields), n_y=sensing.n_y,
+                                       measured=list(sensing.measured), delay=sensing.design.delay,
+                                       resolution=[repr(float(r)) for r in sensing.design.resolution])
+            sources.update({n: t for n, t in sensing.files.items() if not n.endswith(".py")})
+            units.append(f"{name}_estimator.c")
+            # the estimator alone: the loop calls the law's step itself
+            flags = (*BASE_FLAGS, f"-D{name.upper()}_ESTIMATOR_ONLY")
+        lib = build_shared(sources, units, f"loop_{name}", flags)
         self._dll = ctypes.CDLL(str(lib))
         self.fn = self._dll.closed_loop
         self.fn.restype = ctypes.c_int
 
 
-_FUSED: dict[tuple[bytes, bytes, str], _FusedLoop | None] = {}
+_FUSED: dict[tuple[bytes, bytes, str, str], _FusedLoop | None] = {}
 
 
-def _fused_loop(plant: Plant, code: Mapping[str, bytes], name: str) -> _FusedLoop | None:
-    key = (code[f"{name}.c"], code[f"{name}.h"], plant.c_source or "")
+def _fused_loop(plant: Plant, code: Mapping[str, bytes], name: str, sensing: Sensing | None) -> _FusedLoop | None:
+    key = (code[f"{name}.c"], code[f"{name}.h"], plant.c_source or "", "" if sensing is None else repr(
+        (sensing.sensors, sorted(sensing.files.items()))))
     if key not in _FUSED:
         try:
-            _FUSED[key] = _FusedLoop(plant, code, name)
+            _FUSED[key] = _FusedLoop(plant, code, name, sensing)
         except (OSError, CompileError):
             _FUSED[key] = None
     return _FUSED[key]
 
 
 def _fused(synthesis, controller: Controller, plant: Plant, ref_fn: Reference, n_steps: int, h: float,
-           q0: Sequence[float]) -> SimResult | None:
+           q0: Sequence[float], sensed: _SensedRun | None = None) -> SimResult | None:
     """The loop in C when the controller is the double-precision C backend; None otherwise."""
     code = getattr(controller, "sources", None)
     params = getattr(controller, "_params", None)
     if code is None or params is None or getattr(controller, "single", True) or plant.kernel != "c" \
             or not getattr(ref_fn, "constant", False):
         return None
-    loop = _fused_loop(plant, code, synthesis.model.name)
+    loop = _fused_loop(plant, code, synthesis.model.name, None if sensed is None else sensed.sensing)
     if loop is None:
         return None
     _, limits = domain_checker(synthesis)
@@ -443,6 +464,7 @@ def _fused(synthesis, controller: Controller, plant: Plant, ref_fn: Reference, n
     Uo, UT, SIG = np.zeros(n), np.zeros(n), np.zeros(n)
     E, X_ = np.zeros((n, 4)), np.zeros((n, 4))
     ST = np.zeros(n, dtype=np.intc)
+    QR = np.zeros((n, 4))
     has, lo, hi = np.zeros(4, dtype=np.intc), np.zeros(4), np.zeros(4)
     for name, (l_, h_) in limits.items():
         i = names.index(name)
@@ -458,7 +480,7 @@ def _fused(synthesis, controller: Controller, plant: Plant, ref_fn: Reference, n
                    ctypes.c_int(plant.substeps), ptr(pp), ptr(has, ctypes.c_int), ptr(lo), ptr(hi),
                    ctypes.c_double(DIVERGENCE_BOUND), ctypes.c_int(FAULT_MASK), ptr(T_), ptr(Q), ptr(Uo),
                    ptr(UT), ptr(SIG), ptr(E), ptr(X_), ptr(ST, ctypes.c_int), ctypes.byref(n_out),
-                   ctypes.byref(which))
+                   ctypes.byref(which), ptr(QR), *_sensed_args(sensed))
     w = n_out.value
     end_time = float(T_[w - 1])
     status, message = RUN_OK, "completed"
@@ -471,4 +493,15 @@ def _fused(synthesis, controller: Controller, plant: Plant, ref_fn: Reference, n
         status, message = RUN_FAULT, _fault_message(int(ST[w - 1]), end_time)
     return SimResult(t=T_[:w], q=Q[:w], u=Uo[:w], U=UT[:w], sigma=SIG[:w], e=E[:w], x=X_[:w],
                      ctrl_status=ST[:w].astype(int), status=status, end_time=end_time, message=message,
-                     ref=np.tile(ref, (w, 1)))
+                     ref=np.tile(ref, (w, 1)), q_read=QR[:w])
+
+
+def _sensed_args(sensed: _SensedRun | None) -> tuple:
+    """The fused loop's sensed arguments: the estimator's parameters and the noise (or NULL)."""
+    if sensed is None:
+        return ()
+    ep = np.array(sensed.est_params or [0.0], dtype=float)
+    noise = None if sensed.noise is None else np.ascontiguousarray(sensed.noise, dtype=float)
+    sensed._keep = (ep, noise)  # alive for the call
+    return (ep.ctypes.data_as(ctypes.POINTER(ctypes.c_double)),
+            None if noise is None else noise.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
