@@ -23,6 +23,7 @@ import tempfile
 import uuid
 import zipfile
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import fmpy
 
@@ -33,6 +34,9 @@ from ibismc_sym.core.outputs import write_atomic
 from ibismc_sym.core.templating import render
 from ibismc_sym.core.version import __version__
 from ibismc_sym.simulation.closed_loop import initial_state, reference_function
+
+if TYPE_CHECKING:
+    from ibismc_sym.synthesis.stages import Synthesis
 
 __all__ = ["FmuError", "fmi_headers", "variables", "build_fmu", "VR_Q", "VR_REF", "VR_U", "VR_UT",
            "VR_SIGMA", "VR_STATUS", "VR_PARAM"]
@@ -82,7 +86,7 @@ def _param_members(header: str, name: str) -> list[tuple[str, str]]:
     return out
 
 
-def variables(synthesis, folder: Path) -> tuple[list[dict], list[int], list[str]]:
+def variables(synthesis: Synthesis, folder: Path) -> tuple[list[dict], list[int], list[str]]:
     """The FMU's scalar variables, the 1-based indices of its outputs, and the C members of the parameters.
 
     Parameters
@@ -132,7 +136,7 @@ def _zip(folder: Path, target: Path) -> None:
     write_atomic(target, buffer.getvalue())
 
 
-def build_fmu(synthesis, folder: Path, cc: str | None = None) -> Path:
+def build_fmu(synthesis: Synthesis, folder: Path, cc: str | None = None) -> Path:
     """Write OUTDIR/<name>/<name>.fmu (FMI 2.0 co-simulation, sources and a linux64 binary).
 
     Parameters

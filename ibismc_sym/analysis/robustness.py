@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import numpy as np
 import sympy
@@ -19,6 +19,9 @@ from ibismc_sym.simulation import closed_loop
 from ibismc_sym.simulation.sensing import Sensing, model_sensors, sensing_for
 from ibismc_sym.synthesis.estimators import EstimatorError, acceleration_bounds
 
+if TYPE_CHECKING:
+    from ibismc_sym.synthesis.stages import Synthesis
+
 __all__ = ["disturbance_in_sigma", "slowest_settling_rate", "robustness_check", "OUTCOME_CLASSES", "classify",
            "roa_starts", "parameter_draws", "noise_sensor", "position_noise", "p2_is_angle", "KALMAN_SHARE",
            "estimator_variants"]
@@ -28,7 +31,7 @@ __all__ = ["disturbance_in_sigma", "slowest_settling_rate", "robustness_check", 
 KALMAN_SHARE = 0.01
 
 
-def disturbance_in_sigma(synthesis):
+def disturbance_in_sigma(synthesis: Synthesis):
     """The term the disturbance adds to sigma' (Delta * db), as a function of q, chi, z, ref, params, gains.
 
     Parameters
@@ -59,7 +62,7 @@ def disturbance_in_sigma(synthesis):
     return sympy.lambdify(args, term.xreplace(to_q).xreplace(x_of_q), modules="numpy")
 
 
-def robustness_check(synthesis, result, gains: Mapping[str, float]) -> dict[str, Any]:
+def robustness_check(synthesis: Synthesis, result, gains: Mapping[str, float]) -> dict[str, Any]:
     """kappa4 kappa5 against sup |Delta db| along the run (docs/method.md, section 3).
 
     Parameters
@@ -126,7 +129,7 @@ def classify(outcome: np.ndarray, status: np.ndarray, settled: np.ndarray) -> np
     return cls
 
 
-def _grid(synthesis, quick: bool) -> tuple[np.ndarray, np.ndarray]:
+def _grid(synthesis: Synthesis, quick: bool) -> tuple[np.ndarray, np.ndarray]:
     names = synthesis.model.state_names
     q0 = closed_loop.initial_state(synthesis)
     # five times the model's start in p1 (a TORA's 2 cm is not a cart-pendulum's 20 cm), inside
@@ -163,7 +166,7 @@ def slowest_settling_rate(rates: Sequence[float], settled: Sequence[bool]) -> fl
     return slowest
 
 
-def roa_starts(synthesis, quick: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def roa_starts(synthesis: Synthesis, quick: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The region-of-attraction grid of the report: its p1 and p2 values and the starts.
 
     Parameters
@@ -225,7 +228,7 @@ def p2_is_angle(m, names) -> bool:
     return any(f.has(m.symbol(names[2])) for f in sympy.sympify(m.M21).atoms(sympy.sin, sympy.cos))
 
 
-def position_noise(synthesis) -> np.ndarray:
+def position_noise(synthesis: Synthesis) -> np.ndarray:
     """`noise_sensor`'s standard deviations on the positions (p1, p2), 0 where it has none.
 
     Parameters
@@ -241,7 +244,7 @@ def position_noise(synthesis) -> np.ndarray:
     return np.array([noise.get(names[0], 0.0), noise.get(names[2], 0.0)], dtype=float)
 
 
-def noise_sensor(synthesis) -> dict[str, float]:
+def noise_sensor(synthesis: Synthesis) -> dict[str, float]:
     """The report's noisy sensor, the standard deviation of the noise per signal name: the
     scenarios' noise where it names any; else the noise the model's `sensors` declare, where
     they declare one; else 1 mm on p1 and 0.1 deg on p2 (1e-3 where p2 is not an angle).
@@ -266,7 +269,7 @@ def noise_sensor(synthesis) -> dict[str, float]:
     return {names[0]: 1e-3, names[2]: (0.1 * math.pi / 180.0) if p2_is_angle(m, names) else 1e-3}
 
 
-def _variant(sensors: Sensors, kind: str, synthesis) -> Sensors:
+def _variant(sensors: Sensors, kind: str, synthesis: Synthesis) -> Sensors:
     """The sensors with another estimator: the model's settings for its own kind, else the defaults
     (a Kalman filter's process noise from `KALMAN_SHARE`, see `estimator_variants`)."""
     if kind == sensors.estimator.kind:
@@ -280,7 +283,7 @@ def _variant(sensors: Sensors, kind: str, synthesis) -> Sensors:
     return dataclasses.replace(sensors, estimator=spec)
 
 
-def estimator_variants(synthesis) -> tuple[Sensors, list[tuple[str, Sensing | str]]]:
+def estimator_variants(synthesis: Synthesis) -> tuple[Sensors, list[tuple[str, Sensing | str]]]:
     """The sensor the report's estimator rows see, and each estimator on it (or why it cannot be).
 
     The sensor is the model's `sensors` section (its signals, quantization, noise and delay); a

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ibismc_sym.codegen.c import render_c
 from ibismc_sym.codegen.casadi_export import serialize
@@ -24,6 +25,9 @@ from ibismc_sym.codegen.law import CodegenError, LawExpressions, law_expressions
 from ibismc_sym.codegen.python import render_python
 from ibismc_sym.core import interface
 from ibismc_sym.core.outputs import write_atomic
+
+if TYPE_CHECKING:
+    from ibismc_sym.synthesis.stages import Synthesis
 
 __all__ = ["write_code", "render_all", "law_expressions", "LawExpressions", "CodegenError", "contract"]
 
@@ -54,7 +58,7 @@ def contract(le: LawExpressions) -> dict:
     }
 
 
-def render_all(synthesis, casadi: bool = True) -> dict[str, bytes]:
+def render_all(synthesis: Synthesis, casadi: bool = True) -> dict[str, bytes]:
     """File name -> content of every generated file (nothing is written).
 
     Parameters
@@ -79,7 +83,7 @@ def render_all(synthesis, casadi: bool = True) -> dict[str, bytes]:
     return files
 
 
-def write_code(synthesis, folder: Path) -> list[Path]:
+def write_code(synthesis: Synthesis, folder: Path) -> list[Path]:
     """Write the generated files into folder (which must exist).
 
     Parameters

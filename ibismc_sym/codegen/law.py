@@ -527,7 +527,7 @@ def law_expressions(synthesis: Synthesis) -> LawExpressions:
 # One LawExpressions per synthesis: the CLI writes the code, then the simulation loads it and
 # the published-gain run loads it again; the CSE (a third of a second) runs once.
 @per_synthesis
-def _build(synthesis) -> LawExpressions:
+def _build(synthesis: Synthesis) -> LawExpressions:
     """Collect the expressions of a synthesis and run the CSE."""
     model, rf, design = synthesis.model, synthesis.regular_form, synthesis.design
     q_syms = tuple(model.state_symbols)
@@ -577,7 +577,7 @@ def _build(synthesis) -> LawExpressions:
         singular=singular, lqr_gain=_lqr_gain(synthesis, singular))
 
 
-def _lqr_gain(synthesis, singular: str) -> tuple[float, ...]:
+def _lqr_gain(synthesis: Synthesis, singular: str) -> tuple[float, ...]:
     """K of the LQR of the linearization at rest (ibismc_sym.synthesis.lqr), the default of lqr_k.
 
     Computed for every option, so that lqr_k is a meaningful default everywhere; where it

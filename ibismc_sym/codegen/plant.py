@@ -9,11 +9,15 @@ clash with the generated code.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import sympy
 
 from ibismc_sym.core.symbols import T
 from ibismc_sym.synthesis.dynamics import extra_symbols, plant_accelerations
+
+if TYPE_CHECKING:
+    from ibismc_sym.synthesis.stages import Synthesis
 
 __all__ = ["PlantExpressions", "plant_expressions"]
 
@@ -43,7 +47,7 @@ class PlantExpressions:
     accelerations: tuple[sympy.Expr, sympy.Expr]
 
 
-def plant_expressions(synthesis, with_disturbance: bool = True, extra: bool = False) -> PlantExpressions:
+def plant_expressions(synthesis: Synthesis, with_disturbance: bool = True, extra: bool = False) -> PlantExpressions:
     """The model's accelerations in canonical symbols, with their common subexpressions.
 
     Parameters

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import functools
 import weakref
-from typing import Callable, TypeVar
+from typing import Any, Callable, TypeVar
 
 __all__ = ["per_synthesis"]
 
@@ -32,7 +32,7 @@ def per_synthesis(fn: Callable[..., T]) -> Callable[..., T]:
     results: "weakref.WeakKeyDictionary[object, T]" = weakref.WeakKeyDictionary()
 
     @functools.wraps(fn)
-    def cached(synthesis, *args, **kwargs):
+    def cached(synthesis: object, *args: Any, **kwargs: Any) -> T:  # object: core cannot import Synthesis
         if args or kwargs:
             return fn(synthesis, *args, **kwargs)
         if synthesis not in results:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
+from typing import Any
 
 __all__ = ["ExitStatus", "EXIT_MEANINGS", "exit_statuses_text", "Problem", "IbismcError", "ModelError",
            "RegularFormError", "AssumptionError", "CertificateError", "UsageError", "ToolError"]
@@ -123,7 +124,7 @@ class CertificateError(IbismcError):
 
     exit_status = ExitStatus.CERTIFICATE
 
-    def __init__(self, message: str, synthesis=None):
+    def __init__(self, message: str, synthesis: Any = None):  # Any: a Synthesis, which core cannot import
         super().__init__(message)
         self.synthesis = synthesis
 

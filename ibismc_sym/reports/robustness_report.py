@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -33,6 +34,9 @@ from ibismc_sym.simulation.distributed import run_batch
 from ibismc_sym.simulation.metrics import settle_dwell
 from ibismc_sym.simulation.scenario_runs import settle_bands
 
+if TYPE_CHECKING:
+    from ibismc_sym.synthesis.stages import Synthesis
+
 __all__ = ["robustness_report"]
 
 
@@ -40,7 +44,7 @@ def _num(v) -> str:
     return "—" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.4g}"
 
 
-def _estimator_rows(synthesis, starts: np.ndarray, draws: np.ndarray, q0: np.ndarray, bands: np.ndarray,
+def _estimator_rows(synthesis: Synthesis, starts: np.ndarray, draws: np.ndarray, q0: np.ndarray, bands: np.ndarray,
                     scheduler: str | None) -> dict:
     """The region of attraction, the parameter draws and the run from the model's start, each
     estimator on the sensor of `estimator_variants`, the IBISMC and LQR on the same readings."""
@@ -66,7 +70,7 @@ def _estimator_rows(synthesis, starts: np.ndarray, draws: np.ndarray, q0: np.nda
             "delay": sensors.delay, "rows": rows}
 
 
-def robustness_report(synthesis, folder, *, scheduler: str | None = None, quick: bool = False,
+def robustness_report(synthesis: Synthesis, folder, *, scheduler: str | None = None, quick: bool = False,
                       progress: bool = False) -> list[str]:
     """robustness.md, robustness.json and the PNGs: the IBISMC beside LQR on four tests.
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import sympy
 
@@ -30,6 +30,9 @@ from ibismc_sym.simulation.plant import Plant
 from ibismc_sym.synthesis.baseline_laws import TwistingGains
 from ibismc_sym.synthesis.lqr import lqr_design
 
+if TYPE_CHECKING:
+    from ibismc_sym.synthesis.stages import Synthesis
+
 __all__ = ["PAPER_PARAMETERS", "PUBLISHED_GAINS", "PAPER_TABLE1", "TABLE1_NAMES",
            "is_paper_benchmark", "simulate_and_report",
            "METRIC_ROWS", "U_ROWS", "CONTROLLER_TITLES"]
@@ -41,7 +44,7 @@ PAPER_TABLE1 = paper.TABLE1
 TABLE1_NAMES = paper.TABLE1_NAMES
 
 
-def is_paper_benchmark(synthesis) -> bool:
+def is_paper_benchmark(synthesis: Synthesis) -> bool:
     """Whether the model is the paper's benchmark (its parameters, Case II): Table 1 applies.
 
     Parameters
@@ -58,7 +61,7 @@ def is_paper_benchmark(synthesis) -> bool:
     return all(abs(m.parameters[k] - v) < 1e-12 for k, v in PAPER_PARAMETERS.items()) and m.case == "II"
 
 
-def _is_angle(synthesis, name: str) -> bool:
+def _is_angle(synthesis: Synthesis, name: str) -> bool:
     """A coordinate that enters the dynamics through sin/cos/tan is shown in degrees."""
     m = synthesis.model
     sym = m.symbol(name)
@@ -69,11 +72,11 @@ def _is_angle(synthesis, name: str) -> bool:
     return False
 
 
-def _make_ibismc(synthesis, backend: str, folder: Path, params):
+def _make_ibismc(synthesis: Synthesis, backend: str, folder: Path, params):
     return make_controller(synthesis, backend, folder, params=params)
 
 
-def simulate_and_report(synthesis, folder: Path, backend: str = "python",
+def simulate_and_report(synthesis: Synthesis, folder: Path, backend: str = "python",
                         compare: Sequence[str] = ("sosmc", "lqr"), gains_override: Mapping[str, float] | None = None,
                         progress: bool = True) -> dict:
     """Run IBISMC (and the baselines), write metrics.json, report.md and PNG plots into folder.
@@ -172,7 +175,7 @@ def simulate_and_report(synthesis, folder: Path, backend: str = "python",
     return out
 
 
-def _steady_states(synthesis) -> list[dict]:
+def _steady_states(synthesis: Synthesis) -> list[dict]:
     """The rest state under each constant disturbance of the model's scenarios (or 5 % of g-like
     0.5 on the actuated channel when it names none), IBISMC and LQR (ibismc_sym.analysis.linearization)."""
     scen = getattr(synthesis.model, "scenarios", None)
@@ -213,7 +216,7 @@ U_ROWS = ("max_abs", "total_variation", "rms")
 CONTROLLER_TITLES = {"ibismc": "IBISMC", "sosmc": "SOSMC*", "lqr": "LQR"}
 
 
-def _report(synthesis, out, runs, published, pngs, benchmark) -> str:
+def _report(synthesis: Synthesis, out, runs, published, pngs, benchmark) -> str:
     """report.md, rendered from templates/reports/simulation.md.j2."""
     m = synthesis.model
     st = out["settings"]

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ruamel.yaml import YAML
 
@@ -18,6 +19,9 @@ from ibismc_sym.core.symbols import GAIN_NAMES
 from ibismc_sym.core.templating import render
 from ibismc_sym.reports.plots import plot_convergence
 from ibismc_sym.simulation.metrics import SETTLE_DWELL_FRACTION, SETTLE_DWELL_S
+
+if TYPE_CHECKING:
+    from ibismc_sym.synthesis.stages import Synthesis
 
 __all__ = ["write_tuned_yaml", "write_tune_outputs", "plot_convergence", "rounded"]
 
@@ -68,7 +72,7 @@ def write_tuned_yaml(model_path: str, gains: dict[str, float], path: Path) -> di
     return written
 
 
-def write_tune_outputs(synthesis, result: TuneResult, folder: Path, args: argparse.Namespace) -> list[Path]:
+def write_tune_outputs(synthesis: Synthesis, result: TuneResult, folder: Path, args: argparse.Namespace) -> list[Path]:
     """tuned.yaml, tune.md, tune.json and tune_convergence.png in `folder`.
 
     Parameters

@@ -27,7 +27,7 @@ import math
 import sys
 import time
 from dataclasses import dataclass, field
-from typing import Callable, Mapping, Sequence
+from typing import TYPE_CHECKING, Callable, Mapping, Sequence
 
 import numpy as np
 import sympy
@@ -48,6 +48,9 @@ from ibismc_sym.simulation.sensing import (
     sensor_noise,
 )
 
+if TYPE_CHECKING:
+    from ibismc_sym.synthesis.stages import Synthesis
+
 __all__ = ["RUN_OK", "RUN_DIVERGED", "RUN_LEFT_DOMAIN", "RUN_FAULT", "DIVERGENCE_BOUND", "FAULT_MASK", "SimResult",
            "simulate", "reference_chain", "reference_from_chain", "reference_function", "initial_state",
            "domain_checker"]
@@ -63,7 +66,7 @@ FAULT_MASK = ~int(interface.INFORMATIONAL_STATUS)
 Reference = Callable[[float], tuple[float, ...]]
 
 
-def reference_chain(synthesis) -> tuple[sympy.Expr, ...]:
+def reference_chain(synthesis: Synthesis) -> tuple[sympy.Expr, ...]:
     """(r0..r4) as expressions of t with the model's parameter values (they pickle).
 
     Parameters
@@ -105,7 +108,7 @@ def reference_from_chain(chain) -> Reference:
     return varying
 
 
-def reference_function(synthesis) -> Reference:
+def reference_function(synthesis: Synthesis) -> Reference:
     """t -> (r0..r4) with the model's parameter values.
 
     Parameters
@@ -120,7 +123,8 @@ def reference_function(synthesis) -> Reference:
     return reference_from_chain(reference_chain(synthesis))
 
 
-def initial_state(synthesis, initial: Mapping[str, float] | None = None) -> tuple[float, float, float, float]:
+def initial_state(synthesis: Synthesis,
+                  initial: Mapping[str, float] | None = None) -> tuple[float, float, float, float]:
     """q at t = 0: the model's `simulation.initial`, with the entries of `initial` replaced.
 
     Parameters
@@ -139,7 +143,8 @@ def initial_state(synthesis, initial: Mapping[str, float] | None = None) -> tupl
     return tuple(float(values.get(n, 0.0)) for n in m.state_names)  # type: ignore[return-value]
 
 
-def domain_checker(synthesis) -> tuple[Callable[[Sequence[float]], str | None], dict[str, tuple[float, float]]]:
+def domain_checker(
+        synthesis: Synthesis) -> tuple[Callable[[Sequence[float]], str | None], dict[str, tuple[float, float]]]:
     """A function q -> None inside the validity domain, else the name of the first limit left.
 
     Parameters
@@ -253,7 +258,7 @@ def _left_message(name: str, value: float, limits: tuple[float, float], t: float
     return f"{name} = {value:.4g} left the domain [{limits[0]:g}, {limits[1]:g}] at t = {t:.4f} s"
 
 
-def simulate(synthesis, controller: Controller, *, duration: float | None = None,
+def simulate(synthesis: Synthesis, controller: Controller, *, duration: float | None = None,
              period: float | None = None, initial: Mapping[str, float] | None = None,
              substeps: int = DEFAULT_SUBSTEPS, plant: Plant | None = None, progress: bool = False,
              label: str = "simulating", fused: bool = True, sensed: bool | None = None,
@@ -326,7 +331,8 @@ def simulate(synthesis, controller: Controller, *, duration: float | None = None
     return result
 
 
-def _sensor_chain(synthesis, sensing: Sensing, std: np.ndarray, seed: int, n_steps: int, h: float) -> SensorChain:
+def _sensor_chain(synthesis: Synthesis, sensing: Sensing, std: np.ndarray, seed: int, n_steps: int,
+                  h: float) -> SensorChain:
     draws = sensor_noise(seed, n_steps, std)[None] if np.any(std > 0) else None
     return SensorChain(sensing, estimator_module(sensing), estimator_params_at(synthesis, sensing, h), draws,
                        np.array([True]), h)
@@ -343,7 +349,7 @@ def _read(chain: SensorChain | None, q: Sequence[float], k: int) -> tuple[list[f
     return [float(v) for v in qm[:, 0]], int(np.asarray(status).ravel()[0])
 
 
-def _python_loop(synthesis, controller: Controller, plant: Plant, ref_fn: Reference, n_steps: int, h: float,
+def _python_loop(synthesis: Synthesis, controller: Controller, plant: Plant, ref_fn: Reference, n_steps: int, h: float,
                  q: tuple[float, ...], duration: float, progress: bool, label: str,
                  chain: SensorChain | None = None) -> SimResult:
     outside, limits = domain_checker(synthesis)
@@ -425,7 +431,7 @@ def _fused_loop(plant: Plant, code: Mapping[str, bytes], name: str) -> _FusedLoo
     return _FUSED[key]
 
 
-def _fused(synthesis, controller: Controller, plant: Plant, ref_fn: Reference, n_steps: int, h: float,
+def _fused(synthesis: Synthesis, controller: Controller, plant: Plant, ref_fn: Reference, n_steps: int, h: float,
            q0: Sequence[float]) -> SimResult | None:
     """The loop in C when the controller is the double-precision C backend; None otherwise."""
     code = getattr(controller, "sources", None)

@@ -13,7 +13,7 @@ import importlib.util
 import os
 from pathlib import Path
 from types import ModuleType
-from typing import Any, Callable, Mapping, Protocol, Sequence, runtime_checkable
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Protocol, Sequence, runtime_checkable
 
 import numpy as np
 
@@ -23,6 +23,9 @@ from ibismc_sym.codegen.cloader import load_c_controller
 from ibismc_sym.core import interface
 from ibismc_sym.core.cbuild import CompileError, compiler_available
 from ibismc_sym.core.errors import ExitStatus, IbismcError
+
+if TYPE_CHECKING:
+    from ibismc_sym.synthesis.stages import Synthesis
 
 __all__ = ["Controller", "BACKENDS", "BackendError", "make_controller", "resolve_backend",
            "GeneratedPythonController", "import_module_from_path", "module_from_source", "generated_module"]
@@ -120,7 +123,7 @@ def _known(params: Mapping[str, float] | None, names: Sequence[str]) -> dict[str
     return {k: float(v) for k, v in params.items() if k in names}
 
 
-def generated_module(synthesis) -> ModuleType:
+def generated_module(synthesis: Synthesis) -> ModuleType:
     """The generated Python module of a synthesis, made from its source text (no file is written).
 
     Parameters
@@ -137,7 +140,7 @@ def generated_module(synthesis) -> ModuleType:
     return module_from_source(text, f"ibismc_generated_{name}")
 
 
-def make_controller(synthesis, backend: str = "python", workdir: str | os.PathLike | None = None,
+def make_controller(synthesis: Synthesis, backend: str = "python", workdir: str | os.PathLike | None = None,
                     params: Mapping[str, float] | None = None, single: bool = False) -> Controller:
     """A Controller running the generated code of the synthesis.
 

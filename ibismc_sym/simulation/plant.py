@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import ctypes
 from dataclasses import dataclass
-from typing import Callable, Mapping, Sequence
+from typing import TYPE_CHECKING, Callable, Mapping, Sequence
 
 import numpy as np
 import sympy
@@ -30,6 +30,9 @@ from ibismc_sym.core.cbuild import CompileError, build_shared
 from ibismc_sym.core.symbols import T
 from ibismc_sym.core.templating import render
 from ibismc_sym.synthesis.dynamics import EXTRA_NAMES, extra_symbols, parameter_values, plant_accelerations
+
+if TYPE_CHECKING:
+    from ibismc_sym.synthesis.stages import Synthesis
 
 __all__ = ["DEFAULT_SUBSTEPS", "Plant", "PlantEquations", "plant_equations", "rk4_period", "acceleration_function",
            "ExtraAcceleration", "plant_c_source"]
@@ -100,7 +103,7 @@ class PlantEquations:
         return sympy.lambdify(list(self.args), list(self.exprs), modules=mods, cse=True)
 
 
-def plant_equations(synthesis, with_disturbance: bool = True, extra: bool = False) -> PlantEquations:
+def plant_equations(synthesis: Synthesis, with_disturbance: bool = True, extra: bool = False) -> PlantEquations:
     """The model's accelerations in the physical input, as `PlantEquations`.
 
     Parameters
@@ -122,7 +125,7 @@ def plant_equations(synthesis, with_disturbance: bool = True, extra: bool = Fals
                           (*(str(p) for p in m.parameter_symbols), *(EXTRA_NAMES if extra else ())))
 
 
-def acceleration_function(synthesis, modules: str = "math", with_disturbance: bool = True,
+def acceleration_function(synthesis: Synthesis, modules: str = "math", with_disturbance: bool = True,
                           extra: bool = False) -> tuple[Acceleration, list[str]]:
     """The accelerations as a function acc(p1, p1', p2, p2', u, t, *params) -> (p1'', p2'').
 
@@ -200,7 +203,7 @@ def rk4_period(acc: Acceleration, q: Sequence[object], u: object, t: float, h: f
     return q0, q1, q2, q3
 
 
-def plant_c_source(synthesis, with_disturbance: bool = True, extra: bool = False) -> str:
+def plant_c_source(synthesis: Synthesis, with_disturbance: bool = True, extra: bool = False) -> str:
     """plant.c: the accelerations printed in canonical names (q0..q3, u, t, p0..), so no model
     name can clash with the generated code.
 
@@ -257,8 +260,8 @@ class Plant:
         rhs(q, u, t) -> q' as a numpy array, for checks against solve_ivp.
     """
 
-    def __init__(self, synthesis, substeps: int = DEFAULT_SUBSTEPS, params: Mapping[str, float] | None = None,
-                 kernel: str = "auto", with_disturbance: bool = True,
+    def __init__(self, synthesis: Synthesis, substeps: int = DEFAULT_SUBSTEPS,
+                 params: Mapping[str, float] | None = None, kernel: str = "auto", with_disturbance: bool = True,
                  extra_acceleration: ExtraAcceleration | None = None):
         if kernel not in ("auto", "c", "python"):
             raise ValueError(f"unknown plant kernel {kernel!r}")

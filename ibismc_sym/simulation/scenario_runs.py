@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
@@ -19,6 +19,9 @@ from ibismc_sym.model.scenarios import Scenarios
 from ibismc_sym.simulation.batch import BatchEngine
 from ibismc_sym.simulation.batch_runs import Runs
 from ibismc_sym.simulation.closed_loop import initial_state, reference_function
+
+if TYPE_CHECKING:
+    from ibismc_sym.synthesis.stages import Synthesis
 
 __all__ = ["ScenarioSet", "settle_bands", "scenario_runs"]
 
@@ -42,7 +45,7 @@ class ScenarioSet:
     kind: np.ndarray
 
 
-def settle_bands(synthesis, scenarios: Scenarios) -> np.ndarray:
+def settle_bands(synthesis: Synthesis, scenarios: Scenarios) -> np.ndarray:
     """The absolute settling band per coordinate (p1, p1', p2, p2').
 
     Default: 5 % of the larger of the start's |p| and 0.1 for a position, five times the
@@ -70,7 +73,7 @@ def settle_bands(synthesis, scenarios: Scenarios) -> np.ndarray:
     return out
 
 
-def _box(synthesis, scenarios: Scenarios) -> list[tuple[float, float]]:
+def _box(synthesis: Synthesis, scenarios: Scenarios) -> list[tuple[float, float]]:
     names = synthesis.model.state_names
     q0 = initial_state(synthesis)
     box = []
@@ -88,7 +91,7 @@ def _box(synthesis, scenarios: Scenarios) -> list[tuple[float, float]]:
     return box
 
 
-def _starts(synthesis, scenarios: Scenarios, rng: np.random.Generator) -> np.ndarray:
+def _starts(synthesis: Synthesis, scenarios: Scenarios, rng: np.random.Generator) -> np.ndarray:
     box = _box(synthesis, scenarios)
     q0 = np.array(initial_state(synthesis), dtype=float)
     wide = [i for i, (lo, hi) in enumerate(box) if hi > lo]
@@ -104,7 +107,7 @@ def _starts(synthesis, scenarios: Scenarios, rng: np.random.Generator) -> np.nda
     return np.array(starts)
 
 
-def scenario_runs(engine: BatchEngine, synthesis, scenarios: Scenarios) -> ScenarioSet:
+def scenario_runs(engine: BatchEngine, synthesis: Synthesis, scenarios: Scenarios) -> ScenarioSet:
     """The batch runs of a scenario set, with the model file's controller parameters.
 
     Parameters

@@ -12,11 +12,14 @@ compiled kernel serves every value.  The simulators (ibismc_sym.simulation.plant
 
 from __future__ import annotations
 
-from typing import Mapping
+from typing import TYPE_CHECKING, Mapping
 
 import sympy
 
 from ibismc_sym.core.symbols import T, X
+
+if TYPE_CHECKING:
+    from ibismc_sym.synthesis.stages import Synthesis
 
 __all__ = ["EXTRA_NAMES", "extra_symbols", "parameter_values", "input_maps", "plant_accelerations"]
 
@@ -35,7 +38,7 @@ def extra_symbols() -> tuple[sympy.Symbol, ...]:
     return tuple(sympy.Symbol(f"_{n}", real=True) for n in EXTRA_NAMES)
 
 
-def parameter_values(synthesis, params: Mapping[str, float] | None = None) -> dict[str, float]:
+def parameter_values(synthesis: Synthesis, params: Mapping[str, float] | None = None) -> dict[str, float]:
     """The model parameters' values, with those named in `params` replaced.
 
     Parameters
@@ -54,7 +57,7 @@ def parameter_values(synthesis, params: Mapping[str, float] | None = None) -> di
     return values
 
 
-def input_maps(synthesis) -> tuple[sympy.Expr, sympy.Expr, sympy.Symbol, sympy.Symbol]:
+def input_maps(synthesis: Synthesis) -> tuple[sympy.Expr, sympy.Expr, sympy.Symbol, sympy.Symbol]:
     """The physical and transformed input in terms of each other.
 
     Parameters
@@ -74,7 +77,7 @@ def input_maps(synthesis) -> tuple[sympy.Expr, sympy.Expr, sympy.Symbol, sympy.S
     return u_of_U, synthesis.regular_form.transformed_input, U, u
 
 
-def plant_accelerations(synthesis, with_disturbance: bool = True,
+def plant_accelerations(synthesis: Synthesis, with_disturbance: bool = True,
                         extra: bool = False) -> tuple[sympy.Expr, sympy.Expr]:
     """(p1'', p2'') in the physical state, the held physical input u, t and the parameters.
 

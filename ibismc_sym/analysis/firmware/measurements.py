@@ -184,7 +184,7 @@ def measure(fb: FirmwareBuild, mcu: PilRun) -> dict:
     }
 
 
-def _agreement(synthesis, folder: Path, mcu: PilRun, host: PilRun) -> dict:
+def _agreement(synthesis: Synthesis, folder: Path, mcu: PilRun, host: PilRun) -> dict:
     """MCU against the host build (bits), and against simulate() with the float controller."""
     n = min(len(mcu.q), len(host.q))
     same = int(np.sum(np.all(mcu.q[:n].view(np.uint32) == host.q[:n].view(np.uint32), axis=1)))

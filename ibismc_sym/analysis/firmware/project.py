@@ -31,7 +31,7 @@ LIBM_DOMAINS = {"sin": ("-4.0", "4.0"), "cos": ("-4.0", "4.0"), "tan": ("-1.5", 
                 "log": ("0.001", "4.0"), "sqrt": ("0.0", "4.0")}
 
 
-def _plant_c(synthesis) -> dict:
+def _plant_c(synthesis: Synthesis) -> dict:
     """Template context of plant.c: the accelerations in float, with CSE, and the reference."""
     m = synthesis.model
     pe = plant_expressions(synthesis)
@@ -54,7 +54,7 @@ def _plant_c(synthesis) -> dict:
             "plant_functions": functions}
 
 
-def _loop_context(synthesis) -> dict:
+def _loop_context(synthesis: Synthesis) -> dict:
     m = synthesis.model
     h = float(m.simulation.controller_period)
     _, limits = domain_checker(synthesis)

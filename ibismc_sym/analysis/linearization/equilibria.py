@@ -4,6 +4,7 @@ disturbance, smooth or (sign switching) sliding on sigma = 0."""
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
@@ -12,6 +13,9 @@ import sympy
 
 from ibismc_sym.analysis.linearization.loop import LinearizationError, _evaluate, _Loop
 from ibismc_sym.core.symbols import X
+
+if TYPE_CHECKING:
+    from ibismc_sym.synthesis.stages import Synthesis
 
 __all__ = ["RESIDUAL_TOL"]
 
@@ -63,7 +67,7 @@ def _law_u(loop: _Loop, w: np.ndarray, P, ref) -> float:
     return float(out[0] if isinstance(out, (list, tuple)) else out)
 
 
-def _guess(synthesis, loop: _Loop, n: int, P, ref) -> np.ndarray:
+def _guess(synthesis: Synthesis, loop: _Loop, n: int, P, ref) -> np.ndarray:
     """The undisturbed rest state: x = (r0, 0, 0, 0), so p1 = r0 + G(0); integrators 0."""
     w = np.zeros(n)
     x_to_q = [sympy.sympify(e) for e in synthesis.regular_form.x_to_q]
@@ -105,7 +109,7 @@ def _sliding_equilibrium(loop: _Loop, w0: np.ndarray, P, ref, dvec, tol: float):
     return (wv, float(sol[5]), float(s), float(np.max(np.abs(fun(sol)[0])))) if abs(s) <= 1.0 else None
 
 
-def _equilibrium(synthesis, loop: _Loop, n: int, P, ref, dvec, w_start: np.ndarray | None = None):
+def _equilibrium(synthesis: Synthesis, loop: _Loop, n: int, P, ref, dvec, w_start: np.ndarray | None = None):
     """(w, regime, residual, u) of the loop at rest; LinearizationError when none is found.
 
     u is the input the law gives at w, except in the sliding regime (sign switching held on

@@ -18,7 +18,7 @@ from ibismc_sym.synthesis.stages import Synthesis
 __all__ = ["closed_loop_linearization", "lqr_linearization"]
 
 
-def _switching_notes(synthesis, sigma: float, P: np.ndarray, names: Sequence[str]) -> tuple[str, ...]:
+def _switching_notes(synthesis: Synthesis, sigma: float, P: np.ndarray, names: Sequence[str]) -> tuple[str, ...]:
     m = synthesis.model
     if m.switching == "sign":
         where = "the equilibrium has sigma = 0, where" if sigma == 0.0 else \

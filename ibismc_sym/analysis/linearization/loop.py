@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import casadi as ca
 import numpy as np
@@ -29,6 +29,9 @@ from ibismc_sym.core.errors import ExitStatus, IbismcError
 from ibismc_sym.simulation.closed_loop import reference_function
 from ibismc_sym.synthesis.dynamics import input_maps, plant_accelerations
 from ibismc_sym.synthesis.lqr import lqr_design
+
+if TYPE_CHECKING:
+    from ibismc_sym.synthesis.stages import Synthesis
 
 __all__ = ["CONTROLLERS", "LinearizationError"]
 
@@ -52,7 +55,7 @@ class _Loop:
     e_free_of_z: bool
 
 
-def _disturbed_accelerations(synthesis) -> tuple[sympy.Expr, sympy.Expr, tuple[sympy.Symbol, ...]]:
+def _disturbed_accelerations(synthesis: Synthesis) -> tuple[sympy.Expr, sympy.Expr, tuple[sympy.Symbol, ...]]:
     """(p1'', p2'') of the nominal plant in q, u, the parameters and D = (d_unact, d_act, d_matched)."""
     m = synthesis.model
     D = sympy.symbols("d_unactuated d_actuated d_matched", real=True)
@@ -60,7 +63,7 @@ def _disturbed_accelerations(synthesis) -> tuple[sympy.Expr, sympy.Expr, tuple[s
     return a1 + D[0] + m.M12 * D[2], a2 + D[1] + m.M22 * D[2], D
 
 
-def _plant_functions(synthesis, names: Sequence[str]):
+def _plant_functions(synthesis: Synthesis, names: Sequence[str]):
     """CasADi Functions acc(q, u, P, d) and U_of_u(q, u, P) from the model's sympy expressions."""
 
     m = synthesis.model
@@ -79,7 +82,7 @@ def _plant_functions(synthesis, names: Sequence[str]):
 
 
 @per_synthesis
-def _ibismc_loop(synthesis) -> _Loop:
+def _ibismc_loop(synthesis: Synthesis) -> _Loop:
 
     le = law_expressions(synthesis)
     names = tuple(le.flat_param_names)
@@ -97,7 +100,7 @@ def _ibismc_loop(synthesis) -> _Loop:
     return loop
 
 
-def _lqr_loop(synthesis, K: np.ndarray, u_limit: float) -> _Loop:
+def _lqr_loop(synthesis: Synthesis, K: np.ndarray, u_limit: float) -> _Loop:
     """The LQR loop u = -K (q - q_ref); P carries the model parameters only."""
     m = synthesis.model
     names = tuple(m.parameters)
@@ -114,7 +117,7 @@ def _lqr_loop(synthesis, K: np.ndarray, u_limit: float) -> _Loop:
     return _Loop(names, np.array([float(v) for v in m.parameters.values()]), F, outputs, acc, U_fn, True)
 
 
-def _lqr(synthesis, weights=None, params: Mapping[str, float] | None = None):
+def _lqr(synthesis: Synthesis, weights=None, params: Mapping[str, float] | None = None):
     """The LQR (designed on the plant with `params`), its input limit (inf: none), its loop and P."""
     model_params = {k: v for k, v in (params or {}).items() if k in synthesis.model.parameters}
     design = lqr_design(synthesis, weights, model_params or None)
@@ -133,7 +136,7 @@ def _param_vector(loop: _Loop, params: Mapping[str, float] | None) -> np.ndarray
     return P
 
 
-def _reference(synthesis) -> tuple[np.ndarray, tuple[str, ...]]:
+def _reference(synthesis: Synthesis) -> tuple[np.ndarray, tuple[str, ...]]:
     """(r0, 0, 0, 0, 0) of the reference at t = 0, and a note when the reference varies in time."""
     fn = reference_function(synthesis)
     r = np.zeros(5)

@@ -67,7 +67,7 @@ class DisturbanceResponse:
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in dataclasses.asdict(self).items()}
 
 
-def _disturbed_plant(synthesis, d: float, channel: str, substeps: int, params: Mapping[str, float] | None):
+def _disturbed_plant(synthesis: Synthesis, d: float, channel: str, substeps: int, params: Mapping[str, float] | None):
     """The simulator's Plant with the constant disturbance in place of simulation.disturbance."""
     m = synthesis.model
     p1, p2 = m.unactuated.name, m.actuated.name

@@ -93,7 +93,7 @@ def _disturbance_vector(channel: str, d: float) -> np.ndarray:
     return v
 
 
-def _numeric_in_q(synthesis, expr: sympy.Expr, P: np.ndarray, names: Sequence[str]):
+def _numeric_in_q(synthesis: Synthesis, expr: sympy.Expr, P: np.ndarray, names: Sequence[str]):
     m = synthesis.model
     values = {s: P[list(names).index(n)] for s, n in zip(m.parameter_symbols, m.parameters)}
     return sympy.lambdify(list(m.state_symbols), sympy.sympify(expr).xreplace(values), modules="math")
