@@ -123,7 +123,8 @@ def compile_extension(folder_or_sources, name: str, single: bool = False,
     """
     src = _sources(folder_or_sources, name)
     text = render("pyext.c.j2", name=name, NAME=name.upper(), module=_extension_module(name))
-    code = {f"{name}.c": src[f"{name}.c"], f"{name}.h": src[f"{name}.h"], f"{name}_pyext.c": text}
+    code: dict[str, bytes | str] = {f"{name}.c": src[f"{name}.c"], f"{name}.h": src[f"{name}.h"],
+                                    f"{name}_pyext.c": text}
     include = sysconfig.get_paths()["include"]
     # the same flags as compile_shared for <name>.c, so that both paths give the same bits
     flags = [*BASE_FLAGS, *([f"-D{name.upper()}_SINGLE"] if single else []), *extra_flags, f"-I{include}"]
@@ -137,6 +138,7 @@ def _load_extension(path: Path, name: str, single: bool):
     module = f"{_extension_module(name)}_{'f32' if single else 'f64'}"
     loader = importlib.machinery.ExtensionFileLoader(module, str(path))
     spec = importlib.util.spec_from_file_location(module, str(path), loader=loader)
+    assert spec is not None  # a file location with a loader always gives a spec
     mod = importlib.util.module_from_spec(spec)
     loader.exec_module(mod)
     return mod
@@ -271,7 +273,7 @@ class CController:
         self._Params = Params
         lib = ctypes.CDLL(str(lib_path))
         self._lib = lib
-        P, RA = ctypes.POINTER(Params), ctypes.POINTER(real)
+        P, RA = ctypes.POINTER(Params), ctypes.POINTER(real)  # type: ignore[var-annotated]  # Params: a type made at run time
         lib[f"{name}_default_params"].argtypes = [P]
         lib[f"{name}_default_params"].restype = None
         self._law = lib[f"{name}_law"]
@@ -297,8 +299,8 @@ class CController:
     def _use(self, core) -> None:
         self._core = core
         # bound once: a call goes straight to the core (no Python frame in between)
-        self.step = core.step
-        self.reset = core.reset
+        self.step = core.step  # type: ignore[method-assign]  # the method's fast path, on purpose
+        self.reset = core.reset  # type: ignore[method-assign]
 
     def attach_fast(self, core) -> None:
         """Run reset/step through `core`, the extension's Controller made on `self._params`.

@@ -9,7 +9,7 @@ generated function (`p->m`, `p->kappa[0]`, `q[2]`, `chi[1]`, `ref[0]`, locals).
 
 from __future__ import annotations
 
-from typing import Mapping
+from typing import Callable, Mapping
 
 import sympy
 from sympy.printing.c import C99CodePrinter
@@ -60,6 +60,7 @@ class _ControllerPrinting:
 
     language = ""
     names: dict[sympy.Symbol, str]
+    _print: Callable[..., str]  # sympy's Printer._print, from the printer this is mixed into
 
     def _constant(self, value) -> str:
         raise NotImplementedError

@@ -58,5 +58,6 @@ TABLE1_NAMES: Mapping[str, str] = {"rise_time": "rise time (s)", "settling_time"
                                    "undershoot": "peak undershoot"}
 
 # Table 1's settling times by coordinate: what the tuned IBISMC has to meet or beat.
-IBISMC_SETTLING_S: Mapping[str, float] = {"cart": TABLE1["settling_time"][1], "pendulum": TABLE1["settling_time"][3]}
-SOSMC_SETTLING_S: Mapping[str, float] = {"cart": TABLE1["settling_time"][0], "pendulum": TABLE1["settling_time"][2]}
+# (the settling times are numbers; only the undershoot row holds a garbled text)
+IBISMC_SETTLING_S: Mapping[str, float] = {"cart": TABLE1["settling_time"][1], "pendulum": TABLE1["settling_time"][3]}  # type: ignore[dict-item]  # noqa: E501
+SOSMC_SETTLING_S: Mapping[str, float] = {"cart": TABLE1["settling_time"][0], "pendulum": TABLE1["settling_time"][2]}  # type: ignore[dict-item]  # noqa: E501

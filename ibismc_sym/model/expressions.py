@@ -254,7 +254,7 @@ def _chain(node: ast.BinOp) -> tuple[ast.AST, list[tuple[ast.operator, ast.AST]]
     rest: list[tuple[ast.operator, ast.AST]] = []
     while _chain_group(node) is group:
         rest.append((node.op, node.right))
-        node = node.left
+        node = node.left  # type: ignore[assignment]  # a BinOp again while the loop's test holds
     rest.reverse()
     return node, rest
 

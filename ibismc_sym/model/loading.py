@@ -81,7 +81,7 @@ def load_model_text(text: str, path: str = "<string>") -> Model:
         raise problems.error()
     root = compose(text, problems)
     doc = validate(root, problems) if root is not None else None
-    model = _build(Reading(root, doc, problems), path) if doc is not None else None
+    model = _build(Reading(root, doc, problems), path) if root is not None and doc is not None else None
     if problems.items or model is None:
         if not problems.items:  # pragma: no cover - defensive
             problems.add(None, "model", "invalid model")
@@ -112,7 +112,7 @@ def _read_coordinates(rd: Reading, draft: Draft) -> None:
             if valid(entry) and entry is not None and valid(getattr(entry, key)):
                 got[index] = getattr(entry, key)
                 where = f"coordinates.{role}.{key}"
-                draft.declared.append(Declared(got[index], "coordinates", rd.node("coordinates", role, key), where))
+                draft.declared.append(Declared(got[index], "coordinates", rd.node("coordinates", role, key), where))  # type: ignore[arg-type]  # noqa: E501  # set just above
         draft.coordinates[role] = (got[0], got[1])
 
 
@@ -143,7 +143,7 @@ def _declare_inputs(rd: Reading, draft: Draft) -> None:
     for key in ("transformed", "physical"):
         if valid(section) and valid(getattr(section, key)):
             draft.inputs[key] = getattr(section, key)
-            draft.declared.append(Declared(draft.inputs[key], "input", rd.node("input", key), f"input.{key}"))
+            draft.declared.append(Declared(draft.inputs[key], "input", rd.node("input", key), f"input.{key}"))  # type: ignore[arg-type]  # noqa: E501  # set just above
 
 
 def _check_unique_names(rd: Reading, draft: Draft) -> None:
@@ -499,15 +499,16 @@ def _assemble(rd: Reading, path: str, d: Draft) -> Model:
     (p1, v1), (p2, v2) = d.coordinates["unactuated"], d.coordinates["actuated"]
     U_name, u_name = d.inputs["transformed"], d.inputs["physical"]
     assert d.name is not None and d.case is not None and d.u_expr is not None
-    assert None not in (p1, v1, p2, v2, U_name, u_name, d.reference_coordinate, d.reference,
-                        d.duration, d.period)
+    assert (p1 is not None and v1 is not None and p2 is not None and v2 is not None and U_name is not None
+            and u_name is not None and d.reference_coordinate is not None and d.reference is not None
+            and d.duration is not None and d.period is not None)
     return Model(
         path=path,
         name=d.name,
         description=d.description,
         unactuated=Coordinate(p1, v1),
         actuated=Coordinate(p2, v2),
-        parameters={n: float(v) for n, v in d.parameters.items()},
+        parameters={n: float(v) for n, v in d.parameters.items()},  # type: ignore[arg-type]  # no problem: none is None
         symbols=d.symbols,
         definitions=d.definitions,
         M11=d.dynamics["M11"], M12=d.dynamics["M12"], M21=d.dynamics["M21"], M22=d.dynamics["M22"],

@@ -117,7 +117,7 @@ class Node:
         for index, step in enumerate(path):
             if node.kind == "map" and step in node.value:
                 if path[index + 1:] == ["[key]"]:
-                    return node.keys[step]
+                    return node.keys[step]  # type: ignore[index]  # a map's keys are str: step is one
                 node = node.value[step]
             elif node.kind == "seq" and isinstance(step, int) and 0 <= step < len(node.value):
                 node = node.value[step]

@@ -272,11 +272,11 @@ def working_domain(model: Model, rf: RegularForm, fact: Factorization | None) ->
     """
     box: dict[str, tuple[float, float]] = {}
     for name in (model.unactuated.name, model.unactuated.velocity, model.actuated.velocity):
-        box[name] = tuple(model.domain.get(name, (-DEFAULT_HALF_WIDTH, DEFAULT_HALF_WIDTH)))
+        box[name] = tuple(model.domain.get(name, (-DEFAULT_HALF_WIDTH, DEFAULT_HALF_WIDTH)))  # type: ignore[assignment]
     p2 = model.actuated.name
     if p2 in model.domain:
-        box[p2] = tuple(model.domain[p2])
-        return Domain(box, {k: tuple(v) for k, v in model.domain.items()},
+        box[p2] = tuple(model.domain[p2])  # type: ignore[assignment]  # tuple() of a (lo, hi) pair is a pair
+        return Domain(box, {k: tuple(v) for k, v in model.domain.items()},  # type: ignore[misc]
                       f"{p2} in [{box[p2][0]:.6g}, {box[p2][1]:.6g}] as given")
     grid = np.linspace(-SEARCH_BOUND, SEARCH_BOUND, 2 * GRID_POINTS + 1)
     watched = [("G'", rf.G_prime.subs(rf.p2, X[2]), False), ("G2", rf.G2, True)]
@@ -293,7 +293,7 @@ def working_domain(model: Model, rf: RegularForm, fact: Factorization | None) ->
                 why.append(f"{label} {'vanishes or ' if zeros_matter else ''}is singular at {point:.6g}")
     lo, hi = edges[-1], edges[1]
     box[p2] = (lo, hi)
-    limits = {k: tuple(v) for k, v in model.domain.items()}
+    limits: dict[str, tuple[float, float]] = {k: tuple(v) for k, v in model.domain.items()}  # type: ignore[misc]
     limits[p2] = (lo, hi)
     reason = "; ".join(dict.fromkeys(why)) or f"no obstruction within +-{SEARCH_BOUND:.6g}"
     return Domain(box, limits, f"{p2} in [{lo:.6g}, {hi:.6g}], found: the largest interval around 0 "
@@ -330,7 +330,7 @@ def check_factorization(model: Model, rf: RegularForm, fact: Factorization | Non
         slope = sympy.diff(rf.H1d, X[2])
         bad = _first_bad(_along_x3(slope, model, grid), grid)
         if slope == 0 or bad is not None:
-            where = "everywhere" if slope == 0 else f"at x3 = {_exact_zero_near(slope, model, bad)}"
+            where = "everywhere" if slope == 0 else f"at x3 = {_exact_zero_near(slope, model, bad)}"  # type: ignore[arg-type]  # noqa: E501  # slope != 0: bad is set
             return AssumptionResult("A4", "fail",
                                     f"H1d = {rf.H1d} does not factor and dH1d/dx3 = 0 {where}: "
                                     "x3 cannot steer x2'")
@@ -438,7 +438,7 @@ def check_design_gain(model: Model, rf: RegularForm, b: sympy.Expr, domain: Doma
     box = {n: domain.limits.get(n, tuple(VELOCITY_SCAN * v for v in domain.box[n])
                                 if n in names[1::2] else domain.box[n]) for n in names}
     rng = np.random.default_rng(1)
-    q = np.array([rng.uniform(*box[n], size=points) for n in names])
+    q = np.array([rng.uniform(*box[n], size=points) for n in names])  # type: ignore[call-overload]  # box[n]: (lo, hi)
     with np.errstate(all="ignore"):
         x = [np.asarray(_fn(e, model.state_symbols, model)(*q), dtype=float) * np.ones(points) for e in rf.q_to_x]
         bv = np.asarray(_fn(b_num, X, model)(*x), dtype=float) * np.ones(points)

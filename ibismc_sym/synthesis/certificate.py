@@ -373,6 +373,7 @@ def certify(model: Model, rf: RegularForm, d: Design, domain: Domain,
             b = np.asarray(b, dtype=float) * np.ones(points)
             # b -> 0 is the design's singular set (A5): U is undefined there, not wrong.
             valid = np.isfinite(b) & (np.abs(b) > 1e-6 * np.median(np.abs(b)))
+        assert valid is not None  # set with the sample
         worst = check_numerically(identity, model, sample, valid)
         results.append(IdentityResult(identity.name, worst <= RELATIVE_TOLERANCE,
                                       f"numeric ({int(valid.sum())} points, float64)", worst))

@@ -266,7 +266,7 @@ def check_removable(model: Model, rf: RegularForm, design: Design, fact: Factori
     """
     names = model.state_names
     if domain is not None:
-        box = {x: tuple(domain.box[n]) for x, n in zip(X, names)}
+        box: dict[sympy.Symbol, tuple[float, float]] = {x: tuple(domain.box[n]) for x, n in zip(X, names)}  # type: ignore[misc]  # noqa: E501
     else:
         box = sampling_box(model, actuated_interval(rf.G_prime, rf.p2, model))
     aux = (*CHI, Z, *R[:5])

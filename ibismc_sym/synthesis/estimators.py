@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 import numpy as np
 import scipy.linalg
@@ -215,7 +215,7 @@ def _kalman_gain(synthesis: Synthesis, sensors: Sensors, measured: tuple[int, ..
 
 def _luenberger_gain(synthesis: Synthesis, sensors: Sensors, measured: tuple[int, ...], h: float):
     _, _, Ad, Bd, C = _observer_matrices(synthesis, measured, h)
-    poles = sensors.estimator.poles
+    poles: tuple[complex, ...] = sensors.estimator.poles
     if not poles:
         try:
             poles = tuple(4.0 * complex(p) for p in lqr_design(synthesis).poles)
@@ -255,8 +255,9 @@ def design_estimator(synthesis: Synthesis, sensors: Sensors, period: float | Non
     h = float(synthesis.model.simulation.controller_period if period is None else period)
     measured = _measured(synthesis, sensors)
     spec = sensors.estimator
-    base = dict(kind=spec.kind, measured=measured, resolution=tuple(float(s.resolution) for s in sensors.signals),
-                noise=tuple(float(s.noise) for s in sensors.signals), delay=int(sensors.delay), period=h)
+    base: dict[str, Any] = dict(kind=spec.kind, measured=measured,
+                                resolution=tuple(float(s.resolution) for s in sensors.signals),
+                                noise=tuple(float(s.noise) for s in sensors.signals), delay=int(sensors.delay), period=h)
     positions = [i for i in (0, 2) if i not in measured]
     if spec.kind in ("filtered_difference", "levant") and positions:
         names = synthesis.model.state_names

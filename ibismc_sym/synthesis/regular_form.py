@@ -301,7 +301,7 @@ def sampling_box(model: Model, p2_interval: tuple[float, float]) -> dict[sympy.S
     box = {x: tuple(model.domain.get(n, (-DEFAULT_HALF_WIDTH, DEFAULT_HALF_WIDTH)))
            for x, n in zip(X, names) if n is not None}
     box[X[2]] = p2_interval
-    return box
+    return box  # type: ignore[return-value]  # tuple() of a (lo, hi) pair is a pair
 
 
 def without_removable(exprs: dict[str, sympy.Expr], model: Model,

@@ -70,7 +70,7 @@ def check_tools(emulator: bool = True) -> dict[str, str]:
     return tools
 
 
-def _run(cmd: Sequence[str], what: str, cwd: Path | None = None, timeout: float = 300) -> str:
+def _run(cmd: Sequence[str | os.PathLike[str]], what: str, cwd: Path | None = None, timeout: float = 300) -> str:
     proc = subprocess.run([str(c) for c in cmd], capture_output=True, text=True, cwd=cwd, timeout=timeout)
     if proc.returncode != 0:
         raise FirmwareError(f"{what} failed ({' '.join(map(str, cmd))}):\n{proc.stderr.strip()}")
