@@ -24,7 +24,7 @@ from typing import Callable, Iterator, Sequence
 from ibismc_sym.codegen import write_code
 from ibismc_sym.reports.simulation_report import simulate_and_report
 from ibismc_sym.reports.synthesis_report import write_synthesis
-from ibismc_sym.synthesis.stages import synthesize_file
+from ibismc_sym.synthesis.stages import Synthesis, synthesize_file
 
 __all__ = ["PipelineResult", "run_pipeline", "staged_output", "Progress", "Terminated"]
 
@@ -46,7 +46,7 @@ class PipelineResult:
         Everything written, relative to `folder`.
     """
 
-    synthesis: object
+    synthesis: Synthesis
     folder: Path
     metrics: dict | None = None
     files: list[Path] = field(default_factory=list)

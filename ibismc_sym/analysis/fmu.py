@@ -23,7 +23,7 @@ import tempfile
 import uuid
 import zipfile
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import fmpy
 
@@ -163,8 +163,8 @@ def build_fmu(synthesis: Synthesis, folder: Path, cc: str | None = None) -> Path
     c_src, h_src = (folder / f"{name}.c").read_bytes(), (folder / f"{name}.h").read_bytes()
     digest = hashlib.sha256(c_src + h_src + repr(variables_).encode() + __version__.encode()).hexdigest()
     guid = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"ibismc-sym:{name}:{digest}")) + "}"
-    ctx = {"name": name, "version": __version__, "guid": guid, "variables": variables_, "outputs": outputs,
-           "params": members, "duration": float_literal(m.simulation.duration),
+    ctx: dict[str, Any] = {"name": name, "version": __version__, "guid": guid, "variables": variables_,
+           "outputs": outputs, "params": members, "duration": float_literal(m.simulation.duration),
            "period": float_literal(m.simulation.controller_period),
            "start_q": [x["start"] for x in variables_[:4]], "start_ref": [x["start"] for x in variables_[4:9]]}
     with tempfile.TemporaryDirectory(prefix=f"fmu-{name}-") as tmp:

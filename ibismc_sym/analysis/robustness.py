@@ -137,9 +137,9 @@ def _grid(synthesis: Synthesis, quick: bool) -> tuple[np.ndarray, np.ndarray]:
     p1 = 5.0 * abs(q0[0]) if q0[0] != 0.0 else 0.5
     lo1, hi1 = synthesis.domain.limits.get(names[0], (None, None))
     if lo1 is not None:
-        p1 = min(p1, 0.98 * min(abs(float(lo1)), abs(float(hi1))))
+        p1 = min(p1, 0.98 * min(abs(float(lo1)), abs(float(hi1))))  # type: ignore[arg-type]  # lo, hi: None together
     lo, hi = synthesis.domain.limits.get(names[2], (None, None))
-    p2 = 0.98 * min(abs(float(lo)), abs(float(hi))) if lo is not None else max(1.5 * abs(q0[2]), 0.5)
+    p2 = 0.98 * min(abs(float(lo)), abs(float(hi))) if lo is not None else max(1.5 * abs(q0[2]), 0.5)  # type: ignore[arg-type]  # noqa: E501  # lo, hi: None together
     n1, n2 = (9, 11) if quick else (21, 29)
     return np.linspace(-p1, p1, n1), np.linspace(-p2, p2, n2)
 

@@ -15,7 +15,7 @@ the scalar simulation run one law.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Any, Sequence
 
 import sympy
 
@@ -134,7 +134,7 @@ def render_baseline(law: BaselineLaw, name: str) -> BaselineCode:
     c_code = _printed(law, cprinter, "const double ")
     pyprinter = PyPrinter(_names(law, "q{i}", "p_{n}", temps), numpy=True)
     py_code = _printed(law, pyprinter, "")
-    ctx = {
+    ctx: dict[str, Any] = {
         "name": name, "prefix": pre, "PREFIX": pre.upper(), "kind": law.kind, "title": law.title,
         "version": __version__, "param_names": list(law.param_names),
         "defaults": [float_literal(v) for v in law.param_defaults],

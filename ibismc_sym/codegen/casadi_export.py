@@ -20,7 +20,7 @@ from __future__ import annotations
 import os
 import tempfile
 from pathlib import Path
-from typing import Mapping
+from typing import Any, Mapping
 
 import casadi as ca
 import sympy
@@ -133,7 +133,7 @@ class SympyToCasadi:
         raise ValueError(f"no CasADi operation for {func.__name__}")
 
 
-def functions(le: LawExpressions) -> dict[str, object]:
+def functions(le: LawExpressions) -> dict[str, Any]:
     """The CasADi Functions law, errors and du_dq of the controller.
 
     Parameters
@@ -229,7 +229,7 @@ def load(path: str | os.PathLike) -> dict[str, object]:
     return {f.name(): f for f in fs}
 
 
-def loads(data: bytes) -> dict[str, object]:
+def loads(data: bytes) -> dict[str, Any]:
     """The Functions of the content of a <name>.casadi file, by name (read through a temporary file).
 
     Parameters

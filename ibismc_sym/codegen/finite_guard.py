@@ -111,7 +111,7 @@ def finite_guard(le: LawExpressions) -> FiniteGuard:
         closure(sym)
     exprs = [*le.x_stage.reduced, *le.law_stage.reduced]
     values = [frozenset().union(*(closure(a) for a in propagating_atoms(e))) for e in exprs]
-    first = {}  # one entry per distinct value (chi1' is e1, ...)
+    first: dict[sympy.Expr, int] = {}  # one entry per distinct value (chi1' is e1, ...)
     for i, e in enumerate(exprs):
         first.setdefault(e, i)
     sinks = []

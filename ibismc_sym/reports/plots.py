@@ -93,7 +93,7 @@ def plot_outputs(runs: Mapping[str, SimResult], folder: Path, names: Mapping[str
             ax.plot(reference[0], np.asarray(reference[1]) * scales[key], color="0.4", lw=0.9, ls="--",
                     label="reference")
         else:
-            ax.axhline(reference * scales[key] if key == "p1" else 0.0, color="0.4", lw=0.8)
+            ax.axhline(reference * scales[key] if key == "p1" else 0.0, color="0.4", lw=0.8)  # type: ignore[operator]  # noqa: E501  # p1: a float here
         ax.set_xlabel("time t [s]")
         ax.set_ylabel(ylabel)
         early = any(r.status != "ok" for r in runs.values())

@@ -60,7 +60,7 @@ def _estimator_rows(synthesis: Synthesis, starts: np.ndarray, draws: np.ndarray,
             engine = BatchEngine(synthesis, controller=c, sensing=sensing)
             read = {"sensed": False} if sensing is None else {
                 "sensed": True, "noise_std": np.array(sensing.noise, dtype=float), "seed": 1}
-            roa, mc, start = (run_batch(engine, engine.runs(q0=q, **read, **extra),
+            roa, mc, start = (run_batch(engine, engine.runs(q0=q, **read, **extra),  # type: ignore[arg-type]  # noqa: E501  # their keywords
                                         bands, scheduler)
                               for q, extra in ((starts, {}), (q0, {"plant_params": draws}), (q0, {})))
             row[c] = {"roa_settled_share": float(np.mean(roa.settled)), "mc_settled_share": float(np.mean(mc.settled)),

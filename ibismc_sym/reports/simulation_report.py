@@ -166,7 +166,7 @@ def simulate_and_report(synthesis: Synthesis, folder: Path, backend: str = "pyth
     units = {"p1": _unit(p1_angle, "m"), "p2": _unit(p2_angle, "m"), "u": "N"}
     scales = {"p1": plots.angle_scale(p1_angle), "p2": plots.angle_scale(p2_angle)}
     plot_runs = dict(runs)
-    reference = (runs["ibismc"].t, runs["ibismc"].ref[:, 0]) if tracking else r0
+    reference = (runs["ibismc"].t, runs["ibismc"].ref[:, 0]) if tracking else r0  # type: ignore[index]  # recorded
     pngs = plots.plot_outputs(plot_runs, folder, names, units, scales, reference=reference)
     pngs.append(plots.plot_errors(runs["ibismc"], folder))
     if published is not None:

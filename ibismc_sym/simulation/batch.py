@@ -173,6 +173,7 @@ class _CLoop:
                       est=est, EST=est.upper(), est_assign=_param_assignments(sensing.param_fields),
                       n_y=sensing.n_y, measured=list(sensing.measured), delay=sensing.design.delay,
                       resolution=[repr(float(r)) for r in sensing.design.resolution])
+        files: dict[str, bytes | str]
         files = {f"{est}.h": spec.law_header, **spec.controller_c, "batch.c": loop, "plant.c": spec.plant_c,
                  **{n: t for n, t in sensing.files.items() if not n.endswith(".py")}}
         # the estimator without <model>_step_measured: a baseline's engine has no IBISMC step to call
@@ -447,8 +448,8 @@ class BatchEngine:
         return np.ascontiguousarray(np.hstack([runs.plant_params, extra]), dtype=float)
 
     # --- running ----------------------------------------------------------------------------
-    def run(self, runs: Runs, *, settle_band: Sequence[float] | None = None, rms_after: float | None = None,
-            progress: bool = False, chunk_size: int | None = None) -> EngineResult:
+    def run(self, runs: Runs, *, settle_band: Sequence[float] | np.ndarray | None = None,
+            rms_after: float | None = None, progress: bool = False, chunk_size: int | None = None) -> EngineResult:
         """Run every run; the metrics of each, in row order.
 
         Parameters
@@ -553,7 +554,7 @@ class BatchEngine:
             idx = np.asarray(members)
             size = chunk_size or 512
             jobs += [(key, idx[a:a + size]) for a in range(0, idx.size, size)]
-        assert self._law is not None
+        assert self._law is not None and self._acc is not None and self._estimator is not None
         with _bar(len(runs), progress) as bar:
             for (h, n, sub), idx in jobs:
                 NumpyGroup(self._law, self._acc, self._ref_fn, self.spec.limits, runs, idx, plant[idx], h, n, sub,

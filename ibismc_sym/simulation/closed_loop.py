@@ -157,7 +157,7 @@ def domain_checker(
         The function, and the limits by name.
     """
     names = synthesis.model.state_names
-    checks = [(i, n, float(lo), float(hi)) for i, n in enumerate(names)
+    checks = [(i, n, float(lo), float(hi)) for i, n in enumerate(names)  # type: ignore[arg-type]  # lo, hi: None together
               for lo, hi in [synthesis.domain.limits.get(n, (None, None))] if lo is not None]
 
     def outside(q: Sequence[float]) -> str | None:
@@ -396,7 +396,7 @@ def _python_loop(synthesis: Synthesis, controller: Controller, plant: Plant, ref
     finally:
         if bar is not None:
             bar.close()
-    return SimResult(**rec.arrays(), status=status, end_time=end_time, message=message)
+    return SimResult(**rec.arrays(), status=status, end_time=end_time, message=message)  # type: ignore[arg-type]  # the arrays
 
 
 def _progress_bar(total: float, enabled: bool, label: str):

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import ctypes
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Callable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Sequence
 
 import numpy as np
 import sympy
@@ -157,8 +157,8 @@ def _select(condlist, choicelist, default=np.nan):
     return out
 
 
-def rk4_period(acc: Acceleration, q: Sequence[object], u: object, t: float, h: float, n: int,
-               params: Sequence[object]) -> tuple[object, object, object, object]:
+def rk4_period(acc: Acceleration, q: Sequence[Any], u: Any, t: float, h: float, n: int,
+               params: Sequence[Any]) -> tuple[Any, Any, Any, Any]:
     """n classical RK4 steps of q' = (p1', acc_1, p2', acc_2) over [t, t + h], u held.
 
     The one RK4 of the Python simulations: the entries of q (and u, params) may be floats

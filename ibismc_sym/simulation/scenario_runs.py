@@ -150,7 +150,7 @@ def scenario_runs(engine: BatchEngine, synthesis: Synthesis, scenarios: Scenario
     q_rest = np.array([reference_function(synthesis)(0.0)[0], 0.0, 0.0, 0.0])
     for d in scenarios.disturbances:
         key = {"unactuated": "accel_p1", "actuated": "accel_p2", "matched": "accel_matched"}[d.channel]
-        add(engine.runs(q0=q_rest, duration=duration, accel_t_on=d.at, **{key: d.value}),
+        add(engine.runs(q0=q_rest, duration=duration, accel_t_on=d.at, **{key: d.value}),  # type: ignore[arg-type]  # accel_*
             [f"{d.value:g} on the {d.channel} channel from t = {d.at:g} s, from rest"], "disturbance")
     if scenarios.noise:
         sensing = engine.sensing

@@ -257,7 +257,7 @@ def design_estimator(synthesis: Synthesis, sensors: Sensors, period: float | Non
     spec = sensors.estimator
     base: dict[str, Any] = dict(kind=spec.kind, measured=measured,
                                 resolution=tuple(float(s.resolution) for s in sensors.signals),
-                                noise=tuple(float(s.noise) for s in sensors.signals), delay=int(sensors.delay), period=h)
+                noise=tuple(float(s.noise) for s in sensors.signals), delay=int(sensors.delay), period=h)
     positions = [i for i in (0, 2) if i not in measured]
     if spec.kind in ("filtered_difference", "levant") and positions:
         names = synthesis.model.state_names

@@ -55,7 +55,8 @@ def stack_static(fb: FirmwareBuild) -> tuple[int, list[str], list[str]]:
         the external functions it calls, whose stack is not counted).
     """
     text = fb.callgraph.read_text()
-    frames, edges = {}, {}
+    frames: dict[str, int | None] = {}
+    edges: dict[str, list[str]] = {}
     for m in re.finditer(r'node: \{ title: "([^"]+)" label: "([^"]*)"', text):
         size = re.search(r"(\d+) bytes", m.group(2))
         frames[m.group(1)] = int(size.group(1)) if size else None
@@ -73,7 +74,7 @@ def stack_static(fb: FirmwareBuild) -> tuple[int, list[str], list[str]]:
                 d, p = worst(callee, seen + (callee,))
                 if d > best:
                     best, path = d, p
-        return frames[fn] + best, [fn, *path]
+        return frames[fn] + best, [fn, *path]  # type: ignore[operator]  # not None: tested above
     step = f"{fb.name}_step"
     depth, path = worst(step, (step,))
     return depth, path, sorted(external)

@@ -26,7 +26,7 @@ def _switching_notes(synthesis: Synthesis, sigma: float, P: np.ndarray, names: S
         return (f"switching sign(sigma): its derivative is 0 away from sigma = 0; {where} the discontinuous "
                 "term kappa4 kappa5 sign(sigma)/b is excluded from A (the sampled loop chatters in a band "
                 "that kappa5 sets)",)
-    phi = float(m.boundary_layer)
+    phi = float(m.boundary_layer)  # type: ignore[arg-type]  # sat and tanh have one (the loader checks)
     k5 = P[list(names).index("kappa5")]
     if m.switching == "sat" and abs(sigma) >= phi:
         return (f"switching sat(sigma/phi) is saturated at the equilibrium (|sigma| >= phi = {phi:g}): "

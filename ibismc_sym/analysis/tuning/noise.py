@@ -60,7 +60,7 @@ def velocity_gains(synthesis: Synthesis, gains: np.ndarray, du_dq: ca.Function |
     return J[:, [1, 3]]
 
 
-def noise_gains(synthesis: Synthesis, gains: np.ndarray, std: Sequence[float],
+def noise_gains(synthesis: Synthesis, gains: np.ndarray, std: Sequence[float] | np.ndarray,
                 du_dq: ca.Function | None = None) -> np.ndarray:
     """The law's gain from position noise to u through the estimated velocities, per gain set.
 
@@ -88,7 +88,7 @@ def noise_gains(synthesis: Synthesis, gains: np.ndarray, std: Sequence[float],
     return np.hypot(k[:, 0] * std[0], k[:, 1] * std[1])
 
 
-def lqr_noise_gain(synthesis: Synthesis, std: Sequence[float]) -> float:
+def lqr_noise_gain(synthesis: Synthesis, std: Sequence[float] | np.ndarray) -> float:
     """`noise_gains` of the LQR baseline: the same measure of its gain K.
 
     Parameters
