@@ -171,6 +171,7 @@ def _at_parent(check: Callable[[Any], Any]) -> Callable[[Any], Any]:
         try:
             return check(value)
         except PydanticCustomError as error:
+            assert error.context is not None  # _refuse always gives one
             raise _refuse(error.context["message"], error.context["offset"], at_parent=True) from None
     return at_parent
 
@@ -351,7 +352,7 @@ _GAINS_DOC = """`design.gains`: kappa1..kappa5 (> 0), eta1..eta4 (>= 0); an abse
     eta1, eta2, eta3, eta4 : float, optional
         The gains of the integral terms chi1..chi3 and of the integral sliding variable z.
     """
-Gains = create_model("Gains", __base__=Section, __doc__=_GAINS_DOC,
+Gains = create_model("Gains", __base__=Section, __doc__=_GAINS_DOC,  # type: ignore[call-overload]  # fields built at run time
                      **{g: (Positive if g.startswith("kappa") else NonNegative, 0.0) for g in GAIN_NAMES})
 
 
@@ -682,8 +683,8 @@ def validate(root: Node, problems: Problems) -> ModelFile | None:
         return ModelFile.model_validate(data)
     except ValidationError as error:
         errors = error.errors(include_url=False, include_input=False)
-    _report(root, errors, problems)
-    data = _repaired(data, errors)
+    _report(root, errors, problems)  # type: ignore[arg-type]  # pydantic's ErrorDetails: dicts
+    data = _repaired(data, errors)  # type: ignore[arg-type]
     if isinstance(data, Hole):
         return None
     return ModelFile.model_validate(data)

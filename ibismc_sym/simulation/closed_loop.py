@@ -410,6 +410,7 @@ class _FusedLoop:
     """The generated controller's C and the plant kernel linked into one library."""
 
     def __init__(self, plant: Plant, code: Mapping[str, bytes], name: str):
+        sources: dict[str, bytes | str]
         sources = {f"{name}.c": code[f"{name}.c"], f"{name}.h": code[f"{name}.h"],
                    "loop.c": render("closed_loop.c.j2", name=name), "plant.c": plant.c_source or ""}
         lib = build_shared(sources, [f"{name}.c", "loop.c", "plant.c"], f"loop_{name}")

@@ -74,7 +74,7 @@ def held_to_the_end(settling_time: ArrayLike, end_time: ArrayLike) -> np.ndarray
     -------
     numpy.ndarray of bool
     """
-    t = np.asarray(np.where(np.equal(settling_time, None), np.nan, settling_time), dtype=float)
+    t = np.asarray(np.where(np.equal(settling_time, None), np.nan, settling_time), dtype=float)  # type: ignore[call-overload,type-var]  # noqa: E501  # None: not settled
     end = np.asarray(end_time, dtype=float)
     with np.errstate(invalid="ignore"):
         return t <= end - settle_dwell(end)
@@ -221,7 +221,7 @@ def signal_metrics(t: ArrayLike, y: ArrayLike, r: float = 0.0, scale: float = 1.
     y = np.asarray(y, float)
     finite = np.isfinite(y)
     t, y = t[finite], y[finite]
-    ys, rs = y * scale, r * scale
+    ys, rs = y * scale, r * scale  # type: ignore[operator]  # y: an array since asarray above
     iae, itae = _integrals(t, ys, rs)
     return {
         "rise_time": rise_time(t, ys, rs),
@@ -231,7 +231,7 @@ def signal_metrics(t: ArrayLike, y: ArrayLike, r: float = 0.0, scale: float = 1.
         "undershoot": float(np.min(ys)),
         "iae": iae,
         "itae": itae,
-        "final_abs_error": float(abs(ys[-1] - rs)),
+        "final_abs_error": float(abs(ys[-1] - rs)),  # type: ignore[index]  # ys: an array
     }
 
 
@@ -251,11 +251,11 @@ def input_metrics(u: ArrayLike) -> dict[str, float]:
     """
     u = np.asarray(u, float)
     u = u[np.isfinite(u)]
-    if u.size == 0:
+    if u.size == 0:  # type: ignore[union-attr]  # u: an array since asarray above
         return {"max_abs": math.nan, "total_variation": math.nan, "rms": math.nan}
     return {"max_abs": float(np.max(np.abs(u))),
             "total_variation": float(np.sum(np.abs(np.diff(u)))),
-            "rms": float(np.sqrt(np.mean(u * u)))}
+            "rms": float(np.sqrt(np.mean(u * u)))}  # type: ignore[operator,arg-type]
 
 
 TRACKING_TRANSIENT_FRACTION = 0.3  # tracking errors are measured after this share of the run
@@ -319,7 +319,7 @@ def run_metrics(result: SimResult, p1_ref: float = 0.0, p2_ref: float = 0.0, p2_
     out: dict[str, Any] = {"stable": False, "status": result.status, "end_time": float(result.end_time),
                            "message": result.message, "p1": p1, "p2": p2, "u": input_metrics(result.u)}
     if tracking:
-        out["tracking"] = tracking_metrics(result.t, result.q[:, 0], result.ref[:, 0], s1)
+        out["tracking"] = tracking_metrics(result.t, result.q[:, 0], result.ref[:, 0], s1)  # type: ignore[index]  # recorded
         out["stable"] = bool(result.status == "ok")
     else:
         out["stable"] = bool(result.status == "ok"

@@ -66,7 +66,7 @@ class ExtraAcceleration:
         return [float(self.p1), float(self.p2), float(self.matched), float(self.t_on)]
 
 
-Acceleration = Callable[..., Sequence[object]]
+Acceleration = Callable[..., Sequence[Any]]  # floats, arrays or CasADi symbols
 
 
 @dataclass(frozen=True, eq=False)
@@ -312,7 +312,7 @@ class Plant:
             buf[0], buf[1], buf[2], buf[3] = q
             self._fn(buf, u, t, h, self.substeps, self._pbuf)
             return (buf[0], buf[1], buf[2], buf[3])
-        return rk4_period(self._acc, q, u, t, h, self.substeps, self.param_vector)  # type: ignore[return-value]
+        return rk4_period(self._acc, q, u, t, h, self.substeps, self.param_vector)
 
     def rhs(self, q: Sequence[float], u: float, t: float) -> np.ndarray:
         """q' at (q, u, t).

@@ -41,7 +41,7 @@ def _local_branches(exprs: Sequence[sympy.Expr], args: Sequence[sympy.Symbol], v
             pick = int(np.argmax(vals)) if isinstance(n, sympy.Max) else int(np.argmin(vals))
             table[n] = n.args[pick]
         exprs = [e.xreplace(table) for e in exprs]
-    nodes = sorted({n for e in exprs for n in e.atoms(sympy.sign, sympy.Abs)}, key=sympy.default_sort_key)
+    nodes = sorted({n for e in exprs for n in e.atoms(sympy.sign, sympy.Abs)}, key=sympy.default_sort_key)  # type: ignore[assignment]  # noqa: E501  # a list now
     held = list(sympy.symbols(f"held_sign0:{len(nodes)}", real=True))
     table = {n: h if isinstance(n, sympy.sign) else h * n.args[0] for n, h in zip(nodes, held)}
     held_vals = [float(np.sign(value(n.args[0]))) for n in nodes]
