@@ -23,14 +23,15 @@ test: $(STAMP)
 test-all: $(STAMP)
 	$(PY) -m pytest -q -n auto
 
-# The static checks: ruff (pyproject.toml [tool.ruff]) and the layers contract (import-linter,
-# pyproject.toml [tool.importlinter], docs/architecture.md).
+# The static checks: ruff (pyproject.toml [tool.ruff]), the layers contract (import-linter,
+# pyproject.toml [tool.importlinter], docs/architecture.md) and the types (mypy, [tool.mypy]).
 lint: $(STAMP)
 	$(VENV)/bin/ruff check ibismc_sym tests bench
 	$(VENV)/bin/lint-imports
+	$(VENV)/bin/mypy
 
 bench: $(STAMP)
 	$(PY) bench/run.py
 
 clean:
-	rm -rf $(VENV) build *.egg-info .pytest_cache .ruff_cache .import_linter_cache .grimp_cache
+	rm -rf $(VENV) build *.egg-info .pytest_cache .ruff_cache .import_linter_cache .grimp_cache .mypy_cache

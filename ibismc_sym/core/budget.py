@@ -186,7 +186,7 @@ def _alarm(seconds: float) -> Iterator[None]:
     """SIGALRM after `seconds`, raising _Expired in the block (again every REPEAT_S until it ends)."""
     expired = [False]
 
-    def expire(signum, frame):  # noqa: ARG001 -- the signal handler's signature
+    def expire(signum: int, frame: object) -> None:  # noqa: ARG001 -- the signal handler's signature
         expired[0] = True
         raise _Expired()
     previous_handler = signal.signal(signal.SIGALRM, expire)

@@ -19,7 +19,7 @@ import math
 import os
 import tempfile
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterable
 
 import numpy as np
 
@@ -67,7 +67,7 @@ def _number(v: Any) -> float | None:
     return float(v)
 
 
-def _scale(values) -> float:
+def _scale(values: Iterable[Any]) -> float:
     finite = [abs(x) for x in (_number(v) for v in values) if x is not None and math.isfinite(x)]
     return max(finite, default=0.0)
 

@@ -25,7 +25,7 @@ import warnings
 from dataclasses import dataclass
 from fractions import Fraction
 from types import MappingProxyType
-from typing import Callable, Mapping
+from typing import Callable, Iterable, Mapping
 
 import sympy
 
@@ -239,7 +239,7 @@ _ADDITIVE = (ast.Add, ast.Sub)
 _MULTIPLICATIVE = (ast.Mult, ast.Div)
 
 
-def _chain_group(node: ast.AST):
+def _chain_group(node: ast.AST) -> tuple[type[ast.operator], ...] | None:
     if isinstance(node, ast.BinOp):
         if isinstance(node.op, _ADDITIVE):
             return _ADDITIVE
@@ -273,7 +273,7 @@ def _offset(node: ast.AST, base: int) -> int:
     return base + getattr(node, "col_offset", 0)
 
 
-def _suggest(name: str, candidates) -> str:
+def _suggest(name: str, candidates: Iterable[str]) -> str:
     close = difflib.get_close_matches(name, sorted(candidates), n=1)
     return f" (did you mean '{close[0]}'?)" if close else ""
 
