@@ -1,9 +1,11 @@
 """The static checks' configuration hides nothing for good: each per-file ignore of ruff in
 pyproject.toml is a temporary one, for a layer being rewritten elsewhere, and goes as soon as its
-file is clean (`make lint` and .ci/run run `ruff check ibismc_sym tests bench` and `lint-imports`)."""
+file is clean (`make lint` and .ci/run run `ruff check ibismc_sym tests bench`, `lint-imports` and
+`mypy`); mypy skips only the libraries without type hints, and every synthesis parameter is typed."""
 
 from __future__ import annotations
 
+import ast
 import json
 import subprocess
 import sys
@@ -68,3 +70,28 @@ def test_each_per_file_ignore_still_hides_a_finding(path, codes):
 def test_the_layers_contract_is_configured():
     config = read_configuration(str(ROOT / "pyproject.toml"))
     assert [c["type"] for c in config["contracts_options"]] == ["layers"]
+
+
+def test_mypy_skips_only_the_untyped_libraries():
+    """No global ignore_missing_imports: an override lists the libraries without type hints, none of ours."""
+    mypy = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["mypy"]
+    assert "ignore_missing_imports" not in mypy and mypy["packages"] == ["ibismc_sym"]
+    skipped = [m for o in mypy.get("overrides", []) if o.get("ignore_missing_imports") for m in o["module"]]
+    assert skipped and not [m for m in skipped if m.split(".")[0] == "ibismc_sym"], skipped
+
+
+def test_make_lint_and_ci_run_mypy():
+    assert "\t$(VENV)/bin/mypy\n" in (ROOT / "Makefile").read_text()
+    assert "\n.venv/bin/mypy\n" in (ROOT / ".ci" / "run").read_text()
+
+
+def test_every_synthesis_parameter_is_annotated():
+    """`synthesis: Synthesis` (core, which may not import it, an object or Any): mypy checks what is read."""
+    bare = []
+    for path in sorted((ROOT / "ibismc_sym").rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                args = [*node.args.posonlyargs, *node.args.args, *node.args.kwonlyargs]
+                bare += [f"{path.relative_to(ROOT)}:{a.lineno} {node.name}" for a in args
+                         if a.arg == "synthesis" and a.annotation is None]
+    assert not bare, "synthesis parameters without an annotation: " + ", ".join(bare)
