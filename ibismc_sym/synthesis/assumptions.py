@@ -9,7 +9,7 @@ assumptions hold.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Mapping
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
 import sympy
@@ -97,7 +97,7 @@ class Domain:
 
 
 
-def _fn(expr: sympy.Expr, args, model: Model) -> Callable:
+def _fn(expr: sympy.Expr, args: Sequence[sympy.Symbol], model: Model) -> Callable:
     return sympy.lambdify(args, sympy.sympify(expr).subs(model.parameter_values()), modules="numpy")
 
 

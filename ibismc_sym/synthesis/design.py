@@ -171,7 +171,7 @@ def reference_chain(model: Model) -> tuple[sympy.Expr, ...]:
     return tuple(chain)
 
 
-def _outer_loops(rf: RegularForm, fact: Factorization | None):
+def _outer_loops(rf: RegularForm, fact: Factorization | None) -> tuple[sympy.Expr, ...]:
     """Case II, eq. 20-25: e1, x2*, e2, v, then zeta*, x3* and e3 (product or acceleration path)."""
     x1, x2, x3, _ = X
     k1, k2, *_ = KAPPA

@@ -173,7 +173,8 @@ def _measured(synthesis: Synthesis, sensors: Sensors) -> tuple[int, ...]:
     return tuple(names.index(n) for n in sensors.names)
 
 
-def _observer_matrices(synthesis: Synthesis, measured: tuple[int, ...], h: float):
+def _observer_matrices(synthesis: Synthesis, measured: tuple[int, ...],
+                       h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     A, B = plant_linearization(synthesis)
     Ad, Bd = discretize(A, B, h)
     C = np.zeros((len(measured), 4))
@@ -182,7 +183,8 @@ def _observer_matrices(synthesis: Synthesis, measured: tuple[int, ...], h: float
     return A, B, Ad, Bd, C
 
 
-def _kalman_gain(synthesis: Synthesis, sensors: Sensors, measured: tuple[int, ...], h: float):
+def _kalman_gain(synthesis: Synthesis, sensors: Sensors, measured: tuple[int, ...],
+                 h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
     spec, names = sensors.estimator, synthesis.model.state_names
     A, _, Ad, Bd, C = _observer_matrices(synthesis, measured, h)
     coords = (names[0], names[2])
@@ -213,7 +215,8 @@ def _kalman_gain(synthesis: Synthesis, sensors: Sensors, measured: tuple[int, ..
     return Ad, Bd, M, note
 
 
-def _luenberger_gain(synthesis: Synthesis, sensors: Sensors, measured: tuple[int, ...], h: float):
+def _luenberger_gain(synthesis: Synthesis, sensors: Sensors, measured: tuple[int, ...],
+                     h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
     _, _, Ad, Bd, C = _observer_matrices(synthesis, measured, h)
     poles: tuple[complex, ...] = sensors.estimator.poles
     if not poles:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any, Callable
 
 import numpy as np
 import sympy
@@ -84,7 +85,7 @@ QUADRATURE_TOLERANCE = 1e-8  # G against quadrature of G' (relative, or absolute
 QUADRATURE_NODES = 96  # Gauss-Legendre nodes of that quadrature
 
 
-def _numeric(expr: sympy.Expr, arg: sympy.Symbol, model: Model):
+def _numeric(expr: sympy.Expr, arg: sympy.Symbol, model: Model) -> Callable[..., Any]:
     return sympy.lambdify(arg, expr.subs(model.parameter_values()), modules="numpy")
 
 
@@ -181,7 +182,7 @@ def singular_mask(values: np.ndarray) -> np.ndarray:
         return ~np.isfinite(values) | (np.abs(values) > 1e4 * scale) | pole
 
 
-def _finite_interval(f, lo: float, hi: float) -> tuple[float, float]:
+def _finite_interval(f: Callable[..., Any], lo: float, hi: float) -> tuple[float, float]:
     """Largest interval around 0 inside [lo, hi] on which f has no pole, found on a fine grid."""
     def edge(bound: float) -> float:
         grid = np.linspace(0.0, bound, 4001)

@@ -15,7 +15,7 @@ checks A4 and A5 judge those.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 import scipy.optimize
@@ -127,7 +127,7 @@ def sample_points(exprs: Sequence[sympy.Expr], symbols: Sequence[sympy.Symbol],
     return np.hstack(columns)
 
 
-def _evaluate(f, points: np.ndarray, count: int) -> np.ndarray:
+def _evaluate(f: Callable[..., Any], points: np.ndarray, count: int) -> np.ndarray:
     """(count, P) real values; non-real or failing evaluations count as nan."""
     with np.errstate(all="ignore"):
         out = f(*points)
