@@ -33,6 +33,7 @@ import tempfile
 import uuid
 import zipfile
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import fmpy
 
@@ -45,6 +46,9 @@ from ibismc_sym.core.outputs import write_atomic
 from ibismc_sym.core.templating import render
 from ibismc_sym.core.version import __version__
 from ibismc_sym.simulation.closed_loop import initial_state, reference_function
+
+if TYPE_CHECKING:
+    from ibismc_sym.synthesis.stages import Synthesis
 
 __all__ = ["FmuError", "fmi_headers", "variables", "build_fmu", "VR_Q", "VR_REF", "VR_U", "VR_UT",
            "VR_SIGMA", "VR_STATUS", "VR_PARAM", "VR_EST_PARAM", "EST_PREFIX"]
@@ -95,7 +99,7 @@ def _param_members(header: str, name: str, struct: str = "params") -> list[tuple
     return out
 
 
-def variables(synthesis, folder: Path, measured: bool = False) -> tuple[list[dict], list[int], list[str]]:
+def variables(synthesis: Synthesis, folder: Path, measured: bool = False) -> tuple[list[dict], list[int], list[str]]:
     """The FMU's scalar variables, the 1-based indices of its outputs, and the C members of the parameters.
 
     Parameters
@@ -123,6 +127,7 @@ def variables(synthesis, folder: Path, measured: bool = False) -> tuple[list[dic
     labels = ("p1", "p1'", "p2", "p2'")
     if measured:
         design = declared_estimator(synthesis)
+        assert design is not None  # build_fmu refuses a measured FMU without sensors
         v = [dict(name=coords[i], vr=VR_Q + r, description=f"measured signal y[{r}] = {labels[i]}, as the sensor "
                   "reads it", causality="input", variability="continuous", initial=None, type="Real",
                   start=float_literal(_read(q0[i], res)))
@@ -144,6 +149,7 @@ def variables(synthesis, folder: Path, measured: bool = False) -> tuple[list[dic
           for i, (p, _) in enumerate(members)]
     c_members = [f"p.{c}" for _, c in members]
     if measured:
+        assert design is not None
         est = _param_members((Path(folder) / f"{name}_estimator.h").read_text(), name, "estimator_params")
         names, values = estimator_parameters(design)
         if [p for p, _ in est] != list(names):
@@ -175,7 +181,7 @@ def _zip(folder: Path, target: Path) -> None:
     write_atomic(target, buffer.getvalue())
 
 
-def build_fmu(synthesis, folder: Path, cc: str | None = None, measured: bool = False) -> Path:
+def build_fmu(synthesis: Synthesis, folder: Path, cc: str | None = None, measured: bool = False) -> Path:
     """Write OUTDIR/<name>/<name>.fmu (FMI 2.0 co-simulation, sources and a linux64 binary).
 
     Parameters
@@ -215,7 +221,8 @@ def build_fmu(synthesis, folder: Path, cc: str | None = None, measured: bool = F
     digest = hashlib.sha256(b"".join(blobs.values()) + repr(variables_).encode() + __version__.encode()).hexdigest()
     guid = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"ibismc-sym:{name}:{digest}")) + "}"
     n_in = sum(x["causality"] == "input" for x in variables_) - 5
-    ctx = {"name": name, "NAME": name.upper(), "version": __version__, "guid": guid, "variables": variables_,
+    ctx: dict[str, Any] = {"name": name, "NAME": name.upper(), "version": __version__, "guid": guid,
+                           "variables": variables_,
            "outputs": outputs, "duration": float_literal(m.simulation.duration),
            "period": float_literal(m.simulation.controller_period), "measured": measured, "n_in": n_in,
            "params": list(zip((x["vr"] for x in variables_ if x["causality"] == "parameter"), members)),

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ibismc_sym.codegen.c import render_c
 from ibismc_sym.codegen.casadi_export import serialize
@@ -35,6 +36,9 @@ from ibismc_sym.codegen.python import render_python
 from ibismc_sym.core import interface
 from ibismc_sym.core.outputs import write_atomic
 from ibismc_sym.synthesis.estimators import EstimatorDesign, design_estimator
+
+if TYPE_CHECKING:
+    from ibismc_sym.synthesis.stages import Synthesis
 
 __all__ = ["write_code", "render_all", "law_expressions", "LawExpressions", "CodegenError", "contract",
            "declared_estimator", "estimator_contract"]
@@ -117,7 +121,7 @@ def contract(le: LawExpressions, estimator: EstimatorDesign | None = None) -> di
     return out
 
 
-def render_all(synthesis, casadi: bool = True) -> dict[str, bytes]:
+def render_all(synthesis: Synthesis, casadi: bool = True) -> dict[str, bytes]:
     """File name -> content of every generated file (nothing is written).
 
     Parameters
@@ -146,7 +150,7 @@ def render_all(synthesis, casadi: bool = True) -> dict[str, bytes]:
     return files
 
 
-def write_code(synthesis, folder: Path) -> list[Path]:
+def write_code(synthesis: Synthesis, folder: Path) -> list[Path]:
     """Write the generated files into folder (which must exist).
 
     Parameters

@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -33,6 +34,9 @@ from ibismc_sym.simulation.distributed import run_batch
 from ibismc_sym.simulation.metrics import settle_dwell
 from ibismc_sym.simulation.scenario_runs import settle_bands
 
+if TYPE_CHECKING:
+    from ibismc_sym.synthesis.stages import Synthesis
+
 __all__ = ["estimator_rows", "robustness_report"]
 
 
@@ -40,8 +44,8 @@ def _num(v) -> str:
     return "—" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.4g}"
 
 
-def estimator_rows(synthesis, starts: np.ndarray, draws: np.ndarray, q0: np.ndarray, bands: np.ndarray,
-                    scheduler: str | None) -> dict:
+def estimator_rows(synthesis: Synthesis, starts: np.ndarray, draws: np.ndarray, q0: np.ndarray,
+                   bands: np.ndarray, scheduler: str | None) -> dict:
     """The region of attraction, the parameter draws and the run from the model's start, each
     estimator on the sensor of `estimator_variants`, the IBISMC and LQR on the same readings.
 
@@ -76,7 +80,7 @@ def estimator_rows(synthesis, starts: np.ndarray, draws: np.ndarray, q0: np.ndar
             engine = BatchEngine(synthesis, controller=c, sensing=sensing)
             read = {"sensed": False} if sensing is None else {
                 "sensed": True, "noise_std": np.array(sensing.noise, dtype=float), "seed": 1}
-            roa, mc, start = (run_batch(engine, engine.runs(q0=q, **read, **extra),
+            roa, mc, start = (run_batch(engine, engine.runs(q0=q, **read, **extra),  # type: ignore[arg-type]  # noqa: E501  # their keywords
                                         bands, scheduler)
                               for q, extra in ((starts, {}), (q0, {"plant_params": draws}), (q0, {})))
             row[c] = {"roa_settled_share": float(np.mean(roa.settled)), "mc_settled_share": float(np.mean(mc.settled)),
@@ -86,7 +90,7 @@ def estimator_rows(synthesis, starts: np.ndarray, draws: np.ndarray, q0: np.ndar
             "delay": sensors.delay, "rows": rows}
 
 
-def robustness_report(synthesis, folder, *, scheduler: str | None = None, quick: bool = False,
+def robustness_report(synthesis: Synthesis, folder, *, scheduler: str | None = None, quick: bool = False,
                       progress: bool = False) -> list[str]:
     """robustness.md, robustness.json and the PNGs: the IBISMC beside LQR on four tests.
 

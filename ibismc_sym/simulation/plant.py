@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import ctypes
 from dataclasses import dataclass
-from typing import Callable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Sequence
 
 import numpy as np
 import sympy
@@ -30,6 +30,9 @@ from ibismc_sym.core.cbuild import CompileError, build_shared
 from ibismc_sym.core.symbols import T
 from ibismc_sym.core.templating import render
 from ibismc_sym.synthesis.dynamics import EXTRA_NAMES, extra_symbols, parameter_values, plant_accelerations
+
+if TYPE_CHECKING:
+    from ibismc_sym.synthesis.stages import Synthesis
 
 __all__ = ["DEFAULT_SUBSTEPS", "Plant", "PlantEquations", "plant_equations", "rk4_period", "acceleration_function",
            "ExtraAcceleration", "plant_c_source"]
@@ -63,7 +66,7 @@ class ExtraAcceleration:
         return [float(self.p1), float(self.p2), float(self.matched), float(self.t_on)]
 
 
-Acceleration = Callable[..., Sequence[object]]
+Acceleration = Callable[..., Sequence[Any]]  # floats, arrays or CasADi symbols
 
 
 @dataclass(frozen=True, eq=False)
@@ -100,7 +103,7 @@ class PlantEquations:
         return sympy.lambdify(list(self.args), list(self.exprs), modules=mods, cse=True)
 
 
-def plant_equations(synthesis, with_disturbance: bool = True, extra: bool = False) -> PlantEquations:
+def plant_equations(synthesis: Synthesis, with_disturbance: bool = True, extra: bool = False) -> PlantEquations:
     """The model's accelerations in the physical input, as `PlantEquations`.
 
     Parameters
@@ -122,7 +125,7 @@ def plant_equations(synthesis, with_disturbance: bool = True, extra: bool = Fals
                           (*(str(p) for p in m.parameter_symbols), *(EXTRA_NAMES if extra else ())))
 
 
-def acceleration_function(synthesis, modules: str = "math", with_disturbance: bool = True,
+def acceleration_function(synthesis: Synthesis, modules: str = "math", with_disturbance: bool = True,
                           extra: bool = False) -> tuple[Acceleration, list[str]]:
     """The accelerations as a function acc(p1, p1', p2, p2', u, t, *params) -> (p1'', p2'').
 
@@ -154,8 +157,8 @@ def _select(condlist, choicelist, default=np.nan):
     return out
 
 
-def rk4_period(acc: Acceleration, q: Sequence[object], u: object, t: float, h: float, n: int,
-               params: Sequence[object]) -> tuple[object, object, object, object]:
+def rk4_period(acc: Acceleration, q: Sequence[Any], u: Any, t: float, h: float, n: int,
+               params: Sequence[Any]) -> tuple[Any, Any, Any, Any]:
     """n classical RK4 steps of q' = (p1', acc_1, p2', acc_2) over [t, t + h], u held.
 
     The one RK4 of the Python simulations: the entries of q (and u, params) may be floats
@@ -200,7 +203,7 @@ def rk4_period(acc: Acceleration, q: Sequence[object], u: object, t: float, h: f
     return q0, q1, q2, q3
 
 
-def plant_c_source(synthesis, with_disturbance: bool = True, extra: bool = False) -> str:
+def plant_c_source(synthesis: Synthesis, with_disturbance: bool = True, extra: bool = False) -> str:
     """plant.c: the accelerations printed in canonical names (q0..q3, u, t, p0..), so no model
     name can clash with the generated code.
 
@@ -257,8 +260,8 @@ class Plant:
         rhs(q, u, t) -> q' as a numpy array, for checks against solve_ivp.
     """
 
-    def __init__(self, synthesis, substeps: int = DEFAULT_SUBSTEPS, params: Mapping[str, float] | None = None,
-                 kernel: str = "auto", with_disturbance: bool = True,
+    def __init__(self, synthesis: Synthesis, substeps: int = DEFAULT_SUBSTEPS,
+                 params: Mapping[str, float] | None = None, kernel: str = "auto", with_disturbance: bool = True,
                  extra_acceleration: ExtraAcceleration | None = None):
         if kernel not in ("auto", "c", "python"):
             raise ValueError(f"unknown plant kernel {kernel!r}")
@@ -309,7 +312,7 @@ class Plant:
             buf[0], buf[1], buf[2], buf[3] = q
             self._fn(buf, u, t, h, self.substeps, self._pbuf)
             return (buf[0], buf[1], buf[2], buf[3])
-        return rk4_period(self._acc, q, u, t, h, self.substeps, self.param_vector)  # type: ignore[return-value]
+        return rk4_period(self._acc, q, u, t, h, self.substeps, self.param_vector)
 
     def rhs(self, q: Sequence[float], u: float, t: float) -> np.ndarray:
         """q' at (q, u, t).

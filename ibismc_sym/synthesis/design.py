@@ -171,7 +171,7 @@ def reference_chain(model: Model) -> tuple[sympy.Expr, ...]:
     return tuple(chain)
 
 
-def _outer_loops(rf: RegularForm, fact: Factorization | None):
+def _outer_loops(rf: RegularForm, fact: Factorization | None) -> tuple[sympy.Expr, ...]:
     """Case II, eq. 20-25: e1, x2*, e2, v, then zeta*, x3* and e3 (product or acceleration path)."""
     x1, x2, x3, _ = X
     k1, k2, *_ = KAPPA
@@ -266,7 +266,7 @@ def check_removable(model: Model, rf: RegularForm, design: Design, fact: Factori
     """
     names = model.state_names
     if domain is not None:
-        box = {x: tuple(domain.box[n]) for x, n in zip(X, names)}
+        box: dict[sympy.Symbol, tuple[float, float]] = {x: tuple(domain.box[n]) for x, n in zip(X, names)}  # type: ignore[misc]  # noqa: E501
     else:
         box = sampling_box(model, actuated_interval(rf.G_prime, rf.p2, model))
     aux = (*CHI, Z, *R[:5])

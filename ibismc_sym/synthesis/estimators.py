@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 import numpy as np
 import scipy.linalg
@@ -173,7 +173,8 @@ def _measured(synthesis: Synthesis, sensors: Sensors) -> tuple[int, ...]:
     return tuple(names.index(n) for n in sensors.names)
 
 
-def _observer_matrices(synthesis: Synthesis, measured: tuple[int, ...], h: float):
+def _observer_matrices(synthesis: Synthesis, measured: tuple[int, ...],
+                       h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     A, B = plant_linearization(synthesis)
     Ad, Bd = discretize(A, B, h)
     C = np.zeros((len(measured), 4))
@@ -182,7 +183,8 @@ def _observer_matrices(synthesis: Synthesis, measured: tuple[int, ...], h: float
     return A, B, Ad, Bd, C
 
 
-def _kalman_gain(synthesis: Synthesis, sensors: Sensors, measured: tuple[int, ...], h: float):
+def _kalman_gain(synthesis: Synthesis, sensors: Sensors, measured: tuple[int, ...],
+                 h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
     spec, names = sensors.estimator, synthesis.model.state_names
     A, _, Ad, Bd, C = _observer_matrices(synthesis, measured, h)
     coords = (names[0], names[2])
@@ -213,9 +215,10 @@ def _kalman_gain(synthesis: Synthesis, sensors: Sensors, measured: tuple[int, ..
     return Ad, Bd, M, note
 
 
-def _luenberger_gain(synthesis: Synthesis, sensors: Sensors, measured: tuple[int, ...], h: float):
+def _luenberger_gain(synthesis: Synthesis, sensors: Sensors, measured: tuple[int, ...],
+                     h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
     _, _, Ad, Bd, C = _observer_matrices(synthesis, measured, h)
-    poles = sensors.estimator.poles
+    poles: tuple[complex, ...] = sensors.estimator.poles
     if not poles:
         try:
             poles = tuple(4.0 * complex(p) for p in lqr_design(synthesis).poles)
@@ -255,7 +258,8 @@ def design_estimator(synthesis: Synthesis, sensors: Sensors, period: float | Non
     h = float(synthesis.model.simulation.controller_period if period is None else period)
     measured = _measured(synthesis, sensors)
     spec = sensors.estimator
-    base = dict(kind=spec.kind, measured=measured, resolution=tuple(float(s.resolution) for s in sensors.signals),
+    base: dict[str, Any] = dict(kind=spec.kind, measured=measured,
+                                resolution=tuple(float(s.resolution) for s in sensors.signals),
                 noise=tuple(float(s.noise) for s in sensors.signals), delay=int(sensors.delay), period=h)
     positions = [i for i in (0, 2) if i not in measured]
     if spec.kind in ("filtered_difference", "levant") and positions:

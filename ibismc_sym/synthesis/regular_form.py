@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any, Callable
 
 import numpy as np
 import sympy
@@ -84,7 +85,7 @@ QUADRATURE_TOLERANCE = 1e-8  # G against quadrature of G' (relative, or absolute
 QUADRATURE_NODES = 96  # Gauss-Legendre nodes of that quadrature
 
 
-def _numeric(expr: sympy.Expr, arg: sympy.Symbol, model: Model):
+def _numeric(expr: sympy.Expr, arg: sympy.Symbol, model: Model) -> Callable[..., Any]:
     return sympy.lambdify(arg, expr.subs(model.parameter_values()), modules="numpy")
 
 
@@ -181,7 +182,7 @@ def singular_mask(values: np.ndarray) -> np.ndarray:
         return ~np.isfinite(values) | (np.abs(values) > 1e4 * scale) | pole
 
 
-def _finite_interval(f, lo: float, hi: float) -> tuple[float, float]:
+def _finite_interval(f: Callable[..., Any], lo: float, hi: float) -> tuple[float, float]:
     """Largest interval around 0 inside [lo, hi] on which f has no pole, found on a fine grid."""
     def edge(bound: float) -> float:
         grid = np.linspace(0.0, bound, 4001)
@@ -301,7 +302,7 @@ def sampling_box(model: Model, p2_interval: tuple[float, float]) -> dict[sympy.S
     box = {x: tuple(model.domain.get(n, (-DEFAULT_HALF_WIDTH, DEFAULT_HALF_WIDTH)))
            for x, n in zip(X, names) if n is not None}
     box[X[2]] = p2_interval
-    return box
+    return box  # type: ignore[return-value]  # tuple() of a (lo, hi) pair is a pair
 
 
 def without_removable(exprs: dict[str, sympy.Expr], model: Model,

@@ -55,7 +55,8 @@ def stack_static(fb: FirmwareBuild) -> tuple[int, list[str], list[str]]:
         the external functions it calls, whose stack is not counted).
     """
     text = fb.callgraph.read_text()
-    frames, edges = {}, {}
+    frames: dict[str, int | None] = {}
+    edges: dict[str, list[str]] = {}
     for m in re.finditer(r'node: \{ title: "([^"]+)" label: "([^"]*)"', text):
         size = re.search(r"(\d+) bytes", m.group(2))
         frames[m.group(1)] = int(size.group(1)) if size else None
@@ -73,7 +74,7 @@ def stack_static(fb: FirmwareBuild) -> tuple[int, list[str], list[str]]:
                 d, p = worst(callee, seen + (callee,))
                 if d > best:
                     best, path = d, p
-        return frames[fn] + best, [fn, *path]
+        return frames[fn] + best, [fn, *path]  # type: ignore[operator]  # not None: tested above
     step = f"{fb.name}_step"
     depth, path = worst(step, (step,))
     return depth, path, sorted(external)
@@ -184,7 +185,7 @@ def measure(fb: FirmwareBuild, mcu: PilRun) -> dict:
     }
 
 
-def _agreement(synthesis, folder: Path, mcu: PilRun, host: PilRun) -> dict:
+def _agreement(synthesis: Synthesis, folder: Path, mcu: PilRun, host: PilRun) -> dict:
     """MCU against the host build (bits), and against simulate() with the float controller."""
     n = min(len(mcu.q), len(host.q))
     same = int(np.sum(np.all(mcu.q[:n].view(np.uint32) == host.q[:n].view(np.uint32), axis=1)))
@@ -226,6 +227,7 @@ def measure_measured(fb: FirmwareBuild, mcu: PilRun, host: PilRun, replay: PilRu
         sigma and status are bit-identical and the largest relative difference of u; the run's
         code and its command.
     """
+    assert fb.estimator_obj is not None  # measured only where the model declares sensors
     (etext, edata, ebss, _), = _size(fb.tools["arm-none-eabi-size"], fb.estimator_obj)
     n = len(mcu.ticks) - (1 if mcu.code == 2 else 0)
     instr = _instructions(mcu.ticks[1:n].astype(float), ICOUNT_SHIFT)

@@ -154,7 +154,7 @@ def run_host(folder: Path, name: str, cc: str | None = None, measured: bool = Fa
     tag = ("_measured" if measured else "") + ("_replay" if replay is not None else "")
     exe = project / "build" / f"{name}_pil{tag}_host"
     exe.parent.mkdir(parents=True, exist_ok=True)
-    extra = ["-DPIL_MEASURED", folder / f"{name}_estimator.c"] if measured else []
+    extra: list[str | Path] = ["-DPIL_MEASURED", folder / f"{name}_estimator.c"] if measured else []
     extra += ["-DPIL_REPLAY"] if replay is not None else []
     feed = None
     if replay is not None:
