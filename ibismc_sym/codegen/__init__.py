@@ -44,7 +44,7 @@ __all__ = ["write_code", "render_all", "law_expressions", "LawExpressions", "Cod
            "declared_estimator", "estimator_contract"]
 
 
-def declared_estimator(synthesis) -> EstimatorDesign | None:
+def declared_estimator(synthesis: Synthesis) -> EstimatorDesign | None:
     """The estimator of the model's `sensors` section, or None where the model declares none.
 
     Parameters

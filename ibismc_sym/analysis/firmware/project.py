@@ -71,7 +71,7 @@ def _controller_functions(folder: Path, name: str) -> set[str]:
     return {m.group(1) for m in re.finditer(r"#define " + re.escape(name.upper()) + r"_[A-Z0-9]+ (\w+)f\n", text)}
 
 
-def _estimator_context(synthesis, folder: Path) -> dict | None:
+def _estimator_context(synthesis: Synthesis, folder: Path) -> dict | None:
     """The measured loop's sensors (None where the model declares none): per measured signal its
     index in q and its quantization step, the delay, the estimator's kind."""
     design = declared_estimator(synthesis)
