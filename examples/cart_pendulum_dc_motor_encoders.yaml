@@ -57,16 +57,12 @@ input:
 domain: {theta: [-1.2, 1.2]}
 design:
   case: II
-  # From `ibismc-synth tune cart_pendulum_dc_motor.yaml --budget 240 --seed 0 --low-noise`, started
-  # from gains of `.venv/bin/python bench/quiet_gains.py`: the most robust gains on the scenarios
-  # below whose gain from the encoders' noise to u is no higher than LQR's.  Beside LQR
-  # (`ibismc-synth robustness`): region of attraction 31.0 % (31.0 %: the same 189 starts settle, the
-  # other 420 leave the domain for both, the +-10 V limit cannot catch them), 98.5 % of the
-  # parameter draws (100 %), RMS V under the encoders' noise 4.13 V (4.32 V), down to 50 Hz.
-  # 22 of the 25 scenarios settle: two edge starts with parameter error leave the domain, and the
-  # noisy run does not stay inside the velocity bands (nor does LQR's).
-  gains: {kappa1: 0.81104, kappa2: 4.9493, kappa3: 9.374, kappa4: 7.749, kappa5: 0.0001006,
-          eta1: 0.40814, eta2: 9.1595, eta3: 25.241, eta4: 0.6005}
+  # From `ibismc-synth tune cart_pendulum_dc_motor_encoders.yaml --budget 600 --seed 0 --low-noise`,
+  # started from the DC-motor cart's gains (examples/cart_pendulum_dc_motor.yaml), which settle none
+  # of these scenarios once every one is read through the encoders one sample late: 19 of the 24
+  # settle with these (513 gain sets), the law's gain from the encoders' steps to u 0.42 of LQR's.
+  gains: {kappa1: 0.79531, kappa2: 4.6718, kappa3: 2.0253, kappa4: 0.99642, kappa5: 0.00010348,
+          eta1: 0.29319, eta2: 8.1916, eta3: 21.742, eta4: 1.3874}
   switching: sign
 reference: {x: 0}
 simulation:
