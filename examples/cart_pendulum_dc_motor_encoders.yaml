@@ -60,7 +60,7 @@ design:
   # From `ibismc-synth tune cart_pendulum_dc_motor_encoders.yaml --budget 600 --seed 0 --low-noise`,
   # started from the DC-motor cart's gains (examples/cart_pendulum_dc_motor.yaml), which settle none
   # of these scenarios once every one is read through the encoders one sample late: 19 of the 24
-  # settle with these (513 gain sets), the law's gain from the encoders' steps to u 0.42 of LQR's.
+  # settle with these (513 gain sets); the law's gain from sensor noise to u is 0.42 of LQR's.
   gains: {kappa1: 0.79531, kappa2: 4.6718, kappa3: 2.0253, kappa4: 0.99642, kappa5: 0.00010348,
           eta1: 0.29319, eta2: 8.1916, eta3: 21.742, eta4: 1.3874}
   switching: sign
