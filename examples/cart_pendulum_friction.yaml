@@ -37,7 +37,7 @@ design:
   # parameter, 2 draws per start), started from the gains of the same command without --low-noise:
   # all 39 settle, as before, with the law's gain from sensor noise to u at LQR's (it was 1.37x) and
   # the slowest integral mode 2.8 s (it was 32 s).  Beside LQR (`ibismc-synth robustness`): region of
-  # attraction 86.9 % (79.3 %), 98.5 % of +-20 % parameter draws (100 %), RMS u under 1 mm / 0.1 deg
+  # attraction 80.0 % (79.3 %), 98.5 % of +-20 % parameter draws (100 %), RMS u under 1 mm / 0.1 deg
   # of noise 7.90 N (7.88 N), down to 100 Hz.  From the model's start: cart 9.4 s, pendulum 5.0 s
   # in the 2 % band, peak |u| 100 N (the limit).
   gains: {kappa1: 1.3131, kappa2: 0.4797, kappa3: 8.928, kappa4: 0.39203, kappa5: 0.016925,

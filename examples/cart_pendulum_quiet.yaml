@@ -22,7 +22,7 @@ design:
   # Quiet gains, from `ibismc-synth tune cart_pendulum_quiet.yaml --budget 240 --seed 0 --low-noise`
   # (started from gains of bench/quiet_gains.py): the most robust gains on the scenarios below whose
   # gain from sensor noise to u (through the law's velocity gains) is no higher than LQR's.  Beside
-  # LQR (`ibismc-synth robustness`): region of attraction 88.8 % (79.6 %), 97 % of +-20 % parameter
+  # LQR (`ibismc-synth robustness`): region of attraction 82.6 % (79.6 %), 94 % of +-20 % parameter
   # draws (100 %), RMS u under the noisy sensor 7.26 N (7.87 N), down to 50 Hz.  They trade integral
   # speed (slowest mode 6.8 s, the robust gains 2.5 s) for it: README, "The cart-pendulum: three
   # points of the trade-off".

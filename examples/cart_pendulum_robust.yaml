@@ -21,10 +21,12 @@ design:
   case: II
   # Robust gains, from `ibismc-synth tune examples/cart_pendulum_robust.yaml --budget 900 --seed 0`
   # (started from the gains then in this file) on the `scenarios` below (25 runs: starts up to
-  # 60 deg, +-20 % m, M, l, 100 Hz, 0.5 rad/s^2 on theta'' from rest, noise): 24 of them settle,
-  # all but the noisy sensor's.  They trade the paper's settling speed at its start
-  # (examples/cart_pendulum.yaml keeps that point) for region of attraction, parameter error,
-  # rate and integral action: README, "The cart-pendulum: two points of the trade-off".
+  # 60 deg, +-20 % m, M, l, 100 Hz, 0.5 rad/s^2 on theta'' from rest, noise): 23 of them settle
+  # by the dwell rule (19 with the gains before).  Beside LQR (`ibismc-synth robustness`): region
+  # of attraction 93.1 % (79.6 %), every +-20 % parameter draw (100 %), down to 50 Hz.  They trade
+  # the paper's settling speed at its start (examples/cart_pendulum.yaml keeps that point) and the
+  # noise figure for region of attraction, parameter error, rate and integral action: README,
+  # "The cart-pendulum: three points of the trade-off".
   gains: {kappa1: 1.3046, kappa2: 0.018202, kappa3: 44.789, kappa4: 0.33819, kappa5: 0.0053036,
           eta1: 4.0631, eta2: 2.0761, eta3: 13.378, eta4: 1.0752}
   switching: sign                   # sign | sat | tanh (with boundary_layer)
