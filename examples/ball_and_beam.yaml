@@ -3,22 +3,24 @@ description: >
   Ball rolling on a beam (unactuated ball position rb) tilted by a motor
   (actuated beam angle al). Already in regular form (M12 = 0); H1 has the
   centrifugal term rb al'^2, so assumption 3 holds only on H1d = H1(x4 = 0).
+# The ball (mass mb, radius Rb, inertia Jb) rolls without slipping (its spin drb/Rb) on a beam of
+# inertia Jbeam about its pivot, tilted by the motor torque tau; the ball's inertia about the
+# pivot is Jb + mb rb^2.  The tool derives
+#   (mb + Jb/Rb^2) rb'' - mb rb dal^2 + mb g sin(al) = 0
+#   Jt al'' + 2 mb rb drb dal + mb g rb cos(al)      = tau,   Jt = Jbeam + Jb + mb rb^2
+# and M11..M22 with U = tau: the beam's Coriolis term 2 mb rb drb dal vanishes while the beam is
+# still, so it stays in the dynamics (M21).
 coordinates:
   unactuated: {name: rb, velocity: drb}
   actuated: {name: al, velocity: dal}
 parameters: {mb: 0.05, Rb: 0.01, Jb: 2.0e-6, Jbeam: 0.02, g: 9.81}
-definitions:
-  B: mb/(Jb/Rb**2 + mb)
-  Jt: Jbeam + Jb + mb*rb**2
-dynamics:
-  M11: B*(rb*dal**2 - g*sin(al))
-  M12: 0
-  M21: -(2*mb*rb*drb*dal + mb*g*rb*cos(al))/Jt
-  M22: 1/Jt
+mechanics:                     # M11..M22 and input.u are derived from these
+  kinetic: (mb + Jb/Rb**2)*drb**2/2 + (Jbeam + Jb + mb*rb**2)*dal**2/2
+  potential: mb*g*rb*sin(al)
+  input: {al: tau}
 input:
   transformed: U
   physical: tau
-  u: U
 domain: {al: [-0.5, 0.5], rb: [-0.5, 0.5]}
 design:
   case: II

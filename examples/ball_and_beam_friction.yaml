@@ -2,30 +2,26 @@ name: ball_and_beam_friction
 description: >
   Ball and beam with viscous rolling friction on the ball and friction at the beam's pivot.
 # The ball and beam of examples/ball_and_beam.yaml with the generalized forces -cb*drb on the
-# ball (viscous rolling friction) and tau - cp*dal on the beam (the motor torque less the
-# pivot's friction):
-#   (mb + Jb/Rb^2) rb'' = mb rb dal^2 - mb g sin(al) - cb drb
-#   Jt al'' + 2 mb rb drb dal + mb g rb cos(al) = tau - cp dal
-# With U = tau - cp dal (tau = U + cp dal compensates the pivot friction) the dynamics below.
-# The input does not reach rb'' (M12 = 0): the ball's friction is unmatched and enters H1 as
-# a velocity term (the report's friction section says so).  cb = 0.01 N s/m and
-# cp = 0.005 N m s/rad are illustrative values, not those of a particular rig.
+# ball (viscous rolling friction, Rayleigh's function below) and tau - cp*dal on the beam (the
+# motor torque less the pivot's friction, the input's generalized force).  The tool derives
+#   (mb + Jb/Rb^2) rb'' - mb rb dal^2 + mb g sin(al) = -cb drb
+#   Jt al'' + 2 mb rb drb dal + mb g rb cos(al)      = tau - cp dal
+# with U = tau - cp dal (tau = U + cp dal compensates the pivot friction).  The input does not
+# reach rb'' (M12 = 0): the ball's friction is unmatched and enters H1 as a velocity term (the
+# report's friction section says so).  cb = 0.01 N s/m and cp = 0.005 N m s/rad are
+# illustrative values, not those of a particular rig.
 coordinates:
   unactuated: {name: rb, velocity: drb}
   actuated: {name: al, velocity: dal}
 parameters: {mb: 0.05, Rb: 0.01, Jb: 2.0e-6, Jbeam: 0.02, g: 9.81, cb: 0.01, cp: 0.005}
-definitions:
-  B: mb/(Jb/Rb**2 + mb)
-  Jt: Jbeam + Jb + mb*rb**2
-dynamics:
-  M11: B*(rb*dal**2 - g*sin(al) - cb*drb/mb)
-  M12: 0
-  M21: -(2*mb*rb*drb*dal + mb*g*rb*cos(al))/Jt
-  M22: 1/Jt
+mechanics:                     # M11..M22 and input.u are derived from these
+  kinetic: (mb + Jb/Rb**2)*drb**2/2 + (Jbeam + Jb + mb*rb**2)*dal**2/2
+  potential: mb*g*rb*sin(al)
+  dissipation: cb*drb**2/2
+  input: {al: tau - cp*dal}            # the motor torque less the pivot's friction
 input:
   transformed: U
   physical: tau
-  u: U + cp*dal                      # the pivot friction, compensated in the input
 domain: {al: [-0.5, 0.5], rb: [-0.5, 0.5]}
 design:
   case: II

@@ -22,15 +22,15 @@ description: Quanser IP02 cart driven by its DC motor through a rack and pinion,
 #   +-10 V             the data-acquisition board's analog output range (VMAX_DAC) [2]
 # Drive: the motor current is i = (V - Km Kg dx/r)/Rm (winding resistance and back-EMF; the
 # inductance is neglected), the force on the cart F = eta_g Kg eta_m Kt i / r, so
-#   F = A V - B dx,   A = eta_g Kg eta_m Kt/(Rm r) (N/V),   B = A Kg Km / r (N s/m).
-# The rotor's inertia adds Jm Kg^2/r^2 to the cart mass (its kinetic energy Jm (Kg dx/r)^2/2).
-# Lagrange's equations with the generalized forces F - bc dx on x and -bp dtheta on theta
+#   F = A V - B dx,   A = eta_g Kg eta_m Kt/(Rm r) (N/V),   B = A Kg Km / r (N s/m),
+# the input's generalized force on x below.  The rotor's inertia adds Jm Kg^2/r^2 to the cart
+# mass (its kinetic energy Jm (Kg dx/r)^2/2).  The tool derives Lagrange's equations
 # (theta = 0 upright, Mt = Meq + m, Jt = Jp + m l^2):
 #   Mt x'' + m l cos(theta) theta'' - m l dtheta^2 sin(theta) = F - bc dx
 #   m l cos(theta) x'' + Jt theta'' - m g l sin(theta)         = -bp dtheta
-# solved for x'', theta'' with U = F + m l dtheta^2 sin(theta) (determinant D below).  The
-# physical input is the voltage, V = (U + B dx - m l dtheta^2 sin(theta))/A: the back-EMF
-# and the winding resistance are compensated through input.u and do not enter the design.
+# and solves them with U = F + m l dtheta^2 sin(theta), so the physical input is the voltage
+# V = (U + B dx - m l dtheta^2 sin(theta))/A: the back-EMF and the winding resistance are
+# compensated through the input and do not enter the design.
 coordinates:
   unactuated: {name: x, velocity: dx}          # p1, cart position, m
   actuated: {name: theta, velocity: dtheta}    # p2, pendulum angle from upright, rad
@@ -41,18 +41,16 @@ parameters: {Meq: 1.0731, m: 0.230, l: 0.3302, Jp: 7.88e-3, g: 9.81, bc: 5.4, bp
 definitions:
   Mt: Meq + m
   Jt: Jp + m*l**2
-  D: Mt*Jt - m**2*l**2*cos(theta)**2
   A: eta_g*Kg*eta_m*Kt/(Rm*r)
   B: A*Kg*Km/r
-dynamics:
-  M11: (-Jt*bc*dx - m*l*cos(theta)*(m*g*l*sin(theta) - bp*dtheta))/D
-  M12: Jt/D
-  M21: (Mt*(m*g*l*sin(theta) - bp*dtheta) + m*l*cos(theta)*bc*dx)/D
-  M22: -m*l*cos(theta)/D
+mechanics:                     # M11..M22 and input.u are derived from these
+  kinetic: Mt*dx**2/2 + m*l*cos(theta)*dx*dtheta + Jt*dtheta**2/2
+  potential: m*g*l*cos(theta)
+  dissipation: bc*dx**2/2 + bp*dtheta**2/2     # the cart's equivalent damping and the pivot's
+  input: {x: A*V - B*dx}                       # the motor's force on the cart, from the voltage
 input:
   transformed: U
   physical: V                         # motor voltage
-  u: (U + B*dx - m*l*dtheta**2*sin(theta))/A
   limit: 10                           # V: the data-acquisition board's +-10 V analog output [2]
 domain: {theta: [-1.2, 1.2]}
 design:

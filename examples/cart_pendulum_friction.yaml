@@ -1,15 +1,15 @@
 name: cart_pendulum_friction   # identifier; prefix of every generated symbol
 description: Cart with an inverted rod pendulum and viscous friction on the cart and the pivot
-# Lagrange's equations of the cart (mass M, position x) carrying a uniform rod (mass m,
-# half-length l, inertia m l^2/3 about its centre, theta = 0 upright):
-#   T = (M + m) dx^2/2 + m l cos(theta) dx dtheta + (4/3) m l^2 dtheta^2/2,  V = m g l cos(theta)
-# with the generalized forces u - bc*dx on x (the pushing force less viscous cart friction)
-# and -bp*dtheta on theta (viscous pivot friction):
+# The cart (mass M, position x) carries a uniform rod (mass m, half-length l, inertia m l^2/3
+# about its centre, theta = 0 upright).  The tool derives Lagrange's equations from the energies
+# below (derivation.md shows them):
 #   (M + m) x'' + m l cos(theta) theta'' - m l dtheta^2 sin(theta) = u - bc dx
 #   m l cos(theta) x'' + (4/3) m l^2 theta'' - m g l sin(theta)   = -bp dtheta
-# Solved for x'', theta'' with U = u + m l dtheta^2 sin(theta) (the determinant is m l^2 Xi):
-# the dynamics below.  M, m, l, g as in examples/cart_pendulum.yaml (Ullah et al., section 4);
-# bc (N s/m) and bp (N m s/rad) are illustrative values, not those of a particular rig.
+# and solves them with U = u + m l dtheta^2 sin(theta): the input drives x, and the centrifugal
+# term its equation gets from the rod's motion goes into U, as the paper's cart-pendulum has it
+# (examples/cart_pendulum.yaml gives the same plant without friction in that M-form).
+# M, m, l, g as in examples/cart_pendulum.yaml (Ullah et al., section 4); bc (N s/m) and bp
+# (N m s/rad) are illustrative values, not those of a particular rig.
 # What friction does to the design (ibismc_sym.friction.friction_effects): the cart friction
 # enters both equations in the ratio of the input channel and cancels from H1 (matched: the law
 # compensates it); the pivot friction does not, and adds -bp x4/(l m cos x3) to delta2.
@@ -17,17 +17,14 @@ coordinates:
   unactuated: {name: x, velocity: dx}          # p1
   actuated: {name: theta, velocity: dtheta}    # p2
 parameters: {m: 0.23, M: 2.5, l: 0.36, g: 9.81, bc: 0.1, bp: 0.005}
-definitions:
-  Xi: 4/3*(M + m) - m*cos(theta)**2
-dynamics:
-  M11: (-m*g*cos(theta)*sin(theta) - 4/3*bc*dx + bp*cos(theta)*dtheta/l)/Xi
-  M12: 4/(3*Xi)
-  M21: ((M + m)*g*sin(theta) + bc*cos(theta)*dx - (M + m)*bp*dtheta/(m*l))/(l*Xi)
-  M22: -cos(theta)/(l*Xi)
+mechanics:                     # M11..M22 and input.u are derived from these
+  kinetic: (M + m)*dx**2/2 + m*l*cos(theta)*dx*dtheta + (4/3*m*l**2)*dtheta**2/2
+  potential: m*g*l*cos(theta)
+  dissipation: bc*dx**2/2 + bp*dtheta**2/2     # Rayleigh: viscous friction on the cart and the pivot
+  input: {x: u}                                # the pushing force on the cart
 input:
   transformed: U
   physical: u
-  u: U - m*l*dtheta**2*sin(theta)
   limit: 100
 domain: {theta: [-1.2, 1.2]}
 design:

@@ -4,21 +4,20 @@ description: >
   torque on a wheel (actuated angle q2). J1 is the inertia about the pivot with
   the wheel, J2 the wheel's. H1 = (mgl/J1) sin(x1 - (J2/J1) x3) does not factor,
   so the design takes the acceleration-level error (note section 3).
+# q2 is the wheel's angle relative to the pendulum, so the wheel turns at dq1 + dq2; mgl is the
+# pendulum's and the wheel's mass times gravity times the pivot-to-centre distance.  The tool
+# derives  J1 q1'' + J2 q2'' = mgl sin(q1),  J2 q1'' + J2 q2'' = tau  and M11..M22 with U = tau.
 coordinates:
   unactuated: {name: q1, velocity: dq1}
   actuated: {name: q2, velocity: dq2}
 parameters: {J1: 4.5e-3, J2: 2.4e-4, mgl: 0.3}
-definitions:
-  D: J1 - J2
-dynamics:
-  M11: mgl*sin(q1)/D
-  M12: -1/D
-  M21: -mgl*sin(q1)/D
-  M22: J1/(J2*D)
+mechanics:                     # M11..M22 and input.u are derived from these
+  kinetic: (J1 - J2)*dq1**2/2 + J2*(dq1 + dq2)**2/2
+  potential: mgl*cos(q1)
+  input: {q2: tau}
 input:
   transformed: U
   physical: tau
-  u: U
   limit: 0.5
 # The wheel may turn four revolutions: the acceleration-level path needs dH1d/dx3, a multiple of
 # cos(x1 - J2 x3/J1), away from 0, which holds for |x3| < (pi/2) J1/J2 = 29.5 rad at x1 = 0.

@@ -3,30 +3,27 @@ description: >
   Inertia-wheel pendulum with viscous friction at the pendulum's pivot and in the wheel's bearing.
 # The inertia-wheel pendulum of examples/inertia_wheel_pendulum.yaml (J1 the inertia about the
 # pivot with the wheel, J2 the wheel's, q2 the wheel's angle relative to the pendulum) with the
-# generalized forces -b1*dq1 on the pendulum (pivot friction) and tau - b2*dq2 on the wheel
-# (the motor torque less the bearing's friction):
+# generalized forces -b1*dq1 on the pendulum (pivot friction, Rayleigh's function below) and
+# tau - b2*dq2 on the wheel (the motor torque less the bearing's friction, the input's
+# generalized force).  The tool derives
 #   J1 q1'' + J2 q2'' = mgl sin(q1) - b1 dq1
 #   J2 q1'' + J2 q2'' = tau - b2 dq2
-# With U = tau - b2 dq2 (tau = U + b2 dq2 compensates the bearing friction exactly) the
-# dynamics below.  The pivot friction reaches q1'' and q2'' in the ratio -1, the input in the
-# ratio -J2/J1: it is unmatched and adds a velocity term to H1 (the report's friction section
-# says so).  b1 = 2e-4 N m s/rad and b2 = 1e-5 N m s/rad are illustrative values, not those of
-# a particular rig.
+# with U = tau - b2 dq2 (tau = U + b2 dq2 compensates the bearing friction exactly).  The pivot
+# friction reaches q1'' and q2'' in the ratio -1, the input in the ratio -J2/J1: it is unmatched
+# and adds a velocity term to H1 (the report's friction section says so).  b1 = 2e-4 N m s/rad
+# and b2 = 1e-5 N m s/rad are illustrative values, not those of a particular rig.
 coordinates:
   unactuated: {name: q1, velocity: dq1}
   actuated: {name: q2, velocity: dq2}
 parameters: {J1: 4.5e-3, J2: 2.4e-4, mgl: 0.3, b1: 2.0e-4, b2: 1.0e-5}
-definitions:
-  D: J1 - J2
-dynamics:
-  M11: (mgl*sin(q1) - b1*dq1)/D
-  M12: -1/D
-  M21: -(mgl*sin(q1) - b1*dq1)/D
-  M22: J1/(J2*D)
+mechanics:                     # M11..M22 and input.u are derived from these
+  kinetic: (J1 - J2)*dq1**2/2 + J2*(dq1 + dq2)**2/2
+  potential: mgl*cos(q1)
+  dissipation: b1*dq1**2/2
+  input: {q2: tau - b2*dq2}            # the motor torque less the bearing's friction
 input:
   transformed: U
   physical: tau
-  u: U + b2*dq2                      # the bearing friction, compensated in the input
   limit: 0.5
 # The wheel may turn four revolutions: the acceleration-level path needs dH1d/dx3, a multiple of
 # cos(x1 - J2 x3/J1), away from 0, which holds for |x3| < (pi/2) J1/J2 = 29.5 rad at x1 = 0.

@@ -3,22 +3,22 @@ description: >
   Translational oscillator with a rotational actuator (TORA): a cart on a spring
   (unactuated position xc) driven by an eccentric rotor (actuated angle th).
   H1 = -k/(M+m) x1 + k m e/(M+m)^2 sin(x3) factors with H12 = sin(x3).
+# The cart (mass M, on a spring k) carries a rotor (mass m at eccentricity e, inertia I about its
+# centre of mass) turned by the motor torque tau; the motion is horizontal.  The tool derives
+#   (M + m) xc'' + m e cos(th) th'' - m e dth^2 sin(th) + k xc = 0
+#   m e cos(th) xc'' + (I + m e^2) th''                         = tau
+# and M11..M22 with U = tau (the rotor's equation has no velocity terms).
 coordinates:
   unactuated: {name: xc, velocity: dxc}
   actuated: {name: th, velocity: dth}
 parameters: {M: 1.3608, m: 0.096, e: 0.0592, I: 2.175e-4, k: 186.3}
-definitions:
-  D: (M + m)*(I + m*e**2) - m**2*e**2*cos(th)**2
-  F: k*xc - m*e*dth**2*sin(th)
-dynamics:
-  M11: -(I + m*e**2)*F/D
-  M12: -m*e*cos(th)/D
-  M21: m*e*cos(th)*F/D
-  M22: (M + m)/D
+mechanics:                     # M11..M22 and input.u are derived from these
+  kinetic: (M + m)*dxc**2/2 + m*e*cos(th)*dxc*dth + (I + m*e**2)*dth**2/2
+  potential: k*xc**2/2
+  input: {th: tau}
 input:
   transformed: U
   physical: tau
-  u: U
 domain: {th: [-1.3, 1.3]}
 design:
   case: II

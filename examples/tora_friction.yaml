@@ -1,33 +1,30 @@
 name: tora_friction
 description: >
   TORA with viscous damping on the oscillating cart and on the rotor's bearing.
-# Lagrange's equations of the TORA (examples/tora.yaml) with the generalized forces
-# -c*dxc on the cart (viscous damping of the spring-mounted cart) and tau - br*dth on the
-# rotor (the motor torque less the bearing's viscous friction):
+# The TORA of examples/tora.yaml with the generalized forces -c*dxc on the cart (viscous damping
+# of the spring-mounted cart, Rayleigh's function below) and tau - br*dth on the rotor (the
+# motor torque less the bearing's viscous friction, both through the rotor's shaft: the input's
+# generalized force).  The tool derives
 #   (M + m) xc'' + m e cos(th) th'' - m e dth^2 sin(th) + k xc = -c dxc
 #   m e cos(th) xc'' + (I + m e^2) th''                         = tau - br dth
-# The cart damping enters F beside the spring force, so it reaches both equations in the
-# ratio of the spring, not of the input: it is unmatched and adds a velocity term to H1
-# (the report's friction section says so).  The rotor friction sits in the input channel:
-# tau = U + br dth compensates it exactly.  M, m, e, I, k are the TORA benchmark's (Bupp,
-# Bernstein and Coppola, 1998); c = 0.33 N s/m (a 1 % damping ratio of the 11.3 rad/s
-# oscillator) and br = 1e-4 N m s/rad are illustrative values, not those of a particular rig.
+# The cart damping reaches both equations in the ratio of the spring, not of the input: it is
+# unmatched and adds a velocity term to H1 (the report's friction section says so).  The rotor
+# friction sits in the input channel: U = tau - br dth, tau = U + br dth compensates it exactly.
+# M, m, e, I, k are the TORA benchmark's (Bupp, Bernstein and Coppola, 1998); c = 0.33 N s/m
+# (a 1 % damping ratio of the 11.3 rad/s oscillator) and br = 1e-4 N m s/rad are illustrative
+# values, not those of a particular rig.
 coordinates:
   unactuated: {name: xc, velocity: dxc}
   actuated: {name: th, velocity: dth}
 parameters: {M: 1.3608, m: 0.096, e: 0.0592, I: 2.175e-4, k: 186.3, c: 0.33, br: 1.0e-4}
-definitions:
-  D: (M + m)*(I + m*e**2) - m**2*e**2*cos(th)**2
-  F: k*xc + c*dxc - m*e*dth**2*sin(th)
-dynamics:
-  M11: -(I + m*e**2)*F/D
-  M12: -m*e*cos(th)/D
-  M21: m*e*cos(th)*F/D
-  M22: (M + m)/D
+mechanics:                     # M11..M22 and input.u are derived from these
+  kinetic: (M + m)*dxc**2/2 + m*e*cos(th)*dxc*dth + (I + m*e**2)*dth**2/2
+  potential: k*xc**2/2
+  dissipation: c*dxc**2/2
+  input: {th: tau - br*dth}            # the motor torque less the bearing's friction
 input:
   transformed: U
   physical: tau
-  u: U + br*dth                      # the bearing friction, compensated in the input
 domain: {th: [-1.3, 1.3]}
 design:
   case: II

@@ -11,7 +11,7 @@ import enum
 from dataclasses import dataclass
 
 __all__ = ["ExitStatus", "EXIT_MEANINGS", "exit_statuses_text", "Problem", "IbismcError", "ModelError",
-           "RegularFormError", "AssumptionError", "CertificateError", "UsageError", "ToolError"]
+           "MethodModelError", "RegularFormError", "AssumptionError", "CertificateError", "UsageError", "ToolError"]
 
 
 class ExitStatus(enum.IntEnum):
@@ -97,6 +97,18 @@ class ModelError(IbismcError):
     def __init__(self, problems: list[Problem]):
         self.problems = list(problems)
         super().__init__("\n".join(str(p) for p in self.problems))
+
+
+class MethodModelError(ModelError):
+    """A valid model file whose system is not in the method's class, told at its place in the file
+    (a `mechanics` section whose energies give no regular form).
+
+    Parameters
+    ----------
+    problems : list of Problem
+    """
+
+    exit_status = ExitStatus.METHOD
 
 
 class RegularFormError(IbismcError):

@@ -143,8 +143,8 @@ def check_real(rd: Reading, draft: Draft) -> None:
     """Refuse an expression that is not real somewhere it is evaluated, at the call, in seconds.
 
     sqrt, log, asin, acos, acosh, atanh and powers with an exponent that is not an integer are
-    checked in every expression that reaches the plant (the dynamics, input.u, the definitions
-    they use, the disturbance) on the domain, and in the reference on the run [0, duration]:
+    checked in every expression that reaches the plant (the dynamics or the mechanics, input.u, the
+    definitions they use, the disturbance) on the domain, and in the reference on the run [0, duration]:
     a call is refused where `ibismc_sym.model.realness.not_real_message` finds a point at which its
     argument is out of range.  sympy would otherwise spend the symbolic stages' whole budget
     on the sign of such an argument before anything fails.
@@ -172,6 +172,7 @@ def check_real(rd: Reading, draft: Draft) -> None:
                for i, n in enumerate((p1, v1, p2, v2), start=1) if n is not None}
     plant = [f"dynamics.{k}" for k, v in draft.dynamics.items() if v is not None]
     plant += ["input.u"] if draft.u_expr is not None else []
+    plant += [where for where in rd.parsed if where.startswith("mechanics.")]  # what M11..M22 are derived from
     used = _used_definitions(rd, plant)
     checked: dict[str, dict[sympy.Symbol, Range]] = {where: state for where in plant + sorted(used)}
     if draft.reference is not None and draft.reference_node is not None:

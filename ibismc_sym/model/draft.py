@@ -165,6 +165,10 @@ class Draft:
     reference_node: Any = None
     reference_where: str = "reference"
     not_real: set[str] = field(default_factory=set)  # the keys refused by the realness check
+    # the `mechanics` section's derivation (ibismc_sym.model.mechanics.MechanicsDerivation), None with `dynamics`
+    mechanics: Any = None
+    # problems of a valid file whose system is not in the method's class (exit status 3)
+    method_problems: list[tuple[Node, str, str]] = field(default_factory=list)
 
     @property
     def state_names(self) -> list[str]:

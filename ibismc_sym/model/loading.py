@@ -18,10 +18,11 @@ from typing import Callable, Sequence
 
 import sympy
 
-from ibismc_sym.core.errors import Problem
+from ibismc_sym.core.errors import MethodModelError, Problem
 from ibismc_sym.core.symbols import GAIN_NAMES
 from ibismc_sym.model.checks import check_real, check_reference, check_simulation_size
 from ibismc_sym.model.draft import Declared, Draft, Reading, valid
+from ibismc_sym.model.mechanics import Lagrangian, MechanicsProblem, derive
 from ibismc_sym.model.names import RESERVED_NAMES, closest
 from ibismc_sym.model.scenarios import Disturbance, Scenarios
 from ibismc_sym.model.schema import CASE_REQUIRED_GAINS, BadKey, SimulationSection, validate
@@ -74,12 +75,17 @@ def load_model_text(text: str, path: str = "<string>") -> Model:
         Every problem found, sorted by line and column.
     """
     problems = Problems(path)
+    method: list = []
     if len(text.encode("utf-8", "surrogatepass")) > MAX_FILE_SIZE:
         problems.add(None, "file", f"the file is larger than {MAX_FILE_SIZE} bytes")
         raise problems.error()
     root = compose(text, problems)
     doc = validate(root, problems) if root is not None else None
-    model = _build(Reading(root, doc, problems), path) if doc is not None else None
+    model = _build(Reading(root, doc, problems), path, method) if doc is not None else None
+    if not problems.items and method:  # a valid file, but not a system of the method's class
+        for at, where, message in method:
+            problems.add(at, where, message)
+        raise MethodModelError(problems.error().problems)
     if problems.items or model is None:
         if not problems.items:  # pragma: no cover - defensive
             problems.add(None, "model", "invalid model")
@@ -214,9 +220,18 @@ def _inputs_as_names(draft: Draft) -> dict[str, sympy.Expr]:
 
 
 def _read_dynamics(rd: Reading, draft: Draft) -> None:
-    """`dynamics`: M11, M12, M21, M22 (paper eq. 2), free of the inputs."""
+    """`dynamics`: M11, M12, M21, M22 (paper eq. 2), free of the inputs; or `mechanics` instead (one of the two)."""
     names = _inputs_as_names(draft)
     section = rd.doc.dynamics
+    given = {key for key in ("dynamics", "mechanics") if key in rd.doc.model_fields_set}
+    if not given:
+        rd.add(rd.root, "", "missing required key 'dynamics' (or 'mechanics', the energies it is derived from)")
+        return
+    if given == {"dynamics", "mechanics"}:
+        rd.add(rd.node("mechanics", "[key]"), "mechanics", "give either 'dynamics' or 'mechanics', not both")
+        return
+    if "dynamics" not in given:
+        return
     for key in DYNAMICS_KEYS:
         draft.dynamics[key] = None
         if not valid(section):
@@ -240,6 +255,16 @@ def _read_input(rd: Reading, draft: Draft) -> None:
     if not valid(section):
         return
     U_name, u_name = draft.inputs["transformed"], draft.inputs["physical"]
+    draft.limit = section.limit if valid(section.limit) else None
+    given = "u" in section.model_fields_set
+    if "mechanics" in rd.doc.model_fields_set:
+        if given:
+            rd.add(rd.node("input", "u", "[key]"), "input.u", "input.u is derived from the 'mechanics' section; "
+                   "remove it (the input's generalized force goes in mechanics.input)")
+        return
+    if not given:
+        rd.add(rd.node("input"), "input", "missing required key 'u'")
+        return
     value = rd.expression(rd.node("input", "u"), "input.u", _inputs_as_names(draft)) if valid(section.u) else None
     if value is not None and u_name is not None and draft.symbols[u_name] in value.free_symbols:
         rd.add(rd.node("input", "u"), "input.u", f"the physical input '{u_name}' must not appear in its own expression")
@@ -248,7 +273,69 @@ def _read_input(rd: Reading, draft: Draft) -> None:
         rd.add(rd.node("input", "u"), "input.u", f"the physical input must depend on the transformed input '{U_name}'")
         value = None
     draft.u_expr = value
-    draft.limit = section.limit if valid(section.limit) else None
+
+
+def _mechanics_expression(rd: Reading, draft: Draft, loc: tuple[str, ...], names: dict[str, sympy.Expr],
+                          banned: Sequence[str]) -> sympy.Expr | None:
+    """One expression of `mechanics`, in `names`; the inputs named in `banned` refused."""
+    where = ".".join(loc)
+    value = rd.expression(rd.node(*loc), where, names)
+    for name in banned:
+        if value is not None and name is not None and draft.symbols[name] in value.free_symbols:
+            rd.add(rd.node(*loc), where, f"the input '{name}' must not appear here "
+                   + ("(its generalized force goes in mechanics.input)" if loc[1] != "input"
+                      else f"(the physical input '{draft.inputs['physical']}' does)"))
+            return None
+    return value
+
+
+def _read_mechanics(rd: Reading, draft: Draft) -> None:
+    """The `mechanics` section: T, V, R, the forces and the input's forces parsed, M11..M22 and
+    input.u derived by the Euler-Lagrange equations (`ibismc_sym.model.mechanics`)."""
+    section = rd.doc.mechanics
+    if "mechanics" not in rd.doc.model_fields_set or "dynamics" in rd.doc.model_fields_set or not valid(section):
+        return
+    names = _inputs_as_names(draft)
+    U_name, u_name = draft.inputs["transformed"], draft.inputs["physical"]
+    ok = True
+    parsed: dict[str, sympy.Expr] = {}
+    for key in ("kinetic", "potential", "dissipation"):
+        if key != "kinetic" and key not in section.model_fields_set:
+            parsed[key] = sympy.Integer(0)
+            continue
+        value = _mechanics_expression(rd, draft, ("mechanics", key), names, (U_name, u_name)) \
+            if valid(getattr(section, key)) else None
+        ok &= value is not None
+        parsed[key] = value
+    coordinates = draft.coordinate_names
+    per_coordinate: dict[str, dict[str, sympy.Expr]] = {}
+    for key, banned in (("forces", (U_name, u_name)), ("input", (U_name,))):
+        per_coordinate[key] = {}
+        entries = _named_entries(rd, getattr(section, key), ("mechanics", key), coordinates, "coordinate")
+        for name, text in entries.items():
+            value = _mechanics_expression(rd, draft, ("mechanics", key, name), names, banned) if valid(text) else None
+            ok &= value is not None
+            per_coordinate[key][name] = value
+    if not ok or len(coordinates) != 2 or None in (U_name, u_name) or None in draft.parameters.values() \
+            or None in draft.state_names or len(draft.state_names) != 4:
+        return
+    (p1, v1), (p2, v2) = draft.coordinates["unactuated"], draft.coordinates["actuated"]
+    lagrangian = Lagrangian(parsed["kinetic"], parsed["potential"], parsed["dissipation"],
+                            per_coordinate["forces"], per_coordinate["input"])
+    sym = draft.symbols
+    values = {sym[n]: v for n, v in draft.parameters.items() if n in sym}
+    try:
+        derived = derive((sym[p1], sym[p2]), (sym[v1], sym[v2]), lagrangian, sym[u_name], sym[U_name], values)
+    except MechanicsProblem as problem:
+        node = rd.node("mechanics", problem.key)
+        if problem.method:
+            draft.method_problems.append((node, f"mechanics.{problem.key}", problem.message))
+        else:
+            rd.add(node, f"mechanics.{problem.key}", problem.message)
+        return
+    draft.mechanics = derived
+    draft.dynamics = dict(zip(DYNAMICS_KEYS, derived.M))
+    draft.u_expr = derived.physical_input
 
 
 def _named_entries(rd: Reading, entries: dict, loc: tuple[str, ...], names: Sequence[str], what: str) -> dict:
@@ -365,17 +452,20 @@ _Step = Callable[[Reading, Draft], None]
 _STEPS: tuple[_Step, ...] = (
     _read_name, _read_coordinates, _read_parameters, _declare_definitions, _declare_inputs,
     _check_unique_names, _check_generated_names, _make_symbols, _read_definitions, _read_dynamics, _read_input,
+    _read_mechanics,
     _read_domain, _read_design, _read_reference, _read_simulation, check_simulation_size, check_real,
     check_reference, _read_scenarios,
 )
 
 
-def _build(rd: Reading, path: str) -> Model | None:
-    """Run every step on the file and assemble the Model (None when any problem was found)."""
+def _build(rd: Reading, path: str, method: list) -> Model | None:
+    """Run every step on the file and assemble the Model (None when any problem was found, or the
+    system is not in the method's class: those problems go to `method`)."""
     draft = Draft()
     for step in _STEPS:
         step(rd, draft)
-    if rd.problems.items:
+    method.extend(draft.method_problems)
+    if rd.problems.items or method:
         return None
     return _assemble(rd, path, draft)
 
@@ -423,5 +513,6 @@ def _assemble(rd: Reading, path: str, d: Draft) -> Model:
                               disturbance=d.disturbance),
         scenarios=_scenarios(rd),
         singular=d.singular,
+        mechanics=d.mechanics,
     )
 

@@ -40,7 +40,7 @@ from ibismc_sym.model.scenarios import CHANNELS
 from ibismc_sym.model.tree import REPORTED, Hole, Node, Problems, describe
 
 __all__ = ["BadKey", "CASE_REQUIRED_GAINS", "CoordinateEntry", "Coordinates", "Design", "DisturbanceEntry",
-           "Dynamics", "Gains", "Input", "ModelFile", "ScenariosSection", "Section", "SimulationSection",
+           "Dynamics", "Gains", "Input", "Mechanics", "ModelFile", "ScenariosSection", "Section", "SimulationSection",
            "SWITCHING", "validate"]
 
 SWITCHING = ("sign", "sat", "tanh")
@@ -257,12 +257,24 @@ class Dynamics(Section):
     M22: Expression
 
 
+class Mechanics(Section):
+    """`mechanics`, instead of `dynamics`: the energies and forces that M11..M22 are derived from
+    (`ibismc_sym.model.mechanics`); the loader requires one of the two."""
+
+    kinetic: Expression
+    potential: Expression = 0
+    dissipation: Expression = None  # Rayleigh's function, none
+    forces: _section(dict[str, Expression]) = {}  # coordinate -> generalized force
+    input: _section(dict[str, Expression])  # coordinate -> the input's generalized force
+
+
 class Input(Section):
-    """`input`: the names of U and u, u as an expression of U, and an optional |u| bound."""
+    """`input`: the names of U and u, u as an expression of U (derived with `mechanics`: the
+    loader), and an optional |u| bound."""
 
     transformed: Name
     physical: Name
-    u: Expression
+    u: Expression = None
     limit: Positive = None  # no limit
 
 
@@ -333,7 +345,8 @@ class ModelFile(Section):
     coordinates: _section(Coordinates)
     parameters: _section(dict[Name, Number])
     definitions: _section(dict[Name, Expression]) = {}  # in file order, each may use the earlier ones
-    dynamics: _section(Dynamics)
+    dynamics: _section(Dynamics) = None  # or mechanics: the loader requires exactly one
+    mechanics: _section(Mechanics) = None
     input: _section(Input)
     domain: _section(dict[str, Interval]) = {}
     design: _section(Design)

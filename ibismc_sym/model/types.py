@@ -67,6 +67,9 @@ class Model:
     simulation: Simulation
     scenarios: Any = None  # ibismc_sym.model.scenarios.Scenarios from the `scenarios` section, None: the defaults
     singular: str = DEFAULT_SINGULAR_LAW  # design.singular: the law where |b| < b_min (interface.SINGULAR_LAWS)
+    # ibismc_sym.model.mechanics.MechanicsDerivation where the file gives `mechanics`: M11..M22 and
+    # physical_input_expr are derived from it; None where it gives `dynamics`
+    mechanics: Any = None
 
     def symbol(self, name: str) -> sympy.Symbol:
         """The real Symbol of a declared name.

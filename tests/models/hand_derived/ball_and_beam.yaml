@@ -1,0 +1,49 @@
+name: ball_and_beam
+description: >
+  Ball rolling on a beam (unactuated ball position rb) tilted by a motor
+  (actuated beam angle al). Already in regular form (M12 = 0); H1 has the
+  centrifugal term rb al'^2, so assumption 3 holds only on H1d = H1(x4 = 0).
+coordinates:
+  unactuated: {name: rb, velocity: drb}
+  actuated: {name: al, velocity: dal}
+parameters: {mb: 0.05, Rb: 0.01, Jb: 2.0e-6, Jbeam: 0.02, g: 9.81}
+definitions:
+  B: mb/(Jb/Rb**2 + mb)
+  Jt: Jbeam + Jb + mb*rb**2
+dynamics:
+  M11: B*(rb*dal**2 - g*sin(al))
+  M12: 0
+  M21: -(2*mb*rb*drb*dal + mb*g*rb*cos(al))/Jt
+  M22: 1/Jt
+input:
+  transformed: U
+  physical: tau
+  u: U
+domain: {al: [-0.5, 0.5], rb: [-0.5, 0.5]}
+design:
+  case: II
+  # Tuned by `ibismc-synth tune ball_and_beam.yaml --budget 240 --seed 0` (from the gains then in
+  # this file, tuned on a box of +-0.3) on the `scenarios` below, whose box reaches the edge of what
+  # LQR catches: 20 of the 25 runs settle; the others are the four starts and draws at the box's
+  # opposite corners (ball at one end, beam tilted away), which LQR cannot catch either, and the
+  # noisy run (its velocities stay outside their bands).  Beside LQR (`ibismc-synth robustness`):
+  # region of attraction 83.6 % (88.5 %; 81.3 % with the earlier gains), every +-20 % parameter
+  # draw (100 %), down to 50 Hz (LQR 500 Hz), RMS tau under noise 0.30 N m (LQR 4.46, not settled);
+  # slowest integral mode 2.3 s.
+  gains: {kappa1: 1.7781, kappa2: 0.094301, kappa3: 39.979, kappa4: 1.2054, kappa5: 0.0048611,
+          eta1: 1.1922, eta2: 4.9949, eta3: 15.612, eta4: 2.752}
+  switching: tanh
+  boundary_layer: 0.05
+simulation:
+  initial: {rb: 0.1}
+  duration: 10
+scenarios:                          # what `ibismc-synth tune` and `robustness` judge the gains on
+  box: {rb: [-0.45, 0.45], al: [-0.45, 0.45]}   # to the edge of what LQR catches
+  count: 6
+  uncertainty: {mb: 0.2, Rb: 0.2, Jb: 0.2, Jbeam: 0.2, g: 0}
+  draws: 1
+  rates: [100]
+  disturbances:
+    - {channel: unactuated, value: 0.05}   # m/s^2 on the ball (a beam tilted by 0.4 deg), from rest
+  noise: {rb: 0.001, al: 0.0017}    # 1 mm and 0.1 deg
+  seed: 0

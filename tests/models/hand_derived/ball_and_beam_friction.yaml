@@ -1,0 +1,55 @@
+name: ball_and_beam_friction
+description: >
+  Ball and beam with viscous rolling friction on the ball and friction at the beam's pivot.
+# The ball and beam of examples/ball_and_beam.yaml with the generalized forces -cb*drb on the
+# ball (viscous rolling friction) and tau - cp*dal on the beam (the motor torque less the
+# pivot's friction):
+#   (mb + Jb/Rb^2) rb'' = mb rb dal^2 - mb g sin(al) - cb drb
+#   Jt al'' + 2 mb rb drb dal + mb g rb cos(al) = tau - cp dal
+# With U = tau - cp dal (tau = U + cp dal compensates the pivot friction) the dynamics below.
+# The input does not reach rb'' (M12 = 0): the ball's friction is unmatched and enters H1 as
+# a velocity term (the report's friction section says so).  cb = 0.01 N s/m and
+# cp = 0.005 N m s/rad are illustrative values, not those of a particular rig.
+coordinates:
+  unactuated: {name: rb, velocity: drb}
+  actuated: {name: al, velocity: dal}
+parameters: {mb: 0.05, Rb: 0.01, Jb: 2.0e-6, Jbeam: 0.02, g: 9.81, cb: 0.01, cp: 0.005}
+definitions:
+  B: mb/(Jb/Rb**2 + mb)
+  Jt: Jbeam + Jb + mb*rb**2
+dynamics:
+  M11: B*(rb*dal**2 - g*sin(al) - cb*drb/mb)
+  M12: 0
+  M21: -(2*mb*rb*drb*dal + mb*g*rb*cos(al))/Jt
+  M22: 1/Jt
+input:
+  transformed: U
+  physical: tau
+  u: U + cp*dal                      # the pivot friction, compensated in the input
+domain: {al: [-0.5, 0.5], rb: [-0.5, 0.5]}
+design:
+  case: II
+  # Tuned by `ibismc-synth tune ball_and_beam_friction.yaml --budget 240 --seed 0` (from the gains
+  # then in this file, tuned on a box of +-0.3) on the `scenarios` below, whose box reaches the edge
+  # of what LQR catches: 20 of the 25 runs settle; the others are the four starts and draws at the
+  # box's opposite corners (ball at one end, beam tilted away), which LQR cannot catch either, and
+  # the noisy run.  Beside LQR (`ibismc-synth robustness`): region of attraction 85.9 % (88.8 %;
+  # 82.3 % with the earlier gains), every +-20 % parameter draw (100 %), down to 50 Hz (LQR 500 Hz),
+  # RMS tau under noise 0.37 N m (LQR 4.23, not settled); slowest integral mode 1.5 s.
+  gains: {kappa1: 1.6028, kappa2: 0.51074, kappa3: 41.985, kappa4: 3.6275, kappa5: 0.02123,
+          eta1: 0.9986, eta2: 5.657, eta3: 50.596, eta4: 1.2297}
+  switching: tanh
+  boundary_layer: 0.05
+simulation:
+  initial: {rb: 0.1}
+  duration: 10
+scenarios:                          # what `ibismc-synth tune` and `robustness` judge the gains on
+  box: {rb: [-0.45, 0.45], al: [-0.45, 0.45]}   # to the edge of what LQR catches
+  count: 6
+  uncertainty: {mb: 0.2, Rb: 0.2, Jb: 0.2, Jbeam: 0.2, g: 0, cb: 0.3, cp: 0.3}
+  draws: 1
+  rates: [100]
+  disturbances:
+    - {channel: unactuated, value: 0.05}   # m/s^2 on the ball (a beam tilted by 0.4 deg), from rest
+  noise: {rb: 0.001, al: 0.0017}    # 1 mm and 0.1 deg
+  seed: 0

@@ -1,0 +1,51 @@
+name: cart_pendulum_friction   # identifier; prefix of every generated symbol
+description: Cart with an inverted rod pendulum and viscous friction on the cart and the pivot
+# Lagrange's equations of the cart (mass M, position x) carrying a uniform rod (mass m,
+# half-length l, inertia m l^2/3 about its centre, theta = 0 upright):
+#   T = (M + m) dx^2/2 + m l cos(theta) dx dtheta + (4/3) m l^2 dtheta^2/2,  V = m g l cos(theta)
+# with the generalized forces u - bc*dx on x (the pushing force less viscous cart friction)
+# and -bp*dtheta on theta (viscous pivot friction):
+#   (M + m) x'' + m l cos(theta) theta'' - m l dtheta^2 sin(theta) = u - bc dx
+#   m l cos(theta) x'' + (4/3) m l^2 theta'' - m g l sin(theta)   = -bp dtheta
+# Solved for x'', theta'' with U = u + m l dtheta^2 sin(theta) (the determinant is m l^2 Xi):
+# the dynamics below.  M, m, l, g as in examples/cart_pendulum.yaml (Ullah et al., section 4);
+# bc (N s/m) and bp (N m s/rad) are illustrative values, not those of a particular rig.
+# What friction does to the design (ibismc_sym.friction.friction_effects): the cart friction
+# enters both equations in the ratio of the input channel and cancels from H1 (matched: the law
+# compensates it); the pivot friction does not, and adds -bp x4/(l m cos x3) to delta2.
+coordinates:
+  unactuated: {name: x, velocity: dx}          # p1
+  actuated: {name: theta, velocity: dtheta}    # p2
+parameters: {m: 0.23, M: 2.5, l: 0.36, g: 9.81, bc: 0.1, bp: 0.005}
+definitions:
+  Xi: 4/3*(M + m) - m*cos(theta)**2
+dynamics:
+  M11: (-m*g*cos(theta)*sin(theta) - 4/3*bc*dx + bp*cos(theta)*dtheta/l)/Xi
+  M12: 4/(3*Xi)
+  M21: ((M + m)*g*sin(theta) + bc*cos(theta)*dx - (M + m)*bp*dtheta/(m*l))/(l*Xi)
+  M22: -cos(theta)/(l*Xi)
+input:
+  transformed: U
+  physical: u
+  u: U - m*l*dtheta**2*sin(theta)
+  limit: 100
+domain: {theta: [-1.2, 1.2]}
+design:
+  case: II
+  # From `ibismc-synth tune cart_pendulum_friction.yaml --budget 240 --seed 0 --low-noise` on the
+  # default scenarios (39 runs: starts up to 1.25x the model's in x and theta, +-10 % on every
+  # parameter, 2 draws per start), started from the gains of the same command without --low-noise:
+  # all 39 settle, as before, with the law's gain from sensor noise to u at LQR's (it was 1.37x) and
+  # the slowest integral mode 2.8 s (it was 32 s).  Beside LQR (`ibismc-synth robustness`): region of
+  # attraction 86.9 % (79.3 %), 98.5 % of +-20 % parameter draws (100 %), RMS u under 1 mm / 0.1 deg
+  # of noise 7.90 N (7.88 N), down to 100 Hz.  From the model's start: cart 9.4 s, pendulum 5.0 s
+  # in the 2 % band, peak |u| 100 N (the limit).
+  gains: {kappa1: 1.3131, kappa2: 0.4797, kappa3: 8.928, kappa4: 0.39203, kappa5: 0.016925,
+          eta1: 5.2076, eta2: 8.3267, eta3: 1.7631, eta4: 0.48145}
+  switching: sign
+reference: {x: 0}
+simulation:
+  initial: {x: 0.2, dx: 0, theta: pi/4, dtheta: 0}
+  duration: 10
+  controller_period: 0.001
+  disturbance: {theta: x1 + 3*sin(x3)}

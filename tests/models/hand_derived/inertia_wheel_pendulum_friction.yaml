@@ -1,0 +1,58 @@
+name: inertia_wheel_pendulum_friction
+description: >
+  Inertia-wheel pendulum with viscous friction at the pendulum's pivot and in the wheel's bearing.
+# The inertia-wheel pendulum of examples/inertia_wheel_pendulum.yaml (J1 the inertia about the
+# pivot with the wheel, J2 the wheel's, q2 the wheel's angle relative to the pendulum) with the
+# generalized forces -b1*dq1 on the pendulum (pivot friction) and tau - b2*dq2 on the wheel
+# (the motor torque less the bearing's friction):
+#   J1 q1'' + J2 q2'' = mgl sin(q1) - b1 dq1
+#   J2 q1'' + J2 q2'' = tau - b2 dq2
+# With U = tau - b2 dq2 (tau = U + b2 dq2 compensates the bearing friction exactly) the
+# dynamics below.  The pivot friction reaches q1'' and q2'' in the ratio -1, the input in the
+# ratio -J2/J1: it is unmatched and adds a velocity term to H1 (the report's friction section
+# says so).  b1 = 2e-4 N m s/rad and b2 = 1e-5 N m s/rad are illustrative values, not those of
+# a particular rig.
+coordinates:
+  unactuated: {name: q1, velocity: dq1}
+  actuated: {name: q2, velocity: dq2}
+parameters: {J1: 4.5e-3, J2: 2.4e-4, mgl: 0.3, b1: 2.0e-4, b2: 1.0e-5}
+definitions:
+  D: J1 - J2
+dynamics:
+  M11: (mgl*sin(q1) - b1*dq1)/D
+  M12: -1/D
+  M21: -(mgl*sin(q1) - b1*dq1)/D
+  M22: J1/(J2*D)
+input:
+  transformed: U
+  physical: tau
+  u: U + b2*dq2                      # the bearing friction, compensated in the input
+  limit: 0.5
+# The wheel may turn four revolutions: the acceleration-level path needs dH1d/dx3, a multiple of
+# cos(x1 - J2 x3/J1), away from 0, which holds for |x3| < (pi/2) J1/J2 = 29.5 rad at x1 = 0.
+domain: {q1: [-0.8, 0.8], q2: [-25, 25]}
+design:
+  case: II
+  # Tuned by `ibismc-synth tune examples/inertia_wheel_pendulum_friction.yaml --budget 300 --seed 0`
+  # (from the frictionless pendulum's earlier gains) on the `scenarios` below (21 runs): 20 settle
+  # (19 before); the slowest integral mode 2.5 s.
+  gains: {kappa1: 8.6183, kappa2: 6.9764, kappa3: 4.8245, kappa4: 24.528, kappa5: 0.064767,
+          eta1: 2.9549, eta2: 2.979, eta3: 9.967, eta4: 96.399}
+  switching: tanh
+  boundary_layer: 0.05
+reference: {q1: 0}
+simulation:
+  initial: {q1: 0.2}
+  duration: 10
+  controller_period: 0.001
+scenarios:                          # what `ibismc-synth tune` and `robustness` judge the gains on
+  box: {q1: [-0.3, 0.3]}            # 17 deg: gravity's torque there is a fifth of the 0.5 N m limit
+  count: 6
+  default_uncertainty: 0.2
+  draws: 1
+  rates: [100]
+  disturbances:
+    - {channel: unactuated, value: 0.5}    # rad/s^2 on the pendulum, from rest
+  noise: {q1: 0.0017, q2: 0.0017}   # 0.1 deg on both encoders
+  bands: {q1: 0.0175, dq1: 0.05, q2: 0.1, dq2: 0.5}   # the wheel's angle matters less than the pendulum's
+  seed: 0
