@@ -174,10 +174,9 @@ def derive(coordinates: Sequence[sympy.Symbol], velocities: Sequence[sympy.Symbo
     q, v = tuple(coordinates), tuple(velocities)
     names = [_name(c) for c in q]
     T, V, R = lagrangian.kinetic, lagrangian.potential, lagrangian.dissipation
-    for key, expr, banned, what in (("potential", V, v, "velocities"),):
-        used = sorted(_name(s) for s in expr.free_symbols & set(banned))
-        if used:
-            raise MechanicsProblem(key, f"the potential energy must not depend on the {what} ({', '.join(used)})")
+    used = sorted(_name(s) for s in V.free_symbols & set(v))
+    if used:
+        raise MechanicsProblem("potential", f"the potential energy must not depend on the velocities ({', '.join(used)})")
     inertia = tuple(tuple(sympy.diff(T, v[i], v[j]) for j in range(2)) for i in range(2))
     for i in range(2):
         for j in range(2):
@@ -185,6 +184,9 @@ def derive(coordinates: Sequence[sympy.Symbol], velocities: Sequence[sympy.Symbo
             if used:
                 raise MechanicsProblem("kinetic", "the kinetic energy must be quadratic in the velocities "
                                        f"(d2T/d{_name(v[i])}d{_name(v[j])} depends on {', '.join(used)})")
+    for key, expr in (("dissipation", R), *((f"forces.{n}", f) for n, f in lagrangian.forces.items())):
+        if physical in expr.free_symbols or transformed in expr.free_symbols:  # pragma: no cover - the loader's
+            raise MechanicsProblem(key, "the inputs must not appear here")
     det = sympy.expand(inertia[0][0] * inertia[1][1] - inertia[0][1] * inertia[1][0])
     if det == 0:
         raise MechanicsProblem("kinetic", "the kinetic energy's inertia matrix d2T/dq'dq' is singular "
@@ -234,15 +236,17 @@ def derive(coordinates: Sequence[sympy.Symbol], velocities: Sequence[sympy.Symbo
     ratio = sympy.simplify(g[0] / g[1])
     outside = sorted(_name(s_) for s_ in ratio.free_symbols & {q[0], v[0], v[1]})
     if outside:
-        other = names[1 - k]
-        entries = (f"-d2T/d{_name(v[1])}^2 / d2T/d{_name(v[0])}d{_name(v[1])}" if k == 0 else
-                   f"-d2T/d{_name(v[0])}d{_name(v[1])} / d2T/d{_name(v[0])}^2")
+        n1, n2 = (_name(vv) for vv in v)
+        entries = (f"-m22/m12 = -(d2T/d{n2}^2)/(d2T/d{n1}d{n2})" if k == 0 else
+                   f"-m12/m11 = -(d2T/d{n1}d{n2})/(d2T/d{n1}^2)")
+        swapped = sympy.simplify(g[1] / g[0]) if g[0] != 0 else None
+        hint = (f"; with {names[0]} as the actuated coordinate and {names[1]} as the unactuated one it does"
+                if swapped is not None and not swapped.free_symbols & {q[1], v[0], v[1]} else "")
         raise MechanicsProblem(
             "kinetic", f"not in the method's class: the input on {names[k]} reaches {names[0]}'' and {names[1]}'' "
-            f"in the ratio M12/M22 = {entries} = {sympy.sstr(ratio)}, which depends on {', '.join(outside)}; "
-            f"the regular form r = {names[0]} - G({names[1]}) needs the kinetic energy's inertia to give a "
-            f"ratio in {names[1]} alone (as an acrobot's or pendubot's does not; try {other} as the "
-            "actuated coordinate)", method=True)
+            f"in the ratio M12/M22 = {entries} = {sympy.sstr(ratio)} of the kinetic energy's inertia, which "
+            f"depends on {', '.join(outside)}; the regular form r = {names[0]} - G({names[1]}) needs it to depend "
+            f"on {names[1]} alone (a pendubot's does not){hint}", method=True)
     U_of_u = beta[names[k]] * physical + gamma[names[k]] - s
     u_of_U = canonical((transformed - gamma[names[k]] + s) / beta[names[k]])
     return MechanicsDerivation(

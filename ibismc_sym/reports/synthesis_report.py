@@ -46,6 +46,27 @@ def _tex(expr: sympy.Expr) -> str:
     return sympy.latex(expr)
 
 
+def _mechanics_tex(model: Any) -> dict[str, Any] | None:
+    """LaTeX of the `mechanics` section's derivation (ibismc_sym.model.mechanics) for derivation.md;
+    None where the file gives `dynamics`."""
+    d = model.mechanics
+    if d is None:
+        return None
+    q = (model.unactuated.name, model.actuated.name)
+    dots = {a: sympy.Symbol(rf"\ddot{{{sympy.latex(sympy.Symbol(n))}}}") for a, n in zip(d.accelerations, q)}
+    lag = d.lagrangian
+    return {
+        "T": _tex(lag.kinetic), "V": _tex(lag.potential),
+        "R": None if lag.dissipation == 0 else _tex(lag.dissipation),
+        "forces": [(sympy.latex(sympy.Symbol(n)), _tex(f)) for n, f in lag.forces.items()],
+        "inputs": [(sympy.latex(sympy.Symbol(n)), _tex(f)) for n, f in lag.input_force.items()],
+        "equations": [(_tex(lhs.xreplace(dots)), _tex(rhs)) for lhs, rhs in d.equations],
+        "driven": sympy.latex(sympy.Symbol(d.driven)),
+        "U": _tex(d.transformed_input),
+        "absorbed": None if d.absorbed == 0 else _tex(d.absorbed),
+    }
+
+
 def shown_path(path: str) -> str:
     """The model file's path as the outputs show it: never absolute.
 
@@ -220,7 +241,7 @@ def derivation_markdown(s: Synthesis) -> str:
         version=__version__, authors=", ".join(paper.AUTHORS), operation_count=s.operation_count_U(),
         tex=_tex, name_tex=lambda name: sympy.latex(sympy.Symbol(name)),
         description=markdown_text(s.model.description or ""),
-        friction=friction_effects(s.model, s.regular_form))
+        friction=friction_effects(s.model, s.regular_form), mechanics=_mechanics_tex(s.model))
 
 
 def write_synthesis(s: Synthesis, outdir: str | os.PathLike) -> Path:
