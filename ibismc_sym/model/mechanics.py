@@ -176,7 +176,8 @@ def derive(coordinates: Sequence[sympy.Symbol], velocities: Sequence[sympy.Symbo
     T, V, R = lagrangian.kinetic, lagrangian.potential, lagrangian.dissipation
     used = sorted(_name(s) for s in V.free_symbols & set(v))
     if used:
-        raise MechanicsProblem("potential", f"the potential energy must not depend on the velocities ({', '.join(used)})")
+        raise MechanicsProblem("potential",
+                               f"the potential energy must not depend on the velocities ({', '.join(used)})")
     inertia = tuple(tuple(sympy.diff(T, v[i], v[j]) for j in range(2)) for i in range(2))
     for i in range(2):
         for j in range(2):
