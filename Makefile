@@ -4,12 +4,16 @@ VENV   ?= .venv
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed
 
-.PHONY: install demo test test-all lint bench clean
+.PHONY: install install-all demo test test-all lint bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
+
+# CI's install: the optional extras too (MuJoCo), so that the tests that need them run
+install-all: $(STAMP)
+	$(PY) -m pip install --quiet -e '.[test,mujoco]'
 
 install: $(STAMP)
 

@@ -2,6 +2,7 @@
 
     ibismc-synth MODEL.yaml                    synthesize, write the code, simulate and report
     ibismc-synth simulate|tune|robustness|firmware MODEL.yaml
+    ibismc-synth import MODEL.xml [-o FILE]   a MuJoCo MJCF planar two-joint chain -> a model file
 
 The exit statuses and their meanings are ibismc_sym.core.errors.EXIT_MEANINGS.
 """
@@ -22,8 +23,10 @@ from tqdm import tqdm
 
 from ibismc_sym.analysis.firmware import check_tools, firmware
 from ibismc_sym.analysis.fmu import build_fmu
+from ibismc_sym.analysis.mjcf import import_mjcf
 from ibismc_sym.analysis.tuning import tune
 from ibismc_sym.codegen import write_code
+from ibismc_sym.core.outputs import write_atomic
 from ibismc_sym.core.errors import ExitStatus, IbismcError, ModelError, UsageError, exit_statuses_text
 from ibismc_sym.core.version import __version__
 from ibismc_sym.pipeline import Terminated, run_pipeline, staged_output
@@ -35,7 +38,7 @@ from ibismc_sym.simulation.metrics import unsettled_text
 from ibismc_sym.synthesis.baseline_laws import BASELINES
 from ibismc_sym.synthesis.stages import synthesize_file
 
-__all__ = ["main", "run", "run_firmware", "run_tune", "run_robustness", "SUBCOMMANDS"]
+__all__ = ["main", "run", "run_firmware", "run_import", "run_tune", "run_robustness", "SUBCOMMANDS"]
 
 BACKENDS = ("auto", *CONTROLLER_BACKENDS)
 
@@ -322,7 +325,56 @@ def run_robustness(args: argparse.Namespace) -> int:
     return 0
 
 
+def _import_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="ibismc-synth import", epilog=EPILOG.replace("; on any failure nothing is written", "") +
+        " Without MuJoCo (pip install 'ibismc-sym[mujoco]') the command exits 5.",
+        description="Read a MuJoCo MJCF model of a planar chain of two joints (slide or hinge) with one actuator "
+                    "and write a commented model file in the `mechanics` form: the energies from MuJoCo's compiled "
+                    "masses, centres of mass, inertias, joint axes, damping, armature and stiffness, the "
+                    "actuator's gear as the input's generalized force and its control range as input.limit, "
+                    "the joints' ranges as the domain, and a scenarios section.")
+    p.add_argument("model", help="MJCF file (XML), e.g. examples/mujoco/cart_pole.xml")
+    p.add_argument("-o", "--output", metavar="FILE",
+                   help="the model file to write (default: <model name>.yaml in the current folder; - for stdout)")
+    p.add_argument("--unactuated", metavar="JOINT", help="the MJCF joint that is p1 (default: see --actuated)")
+    p.add_argument("--actuated", metavar="JOINT",
+                   help="the MJCF joint that is p2 (default: the actuator's joint, unless only the other way round "
+                        "is in the method's class, as for a cart-pole)")
+    p.add_argument("--actuator", metavar="NAME", help="the MJCF actuator that is the input (needed if there are several)")
+    p.add_argument("--name", help="the model's name (default: the MJCF's model name)")
+    p.add_argument("-q", "--quiet", action="store_true", help="print errors only")
+    p.add_argument("--version", action="version", version=f"ibismc-synth {__version__}")
+    return p
+
+
+def run_import(args: argparse.Namespace) -> int:
+    """`ibismc-synth import MODEL.xml`: a MuJoCo MJCF model -> a `mechanics`-form model file.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+
+    Returns
+    -------
+    int
+    """
+    report = _Reporter(args.quiet)
+    report(f"reading {args.model} with MuJoCo")
+    text = import_mjcf(args.model, unactuated=args.unactuated, actuated=args.actuated, actuator=args.actuator,
+                       name=args.name)
+    if args.output == "-":
+        sys.stdout.write(text)
+        return 0
+    name = text.split("\n", 1)[0].split(":", 1)[1].strip()
+    path = Path(args.output or f"{name}.yaml")
+    write_atomic(path, text)
+    report.info(f"wrote {path}; next: ibismc-synth tune {path}")
+    return 0
+
+
 SUBCOMMANDS = {
+    "import": (_import_parser, run_import),
     "simulate": (_simulate_parser, lambda args: run(args, simulate_only=True)),
     "firmware": (_firmware_parser, run_firmware),
     "tune": (_tune_parser, run_tune),
