@@ -26,8 +26,8 @@ from ibismc_sym.analysis.fmu import build_fmu
 from ibismc_sym.analysis.mjcf import import_mjcf
 from ibismc_sym.analysis.tuning import tune
 from ibismc_sym.codegen import write_code
-from ibismc_sym.core.outputs import write_atomic
 from ibismc_sym.core.errors import ExitStatus, IbismcError, ModelError, UsageError, exit_statuses_text
+from ibismc_sym.core.outputs import write_atomic
 from ibismc_sym.core.version import __version__
 from ibismc_sym.pipeline import Terminated, run_pipeline, staged_output
 from ibismc_sym.reports.robustness_report import robustness_report
@@ -341,7 +341,8 @@ def _import_parser() -> argparse.ArgumentParser:
     p.add_argument("--actuated", metavar="JOINT",
                    help="the MJCF joint that is p2 (default: the actuator's joint, unless only the other way round "
                         "is in the method's class, as for a cart-pole)")
-    p.add_argument("--actuator", metavar="NAME", help="the MJCF actuator that is the input (needed if there are several)")
+    p.add_argument("--actuator", metavar="NAME",
+                   help="the MJCF actuator that is the input (needed if there are several)")
     p.add_argument("--name", help="the model's name (default: the MJCF's model name)")
     p.add_argument("-q", "--quiet", action="store_true", help="print errors only")
     p.add_argument("--version", action="version", version=f"ibismc-synth {__version__}")

@@ -236,8 +236,8 @@ def read_chain(path: str | Path, actuator: str | None = None) -> MjcfChain:
         velocity = _identifier(f"d{coordinate}", taken, f"dq{j + 1}")
         limited = bool(model.jnt_limited[j]) if hasattr(model, "jnt_limited") else bool(model.jnt_range[j].any())
         if float(model.dof_frictionloss[j]) > 0:
-            notes.append(f"joint {jname}'s frictionloss {float(model.dof_frictionloss[j]):g} (dry friction) is left out: "
-                         "the method needs smooth dynamics")
+            notes.append(f"joint {jname}'s frictionloss {float(model.dof_frictionloss[j]):g} (dry friction) is "
+                         "left out: the method needs smooth dynamics")
         joints.append(dict(name=jname, coordinate=coordinate, velocity=velocity, kind=kind,
                            range=tuple(float(v) for v in model.jnt_range[j]) if limited else None,
                            damping=float(model.dof_damping[j]), armature=float(model.dof_armature[j]),
