@@ -34,11 +34,11 @@ design:
   switching: sign
 reference: {x: 0}
 simulation:
-  initial: {x: 0.1, theta: 0.15}
+  initial: {x: 0.167, theta: 0.333}
   duration: 10
   controller_period: 0.001
 scenarios:                   # what `tune` and `robustness` judge the gains on
-  box: {x: [-0.2, 0.2], theta: [-0.3, 0.3]}
+  box: {x: [-0.5, 0.5], theta: [-1, 1]}
   count: 6
   uncertainty: {m_cart: 0.1, m_pole: 0.1, J_pole: 0.1}   # relative
   draws: 1

@@ -166,6 +166,9 @@ class MjcfChain:
         Every name used.
     notes : list of str
         What the model file's comments say about the import (what was left out).
+    bodies : list of dict
+        Per body with mass: ``name``, ``mass`` (its symbol), ``inertia`` (its symbol, where a
+        hinge turns it) and ``com`` (its centre of mass in the world, in the coordinates).
     """
 
     source: str
@@ -508,9 +511,12 @@ def import_mjcf(path: str | Path, unactuated: str | None = None, actuated: str |
                      + "}   # the joints' ranges")
     box = {}
     for jt in (j1, j2):
-        half = 0.2 if jt["kind"] == "slide" else 0.3
+        # starts as far as the cart-pendulum example's (0.6 m, 1 rad), within a quarter of a slide's range
+        # and half a hinge's
+        half = 0.6 if jt["kind"] == "slide" else 1.0
         if jt["range"] is not None:
-            half = min(half, 0.5 * min(abs(jt["range"][0]), abs(jt["range"][1])))
+            share = 0.25 if jt["kind"] == "slide" else 0.5
+            half = min(half, share * min(abs(jt["range"][0]), abs(jt["range"][1])))
         box[jt["coordinate"]] = half
     lines += ["design:",
               "  case: II                  # track the unactuated coordinate",
@@ -520,8 +526,8 @@ def import_mjcf(path: str | Path, unactuated: str | None = None, actuated: str |
               "  switching: sign",
               f"reference: {{{j1['coordinate']}: 0}}",
               "simulation:",
-              f"  initial: {{{j1['coordinate']}: {box[j1['coordinate']] / 2:g}, "
-              f"{j2['coordinate']}: {box[j2['coordinate']] / 2:g}}}",
+              f"  initial: {{{j1['coordinate']}: {box[j1['coordinate']] / 3:.3g}, "
+              f"{j2['coordinate']}: {box[j2['coordinate']] / 3:.3g}}}",
               "  duration: 10",
               "  controller_period: 0.001",
               "scenarios:                   # what `tune` and `robustness` judge the gains on",

@@ -259,7 +259,21 @@ class Dynamics(Section):
 
 class Mechanics(Section):
     """`mechanics`, instead of `dynamics`: the energies and forces that M11..M22 are derived from
-    (`ibismc_sym.model.mechanics`); the loader requires one of the two."""
+    (`ibismc_sym.model.mechanics`); the loader requires one of the two.
+
+    Parameters
+    ----------
+    kinetic : Expression
+        T(q, q').
+    potential : Expression, optional
+        V(q) (default 0).
+    dissipation : Expression, optional
+        Rayleigh's function R(q, q') (default none).
+    forces : dict of str to Expression, optional
+        Coordinate -> a further generalized force on it (default none).
+    input : dict of str to Expression
+        Coordinate -> the input's generalized force on it.
+    """
 
     kinetic: Expression
     potential: Expression = 0

@@ -1,0 +1,69 @@
+"""The README's sequence from an MJCF to a settled pendulum, with MuJoCo as the plant: import,
+tune, synthesize, then the generated controller runs against MuJoCo's own RK4 integration at
+1 kHz (not the tool's plant), beside the LQR baseline."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+from ibismc_sym.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+XML = ROOT / "examples" / "mujoco" / "cart_pole.xml"
+
+
+@pytest.fixture(scope="module")
+def synthesis():
+    pytest.importorskip("mujoco")
+    from ibismc_sym.model.loading import load_model
+    from ibismc_sym.synthesis.stages import synthesize
+    return synthesize(load_model(ROOT / "examples" / "mujoco" / "cart_pole_tuned.yaml"))
+
+
+def test_the_shipped_files_are_the_import_and_its_tuning(tmp_path):
+    pytest.importorskip("mujoco")
+    from ibismc_sym.analysis.mjcf import import_mjcf
+    shipped = (ROOT / "examples" / "mujoco" / "cart_pole.yaml").read_text()
+    assert import_mjcf(XML).replace(str(XML), "") == shipped.replace(str(XML), "")
+    tuned = (ROOT / "examples" / "mujoco" / "cart_pole_tuned.yaml").read_text()
+    assert "mechanics:" in tuned and "gains:" in tuned
+
+
+@pytest.mark.slow
+def test_generated_controller_settles_the_mujoco_cart_pole(synthesis):
+    from ibismc_sym.analysis.mujoco_loop import MujocoPlant, run_in_mujoco
+    from ibismc_sym.simulation.baselines import make_baseline
+    from ibismc_sym.simulation.controllers import make_controller
+    m = synthesis.model
+    plant = MujocoPlant(XML, m.unactuated.name, m.actuated.name)
+    assert plant.model.opt.timestep == 0.001
+    q0 = tuple(m.simulation.initial[n] for n in m.state_names)
+    run = run_in_mujoco(plant, make_controller(synthesis, backend="python"), q0, 8.0)
+    assert run.settled, run
+    assert run.peak_u <= m.input_limit
+    lqr = run_in_mujoco(plant, make_baseline("lqr", synthesis, backend="python"), q0, 8.0)
+    assert lqr.settled, lqr
+
+
+@pytest.mark.slow
+def test_region_of_attraction_in_mujoco_beside_lqr(synthesis):
+    from ibismc_sym.analysis.mujoco_loop import region_of_attraction
+    maps = region_of_attraction(synthesis, XML, [-0.3, 0.3], [-0.4, 0.4], duration=8.0, backend="python")
+    assert maps["ibismc"].shape == maps["lqr"].shape == (2, 2)
+    assert maps["ibismc"].all()
+
+
+@pytest.mark.slow
+def test_import_then_tune_then_synthesize_from_the_command_line(tmp_path):
+    pytest.importorskip("mujoco")
+    model = tmp_path / "cart_pole.yaml"
+    assert main(["import", str(XML), "-o", str(model), "-q"]) == 0
+    os.environ.setdefault("IBISMC_SYMBOLIC_BUDGET_S", "120")
+    assert main(["tune", str(model), "--budget", "20", "-o", str(tmp_path / "out"), "-q"]) == 0
+    tuned = tmp_path / "out" / "cart_pole" / "tuned.yaml"
+    assert "mechanics:" in tuned.read_text()
+    assert main([str(tuned), "-o", str(tmp_path / "out"), "--no-simulate", "-q", "--backend", "python"]) == 0
+    assert (tmp_path / "out" / "cart_pole" / "cart_pole.py").exists()
