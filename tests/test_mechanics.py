@@ -143,3 +143,8 @@ def test_missing_both_dynamics_and_mechanics():
 def test_not_real_energy_is_refused_at_its_call():
     found = problems(BASE.replace("potential: m*g*l*cos(theta)", "potential: m*g*l*sqrt(theta)"))
     assert any(p.where == "mechanics.potential" and "not real" in p.message for p in found), found
+
+
+def test_a_bad_input_section_is_one_problem():
+    found = problems(BASE.replace("input: {x: u}", "input: [u]"))
+    assert [p.where for p in found] == ["mechanics.input"], found

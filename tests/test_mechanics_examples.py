@@ -43,3 +43,27 @@ def test_derived_plant_equals_the_hand_derivation(name):
     for key in ("parameters", "domain", "case", "gains", "switching", "input_limit", "reference", "simulation",
                 "scenarios", "unactuated", "actuated", "transformed_input", "physical_input"):
         assert getattr(derived, key) == getattr(hand, key), (name, key)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", REWRITTEN)
+def test_rewriting_leaves_the_synthesized_controller(name):
+    """The law of the generated code, hand-derived plant beside derived plant: the same u_raw (before
+    the limit) at random states inside the domain, to 1e-9 relative."""
+    import numpy as np
+
+    from ibismc_sym.simulation.controllers import generated_module
+    from ibismc_sym.synthesis.stages import synthesize
+    laws = []
+    for path in (HAND / f"{name}.yaml", ROOT / "examples" / f"{name}.yaml"):
+        model = load_model(path)
+        laws.append(generated_module(synthesize(model)).law)
+    rng = np.random.default_rng(1)
+    low = np.array([model.domain.get(n, (-0.2, 0.2))[0] for n in model.state_names])
+    high = np.array([model.domain.get(n, (-0.2, 0.2))[1] for n in model.state_names])
+    q = rng.uniform(0.5 * low, 0.5 * high, size=(64, 4)).T
+    chi = rng.uniform(-0.01, 0.01, size=(3, 64))
+    hand, derived = (law(q, chi=chi)["u_raw"] for law in laws)
+    finite = np.isfinite(hand)
+    assert finite.mean() > 0.5 and np.array_equal(finite, np.isfinite(derived))
+    assert np.allclose(derived[finite], hand[finite], rtol=1e-9, atol=1e-12 * np.abs(hand[finite]).max())

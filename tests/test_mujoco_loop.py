@@ -26,8 +26,10 @@ def synthesis():
 def test_the_shipped_files_are_the_import_and_its_tuning(tmp_path):
     pytest.importorskip("mujoco")
     from ibismc_sym.analysis.mjcf import import_mjcf
+    def unversioned(text: str) -> list[str]:  # the header names the mujoco version it was written with
+        return [line for line in text.splitlines() if not line.startswith("# Written by")]
     shipped = (ROOT / "examples" / "mujoco" / "cart_pole.yaml").read_text()
-    assert import_mjcf(XML).replace(str(XML), "") == shipped.replace(str(XML), "")
+    assert unversioned(import_mjcf(XML)) == unversioned(shipped)
     tuned = (ROOT / "examples" / "mujoco" / "cart_pole_tuned.yaml").read_text()
     assert "mechanics:" in tuned and "gains:" in tuned
 

@@ -311,6 +311,7 @@ def _read_mechanics(rd: Reading, draft: Draft) -> None:
     per_coordinate: dict[str, dict[str, sympy.Expr]] = {}
     for key, banned in (("forces", (U_name, u_name)), ("input", (U_name,))):
         per_coordinate[key] = {}
+        ok &= valid(getattr(section, key))  # a section's own problem is reported already
         entries = _named_entries(rd, getattr(section, key), ("mechanics", key), coordinates, "coordinate")
         for name, text in entries.items():
             value = _mechanics_expression(rd, draft, ("mechanics", key, name), names, banned) if valid(text) else None
