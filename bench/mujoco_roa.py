@@ -32,7 +32,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("model", nargs="?", default=str(ROOT / "examples" / "mujoco" / "cart_pole_tuned.yaml"))
     parser.add_argument("mjcf", nargs="?", default=str(ROOT / "examples" / "mujoco" / "cart_pole.xml"))
-    parser.add_argument("--n", type=int, default=9, help="grid points per axis (default 9)")
+    parser.add_argument("--n", type=int, default=7, help="grid points per axis (default 7)")
     parser.add_argument("--p1", type=float, default=1.0, help="p1_0 in [-P1, P1] (default 1 m)")
     parser.add_argument("--p2", type=float, default=1.2, help="p2_0 in [-P2, P2] (default 1.2 rad)")
     parser.add_argument("--duration", type=float, default=8.0, help="seconds per run (default 8)")

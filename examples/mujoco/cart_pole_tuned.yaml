@@ -29,16 +29,18 @@ domain: {x: [-2.0, 2.0]}   # the joints' ranges
 design:
   case: II                  # track the unactuated coordinate
   # From `ibismc-synth tune examples/mujoco/cart_pole.yaml --budget 300 --seed 0` (this file is its
-  # tuned.yaml): all 22 scenarios settle (45 % with the import's starting gains), the worst in 4.83 s.
-  gains: {kappa1: 2.9175, kappa2: 0.03647, kappa3: 12.759, kappa4: 6.4909, kappa5: 0.26068, eta1: 5.9998, eta2: 11.49, eta3: 5.0692, eta4: 1.6623}
+  # tuned.yaml): 55 % of the 22 scenarios settle (18 % with the import's starting gains); the starts
+  # at the box's corners (0.5 m with 1 rad) do not, with the 50 N limit.  In MuJoCo
+  # (bench/mujoco_roa.py): 47 % of a 7 x 7 grid of starts over +-1 m, +-1.2 rad settle, LQR 71 %.
+  gains: {kappa1: 1.7613, kappa2: 0.25796, kappa3: 55.46, kappa4: 1.2758, kappa5: 0.02326, eta1: 2.7058, eta2: 12.043, eta3: 38.398, eta4: 0.44134}
   switching: sign
 reference: {x: 0}
 simulation:
-  initial: {x: 0.1, theta: 0.15}
+  initial: {x: 0.167, theta: 0.333}
   duration: 10
   controller_period: 0.001
 scenarios:                   # what `tune` and `robustness` judge the gains on
-  box: {x: [-0.2, 0.2], theta: [-0.3, 0.3]}
+  box: {x: [-0.5, 0.5], theta: [-1, 1]}
   count: 6
   uncertainty: {m_cart: 0.1, m_pole: 0.1, J_pole: 0.1}   # relative
   draws: 1
