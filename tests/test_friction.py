@@ -16,6 +16,9 @@ from ibismc_sym.synthesis.smoothness import nonsmooth_problems
 
 ROOT = Path(__file__).resolve().parents[1]
 FRICTION = ROOT / "examples" / "cart_pendulum_friction.yaml"
+# the same plant in the M-form it had before the example was rewritten in the mechanics form: what the
+# tests of a located sign() in dynamics.M11 edit
+FRICTION_M_FORM = Path(__file__).resolve().parent / "models" / "hand_derived" / "cart_pendulum_friction.yaml"
 x1, x2, x3, x4 = X
 
 
@@ -73,8 +76,8 @@ def test_motor_back_emf_is_reported_as_compensated_through_the_input_map():
 
 # --- Coulomb friction and abs(): refused where they are written ------------------------------
 
-def _write(tmp_path, old, new, name="coulomb.yaml"):
-    text = FRICTION.read_text()
+def _write(tmp_path, old, new, name="coulomb.yaml", source=FRICTION_M_FORM):
+    text = source.read_text()
     assert old in text
     path = tmp_path / name
     path.write_text(text.replace(old, new))
@@ -133,6 +136,14 @@ def test_cli_reports_coulomb_friction_with_exit_status_2(tmp_path, capsys):
     line, column = _line_col(path, "sign(dx)")
     assert f"{path}:{line}:{column}: dynamics.M11: sign(dx) is not smooth" in err
     assert not (tmp_path / "out").exists()
+
+
+def test_coulomb_friction_in_a_mechanics_section_is_refused_where_it_is_written(tmp_path):
+    path = _write(tmp_path, "dissipation: bc*dx**2/2 + bp*dtheta**2/2",
+                  "dissipation: bc*dx**2/2 + bp*dtheta**2/2\n  forces: {x: -0.3*sign(dx)}", source=FRICTION)
+    problems = nonsmooth_problems(load_model(str(path)))
+    assert [(p.where, p.line, p.column) for p in problems] == [("mechanics.forces.x", *_line_col(path, "sign(dx)"))]
+    assert "Coulomb friction" in problems[0].message
 
 
 def test_friction_doc_gives_the_smooth_forms():

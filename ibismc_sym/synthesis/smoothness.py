@@ -42,6 +42,15 @@ def _keyed_expressions(model: Model) -> Iterator[tuple[str, sympy.Expr]]:
     for key, expr in model.definitions.items():
         from_definitions.update(_offenders(model, expr))
         yield f"definitions.{key}", expr
+    if model.mechanics is not None:  # M11..M22 and input.u are derived: the calls are where T, V, R, Q are
+        lagrangian = model.mechanics.lagrangian
+        keyed = [("mechanics.kinetic", lagrangian.kinetic), ("mechanics.potential", lagrangian.potential),
+                 ("mechanics.dissipation", lagrangian.dissipation),
+                 *((f"mechanics.forces.{c}", f) for c, f in lagrangian.forces.items()),
+                 *((f"mechanics.input.{c}", f) for c, f in lagrangian.input_force.items())]
+        for where, expr in keyed:
+            yield where, sympy.Add(*[a for a in _offenders(model, expr) if a not in from_definitions])
+        return
     for key in DYNAMICS_KEYS:
         yield f"dynamics.{key}", sympy.Add(*[a for a in _offenders(model, getattr(model, key))
                                             if a not in from_definitions])
@@ -65,6 +74,11 @@ def _argument_is_state(model: Model, argument: str) -> bool:
         return _state_dependent(model, parse_expression(argument, names))
     except ExpressionError:
         return True
+
+
+def _input_map(where: str) -> bool:
+    """Whether the key is the physical input's map (input.u, or the input's force it is derived from)."""
+    return where == "input.u" or where.startswith("mechanics.input.")
 
 
 def nonsmooth_problems(model: Model) -> list[Problem]:
@@ -94,13 +108,13 @@ def nonsmooth_problems(model: Model) -> list[Problem]:
         if calls:
             for name, offset, argument in calls:
                 problems.append(Problem(model.path, line, column + (offset if plain else 0), where,
-                                        nonsmooth_message(name, argument, where == "input.u")))
+                                        nonsmooth_message(name, argument, _input_map(where))))
             continue
         for atom in offenders:
             name = "sign" if isinstance(atom, sympy.sign) else "abs"
             problems.append(Problem(model.path, line, column, where,
                                     f"the expression contains {name}({atom.args[0]}): "
-                                    + nonsmooth_message(name, str(atom.args[0]), where == "input.u")))
+                                    + nonsmooth_message(name, str(atom.args[0]), _input_map(where))))
     return problems
 
 
