@@ -189,6 +189,10 @@ class Draft:
     not_real : set of str
         The keys the realness check refused.
     sensors : Sensors
+    mechanics : MechanicsDerivation
+        The `mechanics` section's derivation, None with `dynamics`.
+    method_problems : list of (Node, str, str)
+        Problems of a valid file whose system is not in the method's class (exit status 3).
     """
 
     name: str | None = None
@@ -222,6 +226,10 @@ class Draft:
     reference_where: str = "reference"
     not_real: set[str] = field(default_factory=set)  # the keys refused by the realness check
     sensors: Any = None  # the `sensors` section's Sensors, None without one
+    # the `mechanics` section's derivation (ibismc_sym.model.mechanics.MechanicsDerivation), None with `dynamics`
+    mechanics: Any = None
+    # problems of a valid file whose system is not in the method's class (exit status 3)
+    method_problems: list[tuple[Node, str, str]] = field(default_factory=list)
 
     @property
     def state_names(self) -> list[str]:

@@ -42,8 +42,8 @@ from ibismc_sym.model.sensors import ESTIMATORS, MAX_DELAY
 from ibismc_sym.model.tree import REPORTED, Hole, Node, Problems, describe
 
 __all__ = ["BadKey", "CASE_REQUIRED_GAINS", "CoordinateEntry", "Coordinates", "Design", "DisturbanceEntry",
-           "Dynamics", "EstimatorSection", "Gains", "Input", "MeasuredSignal", "ModelFile", "ScenariosSection",
-           "Section", "SensorsSection", "SimulationSection",
+           "Dynamics", "EstimatorSection", "Gains", "Input", "MeasuredSignal", "Mechanics", "ModelFile",
+           "ScenariosSection", "Section", "SensorsSection", "SimulationSection",
            "SWITCHING", "validate"]
 
 SWITCHING = ("sign", "sat", "tanh")
@@ -321,6 +321,31 @@ class Dynamics(Section):
     M22: Expression
 
 
+class Mechanics(Section):
+    """`mechanics`, instead of `dynamics`: the energies and forces that M11..M22 are derived from
+    (`ibismc_sym.model.mechanics`); the loader requires one of the two.
+
+    Parameters
+    ----------
+    kinetic : Expression
+        T(q, q').
+    potential : Expression, optional
+        V(q) (default 0).
+    dissipation : Expression, optional
+        Rayleigh's function R(q, q') (default none).
+    forces : dict of str to Expression, optional
+        Coordinate -> a further generalized force on it (default none).
+    input : dict of str to Expression
+        Coordinate -> the input's generalized force on it.
+    """
+
+    kinetic: Expression
+    potential: Expression = 0
+    dissipation: Expression = None  # Rayleigh's function, none
+    forces: _section(dict[str, Expression]) = {}  # coordinate -> generalized force
+    input: _section(dict[str, Expression])  # coordinate -> the input's generalized force
+
+
 class Input(Section):
     """`input`: the names of U and u, u as an expression of U, and an optional |u| bound.
 
@@ -331,14 +356,14 @@ class Input(Section):
     physical : str
         The name of u, what the actuator applies.
     u : str
-        u as an expression of U, the state and the parameters.
+        u as an expression of U, the state and the parameters (derived with `mechanics`: the loader).
     limit : float, optional
         The bound on |u| (None: no limit).
     """
 
     transformed: Name
     physical: Name
-    u: Expression
+    u: Expression = None
     limit: Positive = None  # no limit
 
 
@@ -564,7 +589,8 @@ class ModelFile(Section):
     coordinates: _section(Coordinates)
     parameters: _section(dict[Name, Number])
     definitions: _section(dict[Name, Expression]) = {}  # in file order, each may use the earlier ones
-    dynamics: _section(Dynamics)
+    dynamics: _section(Dynamics) = None  # or mechanics: the loader requires exactly one
+    mechanics: _section(Mechanics) = None
     input: _section(Input)
     domain: _section(dict[str, Interval]) = {}
     design: _section(Design)

@@ -94,6 +94,9 @@ class Model:
         The law where |b| < b_min (interface.SINGULAR_LAWS).
     sensors : Sensors, optional
         The `sensors` section (None: the law reads the exact state).
+    mechanics : MechanicsDerivation, optional
+        Where the file gives `mechanics`: the derivation M11..M22 and physical_input_expr come
+        from (None where it gives `dynamics`).
     """
 
     path: str
@@ -124,6 +127,9 @@ class Model:
     scenarios: Any = None  # ibismc_sym.model.scenarios.Scenarios from the `scenarios` section, None: the defaults
     singular: str = DEFAULT_SINGULAR_LAW  # design.singular: the law where |b| < b_min (interface.SINGULAR_LAWS)
     sensors: Any = None  # ibismc_sym.model.sensors.Sensors from the `sensors` section, None: the exact state
+    # ibismc_sym.model.mechanics.MechanicsDerivation where the file gives `mechanics`: M11..M22 and
+    # physical_input_expr are derived from it; None where it gives `dynamics`
+    mechanics: Any = None
 
     def symbol(self, name: str) -> sympy.Symbol:
         """The real Symbol of a declared name.

@@ -1,0 +1,47 @@
+name: cart_pole
+description: Imported from the MuJoCo model cart_pole.xml by ibismc-synth import
+# Written by `ibismc-synth import cart_pole.xml` from MuJoCo's compiled model (mujoco 4.1.0):
+# each body's mass, centre of mass and inertia about the hinge axis, the joints' axes, damping,
+# armature and stiffness, the actuator's gear and control range, and gravity.  T and V are the
+# chain's energies as MuJoCo's kinematics give them; the tool derives M11..M22 from them (see
+# derivation.md).  Contacts and joint limits are not part of the model: the domain below is the
+# joints' ranges.
+coordinates:
+  unactuated: {name: x, velocity: dx}   # MJCF slide joint x
+  actuated: {name: theta, velocity: dtheta}     # MJCF hinge joint theta
+parameters:
+  m_cart: 2.5   # mass, kg
+  m_pole: 0.23   # mass, kg
+  J_pole: 0.010713564285714286   # inertia about the hinge axis through the centre of mass, kg m^2
+  g: 9.81   # gravity, m/s^2
+  b_x: 0.1   # joint damping
+  b_theta: 0.005   # joint damping
+mechanics:
+  kinetic: dtheta**2*(J_pole/2 + 0.0648*m_pole) + 0.36*dtheta*dx*m_pole*cos(theta) + dx**2*(m_cart/2 + m_pole/2)
+  potential: 0.36*g*m_pole*cos(theta)
+  dissipation: b_theta*dtheta**2/2 + b_x*dx**2/2   # the joints' damping
+  input: {x: u}   # actuator push: gear 1 on joint x
+input:
+  transformed: U
+  physical: u              # MuJoCo's ctrl
+  limit: 50.0                  # the actuator's ctrlrange
+domain: {x: [-2.0, 2.0]}   # the joints' ranges
+design:
+  case: II                  # track the unactuated coordinate
+  # From `ibismc-synth tune examples/mujoco/cart_pole.yaml --budget 300 --seed 0` (this file is its
+  # tuned.yaml): 55 % of the 22 scenarios settle (18 % with the import's starting gains); the starts
+  # at the box's corners (0.5 m with 1 rad) do not, with the 50 N limit.  In MuJoCo
+  # (bench/mujoco_roa.py): 47 % of a 7 x 7 grid of starts over +-1 m, +-1.2 rad settle, LQR 71 %.
+  gains: {kappa1: 1.7613, kappa2: 0.25796, kappa3: 55.46, kappa4: 1.2758, kappa5: 0.02326, eta1: 2.7058, eta2: 12.043, eta3: 38.398, eta4: 0.44134}
+  switching: sign
+reference: {x: 0}
+simulation:
+  initial: {x: 0.167, theta: 0.333}
+  duration: 10
+  controller_period: 0.001
+scenarios:                   # what `tune` and `robustness` judge the gains on
+  box: {x: [-0.5, 0.5], theta: [-1, 1]}
+  count: 6
+  uncertainty: {m_cart: 0.1, m_pole: 0.1, J_pole: 0.1}   # relative
+  draws: 1
+  seed: 0
