@@ -229,7 +229,7 @@ def read_chain(path: str | Path, actuator: str | None = None) -> MjcfChain:
     kinds = {int(mujoco.mjtJoint.mjJNT_SLIDE): "slide", int(mujoco.mjtJoint.mjJNT_HINGE): "hinge"}
     notes: list[str] = []
     taken: set[str] = set()
-    joints = []
+    joints: list[dict[str, Any]] = []
     for j in range(2):
         kind = kinds.get(int(model.jnt_type[j]))
         if kind is None:
@@ -248,8 +248,8 @@ def read_chain(path: str | Path, actuator: str | None = None) -> MjcfChain:
                            qpos0=float(model.qpos0[j]), body=int(model.jnt_bodyid[j])))
     hinges = [j for j in range(2) if joints[j]["kind"] == "hinge"]
     if len(hinges) == 2:
-        a, b = (np.asarray(data.xaxis[j]) for j in hinges)
-        if np.linalg.norm(np.cross(a, b)) > 1e-9:
+        axis_a, axis_b = (np.asarray(data.xaxis[j]) for j in hinges)
+        if np.linalg.norm(np.cross(axis_a, axis_b)) > 1e-9:
             raise _refuse("its hinge axes are not parallel (the chain must move in a plane)")
     # the actuator
     if model.nu == 0:
@@ -298,8 +298,8 @@ def read_chain(path: str | Path, actuator: str | None = None) -> MjcfChain:
         return sym[pname]
 
     # kinematics, MuJoCo's way, body by body (a parent before its children)
-    pos = {0: sympy.zeros(3, 1)}
-    rot = {0: sympy.eye(3)}
+    pos: dict[int, Any] = {0: sympy.zeros(3, 1)}
+    rot: dict[int, Any] = {0: sympy.eye(3)}
     hinge_of: dict[int, list[int]] = {0: []}
     bodies = []
     T = sympy.Integer(0)

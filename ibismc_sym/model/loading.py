@@ -278,7 +278,7 @@ def _read_input(rd: Reading, draft: Draft) -> None:
 
 
 def _mechanics_expression(rd: Reading, draft: Draft, loc: tuple[str, ...], names: dict[str, sympy.Expr],
-                          banned: Sequence[str]) -> sympy.Expr | None:
+                          banned: Sequence[str | None]) -> sympy.Expr | None:
     """One expression of `mechanics`, in `names`; the inputs named in `banned` refused."""
     where = ".".join(loc)
     value = rd.expression(rd.node(*loc), where, names)
@@ -323,10 +323,11 @@ def _read_mechanics(rd: Reading, draft: Draft) -> None:
             or None in draft.state_names or len(draft.state_names) != 4:
         return
     (p1, v1), (p2, v2) = draft.coordinates["unactuated"], draft.coordinates["actuated"]
+    assert p1 and v1 and p2 and v2 and U_name and u_name  # every name is valid: checked above
     lagrangian = Lagrangian(parsed["kinetic"], parsed["potential"], parsed["dissipation"],
                             per_coordinate["forces"], per_coordinate["input"])
     sym = draft.symbols
-    values = {sym[n]: v for n, v in draft.parameters.items() if n in sym}
+    values = {sym[n]: v for n, v in draft.parameters.items() if n in sym and v is not None}
     try:
         derived = derive((sym[p1], sym[p2]), (sym[v1], sym[v2]), lagrangian, sym[u_name], sym[U_name], values)
     except MechanicsProblem as problem:

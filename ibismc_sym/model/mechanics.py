@@ -106,8 +106,8 @@ class MechanicsDerivation:
     """
 
     lagrangian: Lagrangian
-    inertia: tuple[tuple[sympy.Expr, sympy.Expr], tuple[sympy.Expr, sympy.Expr]]
-    equations: tuple[tuple[sympy.Expr, sympy.Expr], tuple[sympy.Expr, sympy.Expr]]
+    inertia: tuple[tuple[sympy.Expr, ...], ...]  # 2 x 2
+    equations: tuple[tuple[sympy.Expr, sympy.Expr], ...]  # one (left, right) per coordinate
     accelerations: tuple[sympy.Symbol, sympy.Symbol]
     driven: str
     absorbed: sympy.Expr
