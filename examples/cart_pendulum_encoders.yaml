@@ -19,9 +19,12 @@ input:
 domain: {theta: [-1.2, 1.2]}        # where the controller must be valid
 design:
   case: II
-  # GAINS-COMMENT
-  gains: {kappa1: 0.71079, kappa2: 0.017475, kappa3: 17.055, kappa4: 0.37471, kappa5: 0.0053846,
-          eta1: 3.7231, eta2: 1.6484, eta3: 1.7164, eta4: 0.31608}
+  # From `ibismc-synth tune examples/cart_pendulum_encoders.yaml --budget 600 --seed 0`, started from
+  # the quiet gains (examples/cart_pendulum_quiet.yaml), on the `scenarios` below with every run read
+  # through the encoders one sample late and the Kalman filter (577 gain sets): README, "Read by
+  # encoders".
+  gains: {kappa1: 1.5495, kappa2: 0.021232, kappa3: 13.203, kappa4: 0.23799, kappa5: 0.0056173,
+          eta1: 4.0416, eta2: 5.3808, eta3: 1.6337, eta4: 0.20314}
   switching: sign                   # sign | sat | tanh (with boundary_layer)
 reference: {x: 0}                   # number, or expression of t
 simulation:

@@ -57,7 +57,9 @@ def test_search_is_reproducible_and_turns_bad_gains_into_settling_ones(cart):
     r = runs[0]
     assert r.after["J"] <= r.before["J"]
     assert r.after["settled"] >= r.before["settled"]
-    assert r.evaluations <= 72 + 2
+    assert r.evaluations <= 72 + 3  # and the written gains judged again
+    # `after` is what the written (rounded) gains do, not what the search's unrounded ones did
+    assert all(v == float(f"{v:.5g}") for v in r.gains.values())
     # the bad set itself does not settle: the search found better
     from ibismc_sym.analysis.tuning import Evaluator
     ev = Evaluator(cart, SMALL)

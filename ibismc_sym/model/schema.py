@@ -573,6 +573,9 @@ class ModelFile(Section):
     definitions : dict of str to str, optional
         Named expressions, in file order, each may use the earlier ones.
     dynamics : Dynamics
+        M11..M22 as written (or `mechanics`, not both).
+    mechanics : Mechanics
+        The energies and forces M11..M22 are derived from.
     input : Input
     domain : dict of str to [float, float], optional
         Where the design must hold, per coordinate or velocity.

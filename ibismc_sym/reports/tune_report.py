@@ -12,13 +12,14 @@ from typing import TYPE_CHECKING
 
 from ruamel.yaml import YAML
 
-from ibismc_sym.analysis.tuning import E1_BAND_FRACTION, NOISE_RMS_FRACTION, Objective, TuneResult
+from ibismc_sym.analysis.tuning import E1_BAND_FRACTION, NOISE_RMS_FRACTION, WRITTEN_DIGITS, Objective, TuneResult
 from ibismc_sym.core.escaping import markdown_text
 from ibismc_sym.core.outputs import write_atomic, write_json
 from ibismc_sym.core.symbols import GAIN_NAMES
 from ibismc_sym.core.templating import render
 from ibismc_sym.reports.plots import plot_convergence
 from ibismc_sym.simulation.metrics import SETTLE_DWELL_FRACTION, SETTLE_DWELL_S
+from ibismc_sym.synthesis.lqr import significant
 
 if TYPE_CHECKING:
     from ibismc_sym.synthesis.stages import Synthesis
@@ -26,7 +27,7 @@ if TYPE_CHECKING:
 __all__ = ["write_tuned_yaml", "write_tune_outputs", "plot_convergence", "rounded"]
 
 
-def rounded(value: float, digits: int = 5) -> float:
+def rounded(value: float, digits: int = WRITTEN_DIGITS) -> float:
     """A gain rounded to `digits` significant digits (a readable model file).
 
     Parameters
@@ -38,7 +39,7 @@ def rounded(value: float, digits: int = 5) -> float:
     -------
     float
     """
-    return float(f"{value:.{digits}g}")
+    return significant(value, digits)
 
 
 def write_tuned_yaml(model_path: str, gains: dict[str, float], path: Path) -> dict[str, float]:

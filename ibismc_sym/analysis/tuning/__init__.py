@@ -50,8 +50,9 @@ from ibismc_sym.analysis.tuning.objective import (
     scenario_settled,
     summarize,
 )
-from ibismc_sym.analysis.tuning.search import BOUNDS, LOCAL_SPREAD, TuneResult, tune
+from ibismc_sym.analysis.tuning.search import BOUNDS, LOCAL_SPREAD, WRITTEN_DIGITS, TuneResult, tune
 
 __all__ = ["BOUNDS", "MARGIN_AIM", "TuningError", "velocity_gains", "noise_gains", "lqr_noise_gain",
-           "NOISE_RMS_FRACTION", "E1_BAND_FRACTION", "LOCAL_SPREAD", "integral_time_constants", "noise_limits",
+           "NOISE_RMS_FRACTION", "E1_BAND_FRACTION", "LOCAL_SPREAD", "WRITTEN_DIGITS", "integral_time_constants",
+           "noise_limits",
            "scenario_settled", "Objective", "Evaluation", "TuneResult", "Evaluator", "tune", "summarize"]

@@ -16,9 +16,10 @@ from ibismc_sym.analysis.tuning.evaluator import Evaluator
 from ibismc_sym.analysis.tuning.objective import Evaluation
 from ibismc_sym.core.symbols import GAIN_NAMES
 from ibismc_sym.model.scenarios import Scenarios
+from ibismc_sym.synthesis.lqr import significant
 from ibismc_sym.synthesis.stages import Synthesis
 
-__all__ = ["BOUNDS", "LOCAL_SPREAD", "TuneResult", "tune"]
+__all__ = ["BOUNDS", "LOCAL_SPREAD", "WRITTEN_DIGITS", "TuneResult", "tune"]
 
 # log-uniform search bounds per gain
 BOUNDS: dict[str, tuple[float, float]] = {
@@ -27,6 +28,9 @@ BOUNDS: dict[str, tuple[float, float]] = {
     "eta1": (1e-4, 3e2), "eta2": (1e-4, 3e2), "eta3": (1e-4, 3e2), "eta4": (1e-3, 3e2),
 }
 LOCAL_SPREAD = 0.3  # decades: the spread of the random phase's draws around the best so far
+# tuned.yaml's significant digits per gain: the result is judged again as written, since a
+# borderline scenario can turn on the sixth digit
+WRITTEN_DIGITS = 5
 
 
 @dataclass
@@ -183,6 +187,10 @@ def tune(synthesis: Synthesis, scenarios: Scenarios | None = None, *, budget_s: 
         scipy.optimize.differential_evolution(
             f, list(zip(lb, ub)), init=init_pop, maxiter=10 ** 6, seed=seed, vectorized=True,
             updating="deferred", polish=False, tol=0.0, atol=0.0, callback=stop)
-    gains = dict(zip(GAIN_NAMES, (float(v) for v in best["gains"])))
-    return TuneResult(gains, before, dict(best["ev"]), history, ev.evaluations, time.perf_counter() - start,
+    written = np.array([significant(v, WRITTEN_DIGITS) for v in best["gains"]])
+    after = ev(written[None]).row(0)
+    if after["J"] > before["J"]:  # rounding lost what was found: keep the model file's own gains
+        written, after = shipped[0], before
+    gains = dict(zip(GAIN_NAMES, (float(v) for v in written)))
+    return TuneResult(gains, before, dict(after), history, ev.evaluations, time.perf_counter() - start,
                       len(ev.set.runs))
