@@ -556,9 +556,14 @@ class BatchEngine:
         assert self._law is not None
         with _bar(len(runs), progress) as bar:
             for (h, n, sub), idx in jobs:
-                NumpyGroup(self._law, self._acc, self._ref_fn, self.spec.limits, runs, idx, plant[idx], h, n, sub,
-                           band, after[idx], self.sensing, self._estimator).run(out)
+                self._run_group(runs, idx, plant[idx], h, n, sub, band, after[idx], out)
                 bar.update(idx.size)
+
+    def _run_group(self, runs: Runs, idx: np.ndarray, plant: np.ndarray, h: float, n: int, sub: int,
+                   band: np.ndarray, after: np.ndarray, out: dict[str, np.ndarray]) -> None:
+        """One group of the numpy path (the runs `idx`, of one period, length and substeps)."""
+        NumpyGroup(self._law, self._acc, self._ref_fn, self.spec.limits, runs, idx, plant, h, n, sub,
+                   band, after, self.sensing, self._estimator).run(out)
 
 
 class _NullBar:

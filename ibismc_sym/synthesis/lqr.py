@@ -31,7 +31,7 @@ if TYPE_CHECKING:
     from ibismc_sym.synthesis.stages import Synthesis
 
 __all__ = ["GAIN_DIGITS", "LQRError", "LQRWeights", "LQRDesign", "plant_linearization", "lqr_design",
-           "lqr_gain_or_none", "significant"]
+           "lqr_gain_or_none", "significant", "riccati_cost"]
 
 GAIN_DIGITS = 12
 
@@ -199,3 +199,38 @@ def lqr_gain_or_none(synthesis: Synthesis) -> tuple[float, ...] | None:
         return None
     return K if all(math.isfinite(k) for k in K) else None
 
+
+
+def riccati_cost(synthesis: Synthesis, weights: LQRWeights | None = None,
+                 params: Mapping[str, float] | None = None) -> np.ndarray:
+    """P of the LQR: the cost to go (q - q_ref)' P (q - q_ref) of the linearization at rest.
+
+    The stabilizing solution of A' P + P A - P B R^-1 B' P + Q = 0 for the same (A, B) and
+    weights as `lqr_design` (not rounded: it is a cost, written into no generated code); the
+    NMPC baseline's terminal cost.
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+    weights : LQRWeights, optional
+        Default `LQRWeights()`.
+    params : mapping, optional
+        Model parameter values replacing the model's.
+
+    Returns
+    -------
+    numpy.ndarray
+        (4, 4), symmetric.
+
+    Raises
+    ------
+    LQRError
+        The linearization has no stabilizing solution.
+    """
+    weights = weights or LQRWeights()
+    A, B = plant_linearization(synthesis, params)
+    try:
+        P = scipy.linalg.solve_continuous_are(A, B, np.diag(weights.Q), np.array([[weights.R]]))
+    except (np.linalg.LinAlgError, ValueError) as err:
+        raise LQRError(f"no stabilizing solution of the Riccati equation ({err})") from None
+    return 0.5 * (P + P.T)

@@ -1,0 +1,190 @@
+"""The NMPC baseline through the batch engine: the same plant, sensor, domain, metrics and settling rule.
+
+    engine = NmpcEngine(synthesis, NmpcOptions(variant="nmpc"))
+    runs = engine.runs(q0=starts)                  # the period defaults to the NMPC's own
+    res = engine.run(runs, settle_band=bands)      # an NmpcResult: the EngineResult and res.solves
+
+The engine is the batch engine's numpy path (ibismc_sym.simulation.batch_numpy) with the NMPC
+(ibismc_sym.simulation.nmpc) as its controller: the plant's RK4, the sensor chain and the
+estimator, the input limit, the domain, the accumulated metrics and the settling rule are the
+ones every controller runs through.  The controller parameter vector is the LQR baseline's
+(the model parameters, k1..k4, u_limit): the NMPC reads the model parameters (its nominal
+model) and u_limit from it, so `own` gives the same scenarios as for any other controller.
+Every solve is recorded per run (`SolveStats`): the failed ones (FALLBACK in the status, the
+shifted previous plan applied), the late ones (longer than the period) and the wall times.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ibismc_sym.simulation.batch import BatchEngine, EngineResult, Runs
+from ibismc_sym.simulation.nmpc import NmpcArrayLaw, NmpcOptions, NmpcProblem
+
+if TYPE_CHECKING:
+    from ibismc_sym.synthesis.stages import Synthesis
+
+__all__ = ["SolveStats", "NmpcResult", "NmpcEngine"]
+
+
+@dataclass
+class SolveStats:
+    """The solves of every run (row i is run i).
+
+    Parameters
+    ----------
+    n_solves, n_failed, n_late : numpy.ndarray
+        (R,) int: solves, failed solves, solves longer than the run's period.
+    median_s, max_s : numpy.ndarray
+        (R,) the median and the longest solve's wall time, s.
+    iterations : numpy.ndarray
+        (R,) int: solver iterations in all.
+    times : numpy.ndarray
+        Every solve's wall time, s, run after run.
+    messages : dict of str to int
+        The solvers' return statuses, counted.
+    """
+
+    n_solves: np.ndarray
+    n_failed: np.ndarray
+    n_late: np.ndarray
+    median_s: np.ndarray
+    max_s: np.ndarray
+    iterations: np.ndarray
+    times: np.ndarray
+    messages: dict[str, int] = field(default_factory=dict)
+
+    def summary(self) -> dict[str, Any]:
+        """The totals: solves, failed, late, median / 99th percentile / worst wall time.
+
+        Returns
+        -------
+        dict
+        """
+        t = self.times
+        pick = (lambda f: float(f(t)) if t.size else float("nan"))
+        return {"solves": int(self.n_solves.sum()), "failed": int(self.n_failed.sum()),
+                "late": int(self.n_late.sum()), "runs_with_failures": int(np.sum(self.n_failed > 0)),
+                "median_s": pick(np.median), "p99_s": pick(lambda v: np.percentile(v, 99)), "max_s": pick(np.max),
+                "iterations_per_solve": float(self.iterations.sum() / max(1, int(self.n_solves.sum()))),
+                "messages": dict(sorted(self.messages.items()))}
+
+    @staticmethod
+    def concat(parts: list["SolveStats"]) -> "SolveStats":
+        """The stats of `parts`, one after the other.
+
+        Parameters
+        ----------
+        parts : list of SolveStats
+
+        Returns
+        -------
+        SolveStats
+        """
+        msgs: dict[str, int] = {}
+        for p in parts:
+            for k, v in p.messages.items():
+                msgs[k] = msgs.get(k, 0) + v
+        cat = {name: np.concatenate([getattr(p, name) for p in parts])
+               for name in ("n_solves", "n_failed", "n_late", "median_s", "max_s", "iterations", "times")}
+        return SolveStats(**cat, messages=msgs)
+
+
+@dataclass
+class NmpcResult(EngineResult):
+    """An `EngineResult` with the record of the NMPC's solves.
+
+    Parameters
+    ----------
+    solves : SolveStats, optional
+        Row i is run i.
+    options : str, optional
+        `NmpcOptions.describe`.
+    """
+
+    solves: SolveStats | None = None
+    options: str = ""
+
+
+class NmpcEngine(BatchEngine):
+    """The batch engine with the NMPC as its controller (see the module docstring).
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+    options : NmpcOptions, optional
+    sensing : Sensing, optional
+        As for `BatchEngine`.
+    problem : NmpcProblem, optional
+        A problem already built for this synthesis and options (its solvers are reused).
+    """
+
+    def __init__(self, synthesis: Synthesis, options: NmpcOptions | None = None, *, sensing=None,
+                 problem: NmpcProblem | None = None):
+        super().__init__(synthesis, "numpy", controller="lqr", sensing=sensing)
+        self.problem = problem or NmpcProblem(synthesis, options)
+        self.options = self.problem.options
+        self.controller = self.options.variant
+        self._law = NmpcArrayLaw(self.problem, self.param_names)  # type: ignore[assignment]
+
+    def runs(self, n: int | None = None, **values: Any) -> Runs:
+        """`BatchEngine.runs` with the NMPC's own period where none is given.
+
+        Parameters
+        ----------
+        n : int, optional
+        **values
+            Fields of `Runs`.
+
+        Returns
+        -------
+        Runs
+        """
+        values.setdefault("period", self.options.period)
+        return super().runs(n, **values)
+
+    def _run_group(self, runs, idx, plant, h, n, sub, band, after, out) -> None:
+        """The group's runs get their result rows as their ids (the solvers' record is kept by row)."""
+        self._law.begin(idx)  # type: ignore[attr-defined]
+        super()._run_group(runs, idx, plant, h, n, sub, band, after, out)
+
+    def run(self, runs: Runs, **kwargs: Any) -> NmpcResult:
+        """`BatchEngine.run`, and the record of every run's solves.
+
+        Parameters
+        ----------
+        runs : Runs
+        **kwargs
+            As for `BatchEngine.run`.
+
+        Returns
+        -------
+        NmpcResult
+        """
+        law: NmpcArrayLaw = self._law  # type: ignore[assignment]
+        law.runs.clear()
+        res = super().run(runs, **kwargs)
+        R = len(runs)
+        z = np.zeros(R, dtype=int)
+        n_solves, n_failed, n_late, iters = z.copy(), z.copy(), z.copy(), z.copy()
+        med, worst = np.full(R, np.nan), np.full(R, np.nan)
+        times, msgs = [], {}
+        for i in range(R):
+            rs = law.runs.get(i)
+            if rs is None or not rs.times:
+                continue
+            t = np.asarray(rs.times)
+            n_solves[i], n_failed[i], iters[i] = t.size, rs.failed, rs.iterations
+            n_late[i] = int(np.sum(t > runs.period[i]))
+            med[i], worst[i] = float(np.median(t)), float(t.max())
+            times.append(t)
+            for k, v in rs.messages.items():
+                msgs[k] = msgs.get(k, 0) + v
+        law.runs.clear()
+        stats = SolveStats(n_solves, n_failed, n_late, med, worst, iters,
+                           np.concatenate(times) if times else np.zeros(0), msgs)
+        fields_ = {k: getattr(res, k) for k in res.__dataclass_fields__}
+        return NmpcResult(**fields_, solves=stats, options=self.options.describe())
