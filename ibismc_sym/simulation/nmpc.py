@@ -32,7 +32,10 @@ the failed iterate's first input, clipped to the bound, sets the FALLBACK status
 (informational: the run goes on) and counts the failure.  Every solve's wall time (CasADi's
 own timer of the solver call) is recorded; a solve longer than the sample period counts as
 late.  The simulation applies each solve's input at its sample, as for every controller: the
-time a solve takes is measured and reported, not simulated as a delay.
+time a solve takes is measured and reported, not simulated as a delay.  The NLP's functions
+are evaluated by CasADi's virtual machine: compiled to C (CasADi's jit, gcc -O1) they ran
+about 2.5 times faster on the cart-pendulum, at six minutes of compiling per model, so the
+comparisons use the uncompiled solver and say so.
 """
 
 from __future__ import annotations
@@ -64,9 +67,6 @@ _FALLBACK = int(interface.Status.FALLBACK)
 _NONFINITE = int(interface.Status.NONFINITE_INPUT)
 _NX = 4  # q = (p1, p1', p2, p2')
 _BLOCK = _NX + 1  # (x_k, u_k) in the decision vector
-# The NLP's functions (cost, constraints, their derivatives) compiled to C, as a practitioner
-# deploys an NMPC (CasADi's virtual machine evaluates them about ten times slower).
-_JIT: dict = {}  # measured once: gcc -O1 of the NLP (6 min) made solves 2.5x faster; not worth a build per model
 
 
 @dataclass(frozen=True)
@@ -186,6 +186,7 @@ class NmpcProblem:
         self._ipopt = self._solver("nmpc")
         self._rti = self._solver("nmpc-rti") if opt.variant == "nmpc-rti" else None
         self._U_of_u, self._x_of_q = self._outputs(synthesis)
+        self._op_counts: dict[int, dict[str, int]] = {}
 
     # --- building ---------------------------------------------------------------------------
     def _dynamics(self, synthesis: Synthesis) -> ca.Function:
@@ -248,12 +249,12 @@ class NmpcProblem:
             if opt.max_wall_s is not None:
                 ipopt["max_wall_time"] = float(opt.max_wall_s)
             return ca.nlpsol("nmpc", "ipopt", self.nlp, {"ipopt": ipopt, "print_time": False, "error_on_fail": False,
-                                                        "record_time": True, **_JIT})
+                                                        "record_time": True})
         return ca.nlpsol("nmpc_rti", "sqpmethod", self.nlp, {
             "qpsol": "qrqp", "qpsol_options": {"print_iter": False, "print_header": False, "print_info": False,
                                                "error_on_fail": False},
             "max_iter": 1, "print_header": False, "print_iteration": False, "print_status": False,
-            "print_time": False, "error_on_fail": False, "record_time": True, "convexify_strategy": "eigen-clip", **_JIT})
+            "print_time": False, "error_on_fail": False, "record_time": True, "convexify_strategy": "eigen-clip"})
 
     # --- solving ----------------------------------------------------------------------------
     def bounds(self, u_limit: float) -> tuple[np.ndarray, np.ndarray]:
@@ -347,7 +348,24 @@ class NmpcProblem:
             ok = finite and st.get("return_status") != "Search_Direction_Becomes_Too_Small" and _qp_ok(st)
         return {"w": w, "lam_x": np.asarray(sol["lam_x"]).ravel(), "lam_g": np.asarray(sol["lam_g"]).ravel(),
                 "ok": ok, "wall_s": float(st.get("t_wall_total", wall)), "iterations": int(st.get("iter_count", 0)),
-                "message": str(st.get("return_status", ""))}
+                "message": str(st.get("return_status", "")), "ops": self._ops(solver, st)}
+
+    def _ops(self, solver: ca.Function, stats: Mapping) -> int:
+        """The elementary operations of the NLP functions the solve evaluated (CasADi's instruction
+        counts times the calls): derivatives only, the solver's own linear algebra not counted."""
+        counts = self._op_counts.setdefault(id(solver), {})
+        total = 0
+        for key, calls in stats.items():
+            if not key.startswith("n_call_nlp") or not calls:
+                continue
+            name = key[len("n_call_"):]
+            if name not in counts:
+                try:
+                    counts[name] = int(solver.get_function(name).n_instructions())
+                except RuntimeError:
+                    counts[name] = 0
+            total += int(calls) * counts[name]
+        return total
 
     def outputs(self, q: Sequence[float], u: float, params: np.ndarray) -> tuple[float, list[float]]:
         """U and the regular form's x at (q, u), for the records.
@@ -387,6 +405,18 @@ class RunSolver:
     params : numpy.ndarray
         The model parameters the controller is given (the nominal ones, in a fair test).
     u_limit : float
+    w, lam_x, lam_g : numpy.ndarray, optional
+        The last plan (the decision vector) and its multipliers; None before the first solve.
+    times : list of float
+        Every solve's wall time, s.
+    failed : int
+        Failed solves.
+    iterations : int
+        Solver iterations in all.
+    ops : int
+        Operations of the NLP functions evaluated in all (`NmpcProblem` counts them).
+    messages : dict of str to int
+        The solver's return statuses, counted.
     """
 
     problem: NmpcProblem
@@ -398,6 +428,7 @@ class RunSolver:
     times: list[float] = field(default_factory=list)
     failed: int = 0
     iterations: int = 0
+    ops: int = 0
     messages: dict[str, int] = field(default_factory=dict)
 
     def step(self, x0: np.ndarray, xr: np.ndarray) -> tuple[float, int]:
@@ -428,6 +459,7 @@ class RunSolver:
         res = pb.solve(solver, x0, xr, self.params, self.u_limit, w0, *((lx, lg) if use_rti else (None, None)))
         self.times.append(res["wall_s"])
         self.iterations += res["iterations"]
+        self.ops += res["ops"]
         self.messages[res["message"]] = self.messages.get(res["message"], 0) + 1
         status = 0
         if res["ok"]:

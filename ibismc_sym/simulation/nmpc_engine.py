@@ -16,7 +16,7 @@ shifted previous plan applied), the late ones (longer than the period) and the w
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -65,7 +65,9 @@ class SolveStats:
         dict
         """
         t = self.times
-        pick = (lambda f: float(f(t)) if t.size else float("nan"))
+
+        def pick(f) -> float:
+            return float(f(t)) if t.size else float("nan")
         return {"solves": int(self.n_solves.sum()), "failed": int(self.n_failed.sum()),
                 "late": int(self.n_late.sum()), "runs_with_failures": int(np.sum(self.n_failed > 0)),
                 "median_s": pick(np.median), "p99_s": pick(lambda v: np.percentile(v, 99)), "max_s": pick(np.max),
@@ -93,20 +95,22 @@ class SolveStats:
         return SolveStats(**cat, messages=msgs)
 
 
-@dataclass
 class NmpcResult(EngineResult):
     """An `EngineResult` with the record of the NMPC's solves.
 
     Parameters
     ----------
-    solves : SolveStats, optional
+    result : EngineResult
+        The engine's metrics.
+    solves : SolveStats
         Row i is run i.
-    options : str, optional
+    options : str
         `NmpcOptions.describe`.
     """
 
-    solves: SolveStats | None = None
-    options: str = ""
+    def __init__(self, result: EngineResult, solves: SolveStats, options: str):
+        super().__init__(**{f.name: getattr(result, f.name) for f in fields(result)})
+        self.solves, self.options = solves, options
 
 
 class NmpcEngine(BatchEngine):
@@ -186,5 +190,4 @@ class NmpcEngine(BatchEngine):
         law.runs.clear()
         stats = SolveStats(n_solves, n_failed, n_late, med, worst, iters,
                            np.concatenate(times) if times else np.zeros(0), msgs)
-        fields_ = {k: getattr(res, k) for k in res.__dataclass_fields__}
-        return NmpcResult(**fields_, solves=stats, options=self.options.describe())
+        return NmpcResult(res, stats, self.options.describe())
