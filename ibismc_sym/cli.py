@@ -32,6 +32,7 @@ from ibismc_sym.reports.synthesis_report import linearization_dict, write_synthe
 from ibismc_sym.reports.tune_report import write_tune_outputs
 from ibismc_sym.simulation.controllers import BACKENDS as CONTROLLER_BACKENDS
 from ibismc_sym.simulation.metrics import unsettled_text
+from ibismc_sym.simulation.nmpc import NMPC_VARIANTS
 from ibismc_sym.synthesis.baseline_laws import BASELINES
 from ibismc_sym.synthesis.stages import synthesize_file
 
@@ -42,9 +43,10 @@ BACKENDS = ("auto", *CONTROLLER_BACKENDS)
 
 def _compare_list(text: str) -> tuple[str, ...]:
     names = tuple(n.strip() for n in text.split(",") if n.strip())
-    unknown = [n for n in names if n not in BASELINES]
+    known = (*BASELINES, *NMPC_VARIANTS)
+    unknown = [n for n in names if n not in known]
     if unknown:
-        raise argparse.ArgumentTypeError(f"unknown baseline {unknown[0]!r} (choose from {', '.join(BASELINES)})")
+        raise argparse.ArgumentTypeError(f"unknown baseline {unknown[0]!r} (choose from {', '.join(known)})")
     return names
 
 
@@ -66,8 +68,9 @@ def _parser(name: str | None, description: str, simulation: bool = False, epilog
                        help="generated controller code the simulation runs (default: auto, the C where a "
                             "compiler works, else python); a named backend that cannot be built is an error")
         p.add_argument("--compare", type=_compare_list, default=BASELINES, metavar="LIST",
-                       help="baselines beside the IBISMC, comma separated, from sosmc,lqr "
-                            "(default: sosmc,lqr; '' for none)")
+                       help="baselines beside the IBISMC, comma separated, from sosmc,lqr,nmpc,nmpc-rti "
+                            "(default: sosmc,lqr; '' for none; nmpc: IPOPT at 50 Hz, horizon 40, each solve "
+                            "recorded; nmpc-rti: one SQP step a sample)")
     return p
 
 

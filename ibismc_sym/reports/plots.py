@@ -19,9 +19,11 @@ STYLES = {
     "sosmc": {"color": "#d1495b", "lw": 1.4, "ls": "--"},
     "lqr": {"color": "#2e8b57", "lw": 1.4, "ls": "-."},
     "published": {"color": "#8c6d1f", "lw": 1.4, "ls": ":"},
+    "nmpc": {"color": "#6a3d9a", "lw": 1.4, "ls": (0, (5, 1, 1, 1))},
+    "nmpc-rti": {"color": "#b15928", "lw": 1.2, "ls": (0, (1, 1))},
 }
 LABELS = {"ibismc": "IBISMC (this tool)", "sosmc": "SOSMC (twisting stand-in)", "lqr": "LQR",
-          "published": "IBISMC, published gains"}
+          "published": "IBISMC, published gains", "nmpc": "NMPC (IPOPT)", "nmpc-rti": "NMPC (RTI)"}
 
 
 def _pyplot():

@@ -13,6 +13,7 @@ import math
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
+import numpy as np
 import sympy
 
 from ibismc_sym.analysis.linearization import LinearizationError, disturbance_steady_states
@@ -26,6 +27,7 @@ from ibismc_sym.reports import plots
 from ibismc_sym.reports.synthesis_report import linearization_dict
 from ibismc_sym.simulation import baselines, closed_loop, metrics
 from ibismc_sym.simulation.controllers import make_controller, resolve_backend
+from ibismc_sym.simulation.nmpc import NMPC_VARIANTS, NmpcController, NmpcOptions, NmpcProblem
 from ibismc_sym.simulation.plant import Plant
 from ibismc_sym.synthesis.baseline_laws import TwistingGains
 from ibismc_sym.synthesis.lqr import lqr_design
@@ -112,6 +114,9 @@ def simulate_and_report(synthesis, folder: Path, backend: str = "python",
     extra: dict[str, Any] = {}
     baseline_backend = "c" if used_backend == "c" else "python"
     for name in compare:
+        if name in NMPC_VARIANTS:  # at its own rate, on the same plant; every solve recorded
+            runs[name], extra[name] = _nmpc_run(synthesis, name, plant, progress)
+            continue
         ctrl = baselines.make_baseline(name, synthesis, backend=baseline_backend)
         runs[name] = closed_loop.simulate(synthesis, ctrl, plant=plant, progress=progress, label=name.upper())
         if name == "sosmc":
@@ -170,6 +175,19 @@ def simulate_and_report(synthesis, folder: Path, backend: str = "python",
         pngs.append(plots.plot_outputs_single(published, runs["ibismc"], folder, names, units, scales))
     write_atomic(folder / "report.md", _report(synthesis, out, runs, published, [p.name for p in pngs], benchmark))
     return out
+
+
+def _nmpc_run(synthesis, variant: str, plant: Plant, progress: bool) -> tuple[closed_loop.SimResult, dict]:
+    """The NMPC baseline's run (ibismc_sym.simulation.nmpc, its default options) and the record of its solves."""
+    ctrl = NmpcController(NmpcProblem(synthesis, NmpcOptions(variant=variant)))
+    opts = ctrl.problem.options
+    res = closed_loop.simulate(synthesis, ctrl, plant=plant, period=opts.period, progress=progress,
+                               label=variant.upper())
+    t = np.asarray(ctrl.run.times) if ctrl.run is not None else np.zeros(0)
+    failed = ctrl.run.failed if ctrl.run is not None else 0
+    return res, {"options": opts.describe(), "solves": int(t.size), "failed": int(failed),
+                 "late": int(np.sum(t > opts.period)), "median_s": float(np.median(t)) if t.size else None,
+                 "max_s": float(t.max()) if t.size else None}
 
 
 def _steady_states(synthesis) -> list[dict]:
@@ -259,7 +277,8 @@ def _report(synthesis, out, runs, published, pngs, benchmark) -> str:
         tracking_fraction=metrics.TRACKING_TRANSIENT_FRACTION,
         metric_rows=METRIC_ROWS, u_rows=U_ROWS, table1=table1, aims=aims,
         published=out.get("published_gains") if published is not None else None,
-        rb=out["ibismc"]["robustness"], sosmc=bl.get("sosmc"), lqr=lqr, lin=out["linearization"],
+        rb=out["ibismc"]["robustness"], sosmc=bl.get("sosmc"), lqr=lqr,
+        nmpc=[bl[k] for k in NMPC_VARIANTS if k in bl], lin=out["linearization"],
         steady=out["disturbance_steady_state"],
         lqr_Q=str(tuple(lqr["Q"])) if lqr else "",
         lqr_poles=", ".join(f"{_f(re)}{'+' if im >= 0 else '-'}{_f(abs(im))}j"
