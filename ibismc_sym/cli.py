@@ -298,7 +298,19 @@ def _robustness_parser() -> argparse.ArgumentParser:
                     "velocity estimator. Writes robustness.md, robustness.json and the plots into OUTDIR/<name>/.")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on a dask.distributed scheduler (tcp://host:port)")
     p.add_argument("--quick", action="store_true", help="smaller grids (for a first look)")
+    p.add_argument("--compare", type=_nmpc_list, default=(), metavar="LIST",
+                   help="NMPC variants beside the IBISMC and the LQR, from nmpc,nmpc-rti (default none: an NMPC "
+                        "solves an NLP every sample; it runs on a subgrid and ten parameter draws)")
     return p
+
+
+def _nmpc_list(text: str) -> tuple[str, ...]:
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    unknown = [n for n in names if n not in NMPC_VARIANTS]
+    if unknown:
+        raise argparse.ArgumentTypeError(f"unknown NMPC variant {unknown[0]!r} "
+                                         f"(choose from {', '.join(NMPC_VARIANTS)})")
+    return names
 
 
 def run_robustness(args: argparse.Namespace) -> int:
@@ -318,7 +330,7 @@ def run_robustness(args: argparse.Namespace) -> int:
     report("simulating the robustness scenarios")
     with staged_output(args.outdir, synthesis.model.name, keep_existing=True) as folder:
         summary = robustness_report(synthesis, folder, scheduler=args.scheduler, quick=args.quick,
-                                    progress=not args.quiet)
+                                    progress=not args.quiet, nmpc=args.compare)
     for line in summary:
         report.info(f"  {line}")
     report.info(f"wrote {Path(args.outdir) / synthesis.model.name / 'robustness.md'}")

@@ -30,9 +30,34 @@ from ibismc_sym.simulation import closed_loop
 from ibismc_sym.simulation.batch import BatchEngine
 from ibismc_sym.simulation.distributed import run_batch
 from ibismc_sym.simulation.metrics import settle_dwell
+from ibismc_sym.simulation.nmpc import NmpcOptions
+from ibismc_sym.simulation.nmpc_engine import NmpcEngine
 from ibismc_sym.simulation.scenario_runs import settle_bands
 
-__all__ = ["robustness_report"]
+__all__ = ["robustness_report", "nmpc_subgrid", "NMPC_DRAWS"]
+
+# The NMPC solves an NLP every sample, some ten thousand times the IBISMC's step: it runs on a
+# subgrid of the region-of-attraction grid and on the first of the parameter draws, and the
+# IBISMC and the LQR are shown on the same starts and draws beside it.
+NMPC_DRAWS = 10
+
+
+def nmpc_subgrid(n1: int, n2: int) -> np.ndarray:
+    """The region-of-attraction starts the NMPC runs: about 3 x 5 points of the n1 x n2 grid, its corners included.
+
+    Parameters
+    ----------
+    n1, n2 : int
+        The grid's size in p1 and p2.
+
+    Returns
+    -------
+    numpy.ndarray
+        (n1 * n2,) bool, p1 major as `roa_starts`.
+    """
+    sub = np.zeros((n1, n2), bool)
+    sub[::max(1, (n1 - 1) // 2), ::max(1, (n2 - 1) // 4)] = True
+    return sub.ravel()
 
 
 def _num(v) -> str:
@@ -40,7 +65,7 @@ def _num(v) -> str:
 
 
 def robustness_report(synthesis, folder, *, scheduler: str | None = None, quick: bool = False,
-                      progress: bool = False) -> list[str]:
+                      progress: bool = False, nmpc: tuple[str, ...] = ()) -> list[str]:
     """robustness.md, robustness.json and the PNGs: the IBISMC beside LQR on four tests.
 
     1. region of attraction: a grid of (p1(0), p2(0)), zero velocities, each cell's outcome;
@@ -59,6 +84,11 @@ def robustness_report(synthesis, folder, *, scheduler: str | None = None, quick:
     quick : bool, optional
         Smaller grids.
     progress : bool, optional
+        tqdm bars.
+    nmpc : tuple of str, optional
+        NMPC variants ("nmpc", "nmpc-rti") to run beside them, on `nmpc_subgrid` of the region of
+        attraction, the first `NMPC_DRAWS` parameter draws and the noisy sensor, at the NMPC's
+        own rate, in this process (not on the scheduler).
 
     Returns
     -------
@@ -87,6 +117,7 @@ def robustness_report(synthesis, folder, *, scheduler: str | None = None, quick:
     ib, lq = both(engine.runs(q0=starts), "roa")
     c_ib = classify(ib.outcome, ib.status, ib.settled)
     c_lq = classify(lq.outcome, lq.status, lq.settled)
+    c_roa_ib, c_roa_lq = c_ib, c_lq
     plot_outcome_maps(g1, g2, {"IBISMC": c_ib, "LQR": c_lq}, OUTCOME_CLASSES, (names[0], names[2]), scale2,
                       folder / "robustness_roa.png")
 
@@ -110,6 +141,7 @@ def robustness_report(synthesis, folder, *, scheduler: str | None = None, quick:
     n_draws = 40 if quick else 200
     draws, rel = parameter_draws(engine, n_draws)
     ib, lq = both(engine.runs(q0=q0, plant_params=draws), "mc")
+    mc_ib, mc_lq = ib.settled, lq.settled
     tests["parameter_error"] = {"draws": n_draws, "relative": 0.2,
                                 "parameters": [n for n, r in zip(engine.plant_param_names, rel) if r > 0],
                                 "ibismc_settled_share": float(np.mean(ib.settled)),
@@ -134,6 +166,9 @@ def robustness_report(synthesis, folder, *, scheduler: str | None = None, quick:
                                  "u_tv": float(ib.u_tv[0])},
                       "lqr": {"settled": bool(lq.settled[0]), "u_rms": float(lq.u_rms[0]),
                               "u_tv": float(lq.u_tv[0])}}
+    if nmpc:
+        tests["nmpc"] = _nmpc_tests(synthesis, nmpc, bands, starts, len(g1), len(g2), draws, q0, std,
+                                    {"roa": (c_roa_ib, c_roa_lq), "draws": (mc_ib, mc_lq)}, progress)
     data = json_ready({"model": m.name, "bands": dict(zip(names, bands.tolist())),
                        "dwell_s": float(settle_dwell(m.simulation.duration)), "tests": tests})
     write_atomic(folder / "robustness.json", json.dumps(data, indent=2) + "\n")
@@ -157,3 +192,30 @@ def robustness_report(synthesis, folder, *, scheduler: str | None = None, quick:
             f"LQR {100 * tests['parameter_error']['lqr_settled_share']:.0f} %",
             f"slowest rate that settles: IBISMC {slowest('ibismc')}, LQR {slowest('lqr')}",
             f"noise: RMS u IBISMC {quiet('ibismc')}, LQR {quiet('lqr')}"]
+
+
+def _nmpc_tests(synthesis, variants, bands, starts, n1: int, n2: int, draws, q0, std, others: dict,
+                progress: bool) -> dict:
+    """The NMPC's share of the tests, with the IBISMC's and the LQR's on the same starts and draws."""
+    sub = nmpc_subgrid(n1, n2)
+    roa_ib, roa_lq = others["roa"]
+    mc_ib, mc_lq = others["draws"]
+    k = min(NMPC_DRAWS, len(draws))
+    out = {"roa_starts": int(sub.sum()), "draws": k,
+           "ibismc": {"roa_settled_share": float(np.mean(roa_ib[sub] == 0)), "draws_settled_share":
+                      float(np.mean(mc_ib[:k]))},
+           "lqr": {"roa_settled_share": float(np.mean(roa_lq[sub] == 0)), "draws_settled_share":
+                   float(np.mean(mc_lq[:k]))}}
+    for v in variants:
+        eng = NmpcEngine(synthesis, NmpcOptions(variant=v))
+        roa = eng.run(eng.runs(q0=starts[sub]), settle_band=bands, progress=progress)
+        mc = eng.run(eng.runs(q0=q0, plant_params=draws[:k]), settle_band=bands, progress=progress)
+        nz = eng.run(eng.runs(q0=q0, noise_std=std, seed=1, sensed=True), settle_band=bands)
+        solves = [r.solves for r in (roa, mc, nz)]
+        total = {key: sum(x.summary()[key] for x in solves) for key in ("solves", "failed", "late")}
+        times = np.concatenate([x.times for x in solves])
+        out[v] = {"options": eng.options.describe(), "roa_settled_share": float(np.mean(roa.settled)),
+                  "draws_settled_share": float(np.mean(mc.settled)),
+                  "noise": {"settled": bool(nz.settled[0]), "u_rms": float(nz.u_rms[0])},
+                  "solves": {**total, "median_s": float(np.median(times)), "max_s": float(np.max(times))}}
+    return out
