@@ -157,9 +157,22 @@ def nmpc_timing(synthesis, options: NmpcOptions) -> dict:
     beside it): wall time per solve and operations per solve (`NmpcProblem._ops`)."""
     ctrl = NmpcController(NmpcProblem(synthesis, options))
     closed_loop.simulate(synthesis, ctrl, period=options.period)
-    t = np.asarray(ctrl.run.times)
+    t, c = np.asarray(ctrl.run.times), np.asarray(ctrl.run.cpu_times)
     return {"solves": int(t.size), "median_s": float(np.median(t)), "p99_s": float(np.percentile(t, 99)),
-            "max_s": float(t.max()), "failed": ctrl.run.failed, "ops_per_solve": ctrl.run.ops / max(1, t.size)}
+            "max_s": float(t.max()), "cpu_median_s": float(np.median(c)), "cpu_max_s": float(np.max(c)),
+            "failed": ctrl.run.failed, "ops_per_solve": ctrl.run.ops / max(1, t.size)}
+
+
+def timing_only(name: str, args) -> dict:
+    """The compute per step alone: the IBISMC's C step and the NMPC's solves along the run from the start."""
+    s = synthesize(load_model(str(ROOT / "examples" / f"{name}.yaml")))
+    out: dict = {"example": name, "load_average": os.getloadavg()}
+    with tempfile.TemporaryDirectory() as tmp:
+        out["ibismc_c_step"] = ibismc_c_step(s, Path(tmp))
+    for variant in ("nmpc", "nmpc-rti"):
+        out[variant] = nmpc_timing(s, NmpcOptions(horizon=args.horizon, period=args.period, variant=variant))
+    out["load_average_after"] = os.getloadavg()
+    return out
 
 
 def one_example(name: str, args, cache: dict) -> dict:
@@ -274,7 +287,12 @@ def main() -> int:
     ap.add_argument("--period", type=float, default=NmpcOptions.period)
     ap.add_argument("--skip-firmware", action="store_true")
     ap.add_argument("--json", default=str(ROOT / "bench" / "nmpc_results.json"))
+    ap.add_argument("--timing-only", action="store_true", help="only the compute per step (C step, NMPC solves)")
     args = ap.parse_args()
+    if args.timing_only:
+        rows = [timing_only(name, args) for name in args.examples]
+        print(json.dumps(rows, indent=2))
+        return 0
     cache: dict = {}
     results = []
     for name in args.examples:

@@ -348,7 +348,8 @@ class NmpcProblem:
             ok = finite and st.get("return_status") != "Search_Direction_Becomes_Too_Small" and _qp_ok(st)
         return {"w": w, "lam_x": np.asarray(sol["lam_x"]).ravel(), "lam_g": np.asarray(sol["lam_g"]).ravel(),
                 "ok": ok, "wall_s": float(st.get("t_wall_total", wall)), "iterations": int(st.get("iter_count", 0)),
-                "message": str(st.get("return_status", "")), "ops": self._ops(solver, st)}
+                "message": str(st.get("return_status", "")), "ops": self._ops(solver, st),
+                "cpu_s": float(st.get("t_proc_total", math.nan))}
 
     def _ops(self, solver: ca.Function, stats: Mapping) -> int:
         """The elementary operations of the NLP functions the solve evaluated (CasADi's instruction
@@ -409,6 +410,8 @@ class RunSolver:
         The last plan (the decision vector) and its multipliers; None before the first solve.
     times : list of float
         Every solve's wall time, s.
+    cpu_times : list of float
+        Every solve's processor time, s (CasADi's; what other processes on the machine do not change).
     failed : int
         Failed solves.
     iterations : int
@@ -426,6 +429,7 @@ class RunSolver:
     lam_x: np.ndarray | None = None
     lam_g: np.ndarray | None = None
     times: list[float] = field(default_factory=list)
+    cpu_times: list[float] = field(default_factory=list)
     failed: int = 0
     iterations: int = 0
     ops: int = 0
@@ -458,6 +462,7 @@ class RunSolver:
         solver = pb._rti if use_rti else pb._ipopt
         res = pb.solve(solver, x0, xr, self.params, self.u_limit, w0, *((lx, lg) if use_rti else (None, None)))
         self.times.append(res["wall_s"])
+        self.cpu_times.append(res["cpu_s"])
         self.iterations += res["iterations"]
         self.ops += res["ops"]
         self.messages[res["message"]] = self.messages.get(res["message"], 0) + 1
