@@ -213,6 +213,11 @@ def one_example(name: str, args, cache: dict) -> dict:
                 row["noise_u_rms"] = float(res.u_rms[0])
                 row["noise_settled"] = bool(res.settled[0])
         out[label] = row
+    out["nmpc_inputs"] = nmpc_inputs(s, bands, starts[sub], draws, std)
+    reused = _reusable(args, out["nmpc_inputs"])
+    if reused is not None:  # the same plant, starts, draws and sensor: the same NMPC runs
+        out.update({v: reused[v] for v in ("nmpc", "nmpc-rti")}, nmpc_reused_from=reused["example"])
+        return out
     # the NMPC: converged and real-time iteration, at its own rate
     for variant in ("nmpc", "nmpc-rti"):
         opts = NmpcOptions(horizon=args.horizon, period=args.period, variant=variant)
@@ -234,6 +239,28 @@ def one_example(name: str, args, cache: dict) -> dict:
             cache[key] = row
         out[variant] = cache[key]
     return out
+
+
+def nmpc_inputs(s, bands, starts, draws, std) -> str:
+    """A digest of everything the NMPC's runs depend on (not the IBISMC's gains, not the model's name)."""
+    import hashlib
+    eng = BatchEngine(s, "numpy", controller="lqr")
+    m = s.model
+    text = repr(([str(e) for e in eng.spec.plant.exprs], sorted(m.parameters.items()), eng.spec.limits,
+                 eng.spec.q0, eng.spec.period, eng.spec.duration, m.input_limit, np.round(bands, 15).tolist(),
+                 np.round(starts, 15).tolist(), np.round(draws, 15).tolist(), np.round(std, 15).tolist(),
+                 repr(eng.spec.sensing.sensors), [str(r) for r in eng.spec.reference]))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _reusable(args, digest: str) -> dict | None:
+    """An earlier example's NMPC rows (--reuse-nmpc JSON) whose inputs have this digest."""
+    if not args.reuse_nmpc:
+        return None
+    for row in json.loads(Path(args.reuse_nmpc).read_text()):
+        if row.get("nmpc_inputs") == digest:
+            return row
+    return None
 
 
 def pct(v: float) -> str:
@@ -287,6 +314,8 @@ def main() -> int:
     ap.add_argument("--period", type=float, default=NmpcOptions.period)
     ap.add_argument("--skip-firmware", action="store_true")
     ap.add_argument("--json", default=str(ROOT / "bench" / "nmpc_results.json"))
+    ap.add_argument("--reuse-nmpc", metavar="JSON", help="take the NMPC's rows from this earlier output where an "
+                    "example's NMPC inputs are the same (the robust and the quiet cart)")
     ap.add_argument("--timing-only", action="store_true", help="only the compute per step (C step, NMPC solves)")
     args = ap.parse_args()
     if args.timing_only:
