@@ -98,3 +98,13 @@ def test_a_failed_solve_is_recorded_never_hidden(cart_synthesis):
     r = S.simulate(cart_synthesis, ctrl, duration=0.3, period=0.05)
     assert ctrl.run.failed == st.n_failed[0]
     assert np.any(r.ctrl_status & int(Status.FALLBACK))
+
+
+def test_the_command_line_names_the_nmpc_variants():
+    import argparse
+
+    from ibismc_sym.cli import _compare_list, _nmpc_list
+    assert _compare_list("lqr,nmpc,nmpc-rti") == ("lqr", "nmpc", "nmpc-rti")
+    assert _nmpc_list("nmpc-rti") == ("nmpc-rti",)
+    with pytest.raises(argparse.ArgumentTypeError, match="nmpc, nmpc-rti"):
+        _nmpc_list("lqr")
