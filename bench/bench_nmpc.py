@@ -222,7 +222,7 @@ def one_example(name: str, args, cache: dict) -> dict:
     for variant in ("nmpc", "nmpc-rti"):
         opts = NmpcOptions(horizon=args.horizon, period=args.period, variant=variant)
         ne = NmpcEngine(s, opts)  # the runs' layout; the solves run in the workers
-        key = (ne.spec.digest, tuple(bands), variant, args.horizon, args.period, args.draws, tuple(args.roa_stride))
+        key = (out["nmpc_inputs"], variant, args.horizon, args.period)  # not the IBISMC's gains, not the name
         if key not in cache:
             t0 = time.perf_counter()
             allruns = Runs.concat([ne.own(ne.runs(**sets[k])) for k in ("roa", "draws", "start", "noise")])
