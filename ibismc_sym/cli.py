@@ -35,6 +35,7 @@ from ibismc_sym.reports.synthesis_report import linearization_dict, write_synthe
 from ibismc_sym.reports.tune_report import write_tune_outputs
 from ibismc_sym.simulation.controllers import BACKENDS as CONTROLLER_BACKENDS
 from ibismc_sym.simulation.metrics import unsettled_text
+from ibismc_sym.simulation.nmpc import NMPC_VARIANTS
 from ibismc_sym.synthesis.baseline_laws import BASELINES
 from ibismc_sym.synthesis.stages import synthesize_file
 
@@ -45,9 +46,10 @@ BACKENDS = ("auto", *CONTROLLER_BACKENDS)
 
 def _compare_list(text: str) -> tuple[str, ...]:
     names = tuple(n.strip() for n in text.split(",") if n.strip())
-    unknown = [n for n in names if n not in BASELINES]
+    known = (*BASELINES, *NMPC_VARIANTS)
+    unknown = [n for n in names if n not in known]
     if unknown:
-        raise argparse.ArgumentTypeError(f"unknown baseline {unknown[0]!r} (choose from {', '.join(BASELINES)})")
+        raise argparse.ArgumentTypeError(f"unknown baseline {unknown[0]!r} (choose from {', '.join(known)})")
     return names
 
 
@@ -69,8 +71,9 @@ def _parser(name: str | None, description: str, simulation: bool = False, epilog
                        help="generated controller code the simulation runs (default: auto, the C where a "
                             "compiler works, else python); a named backend that cannot be built is an error")
         p.add_argument("--compare", type=_compare_list, default=BASELINES, metavar="LIST",
-                       help="baselines beside the IBISMC, comma separated, from sosmc,lqr "
-                            "(default: sosmc,lqr; '' for none)")
+                       help="baselines beside the IBISMC, comma separated, from sosmc,lqr,nmpc,nmpc-rti "
+                            "(default: sosmc,lqr; '' for none; nmpc: IPOPT at 50 Hz, horizon 40, each solve "
+                            "recorded; nmpc-rti: one SQP step a sample)")
     return p
 
 
@@ -313,7 +316,19 @@ def _robustness_parser() -> argparse.ArgumentParser:
                     "velocity estimator. Writes robustness.md, robustness.json and the plots into OUTDIR/<name>/.")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on a dask.distributed scheduler (tcp://host:port)")
     p.add_argument("--quick", action="store_true", help="smaller grids (for a first look)")
+    p.add_argument("--compare", type=_nmpc_list, default=(), metavar="LIST",
+                   help="NMPC variants beside the IBISMC and the LQR, from nmpc,nmpc-rti (default none: an NMPC "
+                        "solves an NLP every sample; it runs on a subgrid and ten parameter draws)")
     return p
+
+
+def _nmpc_list(text: str) -> tuple[str, ...]:
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    unknown = [n for n in names if n not in NMPC_VARIANTS]
+    if unknown:
+        raise argparse.ArgumentTypeError(f"unknown NMPC variant {unknown[0]!r} "
+                                         f"(choose from {', '.join(NMPC_VARIANTS)})")
+    return names
 
 
 def run_robustness(args: argparse.Namespace) -> int:
@@ -333,7 +348,7 @@ def run_robustness(args: argparse.Namespace) -> int:
     report("simulating the robustness scenarios")
     with staged_output(args.outdir, synthesis.model.name, keep_existing=True) as folder:
         summary = robustness_report(synthesis, folder, scheduler=args.scheduler, quick=args.quick,
-                                    progress=not args.quiet)
+                                    progress=not args.quiet, nmpc=args.compare)
     for line in summary:
         report.info(f"  {line}")
     report.info(f"wrote {Path(args.outdir) / synthesis.model.name / 'robustness.md'}")
