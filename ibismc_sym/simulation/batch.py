@@ -554,6 +554,7 @@ class BatchEngine:
     def _run_group(self, runs: Runs, idx: np.ndarray, plant: np.ndarray, h: float, n: int, sub: int,
                    band: np.ndarray, after: np.ndarray, out: dict[str, np.ndarray]) -> None:
         """One group of the numpy path (the runs `idx`, of one period, length and substeps)."""
+        assert self._law is not None and self._acc is not None and self._estimator is not None  # the numpy path's
         NumpyGroup(self._law, self._acc, self._ref_fn, self.spec.limits, runs, idx, plant, h, n, sub,
                    band, after, self.sensing, self._estimator).run(out)
 

@@ -43,7 +43,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import casadi as ca
 import numpy as np
@@ -230,7 +230,7 @@ class NmpcProblem:
         Q, P = ca.DM(self.Q), ca.DM(self.terminal)
         xs = [w[_BLOCK * k:_BLOCK * k + _NX] for k in range(N + 1)]
         us = [w[_BLOCK * k + _NX] for k in range(N)]
-        J = 0
+        J: Any = 0
         g = [xs[0] - x0]
         for k in range(N):
             e = xs[k] - xr
@@ -245,7 +245,7 @@ class NmpcProblem:
     def _solver(self, variant: str) -> ca.Function:
         opt = self.options
         if variant == "nmpc":
-            ipopt = {"print_level": 0, "sb": "yes", "max_iter": int(opt.max_iter), "tol": float(opt.tol)}
+            ipopt: dict[str, Any] = {"print_level": 0, "sb": "yes", "max_iter": int(opt.max_iter), "tol": float(opt.tol)}
             if opt.max_wall_s is not None:
                 ipopt["max_wall_time"] = float(opt.max_wall_s)
             return ca.nlpsol("nmpc", "ipopt", self.nlp, {"ipopt": ipopt, "print_time": False, "error_on_fail": False,
@@ -333,7 +333,7 @@ class NmpcProblem:
             w, lam_x, lam_g (numpy arrays), ok, wall_s, iterations, message.
         """
         lbx, ubx = self.bounds(u_limit)
-        args = {"x0": w0, "p": np.concatenate([x0, xr, params]), "lbx": lbx, "ubx": ubx, "lbg": 0.0, "ubg": 0.0}
+        args: dict[str, Any] = {"x0": w0, "p": np.concatenate([x0, xr, params]), "lbx": lbx, "ubx": ubx, "lbg": 0.0, "ubg": 0.0}
         if lam_x0 is not None:
             args["lam_x0"], args["lam_g0"] = lam_x0, lam_g0
         start = time.perf_counter()
@@ -368,7 +368,7 @@ class NmpcProblem:
             total += int(calls) * counts[name]
         return total
 
-    def outputs(self, q: Sequence[float], u: float, params: np.ndarray) -> tuple[float, list[float]]:
+    def outputs(self, q: Sequence[float] | np.ndarray, u: float, params: np.ndarray) -> tuple[float, list[float]]:
         """U and the regular form's x at (q, u), for the records.
 
         Parameters
@@ -454,12 +454,14 @@ class RunSolver:
         if first:
             w0, lx, lg = pb.guess(x0), None, None
         else:
+            assert self.w is not None
             w0 = NmpcProblem.shift(self.w, _BLOCK)
             w0[:_NX] = x0
             lx = None if self.lam_x is None else NmpcProblem.shift(self.lam_x, _BLOCK)
             lg = None if self.lam_g is None else NmpcProblem.shift(self.lam_g, _NX)
         use_rti = pb._rti is not None and not first
         solver = pb._rti if use_rti else pb._ipopt
+        assert solver is not None
         res = pb.solve(solver, x0, xr, self.params, self.u_limit, w0, *((lx, lg) if use_rti else (None, None)))
         self.times.append(res["wall_s"])
         self.cpu_times.append(res["cpu_s"])
@@ -486,7 +488,7 @@ class RunSolver:
         return u, status
 
 
-def _x_ref(ref: Sequence[float]) -> np.ndarray:
+def _x_ref(ref: Sequence[float] | np.ndarray) -> np.ndarray:
     """x_r = (r0, r1, 0, 0): the LQR's reference state."""
     return np.array([float(ref[0]), float(ref[1]), 0.0, 0.0])
 
@@ -512,7 +514,8 @@ class NmpcController:
         self.run: RunSolver | None = None
         self.u = self.U = self.sigma = 0.0
         self.b = math.inf
-        self.e, self.x = [0.0] * _NX, [0.0] * _NX
+        self.e: Sequence[float] = [0.0] * _NX
+        self.x: Sequence[float] = [0.0] * _NX
         self.status = 0
 
     def reset(self, q: Sequence[float], ref: Sequence[float] | None = None) -> int:

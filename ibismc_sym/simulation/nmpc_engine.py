@@ -152,7 +152,7 @@ class NmpcEngine(BatchEngine):
 
     def _run_group(self, runs, idx, plant, h, n, sub, band, after, out) -> None:
         """The group's runs get their result rows as their ids (the solvers' record is kept by row)."""
-        self._law.begin(idx)  # type: ignore[attr-defined]
+        self._law.begin(idx)  # type: ignore[union-attr]  # the NMPC's law, set in __init__
         super()._run_group(runs, idx, plant, h, n, sub, band, after, out)
 
     def run(self, runs: Runs, **kwargs: Any) -> NmpcResult:
@@ -175,7 +175,8 @@ class NmpcEngine(BatchEngine):
         z = np.zeros(R, dtype=int)
         n_solves, n_failed, n_late, iters = z.copy(), z.copy(), z.copy(), z.copy()
         med, worst = np.full(R, np.nan), np.full(R, np.nan)
-        times, msgs = [], {}
+        times: list = []
+        msgs: dict = {}
         for i in range(R):
             rs = law.runs.get(i)
             if rs is None or not rs.times:
