@@ -245,7 +245,8 @@ class NmpcProblem:
     def _solver(self, variant: str) -> ca.Function:
         opt = self.options
         if variant == "nmpc":
-            ipopt: dict[str, Any] = {"print_level": 0, "sb": "yes", "max_iter": int(opt.max_iter), "tol": float(opt.tol)}
+            ipopt: dict[str, Any] = {"print_level": 0, "sb": "yes", "max_iter": int(opt.max_iter),
+                                     "tol": float(opt.tol)}
             if opt.max_wall_s is not None:
                 ipopt["max_wall_time"] = float(opt.max_wall_s)
             return ca.nlpsol("nmpc", "ipopt", self.nlp, {"ipopt": ipopt, "print_time": False, "error_on_fail": False,
@@ -333,7 +334,8 @@ class NmpcProblem:
             w, lam_x, lam_g (numpy arrays), ok, wall_s, iterations, message.
         """
         lbx, ubx = self.bounds(u_limit)
-        args: dict[str, Any] = {"x0": w0, "p": np.concatenate([x0, xr, params]), "lbx": lbx, "ubx": ubx, "lbg": 0.0, "ubg": 0.0}
+        args: dict[str, Any] = {"x0": w0, "p": np.concatenate([x0, xr, params]), "lbx": lbx, "ubx": ubx,
+                                "lbg": 0.0, "ubg": 0.0}
         if lam_x0 is not None:
             args["lam_x0"], args["lam_g0"] = lam_x0, lam_g0
         start = time.perf_counter()
