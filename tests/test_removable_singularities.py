@@ -24,7 +24,7 @@ from ibismc_sym.synthesis.singularities import find_removable, sample_points
 from ibismc_sym.synthesis.stages import synthesize
 
 ROOT = Path(__file__).resolve().parents[1]
-FRICTION = ROOT / "examples" / "cart_pendulum_friction.yaml"
+FRICTION = ROOT / "tests" / "models" / "hand_derived" / "cart_pendulum_friction.yaml"  # the M-form it edits
 x1, x2, x3, x4 = X
 LAW_SYMBOLS = (*X, *CHI, Z, *R[:5])
 

@@ -103,6 +103,7 @@ def test_search_does_every_step_that_fits_max_evaluations_and_none_that_does_not
     want = [1]
     while sum(want) + population <= max_evaluations:
         want.append(population)
+    want.append(1)  # the best, judged again as tuned.yaml writes it (rounded)
     assert made[0].calls == want and r.evaluations == sum(want)
 
 

@@ -249,7 +249,7 @@ def robustness_report(synthesis: Synthesis, folder, *, scheduler: str | None = N
             f"noise: RMS u IBISMC {quiet('ibismc')}, LQR {quiet('lqr')}"]
 
 
-def _nmpc_tests(synthesis, variants, bands, starts, n1: int, n2: int, draws, q0, std, others: dict,
+def _nmpc_tests(synthesis: Synthesis, variants, bands, starts, n1: int, n2: int, draws, q0, std, others: dict,
                 progress: bool) -> dict:
     """The NMPC's share of the tests, with the IBISMC's and the LQR's on the same starts and draws."""
     sub = nmpc_subgrid(n1, n2)
