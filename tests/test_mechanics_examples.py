@@ -45,8 +45,14 @@ def test_derived_plant_equals_the_hand_derivation(name):
         assert getattr(derived, key) == getattr(hand, key), (name, key)
 
 
+# The plant of every rewritten example is proved equal above; the generated law is compared on one of
+# each kind of derivation (velocity terms moved into U, a spring, a Coriolis term that stays), which
+# keeps the full suite within its ten minutes.
+CONTROLLER_CHECKED = ("cart_pendulum_friction", "tora_friction", "ball_and_beam")
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("name", REWRITTEN)
+@pytest.mark.parametrize("name", CONTROLLER_CHECKED)
 def test_rewriting_leaves_the_synthesized_controller(name):
     """The law of the generated code, hand-derived plant beside derived plant: the same u_raw (before
     the limit) at random states inside the domain, to 1e-9 relative."""

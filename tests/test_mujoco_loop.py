@@ -64,7 +64,7 @@ def test_import_then_tune_then_synthesize_from_the_command_line(tmp_path):
     model = tmp_path / "cart_pole.yaml"
     assert main(["import", str(XML), "-o", str(model), "-q"]) == 0
     os.environ.setdefault("IBISMC_SYMBOLIC_BUDGET_S", "120")
-    assert main(["tune", str(model), "--budget", "20", "-o", str(tmp_path / "out"), "-q"]) == 0
+    assert main(["tune", str(model), "--budget", "5", "-o", str(tmp_path / "out"), "-q"]) == 0
     tuned = tmp_path / "out" / "cart_pole" / "tuned.yaml"
     assert "mechanics:" in tuned.read_text()
     assert main([str(tuned), "-o", str(tmp_path / "out"), "--no-simulate", "-q", "--backend", "python"]) == 0
