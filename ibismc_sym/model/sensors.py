@@ -71,7 +71,7 @@ class EstimatorSpec:
     measurement_noise : mapping of str to float
         kalman: the measurement noise's standard deviation per measured signal (absent: the
         sensor's noise and its quantization, sqrt(noise^2 + resolution^2 / 12)).
-    poles : tuple of float
+    poles : tuple of complex
         luenberger: the observer's continuous-time poles, 1/s (absent: four times those of the
         LQR baseline's closed loop).
     """
@@ -81,7 +81,7 @@ class EstimatorSpec:
     lipschitz: Mapping[str, float] = field(default_factory=dict)
     process_noise: Mapping[str, float] = field(default_factory=dict)
     measurement_noise: Mapping[str, float] = field(default_factory=dict)
-    poles: tuple[float, ...] = ()
+    poles: tuple[complex, ...] = ()
 
 
 @dataclass(frozen=True)
