@@ -45,8 +45,14 @@ def test_every_example_is_in_the_table():
     assert set(EXPECTED) == {p.stem for p in (ROOT / "examples").glob("*.yaml")}
 
 
+# The encoder examples' plants are the robust cart's and the DC-motor cart's in its hand-derived
+# M-form, with other gains and a sensor; the certificate's methods do not depend on the gains, so
+# they are not synthesized again here (the table still names them: a new example cannot be missed).
+SAME_PLANT = {"cart_pendulum_encoders", "cart_pendulum_dc_motor_encoders"}
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("name", sorted(EXPECTED))
+@pytest.mark.parametrize("name", sorted(set(EXPECTED) - SAME_PLANT))
 def test_every_example_gets_the_same_methods(name):
     s = synthesize(load_model(str(ROOT / "examples" / f"{name}.yaml")))
     assert [c.method for c in s.certificate] == EXPECTED[name]

@@ -16,14 +16,14 @@ MODELS = Path(__file__).resolve().parent / "models"
 def test_tune_writes_its_files_and_keeps_the_budget(tmp_path, capsys):
     import time
     start = time.perf_counter()
-    assert main(["tune", str(MODELS / "sim_linear.yaml"), "-o", str(tmp_path), "--budget", "20", "-q"]) == 0
+    assert main(["tune", str(MODELS / "sim_linear.yaml"), "-o", str(tmp_path), "--budget", "8", "-q"]) == 0
     took = time.perf_counter() - start
     folder = tmp_path / "sim_linear"
     for f in ("tuned.yaml", "tune.md", "tune.json", "tune_convergence.png"):
         assert (folder / f).is_file(), f
     data = json.loads((folder / "tune.json").read_text())
-    assert data["wall_s"] <= 20 * 1.1
-    assert took < 20 * 1.1 + 30  # the search's budget, plus synthesis and writing
+    assert data["wall_s"] <= 8 * 1.1
+    assert took < 8 * 1.1 + 30  # the search's budget, plus synthesis and writing
     assert data["after"]["J"] <= data["before"]["J"]
     assert "band over the last 1 s or 10 %, whichever is longer, of the run" in (folder / "tune.md").read_text()
     assert capsys.readouterr().err == ""  # -q: errors only

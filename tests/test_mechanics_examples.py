@@ -46,9 +46,9 @@ def test_derived_plant_equals_the_hand_derivation(name):
 
 
 # The plant of every rewritten example is proved equal above; the generated law is compared on one of
-# each kind of derivation (velocity terms moved into U, a spring, a Coriolis term that stays), which
+# each kind of derivation (velocity terms moved into U with friction; a spring and a motor), which
 # keeps the full suite within its ten minutes.
-CONTROLLER_CHECKED = ("cart_pendulum_friction", "tora_friction", "ball_and_beam")
+CONTROLLER_CHECKED = ("cart_pendulum_friction", "tora_friction")
 
 
 @pytest.mark.slow

@@ -186,7 +186,8 @@ def test_simulate_and_report_writes_deterministic_outputs(cart, tmp_path):
     outs = []
     for run in ("a", "b"):
         folder = tmp_path / run / cart.model.name
-        data = simulate_and_report(cart, folder, backend="python", progress=False)
+        # the C backend's all-C loop where a compiler works: the Python one is held to it elsewhere
+        data = simulate_and_report(cart, folder, backend="auto", progress=False)
         outs.append(folder)
         assert set(data["controllers"]) == {"ibismc", "sosmc", "lqr"}
         for name, c in data["controllers"].items():
