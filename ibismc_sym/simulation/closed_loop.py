@@ -337,8 +337,9 @@ class _SensedRun:
     and the noise (n_steps + 1, n_y), or None."""
 
     def __init__(self, sensing: Sensing, est_params: Sequence[float], noise: np.ndarray | None):
-        self.sensing, self.est_params, self.noise = sensing, tuple(est_params), noise
-        self._keep: tuple = ()  # the arrays a call into C points at, alive until the next
+        self.sensing, self.est_params = sensing, tuple(est_params)
+        self.noise = None if noise is None else np.ascontiguousarray(noise, dtype=float)
+        self.c_params = np.array(self.est_params or [0.0], dtype=float)  # what the C loop reads
 
     def python(self, h: float) -> SensorChain:
         """The chain for the Python loop (the estimator's generated numpy module)."""
@@ -507,8 +508,5 @@ def _sensed_args(sensed: _SensedRun | None) -> tuple:
     """The fused loop's sensed arguments: the estimator's parameters and the noise (or NULL)."""
     if sensed is None:
         return ()
-    ep = np.array(sensed.est_params or [0.0], dtype=float)
-    noise = None if sensed.noise is None else np.ascontiguousarray(sensed.noise, dtype=float)
-    sensed._keep = (ep, noise)  # alive for the call
-    return (ep.ctypes.data_as(ctypes.POINTER(ctypes.c_double)),
-            None if noise is None else noise.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
+    return (sensed.c_params.ctypes.data_as(ctypes.POINTER(ctypes.c_double)),
+            None if sensed.noise is None else sensed.noise.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
