@@ -39,15 +39,29 @@ def body_lines(le: LawExpressions, printer: CPrinter) -> tuple[list[str], list[s
         expression) and ``comment`` (its name, for the outputs of the law stage; empty for x1..x4).
     """
     real = f"{le.name}_real"
-    x_lines = [f"const {real} {printer.doprint(sym)} = {printer.doprint(e)};" for sym, e in le.x_stage.temps]
+    used = _used_temporaries(le)
+    x_lines = [f"const {real} {printer.doprint(sym)} = {printer.doprint(e)};" for sym, e in le.x_stage.temps
+               if sym in used]
     x_lines += [f"const {real} x{i + 1} = {printer.doprint(e)};" for i, e in enumerate(le.x_stage.reduced)
                 if e != X[i]]  # the others are temporaries of the law stage
-    temp_lines = [f"const {real} {printer.doprint(sym)} = {printer.doprint(e)};" for sym, e in le.law_stage.temps]
+    temp_lines = [f"const {real} {printer.doprint(sym)} = {printer.doprint(e)};" for sym, e in le.law_stage.temps
+                  if sym in used]
     texts = [f"x{i + 1}" for i in range(4)] + [printer.doprint(e) for e in le.law_stage.reduced]
     comments = [""] * 4 + list(LAW_OUTPUTS)
     outputs = [{"macro": o.macro, "local": _step_local(o), "text": text, "comment": comment}
                for o, text, comment in zip(interface.LAW_OUTPUTS, texts, comments)]
     return x_lines, temp_lines, outputs
+
+
+def _used_temporaries(le: LawExpressions) -> set:
+    """The temporaries of both stages that an output reads, directly or through another temporary:
+    the C declares no other (an unread variable is dead code, MISRA C:2012 rule 2.2)."""
+    temps = [*le.x_stage.temps, *le.law_stage.temps]
+    needed = set().union(*(e.free_symbols for e in (*le.x_stage.reduced, *le.law_stage.reduced)))
+    for sym, e in reversed(temps):
+        if sym in needed:
+            needed |= e.free_symbols
+    return {sym for sym, _ in temps if sym in needed}
 
 
 def guard_terms(le: LawExpressions, printer: CPrinter) -> list[str]:
@@ -125,10 +139,12 @@ def context(le: LawExpressions) -> dict:
         functions used (fabs always) and the operation counts after and before CSE.
     """
     printer = CPrinter(le.name, le.symbol_names(q="q[{i}]", chi="chi[{i}]", ref="ref[{i}]", param="p->{n}",
-                                                kappa="p->kappa[{i}]", eta="p->eta[{i}]"), own_atanh=True)
+                                                kappa="p->kappa[{i}]", eta="p->eta[{i}]"), own_atanh=True,
+                       sign_function=True)
     x_lines, temp_lines, outputs = body_lines(le, printer)
     width = max(len(n) for n in le.param_names) if le.param_names else 0
     functions = sorted(printer.used_functions | {"fabs"})
+    own_atanh_only = sorted(printer.own_atanh_functions - set(functions))
     defaults = dict(zip(le.flat_param_names, le.flat_param_defaults))
     return {
         "name": le.name, "NAME": le.upper,
@@ -153,6 +169,7 @@ def context(le: LawExpressions) -> dict:
         "guard_terms": guard_terms(le, printer), "param_values": param_members(le), "functions": functions,
         "x_ops": le.x_stage.ops_after, "law_ops": le.law_stage.ops_after,
         "law_ops_before": le.law_stage.ops_before, "param_width": width, "singular": le.singular,
+        "uses_sign": printer.uses_sign, "own_atanh_only": own_atanh_only,
     }
 
 

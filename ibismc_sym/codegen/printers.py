@@ -121,6 +121,42 @@ class _ControllerPrinting:
         return self._nested("fmin", expr.args)
 
 
+def _split_sum(text: str) -> list[tuple[str, str]]:
+    """A printed sum as (sign, term) pairs: split at the top-level " + " and " - " (the spaces
+    sympy puts around a binary sign; a unary minus and `p->x` have none), the leading sign kept."""
+    parts, depth, start, sign = [], 0, 0, ""
+    if text.startswith("-"):
+        sign, start = "-", 1
+    i = start
+    while i < len(text):
+        c = text[i]
+        if c == "(":
+            depth += 1
+        elif c == ")":
+            depth -= 1
+        elif depth == 0 and text.startswith((" + ", " - "), i):
+            parts.append((sign, text[start:i]))
+            sign, start = text[i:i + 3], i + 3
+            i += 3
+            continue
+        i += 1
+    parts.append((sign, text[start:]))
+    return parts
+
+
+def _is_product(term: str) -> bool:
+    """Whether a printed term's outermost operator is * or / (outside every parenthesis)."""
+    depth = 0
+    for c in term:
+        if c == "(":
+            depth += 1
+        elif c == ")":
+            depth -= 1
+        elif depth == 0 and c in "*/":
+            return True
+    return False
+
+
 class CPrinter(_ControllerPrinting, C99CodePrinter):
     """C99 printer with precision-neutral constants and math macros.
 
@@ -132,16 +168,22 @@ class CPrinter(_ControllerPrinting, C99CodePrinter):
         The C expression each symbol prints as.
     own_atanh : bool, optional
         atanh as the controller template's ``<prefix>_atanh`` (see `_print_atanh`).
+    sign_function : bool, optional
+        sign(v) as a call of the controller template's ``<prefix>_sign`` (`uses_sign` records it).
     """
 
     language = "C"
 
-    def __init__(self, prefix: str, names: Mapping[sympy.Symbol, str], own_atanh: bool = False):
+    def __init__(self, prefix: str, names: Mapping[sympy.Symbol, str], own_atanh: bool = False,
+                 sign_function: bool = False):
         super().__init__({"contract": False})
+        self.sign_function = sign_function
+        self.uses_sign = False
         self.own_atanh = own_atanh  # atanh as the controller template's <prefix>_atanh (see _print_atanh)
         self.prefix = prefix.upper()
         self.names = dict(names)
         self.used_functions: set[str] = set()
+        self.own_atanh_functions: set[str] = set()  # what the template's own atanh calls besides fabs
 
     def _constant(self, value) -> str:
         return f"{self.prefix}_R({float_literal(value)})"
@@ -152,15 +194,35 @@ class CPrinter(_ControllerPrinting, C99CodePrinter):
         return f"{self.prefix}_{base.upper()}({', '.join(args)})"
 
     def _print_sign(self, expr):
+        if self.sign_function:
+            # the controller template's <prefix>_sign: +1, -1 or 0 (0 for NaN), the same operations
+            # as below without a boolean in arithmetic (MISRA C:2012 rules 10.1, 10.8)
+            self.uses_sign = True
+            return f"{self.prefix.lower()}_sign({self._print(expr.args[0])})"
         a = self.parenthesize(expr.args[0], PRECEDENCE["Relational"] + 1)
         return f"(({self.prefix.lower()}_real)(({a} > 0) - ({a} < 0)))"
+
+    def _print_Add(self, expr, order=None):
+        # sympy's order and signs (the C sums exactly as before), each product or quotient in
+        # parentheses: the precedence is explicit (MISRA C:2012 rule 12.1)
+        text = super()._print_Add(expr, order=order)
+        out = []
+        for sign, term in _split_sum(text):
+            if not _is_product(term):
+                out.append(sign + term)
+            elif sign == "-":  # a leading unary minus stays inside: (-a*b) parses as before
+                out.append(f"(-{term})")
+            else:
+                out.append(f"{sign}({term})")
+        return "".join(out)
 
     def _print_atanh(self, expr):
         if not self.own_atanh:
             return self._print_Function(expr)
         # the controller template's <name>_atanh: its own through log (the default in double) or
         # libm's, by <NAME>_OWN_ATANH; the template defines it wherever "atanh" is a used function
-        self.used_functions.update({"atanh", "log", "fabs", "copysign"})
+        self.used_functions.update({"atanh", "fabs"})
+        self.own_atanh_functions.update({"log", "copysign"})
         return f"{self.prefix.lower()}_atanh({self._print(expr.args[0])})"
 
     def _print_FloorB(self, expr):
