@@ -9,6 +9,7 @@ writes into `folder` (OUTDIR/<name>, created by the caller):
     <name>.py                     standard library + numpy only
     <name>.casadi                 serialized CasADi Functions law, errors, du_dq
     <name>_interface.json         the interface: model parameters, parameter layout, outputs, status bits
+    <name>_misra.md               the MISRA C:2012 deviation record of the C files (ibismc_sym.codegen.misra)
 
 and, where the model declares its sensors (a `sensors` section), the estimator beside the law:
 
@@ -33,6 +34,7 @@ from ibismc_sym.codegen.c import render_c
 from ibismc_sym.codegen.casadi_export import serialize
 from ibismc_sym.codegen.estimator import estimator_parameters, render_estimator
 from ibismc_sym.codegen.law import CodegenError, LawExpressions, law_expressions
+from ibismc_sym.codegen.misra import record_name, render_record
 from ibismc_sym.codegen.python import render_python
 from ibismc_sym.core import interface
 from ibismc_sym.core.outputs import write_atomic
@@ -142,6 +144,7 @@ def render_all(synthesis: Synthesis, casadi: bool = True) -> dict[str, bytes]:
     texts = {**render_c(le, design), **render_python(le)}
     if design is not None:
         texts.update(render_estimator(design, le))
+    texts[record_name(le.name)] = render_record(le.name, sorted(texts))
     files: dict[str, bytes] = {}
     for fname, text in texts.items():
         files[fname] = text.encode("utf-8")

@@ -10,6 +10,7 @@ from pathlib import Path
 import sympy
 
 from ibismc_sym.codegen import declared_estimator
+from ibismc_sym.codegen.misra import GLUE, render_record
 from ibismc_sym.codegen.plant import plant_expressions
 from ibismc_sym.codegen.printers import CPrinter, float_literal
 from ibismc_sym.core import interface
@@ -115,8 +116,9 @@ def write_project(synthesis: Synthesis, folder: Path) -> Path:
              "plant.h": "plant.h.j2", "pil_main.c": "pil_main.c.j2", "size_main.c": "size_main.c.j2",
              "libm_check.c": "libm_check.c.j2", "arm-none-eabi.cmake": "arm-none-eabi.cmake.j2",
              "CMakeLists.txt": "CMakeLists.txt.j2"}
-    for out, template in files.items():
-        text = render(f"firmware/{template}", **ctx)
+    texts = {out: render(f"firmware/{template}", **ctx) for out, template in files.items()}
+    texts["misra.md"] = render_record(name, list(GLUE))  # the glue's MISRA C:2012 deviation record
+    for out, text in texts.items():
         path = project / out
         if not path.exists() or path.read_text() != text:
             path.write_text(text)
