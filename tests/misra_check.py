@@ -43,10 +43,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from fuzz_harness import run_fuzz  # noqa: E402
 
-from ibismc_sym.codegen.misra import DEVIATIONS, FALSE_POSITIVES, GLUE  # noqa: E402
+from ibismc_sym.codegen.misra import DEVIATIONS, FALSE_POSITIVES  # noqa: E402
 from ibismc_sym.codegen.misra_rules import ADVISORY, MANDATORY, REQUIRED, category  # noqa: E402
 
-__all__ = ["Finding", "Verdict", "default_models", "cppcheck_command", "check_folder", "judge", "main"]
+__all__ = ["Finding", "Verdict", "default_models", "configurations", "cppcheck_command", "check_folder", "judge",
+           "main"]
 
 # cppcheck's messages that say something of the analysis, not of the code
 INFORMATION = {"missingInclude", "missingIncludeSystem", "checkersReport", "unmatchedSuppression",
@@ -80,6 +81,7 @@ class Verdict:
     by_category: dict[str, int] = field(default_factory=lambda: {MANDATORY: 0, REQUIRED: 0, ADVISORY: 0, "cppcheck": 0})
     deviations: dict[str, int] = field(default_factory=dict)
     false_positives: int = 0
+    by_scope: dict[str, dict[str, int]] = field(default_factory=dict)  # controller / estimator / glue
     failures: list[str] = field(default_factory=list)
     fuzz: dict[str, dict[str, int]] = field(default_factory=dict)
     seconds: float = 0.0
@@ -117,8 +119,20 @@ def cppcheck_command(cppcheck: str, source: Path, defines: list[str], platform: 
             f"-I{source.parent}", f"-I{source.parent.parent}", *defines, str(source)]
 
 
-def _configurations(folder: Path, name: str, fw: bool) -> list[tuple[Path, list[str], str]]:
-    """(source, defines, platform) of every analysed configuration of one controller's folder."""
+def configurations(folder: Path, name: str, fw: bool) -> list[tuple[Path, list[str], str]]:
+    """(source, defines, platform) of every analysed configuration of one controller's folder.
+
+    Parameters
+    ----------
+    folder : Path
+    name : str
+    fw : bool
+        The firmware glue's too.
+
+    Returns
+    -------
+    list of (Path, list of str, str)
+    """
     upper = name.upper()
     jobs = []
     sources = [folder / f"{name}.c"]
@@ -199,7 +213,8 @@ def judge(finding: Finding, name: str, folder: Path) -> tuple[str, str | None]:
     return cat, f"{where}: MISRA C:2012 rule {rule} (Advisory) is not in the deviation record for {finding.file}"
 
 
-def check_folder(folder: Path, name: str, verdict: Verdict, cppcheck: str, jobs: int, fw: bool = True) -> None:
+def check_folder(folder: Path, name: str, verdict: Verdict, cppcheck: str, jobs: int, fw: bool = True,
+                 configs: list[tuple[Path, list[str], str]] | None = None) -> None:
     """Analyse one controller's generated C (every configuration) into `verdict`.
 
     Parameters
@@ -214,12 +229,20 @@ def check_folder(folder: Path, name: str, verdict: Verdict, cppcheck: str, jobs:
         Configurations analysed at once.
     fw : bool, optional
         Analyse the firmware glue too.
+    configs : list, optional
+        Only these configurations (`configurations`).
     """
-    configs = _configurations(folder, name, fw)
+    configs = configurations(folder, name, fw) if configs is None else configs
     with concurrent.futures.ThreadPoolExecutor(max_workers=jobs) as pool:
         results = list(pool.map(lambda c: _run_cppcheck(cppcheck, folder, *c), configs))
     for finding in (f for found in results for f in found):
         cat, failure = judge(finding, name, folder)
+        scope = ("glue" if finding.file.startswith("firmware/") else
+                 "estimator" if finding.file.startswith(f"{name}_estimator") else "controller")
+        key = cat.split()[-1] if cat.startswith(("deviation", "false positive")) else cat
+        key = category(key) if key[0].isdigit() else key
+        tally = verdict.by_scope.setdefault(scope, {})
+        tally[key] = tally.get(key, 0) + 1
         if cat.startswith("deviation "):
             rule = cat.split()[1]
             verdict.deviations[rule] = verdict.deviations.get(rule, 0) + 1

@@ -11,7 +11,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from cflags import SANITIZE, STRICT, single
+from cflags import STRICT, single
+from fuzz_harness import compiler, run_fuzz
 
 NAME = "cart_pendulum"
 SINGLE = single(NAME)
@@ -217,92 +218,19 @@ def test_c_and_python_controllers_agree_in_closed_loop(cart_c, cart_py, cart_syn
 
 # --- fuzzing under sanitizers -----------------------------------------------------------
 
-FUZZ_MAIN = r"""
-#include <math.h>
-#include <stdint.h>
-#include <stdio.h>
-#include <string.h>
-#include "cart_pendulum.h"
-
-typedef cart_pendulum_real real;
-static uint64_t rng = 88172645463325252ULL;
-static uint64_t next(void) { rng ^= rng << 13; rng ^= rng >> 7; rng ^= rng << 17; return rng; }
-static double unit(void) { return (double)(next() >> 11) * (1.0 / 9007199254740992.0); }
-static real pick(double scale)
-{
-    switch (next() % 12) {
-    case 0: return (real)NAN;
-    case 1: return (real)INFINITY;
-    case 2: return -(real)INFINITY;
-    case 3: return (real)1e30 * (real)(unit() - 0.5);
-    case 4: return (real)1e-30 * (real)(unit() - 0.5);
-    case 5: return (real)0;
-    case 6: return (real)1.5707963267948966;
-    case 7: { double e = (unit() - 0.5) * 600.0; return (real)((unit() - 0.5) * pow(10.0, e > 300 ? 300 : e)); }
-    default: return (real)(scale * (unit() * 2.0 - 1.0));
-    }
-}
-static int finite_state(const cart_pendulum_state *s)
-{
-    return isfinite(s->chi[0]) && isfinite(s->chi[1]) && isfinite(s->chi[2]) && isfinite(s->z);
-}
-int main(int argc, char **argv)
-{
-    long n = argc > 1 ? atol(argv[1]) : 100000, k;
-    cart_pendulum_params p, def;
-    cart_pendulum_state s;
-    cart_pendulum_output out;
-    long counts[8] = {0};
-    cart_pendulum_default_params(&def);
-    cart_pendulum_init(&s, &def, (real[4]){0, 0, 0, 0}, NULL);
-    for (k = 0; k < n; ++k) {
-        real q[4], ref[5], dt;
-        int i, st;
-        p = def;
-        if (next() % 20 == 0) {  /* a perturbed or broken parameter */
-            real *raw = (real *)&p;
-            raw[next() % (sizeof p / sizeof(real))] = pick(10.0);
-        }
-        for (i = 0; i < 4; ++i) q[i] = (next() % 4) ? (real)((unit() * 2 - 1) * (i == 2 ? 1.6 : 3.0)) : pick(5.0);
-        for (i = 0; i < 5; ++i) ref[i] = (next() % 8) ? (real)((unit() * 2 - 1) * 0.5) : pick(5.0);
-        dt = (next() % 8) ? (real)1e-3 : pick(1.0);
-        if (next() % 50 == 0) {
-            st = cart_pendulum_init(&s, &p, q, (next() % 2) ? ref : NULL);
-        } else {
-            st = cart_pendulum_step(&s, &p, q, (next() % 2) ? ref : NULL, dt, &out);
-            if (!(isfinite(out.u) && isfinite(out.U) && isfinite(out.sigma) && isfinite(out.b))) return 2;
-            for (i = 0; i < 4; ++i) if (!isfinite(out.e[i]) || !isfinite(out.x[i])) return 3;
-            if (out.status != st) return 4;
-            if (p.u_limit > 0 && isfinite(p.u_limit) && fabs((double)out.u) > (double)p.u_limit) return 5;
-        }
-        if (st < 0 || st > 511) return 6;
-        if (!finite_state(&s)) return 7;
-        for (i = 0; i < 7; ++i) if (st & (1 << i)) counts[i]++;
-        if (st == 0) counts[7]++;
-    }
-    printf("nonfinite %ld domain %ld singular %ld saturated %ld limit %ld badparams %ld null %ld ok %ld\n",
-           counts[0], counts[1], counts[2], counts[3], counts[4], counts[5], counts[6], counts[7]);
-    return 0;
-}
-"""
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("precision", ["double", "single"])
 def test_fuzz_under_sanitizers(cart_generated, tmp_path, precision):
-    cc = _cc("clang") or _cc("gcc")
-    if not cc:
+    """1e6 calls with a hostile input (tests/fuzz_harness.py): what the header promises holds after
+    each, and AddressSanitizer and UndefinedBehaviorSanitizer stay silent (every example: make misra)."""
+    if compiler() is None:
         pytest.skip("no C compiler")
-    (tmp_path / "fuzz.c").write_text(FUZZ_MAIN.replace("#include <string.h>", "#include <stdlib.h>"))
-    flags = [*SANITIZE, f"-I{cart_generated}"]
-    if precision == "single":
-        flags.append(f"-D{NAME.upper()}_SINGLE")
-    exe = tmp_path / "fuzz"
-    _run([cc, *flags, tmp_path / "fuzz.c", cart_generated / f"{NAME}.c", "-lm", "-o", exe])
-    proc = subprocess.run([exe, "200000"], capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, f"exit {proc.returncode}\n{proc.stdout}\n{proc.stderr[-3000:]}"
-    counts = dict(zip(proc.stdout.split()[::2], map(int, proc.stdout.split()[1::2])))
-    assert all(counts[k] > 0 for k in ("nonfinite", "domain", "singular", "saturated", "badparams", "ok")), counts
+    folder = tmp_path / NAME
+    shutil.copytree(cart_generated, folder)
+    counts = run_fuzz(folder, NAME, precision, 1_000_000)
+    assert counts["hostile"] == 1_000_000 and counts["calls"] > counts["hostile"]
+    assert all(counts[k] > 0 for k in ("nonfinite", "domain", "singular", "saturated", "badparams", "null",
+                                       "floored", "limit")), counts
 
 
 # --- Cortex-M4F cross build ---------------------------------------------------------------

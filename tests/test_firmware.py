@@ -78,6 +78,10 @@ def test_measurements(run):
     for key in ("controller_text", "stack_measured", "stack_static"):
         assert str(f[key]) in text
     assert f"{f['instr_mean']:.0f}" in text and "icount" in text
+    # the observed worst case over hostile inputs: at least the typical step, with its status
+    assert f["fuzz_steps"] == 20000 and f["fuzz_instr_median"] <= f["fuzz_instr_max_working"] <= f["fuzz_instr_max"]
+    assert f["instr_median"] <= f["fuzz_instr_max"] <= 20000 and f["fuzz_stack"] >= su["cart_pendulum_step"]
+    assert f"**{f['fuzz_instr_max']:.0f}**" in text and "observed maximum" in text
 
 
 def test_instruction_count_does_not_depend_on_the_icount_shift(run):

@@ -20,7 +20,8 @@ from dataclasses import dataclass
 from ibismc_sym.codegen.misra_rules import category
 from ibismc_sym.core.templating import render
 
-__all__ = ["Deviation", "DEVIATIONS", "FalsePositive", "FALSE_POSITIVES", "GLUE", "covered_files", "deviations", "record_name", "render_record"]
+__all__ = ["Deviation", "DEVIATIONS", "FalsePositive", "FALSE_POSITIVES", "GLUE", "covered_files", "deviations",
+           "record_name", "render_record"]
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,6 @@
 """Building the firmware with arm-none-eabi-gcc: lib<name>.a (the controller in single precision,
-with its stack usage and call graph), the processor-in-the-loop image, the size images and the
-libm comparison image."""
+with its stack usage and call graph), the processor-in-the-loop image, the size images, the
+libm comparison image and the hostile-input image."""
 
 from __future__ import annotations
 
@@ -42,6 +42,8 @@ class FirmwareBuild:
         The estimator's object file in lib<name>.a, where the model declares sensors.
     measured_image : Path or None
         The closed-loop image whose controller reads its sensors (`<name>_step_measured`).
+    fuzz_image : Path or None
+        The image that times the step on hostile inputs (fuzz_main.c).
     """
 
     folder: Path
@@ -56,6 +58,7 @@ class FirmwareBuild:
     tools: dict
     estimator_obj: Path | None = None
     measured_image: Path | None = None
+    fuzz_image: Path | None = None
 
 
 def build(folder: Path, name: str) -> FirmwareBuild:
@@ -117,9 +120,13 @@ def build(folder: Path, name: str) -> FirmwareBuild:
         _run([gcc, *common, *extra, *link, project / "startup.c", project / "size_main.c", f"-L{out}",
               f"-l{name}", "-lm", "-o", elf], "linking the size images", cwd=out)
         sizes.append(elf)
+    fuzz = out / f"{name}_fuzz.elf"
+    _run([gcc, *common, *link, project / "startup.c", project / "fuzz_main.c", f"-L{out}", f"-l{name}", "-lm",
+          "-o", fuzz], "linking the hostile-input image", cwd=out)
     libm = out / "libm_check.elf"
     _run([gcc, *common, *link, project / "startup.c", project / "libm_check.c", "-lm", "-o", libm],
          "linking the libm comparison image", cwd=out)
     return FirmwareBuild(folder=folder, name=name, lib=lib, obj=obj, stack_usage=out / f"{name}.su",
                          callgraph=out / f"{name}.ci", image=image, size_images=(sizes[0], sizes[1]),
-                         libm_image=libm, tools=tools, estimator_obj=est_obj, measured_image=measured)
+                         libm_image=libm, tools=tools, estimator_obj=est_obj, measured_image=measured,
+                         fuzz_image=fuzz)

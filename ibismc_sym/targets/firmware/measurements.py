@@ -12,14 +12,15 @@ from pathlib import Path
 import numpy as np
 
 from ibismc_sym.codegen.cloader import load_c_controller
+from ibismc_sym.core.interface import describe_status, is_fault
 from ibismc_sym.simulation.closed_loop import simulate
 from ibismc_sym.synthesis.stages import Synthesis
 from ibismc_sym.targets.firmware.building import FirmwareBuild
-from ibismc_sym.targets.firmware.runs import ICOUNT_SHIFT, PilRun
+from ibismc_sym.targets.firmware.runs import ICOUNT_SHIFT, PilRun, run_fuzz
 from ibismc_sym.targets.firmware.toolchain import _run
 
 __all__ = ["SYSTICK_HZ", "CONDITIONING_TOLERANCE", "FloatConditioningWarning", "stack_static", "measure",
-           "measure_measured", "float_vs_double", "warn_conditioning"]
+           "measure_measured", "measure_fuzzed", "float_vs_double", "warn_conditioning"]
 
 SYSTICK_HZ = 25_000_000  # mps2-an386 SYSCLK, the SysTick's processor clock source
 # Float against double controller: a larger relative state difference warns.
@@ -182,7 +183,40 @@ def measure(fb: FirmwareBuild, mcu: PilRun) -> dict:
                     f"{fb.image.name}",
         # the command as a user would type it: program and image by their names
         "qemu_cmd": " ".join(Path(c).name if i == 0 or c.endswith(".elf") else c for i, c in enumerate(mcu.command)),
+        # the observed worst case over hostile inputs (fuzz_main.c), with the emulator of this run
+        **measure_fuzzed(fb, mcu.command[0] if mcu.command else None),
     }
+
+
+def measure_fuzzed(fb: FirmwareBuild, qemu: str | None = None) -> dict:
+    """Instructions per step over hostile inputs: the hostile-input image run on QEMU.
+
+    Parameters
+    ----------
+    fb : FirmwareBuild
+        With its `fuzz_image`.
+    qemu : str, optional
+        Path of qemu-system-arm.
+
+    Returns
+    -------
+    dict
+        fuzz_steps, fuzz_instr_max (the observed worst case), fuzz_instr_median, fuzz_status_of_max
+        (the status of the slowest call), fuzz_instr_max_working (the slowest call whose status has
+        no fault bit), fuzz_stack (the deepest stack a call used, bytes) and fuzz_cmd; {} without
+        the image.
+    """
+    if fb.fuzz_image is None:
+        return {}
+    run = run_fuzz(fb.fuzz_image, qemu=qemu)
+    instr = _instructions(run.ticks.astype(float), ICOUNT_SHIFT)
+    worst = int(np.argmax(instr))
+    working = ~np.array([is_fault(int(s)) for s in run.status], dtype=bool)
+    return {"fuzz_steps": int(len(instr)), "fuzz_instr_max": float(instr[worst]),
+            "fuzz_instr_median": float(np.median(instr)), "fuzz_status_of_max": describe_status(int(run.status[worst])),
+            "fuzz_instr_max_working": float(instr[working].max()) if working.any() else float("nan"),
+            "fuzz_stack": run.stack_bytes,
+            "fuzz_cmd": " ".join(Path(c).name if i == 0 or c.endswith(".elf") else c for i, c in enumerate(run.command))}
 
 
 def _agreement(synthesis: Synthesis, folder: Path, mcu: PilRun, host: PilRun) -> dict:

@@ -1,5 +1,6 @@
 """The firmware project's files in folder/firmware: the image's C sources (startup code, linker
-script, the plant in float, the closed-loop main, the size and libm probes) and the CMake
+script, the plant in float, the closed-loop main, the size, libm and hostile-input probes), the
+glue's MISRA C:2012 deviation record (misra.md) and the CMake
 toolchain file and project, from the templates in templates/firmware/."""
 
 from __future__ import annotations
@@ -22,7 +23,10 @@ from ibismc_sym.synthesis.conditions import domain_checker, initial_state
 from ibismc_sym.synthesis.stages import Synthesis
 from ibismc_sym.targets.firmware.toolchain import CPU_FLAGS, OPT_FLAGS, FirmwareError
 
-__all__ = ["LIBM_GRID", "LIBM_DOMAINS", "write_project"]
+__all__ = ["LIBM_GRID", "LIBM_DOMAINS", "FUZZ_STEPS", "write_project"]
+
+# Hostile-input calls of the step that the fuzz image times on the MCU (fuzz_main.c): the observed worst case.
+FUZZ_STEPS = 20000
 
 # Arguments of the libm comparison (single-argument functions; the others are not compared).
 LIBM_GRID = 4001
@@ -111,9 +115,11 @@ def write_project(synthesis: Synthesis, folder: Path) -> Path:
     ctx = {"name": name, "NAME": name.upper(), "version": __version__, "cpu_flags": " ".join(CPU_FLAGS),
            "opt": " ".join(OPT_FLAGS), **plant, **_loop_context(synthesis), "n": LIBM_GRID,
            "libm_functions": [(fn, *LIBM_DOMAINS[fn]) for fn in sorted(used) if fn in LIBM_DOMAINS],
-           "fault_mask": ~int(interface.INFORMATIONAL_STATUS), "estimator": _estimator_context(synthesis, folder)}
+           "fault_mask": ~int(interface.INFORMATIONAL_STATUS), "estimator": _estimator_context(synthesis, folder),
+           "fuzz_steps": FUZZ_STEPS}
     files = {"startup.c": "startup.c.j2", "mps2_an386.ld": "mps2_an386.ld.j2", "plant.c": "plant.c.j2",
              "plant.h": "plant.h.j2", "pil_main.c": "pil_main.c.j2", "size_main.c": "size_main.c.j2",
+             "fuzz_main.c": "fuzz_main.c.j2",
              "libm_check.c": "libm_check.c.j2", "arm-none-eabi.cmake": "arm-none-eabi.cmake.j2",
              "CMakeLists.txt": "CMakeLists.txt.j2"}
     texts = {out: render(f"firmware/{template}", **ctx) for out, template in files.items()}

@@ -17,7 +17,8 @@ from ibismc_sym.targets.firmware.building import FirmwareBuild
 from ibismc_sym.targets.firmware.project import LIBM_GRID
 from ibismc_sym.targets.firmware.toolchain import OPT_FLAGS, FirmwareError, _run, check_tools
 
-__all__ = ["ICOUNT_SHIFT", "QEMU_TIMEOUT_S", "PilRun", "parse_run", "run_qemu", "run_host", "libm_agreement"]
+__all__ = ["ICOUNT_SHIFT", "QEMU_TIMEOUT_S", "PilRun", "FuzzRun", "parse_run", "parse_fuzz", "run_qemu", "run_fuzz",
+           "run_host", "libm_agreement"]
 
 ICOUNT_SHIFT = 6  # 64 ns of virtual time per instruction: a SysTick count (40 ns) is 0.625 instructions
 QEMU_TIMEOUT_S = 300
@@ -96,6 +97,86 @@ def parse_run(text: str, command: Sequence[str] = ()) -> PilRun:
                   code=end[0], overhead_ticks=end[2], stack_bytes=end[3], command=list(command))
 
 
+@dataclass
+class FuzzRun:
+    """The run of the hostile-input image (fuzz_main.c): each call's SysTick counts and status.
+
+    Parameters
+    ----------
+    ticks : numpy.ndarray
+        SysTick counts in each call, less the cost of the reads.
+    status : numpy.ndarray
+        Each call's status.
+    overhead_ticks : int
+    stack_bytes : int
+        The deepest stack a call used.
+    command : list, optional
+    """
+
+    ticks: np.ndarray
+    status: np.ndarray
+    overhead_ticks: int
+    stack_bytes: int
+    command: list = field(default_factory=list)
+
+
+def parse_fuzz(text: str, command: Sequence[str] = ()) -> FuzzRun:
+    """Read the output of fuzz_main.c (see its header comment).
+
+    Parameters
+    ----------
+    text : str
+    command : sequence of str
+
+    Returns
+    -------
+    FuzzRun
+    """
+    rows, end = [], None
+    for line in text.splitlines():
+        parts = line.split()
+        if parts and parts[0] == "F" and len(parts) == 3:
+            rows.append((int(parts[1], 16), int(parts[2], 16)))
+        elif parts and parts[0] == "E" and len(parts) == 5:
+            end = [int(w, 16) for w in parts[1:]]
+    if end is None or len(rows) != end[1]:
+        raise FirmwareError(f"the hostile-input run printed no complete record:\n{text[-2000:]}")
+    ticks, status = (np.array(c) for c in zip(*rows))
+    return FuzzRun(ticks=ticks, status=status, overhead_ticks=end[2], stack_bytes=end[3], command=list(command))
+
+
+def _qemu(image: Path, icount_shift: int, qemu: str | None) -> tuple[str, list[str]]:
+    """Run an image on QEMU's mps2-an386; what it printed and the command."""
+    qemu = qemu or check_tools()["qemu-system-arm"]
+    cmd = _qemu_cmd(qemu, image, icount_shift)
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=QEMU_TIMEOUT_S, stdin=subprocess.DEVNULL)
+    except subprocess.TimeoutExpired as err:
+        raise FirmwareError(f"the image did not finish in {QEMU_TIMEOUT_S} s on {' '.join(cmd)}") from err
+    if proc.returncode != 0:
+        raise FirmwareError(f"the image exited with status {proc.returncode} on {' '.join(cmd)} "
+                            f"(99: a fault handler ran):\n{proc.stderr.strip()}")
+    return proc.stdout, cmd
+
+
+def run_fuzz(image: Path, icount_shift: int = ICOUNT_SHIFT, qemu: str | None = None) -> FuzzRun:
+    """Run the hostile-input image on QEMU (as `run_qemu`).
+
+    Parameters
+    ----------
+    image : Path
+        `FirmwareBuild.fuzz_image`.
+    icount_shift : int
+    qemu : str, optional
+
+    Returns
+    -------
+    FuzzRun
+    """
+    text, cmd = _qemu(image, icount_shift, qemu)
+    return parse_fuzz(text, cmd)
+
+
 def run_qemu(image: Path, icount_shift: int = ICOUNT_SHIFT, qemu: str | None = None) -> PilRun:
     """Run the image on QEMU's mps2-an386 with semihosting; its trajectory and measurements.
 
@@ -112,16 +193,8 @@ def run_qemu(image: Path, icount_shift: int = ICOUNT_SHIFT, qemu: str | None = N
     -------
     PilRun
     """
-    qemu = qemu or check_tools()["qemu-system-arm"]
-    cmd = _qemu_cmd(qemu, image, icount_shift)
-    try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=QEMU_TIMEOUT_S, stdin=subprocess.DEVNULL)
-    except subprocess.TimeoutExpired as err:
-        raise FirmwareError(f"the image did not finish in {QEMU_TIMEOUT_S} s on {' '.join(cmd)}") from err
-    if proc.returncode != 0:
-        raise FirmwareError(f"the image exited with status {proc.returncode} on {' '.join(cmd)} "
-                            f"(99: a fault handler ran):\n{proc.stderr.strip()}")
-    return parse_run(proc.stdout, cmd)
+    text, cmd = _qemu(image, icount_shift, qemu)
+    return parse_run(text, cmd)
 
 
 def run_host(folder: Path, name: str, cc: str | None = None, measured: bool = False,
