@@ -16,7 +16,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 GOLDEN = Path(__file__).resolve().parent / "golden" / "cart_pendulum"
 TEXT_FILES = ("cart_pendulum.h", "cart_pendulum.c", "cart_pendulum.py", "example_main.c", "Makefile",
-              "CMakeLists.txt", "cart_pendulum_interface.json")
+              "CMakeLists.txt", "cart_pendulum_interface.json", "cart_pendulum_misra.md")
 
 
 MODEL = ROOT / "examples" / "cart_pendulum.yaml"

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 from ibismc_sym.codegen.misra_rules import category
 from ibismc_sym.core.templating import render
+from ibismc_sym.core.version import __version__
 
 __all__ = ["Deviation", "DEVIATIONS", "FalsePositive", "FALSE_POSITIVES", "GLUE", "covered_files", "deviations",
            "record_name", "render_record"]
@@ -231,5 +232,5 @@ def render_record(name: str, files: list[str]) -> str:
     false = [{"rule": f.rule, "category": category(f.rule), "why": f.why,
               "files": [c for c in c_files if any(fnmatch.fnmatchcase(c, p) for p in f.files)]}
              for f in FALSE_POSITIVES]
-    return render("misra.md.j2", name=name, NAME=name.upper(), files=c_files, rows=rows,
+    return render("misra.md.j2", name=name, NAME=name.upper(), version=__version__, files=c_files, rows=rows,
                   false_positives=[f for f in false if f["files"]])

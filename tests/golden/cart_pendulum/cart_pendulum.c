@@ -7,28 +7,32 @@
 #include "cart_pendulum.h"
 
 #include <math.h>
+#include <stdbool.h>
 #include <stddef.h>
 
 /* One source for both precisions: constants through CART_PENDULUM_R, libm through the macros below. */
 #ifdef CART_PENDULUM_SINGLE
 #define CART_PENDULUM_R(v) v##f
-#define CART_PENDULUM_ATANH atanhf
-#define CART_PENDULUM_COPYSIGN copysignf
 #define CART_PENDULUM_COS cosf
 #define CART_PENDULUM_FABS fabsf
-#define CART_PENDULUM_LOG logf
 #define CART_PENDULUM_SIN sinf
 #else
 #define CART_PENDULUM_R(v) v
-#define CART_PENDULUM_ATANH atanh
-#define CART_PENDULUM_COPYSIGN copysign
 #define CART_PENDULUM_COS cos
 #define CART_PENDULUM_FABS fabs
-#define CART_PENDULUM_LOG log
 #define CART_PENDULUM_SIN sin
 #endif
 /* A denominator: an exact 0 becomes NaN (reported SINGULAR), so no division by zero executes. */
-#define CART_PENDULUM_DEN(v) ((v) != 0 ? (v) : (cart_pendulum_real)NAN)
+#define CART_PENDULUM_DEN(v) (((v) != CART_PENDULUM_R(0.0)) ? (v) : (cart_pendulum_real)NAN)
+
+/* sign(v): +1, -1, or 0 for 0 and NaN; two comparisons and a subtraction, no branch. */
+static inline cart_pendulum_real cart_pendulum_sign(cart_pendulum_real v)
+{
+    const int positive = (v > CART_PENDULUM_R(0.0)) ? 1 : 0;
+    const int negative = (v < CART_PENDULUM_R(0.0)) ? 1 : 0;
+    const int s = positive - negative;
+    return (cart_pendulum_real)s;
+}
 
 /* atanh: the controller's own (below) or libm's, by CART_PENDULUM_OWN_ATANH (1 or 0).  The default follows
    the libm each precision usually meets: glibc's atanh is a slow path next to its log (own: the
@@ -42,12 +46,19 @@
 #endif
 #endif
 #if CART_PENDULUM_OWN_ATANH
+#ifdef CART_PENDULUM_SINGLE
+#define CART_PENDULUM_COPYSIGN copysignf
+#define CART_PENDULUM_LOG logf
+#else
+#define CART_PENDULUM_COPYSIGN copysign
+#define CART_PENDULUM_LOG log
+#endif
 /* log1p(v) for v >= 0 from log: log(w) v/(w - 1) with w = 1 + v (Goldberg), within a few ulps; v
    where w rounds to 1. */
 static inline cart_pendulum_real cart_pendulum_log1p(cart_pendulum_real v)
 {
     const cart_pendulum_real w = CART_PENDULUM_R(1.0) + v;
-    return w != CART_PENDULUM_R(1.0) ? CART_PENDULUM_LOG(w)*(v/CART_PENDULUM_DEN(w - CART_PENDULUM_R(1.0))) : v;
+    return (w != CART_PENDULUM_R(1.0)) ? (CART_PENDULUM_LOG(w)*(v/CART_PENDULUM_DEN(w - CART_PENDULUM_R(1.0)))) : v;
 }
 
 /* atanh(x) = sign(x) log1p(2|x|/(1 - |x|))/2, the reduction libm uses, with the log1p above: within
@@ -56,40 +67,48 @@ static inline cart_pendulum_real cart_pendulum_log1p(cart_pendulum_real v)
 static inline cart_pendulum_real cart_pendulum_atanh(cart_pendulum_real x)
 {
     const cart_pendulum_real a = CART_PENDULUM_FABS(x);
-    return CART_PENDULUM_COPYSIGN(CART_PENDULUM_R(0.5)*cart_pendulum_log1p(CART_PENDULUM_R(2.0)*a/CART_PENDULUM_DEN(CART_PENDULUM_R(1.0) - a)), x);
+    return CART_PENDULUM_COPYSIGN(CART_PENDULUM_R(0.5)*cart_pendulum_log1p((CART_PENDULUM_R(2.0)*a)/CART_PENDULUM_DEN(CART_PENDULUM_R(1.0) - a)), x);
 }
 #else
-#define cart_pendulum_atanh CART_PENDULUM_ATANH
+#ifdef CART_PENDULUM_SINGLE
+#define CART_PENDULUM_ATANH atanhf
+#else
+#define CART_PENDULUM_ATANH atanh
+#endif
+/* libm's atanh, under the name the law calls */
+static inline cart_pendulum_real cart_pendulum_atanh(cart_pendulum_real x)
+{
+    return CART_PENDULUM_ATANH(x);
+}
 #endif
 /* design.singular floor: the denominator of U is b, or b_min with the sign of b where |b| < b_min
    (+b_min for b = 0 and for NaN, whose b output makes the step singular anyway). */
-#define CART_PENDULUM_FLOOR_B(b, m) (CART_PENDULUM_FABS(b) >= (m) ? (b) : ((b) < 0 ? -(m) : (m)))
+#define CART_PENDULUM_FLOOR_B(b, m) ((CART_PENDULUM_FABS(b) >= (m)) ? (b) : (((b) < CART_PENDULUM_R(0.0)) ? -(m) : (m)))
 
 void cart_pendulum_default_params(cart_pendulum_params *p)
 {
-    if (p == NULL) {
-        return;
+    if (p != NULL) {
+        p->m = CART_PENDULUM_R(0.23);
+        p->M = CART_PENDULUM_R(2.5);
+        p->l = CART_PENDULUM_R(0.36);
+        p->g = CART_PENDULUM_R(9.81);
+        p->kappa[0] = CART_PENDULUM_R(3.5923);
+        p->kappa[1] = CART_PENDULUM_R(0.032794);
+        p->kappa[2] = CART_PENDULUM_R(20.193);
+        p->kappa[3] = CART_PENDULUM_R(0.66151);
+        p->kappa[4] = CART_PENDULUM_R(7.5775e-05);
+        p->eta[0] = CART_PENDULUM_R(0.01677);
+        p->eta[1] = CART_PENDULUM_R(0.00097749);
+        p->eta[2] = CART_PENDULUM_R(0.00029778);
+        p->eta[3] = CART_PENDULUM_R(4.7203);
+        p->u_limit = CART_PENDULUM_R(100.0);
+        p->b_min = CART_PENDULUM_R(0.0008145975887911371);
+        p->state_limit = CART_PENDULUM_R(1000000.0);
+        p->lqr_k[0] = CART_PENDULUM_R(-31.6227766017);
+        p->lqr_k[1] = CART_PENDULUM_R(-35.8332839505);
+        p->lqr_k[2] = CART_PENDULUM_R(-210.434967224);
+        p->lqr_k[3] = CART_PENDULUM_R(-41.7444790574);
     }
-    p->m = CART_PENDULUM_R(0.23);
-    p->M = CART_PENDULUM_R(2.5);
-    p->l = CART_PENDULUM_R(0.36);
-    p->g = CART_PENDULUM_R(9.81);
-    p->kappa[0] = CART_PENDULUM_R(3.5923);
-    p->kappa[1] = CART_PENDULUM_R(0.032794);
-    p->kappa[2] = CART_PENDULUM_R(20.193);
-    p->kappa[3] = CART_PENDULUM_R(0.66151);
-    p->kappa[4] = CART_PENDULUM_R(7.5775e-05);
-    p->eta[0] = CART_PENDULUM_R(0.01677);
-    p->eta[1] = CART_PENDULUM_R(0.00097749);
-    p->eta[2] = CART_PENDULUM_R(0.00029778);
-    p->eta[3] = CART_PENDULUM_R(4.7203);
-    p->u_limit = CART_PENDULUM_R(100.0);
-    p->b_min = CART_PENDULUM_R(0.0008145975887911371);
-    p->state_limit = CART_PENDULUM_R(1000000.0);
-    p->lqr_k[0] = CART_PENDULUM_R(-31.6227766017);
-    p->lqr_k[1] = CART_PENDULUM_R(-35.8332839505);
-    p->lqr_k[2] = CART_PENDULUM_R(-210.434967224);
-    p->lqr_k[3] = CART_PENDULUM_R(-41.7444790574);
 }
 
 /* v - v is 0 for a finite v and NaN for NaN or +-Inf: one isfinite() tests a whole sum of them. */
@@ -97,21 +116,23 @@ void cart_pendulum_default_params(cart_pendulum_params *p)
 
 int cart_pendulum_check_params(const cart_pendulum_params *p)
 {
+    int status = 0;
     if (p == NULL) {
-        return CART_PENDULUM_STATUS_NULL_ARGUMENT;
+        status = CART_PENDULUM_STATUS_NULL_ARGUMENT;
+    } else if (!((isfinite(((((CART_PENDULUM_NF(p->m) + CART_PENDULUM_NF(p->M))
+                          + (CART_PENDULUM_NF(p->l) + (CART_PENDULUM_NF(p->g) + CART_PENDULUM_NF(p->kappa[0]))))
+                          + ((CART_PENDULUM_NF(p->kappa[1]) + CART_PENDULUM_NF(p->kappa[2]))
+                          + (CART_PENDULUM_NF(p->kappa[3]) + (CART_PENDULUM_NF(p->kappa[4]) + CART_PENDULUM_NF(p->eta[0])))))
+                          + (((CART_PENDULUM_NF(p->eta[1]) + CART_PENDULUM_NF(p->eta[2]))
+                          + (CART_PENDULUM_NF(p->eta[3]) + (CART_PENDULUM_NF(p->u_limit) + CART_PENDULUM_NF(p->b_min))))
+                          + ((CART_PENDULUM_NF(p->state_limit) + CART_PENDULUM_NF(p->lqr_k[0]))
+                          + (CART_PENDULUM_NF(p->lqr_k[1]) + (CART_PENDULUM_NF(p->lqr_k[2]) + CART_PENDULUM_NF(p->lqr_k[3]))))))) != 0)
+                 && (p->b_min >= CART_PENDULUM_R(0.0)) && (p->state_limit > CART_PENDULUM_R(0.0)))) {
+        status = CART_PENDULUM_STATUS_BAD_PARAMS;
+    } else {
+        /* usable: status 0 */
     }
-    if (!(isfinite(((((CART_PENDULUM_NF(p->m) + CART_PENDULUM_NF(p->M))
-                   + (CART_PENDULUM_NF(p->l) + (CART_PENDULUM_NF(p->g) + CART_PENDULUM_NF(p->kappa[0]))))
-                   + ((CART_PENDULUM_NF(p->kappa[1]) + CART_PENDULUM_NF(p->kappa[2]))
-                   + (CART_PENDULUM_NF(p->kappa[3]) + (CART_PENDULUM_NF(p->kappa[4]) + CART_PENDULUM_NF(p->eta[0])))))
-                   + (((CART_PENDULUM_NF(p->eta[1]) + CART_PENDULUM_NF(p->eta[2]))
-                   + (CART_PENDULUM_NF(p->eta[3]) + (CART_PENDULUM_NF(p->u_limit) + CART_PENDULUM_NF(p->b_min))))
-                   + ((CART_PENDULUM_NF(p->state_limit) + CART_PENDULUM_NF(p->lqr_k[0]))
-                   + (CART_PENDULUM_NF(p->lqr_k[1]) + (CART_PENDULUM_NF(p->lqr_k[2]) + CART_PENDULUM_NF(p->lqr_k[3])))))))
-          && p->b_min >= 0 && p->state_limit > 0)) {
-        return CART_PENDULUM_STATUS_BAD_PARAMS;
-    }
-    return 0;
+    return status;
 }
 
 void cart_pendulum_law(const cart_pendulum_params *p, const cart_pendulum_real q[4], const cart_pendulum_real chi[3],
@@ -124,18 +145,18 @@ void cart_pendulum_law(const cart_pendulum_params *p, const cart_pendulum_real q
     const cart_pendulum_real t0 = CART_PENDULUM_SIN(q[2]);
     const cart_pendulum_real t1 = CART_PENDULUM_COS(q[2]);
     const cart_pendulum_real t13 = CART_PENDULUM_R(1.3333333333333333)*p->l;
-    const cart_pendulum_real x1 = t13*cart_pendulum_atanh(t0) + q[0];
+    const cart_pendulum_real x1 = (t13*cart_pendulum_atanh(t0)) + q[0];
     const cart_pendulum_real t2 = CART_PENDULUM_R(1.0)/CART_PENDULUM_DEN(t1);
     const cart_pendulum_real t3 = t0*t2;
     const cart_pendulum_real t4 = CART_PENDULUM_R(1.0)/CART_PENDULUM_DEN(p->g);
     const cart_pendulum_real t7 = p->eta[0] + CART_PENDULUM_R(1.0);
     const cart_pendulum_real t12 = (q[3]*q[3]);
     const cart_pendulum_real t14 = t12*t13;
-    const cart_pendulum_real t15 = p->g + t14*t2;
+    const cart_pendulum_real t15 = p->g + (t14*t2);
     const cart_pendulum_real t16 = p->kappa[0] + p->kappa[1];
     const cart_pendulum_real t37 = t16*t4;
     const cart_pendulum_real t18 = t15*t37;
-    const cart_pendulum_real t20 = p->kappa[0]*p->kappa[1] + t7;
+    const cart_pendulum_real t20 = (p->kappa[0]*p->kappa[1]) + t7;
     const cart_pendulum_real t21 = ref[1]*t4;
     const cart_pendulum_real t24 = p->eta[1]*t4;
     const cart_pendulum_real t25 = p->g + t24;
@@ -143,31 +164,31 @@ void cart_pendulum_law(const cart_pendulum_params *p, const cart_pendulum_real q
     const cart_pendulum_real t28 = p->l*t0;
     const cart_pendulum_real t29 = CART_PENDULUM_R(2.6666666666666665)*q[3]*t28;
     const cart_pendulum_real t30 = CART_PENDULUM_R(1.0)/CART_PENDULUM_DEN(p->l);
-    const cart_pendulum_real t31 = CART_PENDULUM_R(1.0)/CART_PENDULUM_DEN((CART_PENDULUM_R(4.0)*p->M + p->m*(CART_PENDULUM_R(3.0)*(t0*t0) + CART_PENDULUM_R(1.0))));
+    const cart_pendulum_real t31 = CART_PENDULUM_R(1.0)/CART_PENDULUM_DEN(((CART_PENDULUM_R(4.0)*p->M) + (p->m*((CART_PENDULUM_R(3.0)*(t0*t0)) + CART_PENDULUM_R(1.0)))));
     const cart_pendulum_real t39 = CART_PENDULUM_R(3.0)*t30*t31;
     const cart_pendulum_real t33 = t20*t4;
     const cart_pendulum_real t34 = p->kappa[2]*t4;
-    const cart_pendulum_real t35 = t16*t34 + t25 + t33;
-    const cart_pendulum_real x2 = q[3]*t13*t2 + q[1];
+    const cart_pendulum_real t35 = (t16*t34) + t25 + t33;
+    const cart_pendulum_real x2 = (q[3]*t13*t2) + q[1];
     const cart_pendulum_real e1 = -ref[0] + x1;
-    const cart_pendulum_real t5 = e1*p->kappa[0] + chi[0]*p->eta[0];
+    const cart_pendulum_real t5 = (e1*p->kappa[0]) + (chi[0]*p->eta[0]);
     const cart_pendulum_real e2 = -ref[1] + t5 + x2;
     const cart_pendulum_real t6 = -e2 + t5;
-    const cart_pendulum_real t8 = e2*p->kappa[1] + chi[1]*p->eta[1] - ref[2];
-    const cart_pendulum_real t36 = e1*t7 + t8;
+    const cart_pendulum_real t8 = (e2*p->kappa[1]) + (chi[1]*p->eta[1]) - ref[2];
+    const cart_pendulum_real t36 = (e1*t7) + t8;
     const cart_pendulum_real t19 = -p->kappa[0]*t6;
     const cart_pendulum_real t40 = t4*(t19 + t36);
     const cart_pendulum_real t11 = t3 + t40;
     const cart_pendulum_real t23 = -ref[1] + t6;
-    const cart_pendulum_real t38 = t21 + t23*t4;
-    const cart_pendulum_real t27 = e1*t26 + e2*t25 + chi[2]*p->eta[2] - ref[2]*t37 - ref[3]*t4;
-    const cart_pendulum_real t41 = -t20*t38 + t27;
-    const cart_pendulum_real t42 = t1*(p->kappa[2]*t11 + t41);
-    const cart_pendulum_real e4 = q[3] + t1*(t0*t18 + t42);
+    const cart_pendulum_real t38 = t21 + (t23*t4);
+    const cart_pendulum_real t27 = (e1*t26) + (e2*t25) + (chi[2]*p->eta[2]) - (ref[2]*t37) - (ref[3]*t4);
+    const cart_pendulum_real t41 = (-t20*t38) + t27;
+    const cart_pendulum_real t42 = t1*((p->kappa[2]*t11) + t41);
+    const cart_pendulum_real e4 = q[3] + (t1*((t0*t18) + t42));
     const cart_pendulum_real t32 = e4*p->eta[3];
     const cart_pendulum_real sigma = e4 + z;
-    const cart_pendulum_real b = -t1*t39*(t29*t37 + CART_PENDULUM_R(1.0));
-    const cart_pendulum_real U = -(q[3]*(p->kappa[2] - t0*(t37*(CART_PENDULUM_R(2.0)*t0*t15 - t14*t3) + CART_PENDULUM_R(2.0)*t42) + t18) + p->kappa[3]*(p->kappa[4]*((cart_pendulum_real)((sigma > 0) - (sigma < 0))) + sigma) + t0*(t35*(p->g*t1 + t14) + t39*(p->M + p->m)*(p->g + t16*t29)) + t1*(p->eta[2]*(t0 + t1*t40) - t1*(-e1*p->eta[0]*(p->kappa[1]*t34 + t25) - e2*p->kappa[2]*t24 + ref[2]*t35 + ref[3]*(t34 + t37) + ref[4]*t4 + t6*(p->kappa[0]*t25 + p->kappa[2]*t33 + t26))) + t32)/CART_PENDULUM_DEN(CART_PENDULUM_FLOOR_B(b, p->b_min));
+    const cart_pendulum_real b = -t1*t39*((t29*t37) + CART_PENDULUM_R(1.0));
+    const cart_pendulum_real U = -((q[3]*(p->kappa[2] - (t0*((t37*((CART_PENDULUM_R(2.0)*t0*t15) - (t14*t3))) + (CART_PENDULUM_R(2.0)*t42))) + t18)) + (p->kappa[3]*((p->kappa[4]*cart_pendulum_sign(sigma)) + sigma)) + (t0*((t35*((p->g*t1) + t14)) + (t39*(p->M + p->m)*(p->g + (t16*t29))))) + (t1*((p->eta[2]*(t0 + (t1*t40))) - (t1*((-e1*p->eta[0]*((p->kappa[1]*t34) + t25)) - (e2*p->kappa[2]*t24) + (ref[2]*t35) + (ref[3]*(t34 + t37)) + (ref[4]*t4) + (t6*((p->kappa[0]*t25) + (p->kappa[2]*t33) + t26)))))) + t32)/CART_PENDULUM_DEN(CART_PENDULUM_FLOOR_B(b, p->b_min));
     y[CART_PENDULUM_Y_X1] = x1;
     y[CART_PENDULUM_Y_X2] = x2;
     y[CART_PENDULUM_Y_X3] = x3;
@@ -179,7 +200,7 @@ void cart_pendulum_law(const cart_pendulum_params *p, const cart_pendulum_real q
     y[CART_PENDULUM_Y_SIGMA] = sigma;  /* sigma */
     y[CART_PENDULUM_Y_B] = b;  /* b */
     y[CART_PENDULUM_Y_U_TRANSFORMED] = U;  /* U */
-    y[CART_PENDULUM_Y_U_PHYSICAL] = U - p->m*t12*t28;  /* u */
+    y[CART_PENDULUM_Y_U_PHYSICAL] = U - (p->m*t12*t28);  /* u */
     y[CART_PENDULUM_Y_CHI1_DOT] = e1;  /* chi1_dot */
     y[CART_PENDULUM_Y_CHI2_DOT] = e2;  /* chi2_dot */
     y[CART_PENDULUM_Y_CHI3_DOT] = t11;  /* chi3_dot */
@@ -192,77 +213,95 @@ void cart_pendulum_law(const cart_pendulum_params *p, const cart_pendulum_real q
 
 static cart_pendulum_real cart_pendulum_clamp(cart_pendulum_real v, cart_pendulum_real limit, int *clamped)
 {
+    cart_pendulum_real c = v;
     if (!(v <= limit)) {
         *clamped = 1;
-        return limit;
-    }
-    if (!(v >= -limit)) {
+        c = limit;
+    } else if (!(v >= -limit)) {
         *clamped = 1;
-        return -limit;
+        c = -limit;
+    } else {
+        /* within the limit: v */
     }
-    return v;
+    return c;
 }
 
 /* Non-finite values of q/r: NONFINITE_INPUT; outside the domain: OUT_OF_DOMAIN. */
 static int cart_pendulum_check_input(const cart_pendulum_real q[4], const cart_pendulum_real r[5])
 {
-    if (!isfinite((((CART_PENDULUM_NF(q[0]) + CART_PENDULUM_NF(q[1])) + (CART_PENDULUM_NF(q[2]) + CART_PENDULUM_NF(q[3])))
-                  + ((CART_PENDULUM_NF(r[0]) + CART_PENDULUM_NF(r[1]))
-                  + (CART_PENDULUM_NF(r[2]) + (CART_PENDULUM_NF(r[3]) + CART_PENDULUM_NF(r[4]))))))) {
-        return CART_PENDULUM_STATUS_NONFINITE_INPUT;
+    int status = 0;
+    if (isfinite((((CART_PENDULUM_NF(q[0]) + CART_PENDULUM_NF(q[1])) + (CART_PENDULUM_NF(q[2]) + CART_PENDULUM_NF(q[3])))
+                 + ((CART_PENDULUM_NF(r[0]) + CART_PENDULUM_NF(r[1]))
+                 + (CART_PENDULUM_NF(r[2]) + (CART_PENDULUM_NF(r[3]) + CART_PENDULUM_NF(r[4])))))) == 0) {
+        status = CART_PENDULUM_STATUS_NONFINITE_INPUT;
+    } else if (!((q[2] >= CART_PENDULUM_R(-1.2)) && (q[2] <= CART_PENDULUM_R(1.2)))) {
+        status = CART_PENDULUM_STATUS_OUT_OF_DOMAIN;
+    } else {
+        /* finite and inside the domain: status 0 */
     }
-    if (!(q[2] >= CART_PENDULUM_R(-1.2) && q[2] <= CART_PENDULUM_R(1.2))) {
-        return CART_PENDULUM_STATUS_OUT_OF_DOMAIN;
-    }
-    return 0;
+    return status;
 }
 
 static void cart_pendulum_copy_ref(const cart_pendulum_real ref[5], cart_pendulum_real r[5])
 {
     int i;
     for (i = 0; i < 5; ++i) {
-        r[i] = ref != NULL ? ref[i] : CART_PENDULUM_R(0.0);
+        r[i] = (ref != NULL) ? ref[i] : CART_PENDULUM_R(0.0);
     }
+}
+
+/* The integrators of a state that init sets from q: z = -e4 (clamped to the state limit). */
+static int cart_pendulum_init_checked(cart_pendulum_state *s, const cart_pendulum_params *p, const cart_pendulum_real q[4],
+                                      const cart_pendulum_real ref[5])
+{
+    int clamped = 0;
+    int status = cart_pendulum_check_params(p);
+    if (status == 0) {
+        cart_pendulum_real r[5];
+        cart_pendulum_copy_ref(ref, r);
+        status = cart_pendulum_check_input(q, r);
+        if ((status & CART_PENDULUM_STATUS_NONFINITE_INPUT) == 0) {
+            cart_pendulum_real y[CART_PENDULUM_N_LAW];
+            cart_pendulum_law(p, q, s->chi, CART_PENDULUM_R(0.0), r, y);
+            if (isfinite(y[CART_PENDULUM_Y_E4]) == 0) {
+                status |= CART_PENDULUM_STATUS_SINGULAR;
+            } else {
+                s->z = cart_pendulum_clamp(-y[CART_PENDULUM_Y_E4], p->state_limit, &clamped);
+                if (clamped != 0) {
+                    status |= CART_PENDULUM_STATUS_STATE_LIMIT;
+                }
+            }
+        }
+    }
+    return status;
 }
 
 int cart_pendulum_init(cart_pendulum_state *s, const cart_pendulum_params *p, const cart_pendulum_real q[4],
                         const cart_pendulum_real ref[5])
 {
-    cart_pendulum_real y[CART_PENDULUM_N_LAW];
-    cart_pendulum_real r[5];
-    int status;
-    int clamped = 0;
-    if (s == NULL) {
-        return CART_PENDULUM_STATUS_NULL_ARGUMENT;
+    int status = CART_PENDULUM_STATUS_NULL_ARGUMENT;
+    if (s != NULL) {
+        s->chi[0] = CART_PENDULUM_R(0.0);
+        s->chi[1] = CART_PENDULUM_R(0.0);
+        s->chi[2] = CART_PENDULUM_R(0.0);
+        s->z = CART_PENDULUM_R(0.0);
+        if ((p != NULL) && (q != NULL)) {
+            status = cart_pendulum_init_checked(s, p, q, ref);
+        }
     }
-    s->chi[0] = s->chi[1] = s->chi[2] = CART_PENDULUM_R(0.0);
-    s->z = CART_PENDULUM_R(0.0);
-    if (p == NULL || q == NULL) {
-        return CART_PENDULUM_STATUS_NULL_ARGUMENT;
-    }
-    status = cart_pendulum_check_params(p);
-    if (status != 0) {
-        return status;
-    }
-    cart_pendulum_copy_ref(ref, r);
-    status = cart_pendulum_check_input(q, r);
-    if (status & CART_PENDULUM_STATUS_NONFINITE_INPUT) {
-        return status;
-    }
-    cart_pendulum_law(p, q, s->chi, CART_PENDULUM_R(0.0), r, y);
-    if (!isfinite(y[CART_PENDULUM_Y_E4])) {
-        return status | CART_PENDULUM_STATUS_SINGULAR;
-    }
-    s->z = cart_pendulum_clamp(-y[CART_PENDULUM_Y_E4], p->state_limit, &clamped);
-    return status | (clamped ? CART_PENDULUM_STATUS_STATE_LIMIT : 0);
+    return status;
 }
 
 static void cart_pendulum_zero_output(cart_pendulum_output *out)
 {
     int i;
-    out->u = out->U = out->sigma = out->b = CART_PENDULUM_R(0.0);
+    out->u = CART_PENDULUM_R(0.0);
+    out->U = CART_PENDULUM_R(0.0);
+    out->sigma = CART_PENDULUM_R(0.0);
+    out->b = CART_PENDULUM_R(0.0);
     for (i = 0; i < 4; ++i) {
-        out->e[i] = out->x[i] = CART_PENDULUM_R(0.0);
+        out->e[i] = CART_PENDULUM_R(0.0);
+        out->x[i] = CART_PENDULUM_R(0.0);
     }
 }
 
@@ -272,30 +311,31 @@ static int cart_pendulum_refusal(const cart_pendulum_state *s, const cart_pendul
                                 const cart_pendulum_real r[5], cart_pendulum_real dt)
 {
     int status = cart_pendulum_check_params(p);
-    if (status != 0) {
-        return status;
+    if (status == 0) {
+        status = cart_pendulum_check_input(q, r);
+        if (((status & CART_PENDULUM_STATUS_NONFINITE_INPUT) != 0) || !(dt >= CART_PENDULUM_R(0.0))
+            || (isfinite(((CART_PENDULUM_NF(s->chi[0]) + CART_PENDULUM_NF(s->chi[1]))
+                        + (CART_PENDULUM_NF(s->chi[2]) + (CART_PENDULUM_NF(s->z) + CART_PENDULUM_NF(dt))))) == 0)) {
+            status |= CART_PENDULUM_STATUS_NONFINITE_INPUT;
+        } else {
+            status = 0;
+        }
     }
-    status = cart_pendulum_check_input(q, r);
-    if ((status & CART_PENDULUM_STATUS_NONFINITE_INPUT) || !(dt >= 0)
-        || !isfinite(((CART_PENDULUM_NF(s->chi[0]) + CART_PENDULUM_NF(s->chi[1]))
-                     + (CART_PENDULUM_NF(s->chi[2]) + (CART_PENDULUM_NF(s->z) + CART_PENDULUM_NF(dt)))))) {
-        return status | CART_PENDULUM_STATUS_NONFINITE_INPUT;
-    }
-    return 0;
+    return status;
 }
 
 /* Whether a value of the law is not finite: the step is singular (|b| < b_min is floored). */
-static int cart_pendulum_law_failed(const cart_pendulum_real y[CART_PENDULUM_N_LAW])
+static bool cart_pendulum_law_failed(const cart_pendulum_real y[CART_PENDULUM_N_LAW])
 {
-    return !isfinite(((((CART_PENDULUM_NF(y[CART_PENDULUM_Y_X1]) + CART_PENDULUM_NF(y[CART_PENDULUM_Y_X2])) + (CART_PENDULUM_NF(y[CART_PENDULUM_Y_X3]) + CART_PENDULUM_NF(y[CART_PENDULUM_Y_X4])))
-                      + ((CART_PENDULUM_NF(y[CART_PENDULUM_Y_E1]) + CART_PENDULUM_NF(y[CART_PENDULUM_Y_E2])) + (CART_PENDULUM_NF(y[CART_PENDULUM_Y_E3]) + CART_PENDULUM_NF(y[CART_PENDULUM_Y_E4]))))
-                      + (((CART_PENDULUM_NF(y[CART_PENDULUM_Y_SIGMA]) + CART_PENDULUM_NF(y[CART_PENDULUM_Y_B])) + (CART_PENDULUM_NF(y[CART_PENDULUM_Y_U_TRANSFORMED]) + CART_PENDULUM_NF(y[CART_PENDULUM_Y_U_PHYSICAL])))
-                      + ((CART_PENDULUM_NF(y[CART_PENDULUM_Y_CHI1_DOT]) + CART_PENDULUM_NF(y[CART_PENDULUM_Y_CHI2_DOT])) + (CART_PENDULUM_NF(y[CART_PENDULUM_Y_CHI3_DOT]) + CART_PENDULUM_NF(y[CART_PENDULUM_Y_Z_DOT]))))));
+    return isfinite(((((CART_PENDULUM_NF(y[CART_PENDULUM_Y_X1]) + CART_PENDULUM_NF(y[CART_PENDULUM_Y_X2])) + (CART_PENDULUM_NF(y[CART_PENDULUM_Y_X3]) + CART_PENDULUM_NF(y[CART_PENDULUM_Y_X4])))
+                    + ((CART_PENDULUM_NF(y[CART_PENDULUM_Y_E1]) + CART_PENDULUM_NF(y[CART_PENDULUM_Y_E2])) + (CART_PENDULUM_NF(y[CART_PENDULUM_Y_E3]) + CART_PENDULUM_NF(y[CART_PENDULUM_Y_E4]))))
+                    + (((CART_PENDULUM_NF(y[CART_PENDULUM_Y_SIGMA]) + CART_PENDULUM_NF(y[CART_PENDULUM_Y_B])) + (CART_PENDULUM_NF(y[CART_PENDULUM_Y_U_TRANSFORMED]) + CART_PENDULUM_NF(y[CART_PENDULUM_Y_U_PHYSICAL])))
+                    + ((CART_PENDULUM_NF(y[CART_PENDULUM_Y_CHI1_DOT]) + CART_PENDULUM_NF(y[CART_PENDULUM_Y_CHI2_DOT])) + (CART_PENDULUM_NF(y[CART_PENDULUM_Y_CHI3_DOT]) + CART_PENDULUM_NF(y[CART_PENDULUM_Y_Z_DOT])))))) == 0;
 }
 
 static cart_pendulum_real cart_pendulum_finite_or_zero(cart_pendulum_real v)
 {
-    return isfinite(v) ? v : CART_PENDULUM_R(0.0);
+    return (isfinite(v) != 0) ? v : CART_PENDULUM_R(0.0);
 }
 
 /* The law's values of a step that does not apply the law: the finite ones (0 for the others). */
@@ -303,7 +343,7 @@ static void cart_pendulum_show(const cart_pendulum_real y[CART_PENDULUM_N_LAW], 
 {
     int i;
     for (i = 0; i < 4; ++i) {
-        out->x[i] = cart_pendulum_finite_or_zero(y[CART_PENDULUM_Y_X1 + i]);
+        out->x[i] = cart_pendulum_finite_or_zero(y[i]);  /* CART_PENDULUM_Y_X1 is 0 */
         out->e[i] = cart_pendulum_finite_or_zero(y[CART_PENDULUM_Y_E1 + i]);
     }
     out->sigma = cart_pendulum_finite_or_zero(y[CART_PENDULUM_Y_SIGMA]);
@@ -315,9 +355,73 @@ static void cart_pendulum_show(const cart_pendulum_real y[CART_PENDULUM_N_LAW], 
 static int cart_pendulum_singular(const cart_pendulum_real y[CART_PENDULUM_N_LAW], int status, cart_pendulum_output *out)
 {
     cart_pendulum_show(y, out);
-    out->U = out->u = CART_PENDULUM_R(0.0);
+    out->U = CART_PENDULUM_R(0.0);
+    out->u = CART_PENDULUM_R(0.0);
     out->status = status | CART_PENDULUM_STATUS_SINGULAR;
     return out->status;
+}
+
+
+/* A step whose fast test failed (rare): why (the arguments refused, the law singular), or, where nothing failed after all (the test's sum overflowed), the law's step from y. */
+static int cart_pendulum_slow_step(cart_pendulum_state *s, const cart_pendulum_params *p, const cart_pendulum_real q[4],
+                                   const cart_pendulum_real ref[5], cart_pendulum_real dt,
+                                   const cart_pendulum_real y[CART_PENDULUM_N_LAW], cart_pendulum_output *out)
+{
+    int status = cart_pendulum_refusal(s, p, q, ref, dt);
+    if (status != 0) {
+        cart_pendulum_zero_output(out);
+        out->status = status;
+    } else if (cart_pendulum_law_failed(y)) {
+        status = cart_pendulum_singular(y, ((!((q[2] >= CART_PENDULUM_R(-1.2)) && (q[2] <= CART_PENDULUM_R(1.2)))) ? CART_PENDULUM_STATUS_OUT_OF_DOMAIN : 0), out);
+    } else {
+        cart_pendulum_real chi0 = s->chi[0] + (dt * y[CART_PENDULUM_Y_CHI1_DOT]);
+        cart_pendulum_real chi1 = s->chi[1] + (dt * y[CART_PENDULUM_Y_CHI2_DOT]);
+        cart_pendulum_real chi2 = s->chi[2] + (dt * y[CART_PENDULUM_Y_CHI3_DOT]);
+        cart_pendulum_real z_next = s->z + (dt * y[CART_PENDULUM_Y_Z_DOT]);
+        const cart_pendulum_real limit = p->state_limit;
+        const cart_pendulum_real u = y[CART_PENDULUM_Y_U_PHYSICAL];
+        int clamped = 0;
+        status = ((!((q[2] >= CART_PENDULUM_R(-1.2)) && (q[2] <= CART_PENDULUM_R(1.2)))) ? CART_PENDULUM_STATUS_OUT_OF_DOMAIN : 0);
+        if (!(CART_PENDULUM_FABS(y[CART_PENDULUM_Y_B]) >= p->b_min)) {
+            status |= CART_PENDULUM_STATUS_B_FLOORED;
+        }
+        /* the integrators are computed first: out may alias the state, as the compiler must assume */
+        out->x[0] = y[CART_PENDULUM_Y_X1];
+        out->x[1] = y[CART_PENDULUM_Y_X2];
+        out->x[2] = y[CART_PENDULUM_Y_X3];
+        out->x[3] = y[CART_PENDULUM_Y_X4];
+        out->e[0] = y[CART_PENDULUM_Y_E1];
+        out->e[1] = y[CART_PENDULUM_Y_E2];
+        out->e[2] = y[CART_PENDULUM_Y_E3];
+        out->e[3] = y[CART_PENDULUM_Y_E4];
+        out->sigma = y[CART_PENDULUM_Y_SIGMA];
+        out->b = y[CART_PENDULUM_Y_B];
+        out->U = y[CART_PENDULUM_Y_U_TRANSFORMED];
+        if ((p->u_limit > CART_PENDULUM_R(0.0)) && !(CART_PENDULUM_FABS(u) <= p->u_limit)) {
+            /* saturated: the integrators are frozen (no windup) */
+            out->u = (u > CART_PENDULUM_R(0.0)) ? p->u_limit : -p->u_limit;
+            status |= CART_PENDULUM_STATUS_SATURATED;
+        } else {
+            out->u = u;
+            /* one comparison: the sum of the magnitudes bounds each; the clamp tests each one */
+            if (!(((CART_PENDULUM_FABS(chi0) + CART_PENDULUM_FABS(chi1)) + (CART_PENDULUM_FABS(chi2) + CART_PENDULUM_FABS(z_next))) <= limit)) {
+                chi0 = cart_pendulum_clamp(chi0, limit, &clamped);
+                chi1 = cart_pendulum_clamp(chi1, limit, &clamped);
+                chi2 = cart_pendulum_clamp(chi2, limit, &clamped);
+                z_next = cart_pendulum_clamp(z_next, limit, &clamped);
+            }
+            s->chi[0] = chi0;
+            s->chi[1] = chi1;
+            s->chi[2] = chi2;
+            s->z = z_next;
+            if (clamped != 0) {
+                status |= CART_PENDULUM_STATUS_STATE_LIMIT;
+            }
+        }
+        out->status = status;
+
+    }
+    return status;
 }
 
 /* The fast path evaluates the law and tests it and the arguments with one isfinite() over a sum: of
@@ -326,141 +430,99 @@ static int cart_pendulum_singular(const cart_pendulum_real y[CART_PENDULUM_N_LAW
    +, -, *, a numerator, sin, cos, ... (finite_guard.py of ibismc-sym follows it through the
    expressions below), so it reaches one of the tested values; a sum of finite values is finite or,
    on overflow, +-Inf.  A finite sum proves every input and every value of the law finite; a failed
-   test takes the slower paths above, which find out what failed.  The law runs on whatever came in:
+   test takes the slow step above, which finds out what failed.  The law runs on whatever came in:
    it is arithmetic only, and no division by zero executes.  Each output member is written once on
-   every path. */
-int cart_pendulum_step(cart_pendulum_state *s, const cart_pendulum_params *p, const cart_pendulum_real q[4],
-                        const cart_pendulum_real ref[5], cart_pendulum_real dt, cart_pendulum_output *out)
+   every path.  s, p, q, ref and out are not NULL here (<name>_step). */
+static int cart_pendulum_step_checked(cart_pendulum_state *s, const cart_pendulum_params *p, const cart_pendulum_real q[4],
+                                      const cart_pendulum_real ref[5], cart_pendulum_real dt, cart_pendulum_output *out)
 {
-    cart_pendulum_real y[CART_PENDULUM_N_LAW];
-    cart_pendulum_real zero_ref[5];
-    cart_pendulum_real u, limit, chi0, chi1, chi2, z_next;
     int status;
-    int clamped = 0;
-    if (out == NULL) {
-        return CART_PENDULUM_STATUS_NULL_ARGUMENT;
-    }
-    if (s == NULL || p == NULL || q == NULL) {
-        cart_pendulum_zero_output(out);
-        out->status = CART_PENDULUM_STATUS_NULL_ARGUMENT;
-        return out->status;
-    }
-    if (ref == NULL) {
-        zero_ref[0] = zero_ref[1] = zero_ref[2] = zero_ref[3] = zero_ref[4] = CART_PENDULUM_R(0.0);
-        ref = zero_ref;
-    }
-    {
-        const cart_pendulum_real *chi = s->chi;
-        const cart_pendulum_real z = s->z;
-        /* regular-form state x = q_to_x(q); what is not a copy of q is computed with the law */
-        const cart_pendulum_real x3 = q[2];
-        const cart_pendulum_real x4 = q[3];
-        /* x, e1..e4, sigma, b, U, u, integrator rates: 154 operations after CSE (1600 before) */
-        const cart_pendulum_real t0 = CART_PENDULUM_SIN(q[2]);
-        const cart_pendulum_real t1 = CART_PENDULUM_COS(q[2]);
-        const cart_pendulum_real t13 = CART_PENDULUM_R(1.3333333333333333)*p->l;
-        const cart_pendulum_real x1 = t13*cart_pendulum_atanh(t0) + q[0];
-        const cart_pendulum_real t2 = CART_PENDULUM_R(1.0)/CART_PENDULUM_DEN(t1);
-        const cart_pendulum_real t3 = t0*t2;
-        const cart_pendulum_real t4 = CART_PENDULUM_R(1.0)/CART_PENDULUM_DEN(p->g);
-        const cart_pendulum_real t7 = p->eta[0] + CART_PENDULUM_R(1.0);
-        const cart_pendulum_real t12 = (q[3]*q[3]);
-        const cart_pendulum_real t14 = t12*t13;
-        const cart_pendulum_real t15 = p->g + t14*t2;
-        const cart_pendulum_real t16 = p->kappa[0] + p->kappa[1];
-        const cart_pendulum_real t37 = t16*t4;
-        const cart_pendulum_real t18 = t15*t37;
-        const cart_pendulum_real t20 = p->kappa[0]*p->kappa[1] + t7;
-        const cart_pendulum_real t21 = ref[1]*t4;
-        const cart_pendulum_real t24 = p->eta[1]*t4;
-        const cart_pendulum_real t25 = p->g + t24;
-        const cart_pendulum_real t26 = p->eta[0]*p->kappa[1]*t4;
-        const cart_pendulum_real t28 = p->l*t0;
-        const cart_pendulum_real t29 = CART_PENDULUM_R(2.6666666666666665)*q[3]*t28;
-        const cart_pendulum_real t30 = CART_PENDULUM_R(1.0)/CART_PENDULUM_DEN(p->l);
-        const cart_pendulum_real t31 = CART_PENDULUM_R(1.0)/CART_PENDULUM_DEN((CART_PENDULUM_R(4.0)*p->M + p->m*(CART_PENDULUM_R(3.0)*(t0*t0) + CART_PENDULUM_R(1.0))));
-        const cart_pendulum_real t39 = CART_PENDULUM_R(3.0)*t30*t31;
-        const cart_pendulum_real t33 = t20*t4;
-        const cart_pendulum_real t34 = p->kappa[2]*t4;
-        const cart_pendulum_real t35 = t16*t34 + t25 + t33;
-        const cart_pendulum_real x2 = q[3]*t13*t2 + q[1];
-        const cart_pendulum_real e1 = -ref[0] + x1;
-        const cart_pendulum_real t5 = e1*p->kappa[0] + chi[0]*p->eta[0];
-        const cart_pendulum_real e2 = -ref[1] + t5 + x2;
-        const cart_pendulum_real t6 = -e2 + t5;
-        const cart_pendulum_real t8 = e2*p->kappa[1] + chi[1]*p->eta[1] - ref[2];
-        const cart_pendulum_real t36 = e1*t7 + t8;
-        const cart_pendulum_real t19 = -p->kappa[0]*t6;
-        const cart_pendulum_real t40 = t4*(t19 + t36);
-        const cart_pendulum_real t11 = t3 + t40;
-        const cart_pendulum_real t23 = -ref[1] + t6;
-        const cart_pendulum_real t38 = t21 + t23*t4;
-        const cart_pendulum_real t27 = e1*t26 + e2*t25 + chi[2]*p->eta[2] - ref[2]*t37 - ref[3]*t4;
-        const cart_pendulum_real t41 = -t20*t38 + t27;
-        const cart_pendulum_real t42 = t1*(p->kappa[2]*t11 + t41);
-        const cart_pendulum_real e4 = q[3] + t1*(t0*t18 + t42);
-        const cart_pendulum_real t32 = e4*p->eta[3];
-        const cart_pendulum_real sigma = e4 + z;
-        const cart_pendulum_real b = -t1*t39*(t29*t37 + CART_PENDULUM_R(1.0));
-        const cart_pendulum_real U = -(q[3]*(p->kappa[2] - t0*(t37*(CART_PENDULUM_R(2.0)*t0*t15 - t14*t3) + CART_PENDULUM_R(2.0)*t42) + t18) + p->kappa[3]*(p->kappa[4]*((cart_pendulum_real)((sigma > 0) - (sigma < 0))) + sigma) + t0*(t35*(p->g*t1 + t14) + t39*(p->M + p->m)*(p->g + t16*t29)) + t1*(p->eta[2]*(t0 + t1*t40) - t1*(-e1*p->eta[0]*(p->kappa[1]*t34 + t25) - e2*p->kappa[2]*t24 + ref[2]*t35 + ref[3]*(t34 + t37) + ref[4]*t4 + t6*(p->kappa[0]*t25 + p->kappa[2]*t33 + t26))) + t32)/CART_PENDULUM_DEN(CART_PENDULUM_FLOOR_B(b, p->b_min));
-        const cart_pendulum_real y_x1 = x1;
-        const cart_pendulum_real y_x2 = x2;
-        const cart_pendulum_real y_x3 = x3;
-        const cart_pendulum_real y_x4 = x4;
-        const cart_pendulum_real y_e1 = e1;
-        const cart_pendulum_real y_e2 = e2;
-        const cart_pendulum_real y_e3 = t11;
-        const cart_pendulum_real y_e4 = e4;
-        const cart_pendulum_real y_sigma = sigma;
-        const cart_pendulum_real y_b = b;
-        const cart_pendulum_real y_u_transformed = U;
-        const cart_pendulum_real y_u_physical = U - p->m*t12*t28;
-        const cart_pendulum_real y_chi1_dot = e1;
-        const cart_pendulum_real y_chi2_dot = e2;
-        const cart_pendulum_real y_chi3_dot = t11;
-        const cart_pendulum_real y_z_dot = t32;
-        if (!(isfinite((((y_b + y_u_physical)
-                       + (p->u_limit + (p->b_min + p->state_limit)))
-                       + ((p->lqr_k[0] + p->lqr_k[1])
-                       + (p->lqr_k[2] + (p->lqr_k[3] + dt)))))
-              && dt >= 0 && p->b_min >= 0 && p->state_limit > 0)) {
-            status = cart_pendulum_refusal(s, p, q, ref, dt);
-            if (status != 0) {
-                cart_pendulum_zero_output(out);
-                out->status = status;
-                return status;
-            }
-            y[CART_PENDULUM_Y_X1] = y_x1;
-            y[CART_PENDULUM_Y_X2] = y_x2;
-            y[CART_PENDULUM_Y_X3] = y_x3;
-            y[CART_PENDULUM_Y_X4] = y_x4;
-            y[CART_PENDULUM_Y_E1] = y_e1;
-            y[CART_PENDULUM_Y_E2] = y_e2;
-            y[CART_PENDULUM_Y_E3] = y_e3;
-            y[CART_PENDULUM_Y_E4] = y_e4;
-            y[CART_PENDULUM_Y_SIGMA] = y_sigma;
-            y[CART_PENDULUM_Y_B] = y_b;
-            y[CART_PENDULUM_Y_U_TRANSFORMED] = y_u_transformed;
-            y[CART_PENDULUM_Y_U_PHYSICAL] = y_u_physical;
-            y[CART_PENDULUM_Y_CHI1_DOT] = y_chi1_dot;
-            y[CART_PENDULUM_Y_CHI2_DOT] = y_chi2_dot;
-            y[CART_PENDULUM_Y_CHI3_DOT] = y_chi3_dot;
-            y[CART_PENDULUM_Y_Z_DOT] = y_z_dot;
-            if (cart_pendulum_law_failed(y)) {
-                return cart_pendulum_singular(y, ((!(q[2] >= CART_PENDULUM_R(-1.2) && q[2] <= CART_PENDULUM_R(1.2))) ? CART_PENDULUM_STATUS_OUT_OF_DOMAIN : 0), out);
-            }
-        }
-        status = ((!(q[2] >= CART_PENDULUM_R(-1.2) && q[2] <= CART_PENDULUM_R(1.2))) ? CART_PENDULUM_STATUS_OUT_OF_DOMAIN : 0);
+    const cart_pendulum_real *chi = s->chi;
+    const cart_pendulum_real z = s->z;
+    /* regular-form state x = q_to_x(q); what is not a copy of q is computed with the law */
+    const cart_pendulum_real x3 = q[2];
+    const cart_pendulum_real x4 = q[3];
+    /* x, e1..e4, sigma, b, U, u, integrator rates: 154 operations after CSE (1600 before) */
+    const cart_pendulum_real t0 = CART_PENDULUM_SIN(q[2]);
+    const cart_pendulum_real t1 = CART_PENDULUM_COS(q[2]);
+    const cart_pendulum_real t13 = CART_PENDULUM_R(1.3333333333333333)*p->l;
+    const cart_pendulum_real x1 = (t13*cart_pendulum_atanh(t0)) + q[0];
+    const cart_pendulum_real t2 = CART_PENDULUM_R(1.0)/CART_PENDULUM_DEN(t1);
+    const cart_pendulum_real t3 = t0*t2;
+    const cart_pendulum_real t4 = CART_PENDULUM_R(1.0)/CART_PENDULUM_DEN(p->g);
+    const cart_pendulum_real t7 = p->eta[0] + CART_PENDULUM_R(1.0);
+    const cart_pendulum_real t12 = (q[3]*q[3]);
+    const cart_pendulum_real t14 = t12*t13;
+    const cart_pendulum_real t15 = p->g + (t14*t2);
+    const cart_pendulum_real t16 = p->kappa[0] + p->kappa[1];
+    const cart_pendulum_real t37 = t16*t4;
+    const cart_pendulum_real t18 = t15*t37;
+    const cart_pendulum_real t20 = (p->kappa[0]*p->kappa[1]) + t7;
+    const cart_pendulum_real t21 = ref[1]*t4;
+    const cart_pendulum_real t24 = p->eta[1]*t4;
+    const cart_pendulum_real t25 = p->g + t24;
+    const cart_pendulum_real t26 = p->eta[0]*p->kappa[1]*t4;
+    const cart_pendulum_real t28 = p->l*t0;
+    const cart_pendulum_real t29 = CART_PENDULUM_R(2.6666666666666665)*q[3]*t28;
+    const cart_pendulum_real t30 = CART_PENDULUM_R(1.0)/CART_PENDULUM_DEN(p->l);
+    const cart_pendulum_real t31 = CART_PENDULUM_R(1.0)/CART_PENDULUM_DEN(((CART_PENDULUM_R(4.0)*p->M) + (p->m*((CART_PENDULUM_R(3.0)*(t0*t0)) + CART_PENDULUM_R(1.0)))));
+    const cart_pendulum_real t39 = CART_PENDULUM_R(3.0)*t30*t31;
+    const cart_pendulum_real t33 = t20*t4;
+    const cart_pendulum_real t34 = p->kappa[2]*t4;
+    const cart_pendulum_real t35 = (t16*t34) + t25 + t33;
+    const cart_pendulum_real x2 = (q[3]*t13*t2) + q[1];
+    const cart_pendulum_real e1 = -ref[0] + x1;
+    const cart_pendulum_real t5 = (e1*p->kappa[0]) + (chi[0]*p->eta[0]);
+    const cart_pendulum_real e2 = -ref[1] + t5 + x2;
+    const cart_pendulum_real t6 = -e2 + t5;
+    const cart_pendulum_real t8 = (e2*p->kappa[1]) + (chi[1]*p->eta[1]) - ref[2];
+    const cart_pendulum_real t36 = (e1*t7) + t8;
+    const cart_pendulum_real t19 = -p->kappa[0]*t6;
+    const cart_pendulum_real t40 = t4*(t19 + t36);
+    const cart_pendulum_real t11 = t3 + t40;
+    const cart_pendulum_real t23 = -ref[1] + t6;
+    const cart_pendulum_real t38 = t21 + (t23*t4);
+    const cart_pendulum_real t27 = (e1*t26) + (e2*t25) + (chi[2]*p->eta[2]) - (ref[2]*t37) - (ref[3]*t4);
+    const cart_pendulum_real t41 = (-t20*t38) + t27;
+    const cart_pendulum_real t42 = t1*((p->kappa[2]*t11) + t41);
+    const cart_pendulum_real e4 = q[3] + (t1*((t0*t18) + t42));
+    const cart_pendulum_real t32 = e4*p->eta[3];
+    const cart_pendulum_real sigma = e4 + z;
+    const cart_pendulum_real b = -t1*t39*((t29*t37) + CART_PENDULUM_R(1.0));
+    const cart_pendulum_real U = -((q[3]*(p->kappa[2] - (t0*((t37*((CART_PENDULUM_R(2.0)*t0*t15) - (t14*t3))) + (CART_PENDULUM_R(2.0)*t42))) + t18)) + (p->kappa[3]*((p->kappa[4]*cart_pendulum_sign(sigma)) + sigma)) + (t0*((t35*((p->g*t1) + t14)) + (t39*(p->M + p->m)*(p->g + (t16*t29))))) + (t1*((p->eta[2]*(t0 + (t1*t40))) - (t1*((-e1*p->eta[0]*((p->kappa[1]*t34) + t25)) - (e2*p->kappa[2]*t24) + (ref[2]*t35) + (ref[3]*(t34 + t37)) + (ref[4]*t4) + (t6*((p->kappa[0]*t25) + (p->kappa[2]*t33) + t26)))))) + t32)/CART_PENDULUM_DEN(CART_PENDULUM_FLOOR_B(b, p->b_min));
+    const cart_pendulum_real y_x1 = x1;
+    const cart_pendulum_real y_x2 = x2;
+    const cart_pendulum_real y_x3 = x3;
+    const cart_pendulum_real y_x4 = x4;
+    const cart_pendulum_real y_e1 = e1;
+    const cart_pendulum_real y_e2 = e2;
+    const cart_pendulum_real y_e3 = t11;
+    const cart_pendulum_real y_e4 = e4;
+    const cart_pendulum_real y_sigma = sigma;
+    const cart_pendulum_real y_b = b;
+    const cart_pendulum_real y_u_transformed = U;
+    const cart_pendulum_real y_u_physical = U - (p->m*t12*t28);
+    const cart_pendulum_real y_chi1_dot = e1;
+    const cart_pendulum_real y_chi2_dot = e2;
+    const cart_pendulum_real y_chi3_dot = t11;
+    const cart_pendulum_real y_z_dot = t32;
+    if ((isfinite((((y_b + y_u_physical)
+                      + (p->u_limit + (p->b_min + p->state_limit)))
+                      + ((p->lqr_k[0] + p->lqr_k[1])
+                      + (p->lqr_k[2] + (p->lqr_k[3] + dt))))) != 0)
+        && (dt >= CART_PENDULUM_R(0.0)) && (p->b_min >= CART_PENDULUM_R(0.0)) && (p->state_limit > CART_PENDULUM_R(0.0))) {
+        cart_pendulum_real chi0 = s->chi[0] + (dt * y_chi1_dot);
+        cart_pendulum_real chi1 = s->chi[1] + (dt * y_chi2_dot);
+        cart_pendulum_real chi2 = s->chi[2] + (dt * y_chi3_dot);
+        cart_pendulum_real z_next = s->z + (dt * y_z_dot);
+        const cart_pendulum_real limit = p->state_limit;
+        const cart_pendulum_real u = y_u_physical;
+        int clamped = 0;
+        status = ((!((q[2] >= CART_PENDULUM_R(-1.2)) && (q[2] <= CART_PENDULUM_R(1.2)))) ? CART_PENDULUM_STATUS_OUT_OF_DOMAIN : 0);
         if (!(CART_PENDULUM_FABS(y_b) >= p->b_min)) {
             status |= CART_PENDULUM_STATUS_B_FLOORED;
         }
-        /* the integrators first: out may alias the state, as the compiler must assume */
-        limit = p->state_limit;
-        chi0 = chi[0] + dt * y_chi1_dot;
-        chi1 = chi[1] + dt * y_chi2_dot;
-        chi2 = chi[2] + dt * y_chi3_dot;
-        z_next = z + dt * y_z_dot;
-        u = y_u_physical;
+        /* the integrators are computed first: out may alias the state, as the compiler must assume */
         out->x[0] = y_x1;
         out->x[1] = y_x2;
         out->x[2] = y_x3;
@@ -472,25 +534,73 @@ int cart_pendulum_step(cart_pendulum_state *s, const cart_pendulum_params *p, co
         out->sigma = y_sigma;
         out->b = y_b;
         out->U = y_u_transformed;
+        if ((p->u_limit > CART_PENDULUM_R(0.0)) && !(CART_PENDULUM_FABS(u) <= p->u_limit)) {
+            /* saturated: the integrators are frozen (no windup) */
+            out->u = (u > CART_PENDULUM_R(0.0)) ? p->u_limit : -p->u_limit;
+            status |= CART_PENDULUM_STATUS_SATURATED;
+        } else {
+            out->u = u;
+            /* one comparison: the sum of the magnitudes bounds each; the clamp tests each one */
+            if (!(((CART_PENDULUM_FABS(chi0) + CART_PENDULUM_FABS(chi1)) + (CART_PENDULUM_FABS(chi2) + CART_PENDULUM_FABS(z_next))) <= limit)) {
+                chi0 = cart_pendulum_clamp(chi0, limit, &clamped);
+                chi1 = cart_pendulum_clamp(chi1, limit, &clamped);
+                chi2 = cart_pendulum_clamp(chi2, limit, &clamped);
+                z_next = cart_pendulum_clamp(z_next, limit, &clamped);
+            }
+            s->chi[0] = chi0;
+            s->chi[1] = chi1;
+            s->chi[2] = chi2;
+            s->z = z_next;
+            if (clamped != 0) {
+                status |= CART_PENDULUM_STATUS_STATE_LIMIT;
+            }
+        }
+        out->status = status;
+
+    } else {
+        cart_pendulum_real y[CART_PENDULUM_N_LAW];
+        y[CART_PENDULUM_Y_X1] = y_x1;
+        y[CART_PENDULUM_Y_X2] = y_x2;
+        y[CART_PENDULUM_Y_X3] = y_x3;
+        y[CART_PENDULUM_Y_X4] = y_x4;
+        y[CART_PENDULUM_Y_E1] = y_e1;
+        y[CART_PENDULUM_Y_E2] = y_e2;
+        y[CART_PENDULUM_Y_E3] = y_e3;
+        y[CART_PENDULUM_Y_E4] = y_e4;
+        y[CART_PENDULUM_Y_SIGMA] = y_sigma;
+        y[CART_PENDULUM_Y_B] = y_b;
+        y[CART_PENDULUM_Y_U_TRANSFORMED] = y_u_transformed;
+        y[CART_PENDULUM_Y_U_PHYSICAL] = y_u_physical;
+        y[CART_PENDULUM_Y_CHI1_DOT] = y_chi1_dot;
+        y[CART_PENDULUM_Y_CHI2_DOT] = y_chi2_dot;
+        y[CART_PENDULUM_Y_CHI3_DOT] = y_chi3_dot;
+        y[CART_PENDULUM_Y_Z_DOT] = y_z_dot;
+        status = cart_pendulum_slow_step(s, p, q, ref, dt, y, out);
     }
-    if (p->u_limit > 0 && !(CART_PENDULUM_FABS(u) <= p->u_limit)) {
-        /* saturated: the integrators are frozen (no windup) */
-        out->u = u > 0 ? p->u_limit : -p->u_limit;
-        out->status = status | CART_PENDULUM_STATUS_SATURATED;
-        return out->status;
+    return status;
+}
+
+int cart_pendulum_step(cart_pendulum_state *s, const cart_pendulum_params *p, const cart_pendulum_real q[4],
+                        const cart_pendulum_real ref[5], cart_pendulum_real dt, cart_pendulum_output *out)
+{
+    int status = CART_PENDULUM_STATUS_NULL_ARGUMENT;
+    if (out == NULL) {
+        /* nowhere to report: the status alone */
+    } else if ((s == NULL) || (p == NULL) || (q == NULL)) {
+        cart_pendulum_zero_output(out);
+        out->status = status;
+    } else {
+        cart_pendulum_real zero_ref[5];
+        const cart_pendulum_real *r = ref;
+        if (ref == NULL) {
+            zero_ref[0] = CART_PENDULUM_R(0.0);
+            zero_ref[1] = CART_PENDULUM_R(0.0);
+            zero_ref[2] = CART_PENDULUM_R(0.0);
+            zero_ref[3] = CART_PENDULUM_R(0.0);
+            zero_ref[4] = CART_PENDULUM_R(0.0);
+            r = zero_ref;
+        }
+        status = cart_pendulum_step_checked(s, p, q, r, dt, out);
     }
-    out->u = u;
-    /* one comparison: the sum of the magnitudes bounds each; the clamp tests each one */
-    if (!((CART_PENDULUM_FABS(chi0) + CART_PENDULUM_FABS(chi1)) + (CART_PENDULUM_FABS(chi2) + CART_PENDULUM_FABS(z_next)) <= limit)) {
-        chi0 = cart_pendulum_clamp(chi0, limit, &clamped);
-        chi1 = cart_pendulum_clamp(chi1, limit, &clamped);
-        chi2 = cart_pendulum_clamp(chi2, limit, &clamped);
-        z_next = cart_pendulum_clamp(z_next, limit, &clamped);
-    }
-    s->chi[0] = chi0;
-    s->chi[1] = chi1;
-    s->chi[2] = chi2;
-    s->z = z_next;
-    out->status = status | (clamped ? CART_PENDULUM_STATUS_STATE_LIMIT : 0);
-    return out->status;
+    return status;
 }
