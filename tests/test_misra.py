@@ -47,6 +47,14 @@ def test_deviations_are_advisory_and_false_positives_are_narrow():
     assert all(fp.marker for fp in FALSE_POSITIVES)
 
 
+def test_the_project_record_names_every_deviation():
+    text = (Path(__file__).resolve().parents[1] / "docs" / "misra.md").read_text()
+    for d in DEVIATIONS:
+        assert re.search(rf"^\| {re.escape(d.rule)} \| Advisory \|", text, re.M), d.rule
+    for fp in FALSE_POSITIVES:
+        assert f"| {fp.rule} |" in text
+
+
 def test_the_judge(tmp_path):
     (tmp_path / "m.c").write_text("int a;\n    __asm__ volatile(\"nop\");\n")
     (tmp_path / "firmware").mkdir()
