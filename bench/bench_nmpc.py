@@ -40,7 +40,8 @@ sys.path.insert(0, str(ROOT))
 from ibismc_sym.analysis.robustness import noise_sensor, parameter_draws, roa_starts  # noqa: E402
 from ibismc_sym.codegen import write_code  # noqa: E402
 from ibismc_sym.controllers.ibismc import make_controller  # noqa: E402
-from ibismc_sym.controllers.nmpc import NmpcController, NmpcOptions, NmpcProblem  # noqa: E402
+from ibismc_sym.controllers.nmpc import NmpcController  # noqa: E402
+from ibismc_sym.controllers.nmpc_problem import NmpcOptions, NmpcProblem  # noqa: E402
 from ibismc_sym.model.loading import load_model  # noqa: E402
 from ibismc_sym.model.scenarios import Scenarios  # noqa: E402
 from ibismc_sym.simulation import closed_loop  # noqa: E402
@@ -110,13 +111,13 @@ def ibismc_c_step(synthesis, tmp: Path) -> dict:
 
 def firmware_instructions(synthesis, tmp: Path) -> dict | None:
     """The `firmware` command's instructions per step on the emulated Cortex-M4F, None without the tools."""
-    from ibismc_sym.targets.firmware import firmware
+    from ibismc_sym.targets.firmware import run_firmware
     from ibismc_sym.targets.firmware.toolchain import ToolMissingError
     folder = tmp / "fw" / synthesis.model.name
     folder.mkdir(parents=True, exist_ok=True)
     write_code(synthesis, folder)
     try:
-        fig = firmware(synthesis, folder).figures
+        fig = run_firmware(synthesis, folder).figures
     except ToolMissingError as err:
         print(f"  firmware: {err}", file=sys.stderr)
         return None

@@ -21,6 +21,9 @@ from typing import Sequence
 import numpy as np
 from tqdm import tqdm
 
+from ibismc_sym import controllers, targets
+from ibismc_sym.analysis.linearization.summary import linearization_dict
+from ibismc_sym.analysis.robustness_tests import robustness_tests
 from ibismc_sym.analysis.tuning import tune
 from ibismc_sym.codegen import write_code
 from ibismc_sym.controllers.base import BACKENDS as CONTROLLER_BACKENDS
@@ -30,14 +33,11 @@ from ibismc_sym.core.outputs import write_atomic
 from ibismc_sym.core.version import __version__
 from ibismc_sym.model.importers.mjcf import import_mjcf
 from ibismc_sym.pipeline import Terminated, run_pipeline, staged_output
-from ibismc_sym.reports.robustness_report import robustness_report
-from ibismc_sym.reports.synthesis_report import linearization_dict, write_synthesis
+from ibismc_sym.reports.robustness_report import robustness_summary, write_robustness_report
+from ibismc_sym.reports.synthesis_report import write_synthesis
 from ibismc_sym.reports.tune_report import write_tune_outputs
 from ibismc_sym.simulation.metrics import unsettled_text
-from ibismc_sym.synthesis.baseline_laws import BASELINES
 from ibismc_sym.synthesis.stages import synthesize_file
-from ibismc_sym.targets.firmware import check_tools, firmware
-from ibismc_sym.targets.fmu import build_fmu
 
 __all__ = ["main", "run", "run_firmware", "run_import", "run_tune", "run_robustness", "SUBCOMMANDS"]
 
@@ -46,7 +46,7 @@ BACKENDS = ("auto", *CONTROLLER_BACKENDS)
 
 def _compare_list(text: str) -> tuple[str, ...]:
     names = tuple(n.strip() for n in text.split(",") if n.strip())
-    known = (*BASELINES, *NMPC_VARIANTS)
+    known = controllers.BASELINE_NAMES
     unknown = [n for n in names if n not in known]
     if unknown:
         raise argparse.ArgumentTypeError(f"unknown baseline {unknown[0]!r} (choose from {', '.join(known)})")
@@ -70,10 +70,11 @@ def _parser(name: str | None, description: str, simulation: bool = False, epilog
         p.add_argument("--backend", choices=BACKENDS, default="auto",
                        help="generated controller code the simulation runs (default: auto, the C where a "
                             "compiler works, else python); a named backend that cannot be built is an error")
-        p.add_argument("--compare", type=_compare_list, default=BASELINES, metavar="LIST",
-                       help="baselines beside the IBISMC, comma separated, from sosmc,lqr,nmpc,nmpc-rti "
-                            "(default: sosmc,lqr; '' for none; nmpc: IPOPT at 50 Hz, horizon 40, each solve "
-                            "recorded; nmpc-rti: one SQP step a sample)")
+        p.add_argument("--compare", type=_compare_list, default=controllers.DEFAULT_COMPARE, metavar="LIST",
+                       help="baselines beside the IBISMC, comma separated, from "
+                            f"{','.join(controllers.BASELINE_NAMES)} (default: "
+                            f"{','.join(controllers.DEFAULT_COMPARE)}; '' for none; nmpc: IPOPT at 50 Hz, horizon 40, "
+                            "each solve recorded; nmpc-rti: one SQP step a sample)")
     return p
 
 
@@ -173,20 +174,20 @@ def _synthesize(args: argparse.Namespace, report: "_Reporter"):
 
 def _firmware_parser() -> argparse.ArgumentParser:
     p = _parser(
-        "firmware", "Synthesize, build lib<name>.a and a bare-metal Cortex-M4F image, run the closed loop on "
-                    "QEMU's mps2-an386 (processor in the loop), write firmware.md with its flash, RAM, stack and "
-                    "instructions per step, and <name>.fmu. Where the model declares its sensors the library "
-                    "holds the estimator too, and a second image runs the loop with <name>_step_measured "
-                    "(estimator and law), reported beside the law alone.",
+        "firmware", "Synthesize, then build every deployment target: lib<name>.a and a bare-metal Cortex-M4F "
+                    "image running the closed loop on QEMU's mps2-an386 (processor in the loop), with firmware.md "
+                    "(flash, RAM, stack and instructions per step), and <name>.fmu. Where the model declares its "
+                    "sensors the library holds the estimator too, and a second image runs the loop with "
+                    "<name>_step_measured (estimator and law), reported beside the law alone.",
         epilog=" A missing cross compiler or emulator names its Debian package.")
-    p.add_argument("--measured", action="store_true",
-                   help="also write <name>_measured.fmu, whose inputs are the measured signals only (the model's "
-                        "sensors section), with the estimator inside")
+    for t in targets.TARGETS.values():
+        for option in t.options:
+            p.add_argument(f"--{option.name}", action="store_true", help=option.help)
     return p
 
 
 def run_firmware(args: argparse.Namespace) -> int:
-    """`ibismc-synth firmware MODEL.yaml [-o OUTDIR]`: the controller on an emulated Cortex-M4F, and its FMU.
+    """`ibismc-synth firmware MODEL.yaml [-o OUTDIR]`: every deployment target (ibismc_sym.targets) in turn.
 
     Parameters
     ----------
@@ -196,34 +197,23 @@ def run_firmware(args: argparse.Namespace) -> int:
     -------
     int
     """
-
     report = _Reporter(args.quiet)
-    check_tools()  # before the synthesis: a missing tool is told at once
+    for t in targets.TARGETS.values():  # before the synthesis: a missing tool is told at once
+        t.check_tools()
     synthesis = _synthesize(args, report)
-    if args.measured and synthesis.model.sensors is None:
-        raise UsageError(f"{args.model}: --measured needs the model's sensors (a `sensors` section)")
+    options = vars(args)
+    for t in targets.TARGETS.values():
+        t.check(synthesis, options)
     with staged_output(args.outdir, synthesis.model.name) as folder:
         write_synthesis(synthesis, folder.parent)
         write_code(synthesis, folder)
-        report("building and running the firmware on qemu-system-arm (mps2-an386)")
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            result = firmware(synthesis, folder)
-        for w in caught:
-            print(f"warning: {w.message}", file=sys.stderr)
-        f = result.figures
-        report.info(f"  controller {f['controller_text'] + f['controller_data']} B flash, stack "
-                    f"{f['stack_measured']} B, {f['instr_mean']:.0f} instructions per step (max "
-                    f"{f['instr_max']:.0f}); state within {f['rel_diff_host']:.1e} of the host build")
-        if f.get("measured"):
-            e = f["measured"]
-            report.info(f"  with the {e['kind']} estimator: {e['instr_mean']:.0f} instructions per "
-                        f"{synthesis.model.name}_step_measured (max {e['instr_max']:.0f}); u within "
-                        f"{e['replay_u_rel_diff']:.1e} of the host build on the same measurements")
-        report("building the FMU")
-        build_fmu(synthesis, folder)
-        if args.measured:
-            build_fmu(synthesis, folder, measured=True)
+        for t in targets.TARGETS.values():
+            report(t.progress)
+            outcome = t.build(synthesis, folder, options)
+            for text in outcome.warnings:
+                print(f"warning: {text}", file=sys.stderr)
+            for line in outcome.summary:
+                report.info(line)
     report.info(f"wrote {Path(args.outdir) / synthesis.model.name}")
     return 0
 
@@ -347,9 +337,10 @@ def run_robustness(args: argparse.Namespace) -> int:
     synthesis = _synthesize(args, report)
     report("simulating the robustness scenarios")
     with staged_output(args.outdir, synthesis.model.name, keep_existing=True) as folder:
-        summary = robustness_report(synthesis, folder, scheduler=args.scheduler, quick=args.quick,
-                                    progress=not args.quiet, nmpc=args.compare)
-    for line in summary:
+        result = robustness_tests(synthesis, scheduler=args.scheduler, quick=args.quick, progress=not args.quiet,
+                                  nmpc=args.compare)
+        write_robustness_report(synthesis, result, folder)
+    for line in robustness_summary(result):
         report.info(f"  {line}")
     report.info(f"wrote {Path(args.outdir) / synthesis.model.name / 'robustness.md'}")
     return 0
