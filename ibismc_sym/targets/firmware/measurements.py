@@ -216,7 +216,8 @@ def measure_fuzzed(fb: FirmwareBuild, qemu: str | None = None) -> dict:
             "fuzz_instr_median": float(np.median(instr)), "fuzz_status_of_max": describe_status(int(run.status[worst])),
             "fuzz_instr_max_working": float(instr[working].max()) if working.any() else float("nan"),
             "fuzz_stack": run.stack_bytes,
-            "fuzz_cmd": " ".join(Path(c).name if i == 0 or c.endswith(".elf") else c for i, c in enumerate(run.command))}
+            "fuzz_cmd": " ".join(Path(c).name if i == 0 or c.endswith(".elf") else c
+                                 for i, c in enumerate(run.command))}
 
 
 def _agreement(synthesis: Synthesis, folder: Path, mcu: PilRun, host: PilRun) -> dict:
