@@ -65,8 +65,10 @@ def test_pil_trajectory_matches_the_host(run, cart_synthesis, cart_generated):
 def test_measurements(run):
     f = run.figures
     # the step carries its own copy of the law (no store and reload of its 16 values): about 4.3 KB at
-    # -O2, against 3.5 KB when it called <name>_law, for a fifth fewer instructions per step
-    assert 0 < f["controller_text"] <= 4608 and f["controller_data"] == 0 and f["controller_bss"] == 0
+    # -O2, against 3.5 KB when it called <name>_law, for a fifth fewer instructions per step; and,
+    # since every function has one exit (MISRA C:2012 rule 15.5), the slow step its own copy of the
+    # update, so that the fast path stays a straight line: 4.7 KB
+    assert 0 < f["controller_text"] <= 4864 and f["controller_data"] == 0 and f["controller_bss"] == 0
     assert f["heap_calls"] == [] and set(f["undefined"]) <= {"sinf", "cosf", "atanhf", "tanhf", "fabsf", "sqrtf"}
     assert f["image_text"] > f["controller_linked_text"] > f["controller_text"]
     su = dict((fn, b) for fn, b, _ in f["stack_usage"])
