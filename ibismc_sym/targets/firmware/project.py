@@ -1,5 +1,6 @@
 """The firmware project's files in folder/firmware: the image's C sources (startup code, linker
-script, the plant in float, the closed-loop main, the size and libm probes) and the CMake
+script, the plant in float, the closed-loop main, the size, libm and hostile-input probes), the
+glue's MISRA C:2012 deviation record (misra.md) and the CMake
 toolchain file and project, from the templates in templates/firmware/."""
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ import sympy
 
 from ibismc_sym.codegen import declared_estimator, law_expressions
 from ibismc_sym.codegen.c import context as c_context
+from ibismc_sym.codegen.misra import GLUE, render_record
 from ibismc_sym.codegen.plant import plant_expressions
 from ibismc_sym.codegen.printers import CPrinter, float_literal
 from ibismc_sym.core import interface
@@ -22,7 +24,10 @@ from ibismc_sym.synthesis.conditions import domain_checker, initial_state
 from ibismc_sym.synthesis.stages import Synthesis
 from ibismc_sym.targets.firmware.toolchain import CPU_FLAGS, OPT_FLAGS, FirmwareError
 
-__all__ = ["LIBM_GRID", "LIBM_DOMAINS", "write_project"]
+__all__ = ["LIBM_GRID", "LIBM_DOMAINS", "FUZZ_STEPS", "write_project"]
+
+# Hostile-input calls of the step that the fuzz image times on the MCU (fuzz_main.c): the observed worst case.
+FUZZ_STEPS = 20000
 
 # Arguments of the libm comparison (single-argument functions; the others are not compared).
 LIBM_GRID = 4001
@@ -79,7 +84,11 @@ def libm_functions(synthesis: Synthesis) -> list[str]:
     list of str
         libm base names (``sin``, ``atan``, ...), each a key of `LIBM_DOMAINS`.
     """
-    used = set(_plant_c(synthesis)["plant_functions"]) | set(c_context(law_expressions(synthesis))["functions"])
+    controller = c_context(law_expressions(synthesis))
+    # with the log and copysign of the controller's own atanh, which the single-precision build
+    # compiles out (<NAME>_OWN_ATANH 0) but another build may select
+    used = (set(_plant_c(synthesis)["plant_functions"]) | set(controller["functions"])
+            | set(controller["own_atanh_only"]))
     return sorted(fn for fn in used if fn in LIBM_DOMAINS)
 
 
@@ -121,11 +130,15 @@ def write_project(synthesis: Synthesis, folder: Path) -> Path:
     ctx = {"name": name, "NAME": name.upper(), "version": __version__, "cpu_flags": " ".join(CPU_FLAGS),
            "opt": " ".join(OPT_FLAGS), **plant, **_loop_context(synthesis), "n": LIBM_GRID,
            "libm_functions": [(fn, *LIBM_DOMAINS[fn]) for fn in libm_functions(synthesis)],
-           "fault_mask": ~int(interface.INFORMATIONAL_STATUS), "estimator": _estimator_context(synthesis, folder)}
+           "fault_mask": ~int(interface.INFORMATIONAL_STATUS), "estimator": _estimator_context(synthesis, folder),
+           "fuzz_steps": FUZZ_STEPS}
     files = {"startup.c": "startup.c.j2", "mps2_an386.ld": "mps2_an386.ld.j2", "plant.c": "plant.c.j2",
              "plant.h": "plant.h.j2", "pil_main.c": "pil_main.c.j2", "size_main.c": "size_main.c.j2",
+             "fuzz_main.c": "fuzz_main.c.j2",
              "libm_check.c": "libm_check.c.j2", "arm-none-eabi.cmake": "arm-none-eabi.cmake.j2",
              "CMakeLists.txt": "CMakeLists.txt.j2"}
-    for out, template in files.items():
-        write_atomic(project / out, render(f"firmware/{template}", **ctx))  # unchanged: make does not rebuild
+    texts = {out: render(f"firmware/{template}", **ctx) for out, template in files.items()}
+    texts["misra.md"] = render_record(name, list(GLUE))  # the glue's MISRA C:2012 deviation record
+    for out, text in texts.items():
+        write_atomic(project / out, text)  # unchanged: make does not rebuild
     return project
