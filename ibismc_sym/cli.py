@@ -121,7 +121,7 @@ def _outcome(m: dict) -> str:
         tr = m["tracking"]
         return (f"completed, tracking: RMS error {tr['rms_error']:.3g}, largest {tr['max_error']:.3g} "
                 f"after {tr['after_s']:g} s")
-    if m["stable"]:
+    if m["settled"]:
         return "ok" + _settling_summary(m)
     return unsettled_text(m) or m["status"]
 

@@ -171,7 +171,7 @@ def test_lqr_and_sosmc_stabilize_the_benchmark(cart, backend):
         ctrl = controllers.make_controller(cart, backend, kind=name)
         res = S.simulate(cart, ctrl, plant=plant)
         out = run_metrics(res)
-        assert out["stable"], (name, res.message)
+        assert out["settled"], (name, res.message)
         assert abs(res.q[-1, 2]) < 1e-2 and abs(res.q[-1, 0]) < 1e-2
         assert out["u"]["max_abs"] <= cart.model.input_limit
         if name == "sosmc":

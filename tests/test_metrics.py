@@ -52,21 +52,51 @@ def test_rise_time_from_90_to_10_percent_of_the_initial_error():
     assert M.rise_time(T, np.ones_like(T)) is None
 
 
-def test_peak_time_overshoot_and_undershoot():
-    y = (1.0 - 4.0 * T) * np.exp(-T)  # minimum -4 e^-1.25 at t = 1.25, the largest |y|
+def test_overshoot_and_undershoot_in_percent_of_the_step():
+    """y from 1 to r = 0: (1 - 4 t) e^-t goes past 0 to -4 e^-1.25 at t = 1.25 (an overshoot of
+    4 e^-1.25 = 114.6 % of the step of 1) and never above its start (no undershoot)."""
+    y = (1.0 - 4.0 * T) * np.exp(-T)
     out = M.signal_metrics(T, y)
+    assert out["overshoot_percent"] == pytest.approx(100 * 4.0 * math.exp(-1.25), rel=1e-7)
+    assert out["undershoot_percent"] == 0.0
+    assert out["min_value"] == pytest.approx(-4.0 * math.exp(-1.25), rel=1e-7)
+    assert out["max_value"] == pytest.approx(1.0) and out["max_value_time"] == 0.0
+    # Peak: the largest |y - y(0)|, 1 + 4 e^-1.25, at 1.25 s (step_info's Peak of y - y(0))
+    assert out["peak"] == pytest.approx(1.0 + 4.0 * math.exp(-1.25), rel=1e-7)
     assert out["peak_time"] == pytest.approx(1.25, abs=2e-4)
-    assert out["undershoot"] == pytest.approx(-4.0 * math.exp(-1.25), rel=1e-7)
-    assert out["overshoot"] == pytest.approx(1.0)
-    # the start is the peak when the error only decays (the paper's pendulum peak time 0)
+    # a response that first moves away from the reference: 3 e^-t - 2 e^-2t from 1 rises to 9/8
+    y = 3.0 * np.exp(-T) - 2.0 * np.exp(-2.0 * T)
+    out = M.signal_metrics(T, y)
+    assert out["undershoot_percent"] == pytest.approx(12.5, rel=1e-6) and out["overshoot_percent"] == 0.0
+    # a signal that starts on its reference has no step: no percentages
+    assert M.step_percentages(T * np.exp(-T), 0.0, 0.0) == (None, None)
     assert M.peak_time(T, np.exp(-T)) == 0.0
+
+
+def test_step_metrics_agree_with_python_control_step_info():
+    """The regulation run as python-control's step response: w = y - y(0) goes from 0 to r - y(0).
+    Its step_info (no interpolation: within a sample of ours) must agree with our metrics."""
+    control = pytest.importorskip("control")
+    t = np.linspace(0.0, 10.0, 20001)
+    for y0, r, y in ((0.2, 0.0, 0.2 * np.exp(-0.8 * t) * (np.cos(2.0 * t) + 0.1 * np.sin(2.0 * t))),
+                     (-1.0, 2.0, 2.0 - 3.0 * np.exp(-t) * (1.0 - 1.5 * t)),
+                     (45.0, 0.0, 45.0 * (1.0 + 0.6 * t) * np.exp(-1.5 * t) * np.cos(1.1 * t))):
+        ours = M.signal_metrics(t, y, r)
+        ref = control.step_info(y - y0, t, final_output=r - y0)
+        h = t[1] - t[0]
+        assert ours["overshoot_percent"] == pytest.approx(ref["Overshoot"], rel=1e-9, abs=1e-9)
+        assert ours["undershoot_percent"] == pytest.approx(ref["Undershoot"], rel=1e-9, abs=1e-9)
+        assert ours["peak"] == pytest.approx(ref["Peak"], rel=1e-12) and ours["peak_time"] == ref["PeakTime"]
+        assert abs(ours["rise_time"] - ref["RiseTime"]) <= 2 * h
+        assert abs(ours["settling_time"] - ref["SettlingTime"]) <= h
 
 
 def test_angles_in_degrees():
     y = math.pi / 4 * np.exp(-T)
     out = M.signal_metrics(T, y, scale=180.0 / math.pi)
-    assert out["overshoot"] == pytest.approx(45.0)
-    assert out["undershoot"] == pytest.approx(45.0 * math.exp(-10.0), rel=1e-6)
+    assert out["max_value"] == pytest.approx(45.0) and out["peak"] == pytest.approx(45.0 * (1 - math.exp(-10.0)))
+    assert out["min_value"] == pytest.approx(45.0 * math.exp(-10.0), rel=1e-6)
+    assert out["overshoot_percent"] == 0.0 and out["undershoot_percent"] == 0.0
     assert out["iae"] == pytest.approx(45.0 * (1 - math.exp(-10.0)), rel=1e-6)
 
 

@@ -133,14 +133,14 @@ def test_unknown_backend_is_refused(cart):
         make_controller(cart, "fortran")
 
 
-def test_benchmark_is_stable_from_the_papers_start_with_the_shipped_gains(example):
+def test_benchmark_settles_from_the_papers_start_with_the_shipped_gains(example):
     from ibismc_sym.simulation.metrics import run_metrics
     m = example.model
     assert m.simulation.initial["theta"] == pytest.approx(math.pi / 4)
     res = S.simulate(example, SympyController(example))
     out = run_metrics(res)
     assert res.status == "ok", res.message
-    assert out["stable"]
+    assert out["settled"]
     assert out["p1"]["settling_time"] <= 3.12 and out["p2"]["settling_time"] <= 2.04
 
 
@@ -191,12 +191,14 @@ def test_simulate_and_report_writes_deterministic_outputs(cart, tmp_path):
         outs.append(folder)
         assert set(data["controllers"]) == {"ibismc", "sosmc", "lqr"}
         for name, c in data["controllers"].items():
-            assert {"stable", "status", "p1", "p2", "u"} <= set(c)
-            assert set(c["p1"]) == {"rise_time", "settling_time", "peak_time", "overshoot", "undershoot",
-                                    "iae", "itae", "final_abs_error"}
+            assert {"settled", "status", "p1", "p2", "u"} <= set(c) and "stable" not in c
+            assert set(c["p1"]) == {"rise_time", "settling_time", "overshoot_percent", "undershoot_percent", "peak",
+                                    "peak_time", "max_value", "max_value_time", "min_value", "iae", "itae",
+                                    "final_abs_error"}
             assert set(c["u"]) == {"max_abs", "total_variation", "rms"}
-        assert data["controllers"]["ibismc"]["stable"]
-        assert data["published_gains"]["stable"] is False
+        assert data["controllers"]["ibismc"]["settled"]
+        assert data["published_gains"]["settled"] is False
+        assert data["settings"]["step_metrics"]["settling_band"] == 0.02
         assert json.loads((folder / "metrics.json").read_text()) == data
     a, b = outs
     names = sorted(p.name for p in a.iterdir() if p.suffix in (".json", ".md", ".png"))
@@ -207,17 +209,33 @@ def test_simulate_and_report_writes_deterministic_outputs(cart, tmp_path):
     report = (a / "report.md").read_text()
     assert "Table 1" in report and "| settling time (s) | 8.752 | 3.1214 |" in report
     assert "stepinfo" in report and "SOSMC" in report
+    assert "issue" not in report.lower()
+    assert '| "peak overshoot": largest value (m, deg) | 0.6159 | 0.5477 |' in report
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["tora", "ball_and_beam", "inertia_wheel_pendulum"])
-def test_every_other_bundled_example_is_stable_with_its_shipped_gains(examples, name):
-    """The examples a user copies from must work: stable, both outputs settled (2% band)."""
+def test_every_other_bundled_example_settles_with_its_shipped_gains(examples, name):
+    """The examples a user copies from must work: both outputs settled (2 % band)."""
     from ibismc_sym.simulation.metrics import run_metrics
     s = examples(name)
     res = S.simulate(s, SympyController(s))
     assert res.status == "ok", res.message
     out = run_metrics(res)
-    assert out["stable"]
+    assert out["settled"]
     assert out["p1"]["settling_time"] < s.model.simulation.duration
     assert out["p2"]["settling_time"] < s.model.simulation.duration
+
+
+def test_the_report_of_a_run_without_a_disturbance_or_baselines_has_no_section_for_them(tmp_path):
+    """report.md shows what the run had: no disturbance line, no robustness condition against a
+    disturbance, no SOSMC* note, no tracking line; and it names "settled" for what it is."""
+    from ibismc_sym.pipeline import simulate_and_report
+    s = synthesize(load_model(str(MODELS / "sim_linear.yaml")))
+    data = simulate_and_report(s, tmp_path, backend="python", compare=(), progress=False)
+    report = (tmp_path / "report.md").read_text()
+    assert data["settings"]["disturbance"] == {}
+    for absent in ("disturbance:", "Robustness condition", "SOSMC", "tracking", "issue", "| stable |"):
+        assert absent not in report, absent
+    assert "| controller | settled | status | ended at (s) |" in report
+    assert "| SettlingTime, 2 % band (s) |" in report and "% of the initial deviation" in report

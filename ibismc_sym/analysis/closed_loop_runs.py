@@ -197,7 +197,8 @@ def closed_loop_runs(synthesis: Synthesis, folder: Path, backend: str = "python"
         "settings": {**runs["ibismc"].settings, "reference": {m.reference_coordinate: str(m.reference)},
                      "disturbance": {k: str(v) for k, v in m.simulation.disturbance.items()},
                      "units": {"p1": unit(p1_angle, "m"), "p2": unit(p2_angle, "m"), "u": "N"},
-                     "names": {"p1": m.unactuated.name, "p2": m.actuated.name, "u": m.physical_input}},
+                     "names": {"p1": m.unactuated.name, "p2": m.actuated.name, "u": m.physical_input},
+                     "step_metrics": metrics.step_conventions()},
         "notes": [],
     }
     if published is not None:

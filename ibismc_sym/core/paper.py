@@ -53,9 +53,12 @@ TABLE1: Mapping[str, tuple[float | str, ...]] = {
     "overshoot": (0.6159, 0.5477, 45.8366, 45.8366),
     "undershoot": (-0.952, "-0.56e5 (garbled)", -49.96, -17.09),
 }
+# The rows' names, saying what the printed numbers are: the "overshoot" and "undershoot" are not
+# percentages but the signal's extreme values, and the "peak time" is the time of the largest.
 TABLE1_NAMES: Mapping[str, str] = {"rise_time": "rise time (s)", "settling_time": "settling time (s)",
-                                   "peak_time": "peak time (s)", "overshoot": "peak overshoot",
-                                   "undershoot": "peak undershoot"}
+                                   "peak_time": "\"peak time\": time of the largest value (s)",
+                                   "overshoot": "\"peak overshoot\": largest value (m, deg)",
+                                   "undershoot": "\"peak undershoot\": smallest value (m, deg)"}
 
 # Table 1's settling times by coordinate: what the tuned IBISMC has to meet or beat.
 # (the settling times are numbers; only the undershoot row holds a garbled text)

@@ -28,7 +28,7 @@ if TYPE_CHECKING:
 
 __all__ = ["PAPER_PARAMETERS", "PUBLISHED_GAINS", "PAPER_TABLE1", "TABLE1_NAMES",
            "is_paper_benchmark", "write_simulation_report", "simulation_markdown",
-           "METRIC_ROWS", "U_ROWS", "CONTROLLER_TITLES"]
+           "METRIC_ROWS", "U_ROWS", "TABLE1_METRICS", "CONTROLLER_TITLES"]
 
 # The paper's benchmark and its Table 1, as published (ibismc_sym.core.paper).
 PAPER_PARAMETERS = paper.PARAMETERS
@@ -87,9 +87,20 @@ def _f(v, digits: int = 4) -> str:
     return f"{v:.{digits}g}" if abs(v) >= 1e-3 or v == 0 else f"{v:.3e}"
 
 
-METRIC_ROWS = ("rise_time", "settling_time", "peak_time", "overshoot", "undershoot", "iae", "itae",
-               "final_abs_error")
-U_ROWS = ("max_abs", "total_variation", "rms")
+# (metrics.json key, the row's label; UNIT is the coordinate's unit), in stepinfo's terms
+METRIC_ROWS = (("rise_time", "RiseTime, {:g}-{:g} % (s)".format(*(100 * v for v in metrics.RISE_LIMITS))),
+               ("settling_time", f"SettlingTime, {100 * metrics.SETTLING_BAND:g} % band (s)"),
+               ("overshoot_percent", "Overshoot (% of the initial deviation)"),
+               ("undershoot_percent", "Undershoot (% of the initial deviation)"),
+               ("peak", "Peak, largest \\|y - y(0)\\| (UNIT)"), ("peak_time", "PeakTime (s)"),
+               ("max_value", "largest value (UNIT)"), ("min_value", "smallest value (UNIT)"),
+               ("iae", "IAE (UNIT s)"), ("itae", "ITAE (UNIT s²)"), ("final_abs_error", "final \\|e\\| (UNIT)"))
+U_ROWS = (("max_abs", "max \\|u\\|"), ("total_variation", "total variation"), ("rms", "RMS"))
+# Table 1's rows (ibismc_sym.core.paper) -> our metric of the same meaning: the paper's "peak
+# overshoot" and "peak undershoot" are the signal's largest and smallest values, its "peak time"
+# the time of the largest
+TABLE1_METRICS = {"rise_time": "rise_time", "settling_time": "settling_time", "peak_time": "max_value_time",
+                  "overshoot": "max_value", "undershoot": "min_value"}
 CONTROLLER_TITLES = {n: k.title for n, k in controllers.KINDS.items()}  # each kind's, for the tables
 
 
@@ -113,29 +124,32 @@ def simulation_markdown(synthesis: Synthesis, runs: ClosedLoopRuns, pngs: list[s
     ctrls = out["controllers"]
     order = list(ctrls)
     titles = {n: CONTROLLER_TITLES.get(n, n) for n in order}
-    rows = [{"title": titles[n], "stable": ctrls[n]["stable"], "status": ctrls[n]["status"],
+    rows = [{"title": titles[n], "settled": ctrls[n]["settled"], "status": ctrls[n]["status"],
              "text": _outcome_text(ctrls[n]), "end_time": ctrls[n]["end_time"]} for n in order]
     if published is not None:
         p = out["published_gains"]
-        rows.append({"title": "IBISMC, published gains", "stable": p["stable"], "status": p["status"],
+        rows.append({"title": "IBISMC, published gains", "settled": p["settled"], "status": p["status"],
                      "text": p["message"], "end_time": p["end_time"]})
     tracked = [n for n in order if ctrls[n].get("tracking")]
     table1, aims = [], []
     if benchmark and "ibismc" in ctrls:
         def here(n: str, k: str, row: str) -> str:
-            return _f(ctrls[n][k][row]) if n in ctrls else "—"
+            return _f(ctrls[n][k][TABLE1_METRICS[row]]) if n in ctrls else "—"
         table1 = [{"name": TABLE1_NAMES[row], "paper": vals,
                    "here": (here("sosmc", "p1", row), here("ibismc", "p1", row), here("sosmc", "p2", row),
                             here("ibismc", "p2", row))} for row, vals in PAPER_TABLE1.items()]
         ib = ctrls["ibismc"]
         tv_i, tv_s = ib["u"]["total_variation"], ctrls.get("sosmc", {}).get("u", {}).get("total_variation")
+        def than(v, bound) -> str:
+            return "faster than the paper's" if _le(v, bound) else "not faster than the paper's"
         aims = [f"cart settling {_f(ib['p1']['settling_time'])} s "
-                f"({'met' if _le(ib['p1']['settling_time'], paper.IBISMC_SETTLING_S['cart']) else 'not met'})",
+                f"({than(ib['p1']['settling_time'], paper.IBISMC_SETTLING_S['cart'])})",
                 f"pendulum settling {_f(ib['p2']['settling_time'])} s "
-                f"({'met' if _le(ib['p2']['settling_time'], paper.IBISMC_SETTLING_S['pendulum']) else 'not met'})",
-                f"total variation of u {_f(tv_i)} N vs SOSMC* {_f(tv_s)} N "
-                f"({'met' if tv_s is not None and tv_i is not None and tv_i < tv_s else 'not met'})",
-                f"peak |u| {_f(ib['u']['max_abs'])} N"]
+                f"({than(ib['p2']['settling_time'], paper.IBISMC_SETTLING_S['pendulum'])})"]
+        if tv_s is not None:
+            aims.append(f"total variation of u {_f(tv_i)} N, SOSMC* {_f(tv_s)} N "
+                        f"({'below' if tv_i is not None and tv_i < tv_s else 'not below'} the SOSMC*'s)")
+        aims.append(f"peak |u| {_f(ib['u']['max_abs'])} N")
     bl = out.get("baselines", {})
     lqr = bl.get("lqr")
     names = m.state_names
@@ -151,6 +165,8 @@ def simulation_markdown(synthesis: Synthesis, runs: ClosedLoopRuns, pngs: list[s
         tracking_after=ctrls[tracked[0]]["tracking"]["after_s"] if tracked else 0.0,
         tracking_fraction=metrics.TRACKING_TRANSIENT_FRACTION,
         metric_rows=METRIC_ROWS, u_rows=U_ROWS, table1=table1, aims=aims,
+        paper_settling={k: f"{v:g}" for k, v in paper.IBISMC_SETTLING_S.items()}, band=metrics.SETTLING_BAND,
+        dwell_text=f"max({metrics.SETTLE_DWELL_S:g} s, {100 * metrics.SETTLE_DWELL_FRACTION:g} %)",
         published=out.get("published_gains") if published is not None else None,
         rb=out["ibismc"]["robustness"], sosmc=bl.get("sosmc"), lqr=lqr,
         nmpc=[bl[k] for k in runs.nmpc], lin=out["linearization"],

@@ -1,24 +1,32 @@
-"""The paper's Table 1 metrics, for regulation from y0 != r to the reference r.
+"""Step metrics as MATLAB's `stepinfo` and python-control's `step_info` define them, for
+regulation from y0 != r to the reference r, and the one settling rule.
 
-Definitions (stated in the report too), e(t) = y(t) - r, e0 = y(0) - r:
+A regulation run is a step from yinit = y0 = y(0) to yfinal = r (stepinfo(y, t, yfinal, yinit)):
+every percentage is of the initial deviation |r - y0|, the size of that step. With e(t) = y(t) - r
+and the progress s(t) = (y(t) - y0) / (r - y0) (0 at the start, 1 at the reference):
 
-- settling time: the first T with |e(t)| <= 2% |e0| for all t >= T (MATLAB's
-  stepinfo(y, t, yfinal, yinit) convention with yfinal = r, yinit = y0); the
-  crossing is interpolated linearly between samples. None if the signal is
-  outside the band at the end of the run. A signal that starts on its
-  reference (e0 = 0, e.g. a pendulum angle pushed away by the cart's motion)
-  has no initial error to measure against: its band is 2% of its largest
-  |e| instead (the disturbance-rejection reading of the same definition).
-- rise time: from the first time e/e0 <= 0.9 to the first time e/e0 <= 0.1
-  (90% to 10% of the initial error, i.e. 10% to 90% of the way), interpolated.
-  None if e/e0 never reaches 0.1, or if e0 = 0.
-- peak time: the time at which |e| is largest (the first such sample).
-- overshoot, undershoot: the largest and the smallest value of y, in signal
-  units (metres, and degrees for angles, as the paper's table).
+- RiseTime: from the first s >= 0.1 to the first s >= 0.9 (10 % to 90 % of the way; each
+  crossing interpolated linearly). None if s never reaches 0.9, or if y0 = r.
+- SettlingTime: the first T with |e(t)| <= 2 % |r - y0| for all t >= T (`SETTLING_BAND`; the
+  crossing interpolated). None if the signal is outside the band at the end of the run. A signal
+  that starts on its reference (y0 = r, e.g. a pendulum angle pushed away by the cart's motion)
+  has no step to measure against: its band is 2 % of its largest |e| instead (the
+  disturbance-rejection reading of the same definition).
+- Overshoot: 100 max(s - 1) in percent, how far y goes past r; Undershoot: 100 max(-s), how far
+  it first goes the other way, beyond y0; 0 when it never does; None if y0 = r.
+- Peak: the largest |y - y0| (step_info's Peak of the step response, which starts at 0); PeakTime,
+  the time of it (the first such sample).
+- max_value, min_value: the largest and the smallest value of y, and max_value_time the time of
+  the largest (the paper's Table 1 prints these as its "peak overshoot", "peak undershoot" and
+  "peak time"), in signal units (metres, and degrees for angles).
 - IAE = integral |e| dt, ITAE = integral t |e| dt (trapezoidal), in signal units.
 - final_abs_error: |e| at the end of the run.
-- for u: max_abs = max |u|, total_variation = sum |u_k+1 - u_k| over the
-  controller samples (the chattering measure), rms = sqrt(mean u^2).
+- for u: max_abs = max |u|, total_variation = sum |u_k+1 - u_k| over the controller samples (the
+  chattering measure), rms = sqrt(mean u^2).
+
+A run is *settled* (`settle_dwell`, `held_to_the_end`) when it completed and every judged signal
+stayed inside its band over the whole of the last max(1 s, 10 % of the run); *stable* is kept for
+what the linearization says of the eigenvalues.
 """
 
 from __future__ import annotations
@@ -32,11 +40,13 @@ from numpy.typing import ArrayLike
 if TYPE_CHECKING:
     from ibismc_sym.simulation.closed_loop import SimResult
 
-__all__ = ["SETTLING_BAND", "SETTLE_DWELL_S", "SETTLE_DWELL_FRACTION", "settle_dwell", "held_to_the_end",
-           "settling_time", "rise_time", "peak_time", "signal_metrics", "input_metrics",
-           "tracking_metrics", "run_metrics", "unsettled_text", "TRACKING_TRANSIENT_FRACTION"]
+__all__ = ["SETTLING_BAND", "RISE_LIMITS", "SETTLE_DWELL_S", "SETTLE_DWELL_FRACTION", "settle_dwell",
+           "held_to_the_end", "settling_time", "rise_time", "peak_time", "step_percentages", "signal_metrics",
+           "input_metrics", "tracking_metrics", "run_metrics", "unsettled_text", "step_conventions",
+           "TRACKING_TRANSIENT_FRACTION"]
 
-SETTLING_BAND = 0.02
+SETTLING_BAND = 0.02  # stepinfo's SettlingTimeThreshold, step_info's too
+RISE_LIMITS = (0.1, 0.9)  # stepinfo's RiseTimeLimits: 10 % to 90 % of the way
 # A run is settled when every judged signal is inside its band over the whole of its last
 # `settle_dwell(duration)`: at least SETTLE_DWELL_S, or SETTLE_DWELL_FRACTION of the run.  Entering
 # a band just before the end is not settling.
@@ -173,14 +183,15 @@ def rise_time(t: ArrayLike, y: ArrayLike, r: float = 0.0, y0: float | None = Non
 
 
 def peak_time(t: ArrayLike, y: ArrayLike, r: float = 0.0) -> float:
-    """The time of the largest |y - r| (the first such sample; NaN samples ignored).
+    """The time of the largest |y - r| (the first such sample; NaN samples ignored): with r = y0,
+    step_info's PeakTime.
 
     Parameters
     ----------
     t, y : array_like
         Sample times and the signal at those times.
     r : float, optional
-        The reference.
+        The value the distance is measured from.
 
     Returns
     -------
@@ -197,8 +208,33 @@ def _integrals(t, y, r):
     return float(np.trapezoid(a, t)), float(np.trapezoid(t * a, t))
 
 
+def step_percentages(y: ArrayLike, y0: float, r: float) -> tuple[float | None, float | None]:
+    """Overshoot and Undershoot in percent of the step from y0 to r (stepinfo's, step_info's).
+
+    Parameters
+    ----------
+    y : array_like
+        The signal (finite samples).
+    y0, r : float
+        Its start and its reference: the step is r - y0.
+
+    Returns
+    -------
+    tuple of (float or None)
+        Overshoot = 100 max((y - r) / (r - y0)), how far y goes past r, and Undershoot =
+        100 max((y0 - y) / (r - y0)), how far it goes the other way beyond its start, each at least
+        0; (None, None) when y0 = r (no step).
+    """
+    step = r - y0
+    if step == 0:
+        return None, None
+    s = (np.asarray(y, float) - y0) / step  # 0 at the start, 1 at the reference
+    return float(100.0 * max(0.0, float(np.max(s)) - 1.0)), float(100.0 * max(0.0, -float(np.min(s))))
+
+
 def signal_metrics(t: ArrayLike, y: ArrayLike, r: float = 0.0, scale: float = 1.0) -> dict[str, Any]:
-    """Metrics of one output; `scale` converts to display units (180/pi for angles in degrees).
+    """Step metrics of one output, as stepinfo defines them; `scale` converts to display units
+    (180/pi for angles in degrees).
 
     Non-finite samples (a diverged run's tail) are dropped first.
 
@@ -214,8 +250,10 @@ def signal_metrics(t: ArrayLike, y: ArrayLike, r: float = 0.0, scale: float = 1.
     Returns
     -------
     dict
-        rise_time, settling_time (float or None), peak_time, overshoot (max y), undershoot
-        (min y), iae, itae and final_abs_error, all in display units (see the module docstring).
+        rise_time, settling_time (s, float or None), overshoot_percent and undershoot_percent (% of
+        |r - y0|, or None where y0 = r), peak (the largest |y - y0|) and peak_time, max_value,
+        max_value_time and min_value, iae, itae and final_abs_error, in display units (see the
+        module docstring).
     """
     t = np.asarray(t, float)
     y = np.asarray(y, float)
@@ -223,16 +261,38 @@ def signal_metrics(t: ArrayLike, y: ArrayLike, r: float = 0.0, scale: float = 1.
     t, y = t[finite], y[finite]
     ys, rs = y * scale, r * scale
     iae, itae = _integrals(t, ys, rs)
+    over, under = step_percentages(ys, float(ys[0]), rs)
+    top = int(np.argmax(ys))
     return {
-        "rise_time": rise_time(t, ys, rs),
+        "rise_time": rise_time(t, ys, rs),  # 90 % to 10 % of the initial error: RISE_LIMITS of the way
         "settling_time": settling_time(t, ys, rs),
-        "peak_time": peak_time(t, ys, rs),
-        "overshoot": float(np.max(ys)),
-        "undershoot": float(np.min(ys)),
+        "overshoot_percent": over,
+        "undershoot_percent": under,
+        "peak": float(np.max(np.abs(ys - ys[0]))),
+        "peak_time": peak_time(t, ys, float(ys[0])),
+        "max_value": float(ys[top]),
+        "max_value_time": float(t[top]),
+        "min_value": float(np.min(ys)),
         "iae": iae,
         "itae": itae,
         "final_abs_error": float(abs(ys[-1] - rs)),
     }
+
+
+def step_conventions() -> dict[str, Any]:
+    """What the step metrics are relative to, as metrics.json records it beside them.
+
+    Returns
+    -------
+    dict
+        The settling band, the rise limits, what the percentages are of, and the dwell of the
+        settling rule.
+    """
+    return {"convention": "MATLAB stepinfo(y, t, yfinal = r, yinit = y(0)), python-control step_info",
+            "settling_band": SETTLING_BAND, "rise_limits": list(RISE_LIMITS),
+            "percent_of": "the initial deviation |r - y(0)|",
+            "settled": f"completed, and inside the band over the last max({SETTLE_DWELL_S:g} s, "
+                       f"{100 * SETTLE_DWELL_FRACTION:g} % of the run)"}
 
 
 def input_metrics(u: ArrayLike) -> dict[str, float]:
@@ -288,7 +348,7 @@ def tracking_metrics(t: ArrayLike, y: ArrayLike, r: ArrayLike, scale: float = 1.
 
 def run_metrics(result: SimResult, p1_ref: float = 0.0, p2_ref: float = 0.0, p2_is_angle: bool = True,
                 p1_is_angle: bool = False, tracking: bool = False) -> dict[str, Any]:
-    """Metrics of a SimResult: stable, status, p1, p2, u (and tracking, final_error).
+    """Metrics of a SimResult: settled, status, p1, p2, u (and tracking, final_error).
 
     Parameters
     ----------
@@ -305,8 +365,8 @@ def run_metrics(result: SimResult, p1_ref: float = 0.0, p2_ref: float = 0.0, p2_
     Returns
     -------
     dict
-        stable: the run completed (no divergence, domain kept, no controller fault) and both
-        outputs stayed within the 2% band over the last `settle_dwell` of the run (for tracking:
+        settled: the run completed (no divergence, domain kept, no controller fault) and both
+        outputs stayed within the 2 % band over the last `settle_dwell` of the run (for tracking:
         the run completed);
         status, end_time and message of the run; p1 and p2 from `signal_metrics`; u from
         `input_metrics`; tracking from `tracking_metrics` (only if `tracking`); final_error, the
@@ -316,13 +376,13 @@ def run_metrics(result: SimResult, p1_ref: float = 0.0, p2_ref: float = 0.0, p2_
     s1, s2 = (deg if p1_is_angle else 1.0), (deg if p2_is_angle else 1.0)
     p1 = signal_metrics(result.t, result.q[:, 0], p1_ref, s1)
     p2 = signal_metrics(result.t, result.q[:, 2], p2_ref, s2)
-    out: dict[str, Any] = {"stable": False, "status": result.status, "end_time": float(result.end_time),
+    out: dict[str, Any] = {"settled": False, "status": result.status, "end_time": float(result.end_time),
                            "message": result.message, "p1": p1, "p2": p2, "u": input_metrics(result.u)}
     if tracking:
         out["tracking"] = tracking_metrics(result.t, result.q[:, 0], result.ref[:, 0], s1)  # type: ignore[index]  # recorded
-        out["stable"] = bool(result.status == "ok")
+        out["settled"] = bool(result.status == "ok")
     else:
-        out["stable"] = bool(result.status == "ok"
+        out["settled"] = bool(result.status == "ok"
                              and held_to_the_end(p1["settling_time"], result.end_time)
                              and held_to_the_end(p2["settling_time"], result.end_time))
     out["final_error"] = {"p1": p1["final_abs_error"], "p2": p2["final_abs_error"]}
@@ -345,7 +405,7 @@ def unsettled_text(m: dict[str, Any], number: Callable[[Any], str] = lambda v: f
     str or None
         None when the run settled or did not complete.
     """
-    if m["status"] != "ok" or m["stable"]:
+    if m["status"] != "ok" or m["settled"]:
         return None
     units = m.get("final_error_unit", {})
     errors = ", ".join(f"{k} {number(v)}{' ' + units[k] if units.get(k) else ''}"
