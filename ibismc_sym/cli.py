@@ -1,25 +1,26 @@
 """`ibismc-synth`: the command line.
 
     ibismc-synth MODEL.yaml                    synthesize, write the code, simulate and report
-    ibismc-synth simulate|tune|robustness|firmware MODEL.yaml
-    ibismc-synth import MODEL.xml [-o FILE]   a MuJoCo MJCF planar two-joint chain -> a model file
+    ibismc-synth COMMAND ARGUMENTS             a command of COMMANDS; `ibismc-synth --help` lists them
 
-The exit statuses and their meanings are ibismc_sym.core.errors.EXIT_MEANINGS.
+A command is one entry of `COMMANDS`: its name, the one line `ibismc-synth --help` lists, its
+description, what it writes, its own options and the function that runs it; every command's help
+is built from its entry the same way. The exit statuses and their meanings are
+ibismc_sym.core.errors.EXIT_MEANINGS, shown as a table by every --help.
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
-import math
 import sys
-import time
+import textwrap
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, NoReturn, Sequence
 
 import numpy as np
-from tqdm import tqdm
 
 from ibismc_sym import controllers, targets
 from ibismc_sym.analysis.linearization.summary import linearization_dict
@@ -28,20 +29,24 @@ from ibismc_sym.analysis.tuning import tune
 from ibismc_sym.codegen import write_code
 from ibismc_sym.controllers.base import BACKENDS as CONTROLLER_BACKENDS
 from ibismc_sym.controllers.nmpc import NMPC_VARIANTS
-from ibismc_sym.core.errors import ExitStatus, IbismcError, ModelError, UsageError, exit_statuses_text
+from ibismc_sym.core.errors import ExitStatus, IbismcError, ModelError, UsageError, exit_statuses_table
 from ibismc_sym.core.outputs import write_atomic
 from ibismc_sym.core.version import __version__
 from ibismc_sym.model.importers.mjcf import import_mjcf
+from ibismc_sym.model.names import closest
 from ibismc_sym.pipeline import Terminated, run_pipeline, staged_output
+from ibismc_sym.reports.console import Progress, TuneProgress, outcome_line, tune_progress
 from ibismc_sym.reports.robustness_report import robustness_summary, write_robustness_report
 from ibismc_sym.reports.synthesis_report import write_synthesis
 from ibismc_sym.reports.tune_report import write_tune_outputs
-from ibismc_sym.simulation.metrics import unsettled_text
 from ibismc_sym.synthesis.stages import synthesize_file
 
-__all__ = ["main", "run", "run_firmware", "run_import", "run_tune", "run_robustness", "SUBCOMMANDS"]
+__all__ = ["main", "run", "run_firmware", "run_import", "run_tune", "run_robustness", "Command", "COMMANDS",
+           "SUBCOMMANDS", "MODEL_SUFFIXES"]
 
 BACKENDS = ("auto", *CONTROLLER_BACKENDS)
+MODEL_SUFFIXES = (".yaml", ".yml")  # what a model file is named: anything else is a command or a mistake
+_Reporter, _TuneBar, _tune_bar = Progress, TuneProgress, tune_progress  # their names before they moved
 
 
 def _compare_list(text: str) -> tuple[str, ...]:
@@ -53,77 +58,85 @@ def _compare_list(text: str) -> tuple[str, ...]:
     return names
 
 
-EPILOG = f"Exit status: {exit_statuses_text()}; on any failure nothing is written."
+@dataclass(frozen=True)
+class Command:
+    """One command of `ibismc-synth`, from which its help and its parser are built.
+
+    Parameters
+    ----------
+    name : str
+        What the user types: ``ibismc-synth NAME MODEL.yaml``.
+    summary : str
+        The one line `ibismc-synth --help` lists, and the first line of its own help.
+    description : str
+        What it does, in a paragraph.
+    writes : str
+        What it writes, and where.
+    run : callable
+        Runs the parsed arguments, returns the exit status.
+    options : callable, optional
+        Adds the command's own options to its parser.
+    takes : str, optional
+        The positional argument's metavar and help, "METAVAR: help".
+    outdir : bool, optional
+        It takes ``-o OUTDIR`` (results go to OUTDIR/<name>/).
+    """
+
+    name: str
+    summary: str
+    description: str
+    writes: str
+    run: Callable[[argparse.Namespace], int]
+    options: Callable[[argparse.ArgumentParser], None] = lambda parser: None
+    takes: str = "MODEL.yaml: the model file (YAML), e.g. examples/cart_pendulum.yaml"
+    outdir: bool = True
 
 
-def _parser(name: str | None, description: str, simulation: bool = False, epilog: str = "") -> argparse.ArgumentParser:
-    """A command's parser with what every command takes: the model file, -o, -q, --version; with
-    `simulation` also the simulation's --backend and --compare."""
-    p = argparse.ArgumentParser(prog="ibismc-synth" + (f" {name}" if name else ""), description=description,
-                                epilog=EPILOG + epilog)
-    p.add_argument("model", help="model file (YAML), e.g. examples/cart_pendulum.yaml")
-    p.add_argument("-o", "--outdir", default="generated",
-                   help="output folder; results go to OUTDIR/<name>/ (default: ./generated)")
+class _Parser(argparse.ArgumentParser):
+    """argparse with "did you mean" for a mistyped option."""
+
+    def error(self, message: str) -> NoReturn:
+        if message.startswith("unrecognized arguments:"):
+            known = [o for a in self._actions for o in a.option_strings]
+            message += "".join(closest(w.split("=")[0], known) for w in message.split(":", 1)[1].split()
+                               if w.startswith("--"))
+        super().error(message)
+
+
+def _paragraphs(*texts: str) -> str:
+    return "\n\n".join(textwrap.fill(" ".join(t.split()), 80) for t in texts if t)
+
+
+def _parser(c: Command, prog: str) -> argparse.ArgumentParser:
+    """A command's parser: the same order and the same words for every command."""
+    metavar, what = c.takes.split(": ", 1)
+    p = _Parser(prog=prog, formatter_class=argparse.RawDescriptionHelpFormatter,
+                description=_paragraphs(f"{prog}: {c.summary}.", c.description, f"Writes {c.writes}"),
+                epilog="exit statuses:\n" + exit_statuses_table() + "\non any failure nothing is written.")
+    p.add_argument("model", metavar=metavar, help=what)
+    if c.outdir:
+        p.add_argument("-o", "--outdir", default="generated",
+                       help="output folder; results go to OUTDIR/<name>/ (default: ./generated)")
+    c.options(p)
     p.add_argument("-q", "--quiet", action="store_true", help="print errors only")
     p.add_argument("--version", action="version", version=f"ibismc-synth {__version__}")
-    if simulation:
-        p.add_argument("--backend", choices=BACKENDS, default="auto",
-                       help="generated controller code the simulation runs (default: auto, the C where a "
-                            "compiler works, else python); a named backend that cannot be built is an error")
-        p.add_argument("--compare", type=_compare_list, default=controllers.DEFAULT_COMPARE, metavar="LIST",
-                       help="baselines beside the IBISMC, comma separated, from "
-                            f"{','.join(controllers.BASELINE_NAMES)} (default: "
-                            f"{','.join(controllers.DEFAULT_COMPARE)}; '' for none; nmpc: IPOPT at 50 Hz, horizon 40, "
-                            "each solve recorded; nmpc-rti: one SQP step a sample)")
     return p
 
 
-def _main_parser() -> argparse.ArgumentParser:
-    p = _parser(None, "Derive, certify and write the integral backstepping integral sliding mode "
-                      "controller (IBISMC) of a 2-DOF underactuated model: synthesis.json, derivation.md, "
-                      "C99, Python and CasADi code, then simulate it and write the report. "
-                      "'ibismc-synth simulate MODEL.yaml' runs the simulation alone.", simulation=True)
+def _simulation_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--backend", choices=BACKENDS, default="auto",
+                   help="generated controller code the simulation runs (default: auto, the C where a "
+                        "compiler works, else python); a named backend that cannot be built is an error")
+    p.add_argument("--compare", type=_compare_list, default=controllers.DEFAULT_COMPARE, metavar="LIST",
+                   help="baselines beside the IBISMC, comma separated, from "
+                        f"{','.join(controllers.BASELINE_NAMES)} (default: "
+                        f"{','.join(controllers.DEFAULT_COMPARE)}; '' for none; nmpc: IPOPT at 50 Hz, horizon 40, "
+                        "each solve recorded; nmpc-rti: one SQP step a sample)")
+
+
+def _main_options(p: argparse.ArgumentParser) -> None:
+    _simulation_options(p)
     p.add_argument("--no-simulate", action="store_true", help="skip the closed-loop simulation and report")
-    return p
-
-
-def _simulate_parser() -> argparse.ArgumentParser:
-    return _parser("simulate", "Simulate the closed loop of a model's IBISMC (synthesizing it first) beside "
-                               "the baselines; write metrics.json, report.md and plots.", simulation=True)
-
-
-class _Reporter:
-    """Progress on stderr, one line per stage, with the time the previous stage took."""
-
-    def __init__(self, quiet: bool):
-        self.quiet = quiet
-        self.start = time.perf_counter()
-
-    def __call__(self, stage: str) -> None:
-        if not self.quiet:
-            print(f"[{time.perf_counter() - self.start:6.2f} s] {stage} ...", file=sys.stderr, flush=True)
-
-    def info(self, text: str) -> None:
-        if not self.quiet:
-            print(text, file=sys.stderr, flush=True)
-
-
-def _settling_summary(m: dict) -> str:
-    def num(v) -> str:
-        return "-" if v is None else f"{v:.3g}"
-    return (f", settling {num(m['p1']['settling_time'])} s (p1) / {num(m['p2']['settling_time'])} s (p2), "
-            f"peak |u| {num(m['u']['max_abs'])}")
-
-
-def _outcome(m: dict) -> str:
-    """One line per controller: ok only when the run settled (or tracked), else what happened."""
-    if m.get("tracking"):
-        tr = m["tracking"]
-        return (f"completed, tracking: RMS error {tr['rms_error']:.3g}, largest {tr['max_error']:.3g} "
-                f"after {tr['after_s']:g} s")
-    if m["settled"]:
-        return "ok" + _settling_summary(m)
-    return unsettled_text(m) or m["status"]
 
 
 def run(args: argparse.Namespace, simulate_only: bool = False) -> int:
@@ -141,7 +154,7 @@ def run(args: argparse.Namespace, simulate_only: bool = False) -> int:
     int
     """
 
-    report = _Reporter(args.quiet)
+    report = Progress(args.quiet)
     result = run_pipeline(args.model, args.outdir, backend=args.backend, compare=args.compare,
                           simulate=simulate_only or not args.no_simulate, progress=report,
                           show_bars=not args.quiet)
@@ -162,28 +175,20 @@ def run(args: argparse.Namespace, simulate_only: bool = False) -> int:
             report.info(f"warning: {lin['warning']}")
     if result.metrics is not None:
         for name, m in result.metrics["controllers"].items():
-            report.info(f"  {name}: {_outcome(m)}")
+            report.info(f"  {name}: {outcome_line(m)}")
     report.info(f"wrote {result.folder}")
     return 0
 
 
-def _synthesize(args: argparse.Namespace, report: "_Reporter"):
+def _synthesize(args: argparse.Namespace, report: Progress):
     """The model file of `args`, read and synthesized under one symbolic budget, with progress."""
     return synthesize_file(args.model, progress=report)
 
 
-def _firmware_parser() -> argparse.ArgumentParser:
-    p = _parser(
-        "firmware", "Synthesize, then build every deployment target: lib<name>.a and a bare-metal Cortex-M4F "
-                    "image running the closed loop on QEMU's mps2-an386 (processor in the loop), with firmware.md "
-                    "(flash, RAM, stack and instructions per step), and <name>.fmu. Where the model declares its "
-                    "sensors the library holds the estimator too, and a second image runs the loop with "
-                    "<name>_step_measured (estimator and law), reported beside the law alone.",
-        epilog=" A missing cross compiler or emulator names its Debian package.")
+def _firmware_options(p: argparse.ArgumentParser) -> None:
     for t in targets.TARGETS.values():
         for option in t.options:
             p.add_argument(f"--{option.name}", action="store_true", help=option.help)
-    return p
 
 
 def run_firmware(args: argparse.Namespace) -> int:
@@ -197,7 +202,7 @@ def run_firmware(args: argparse.Namespace) -> int:
     -------
     int
     """
-    report = _Reporter(args.quiet)
+    report = Progress(args.quiet)
     for t in targets.TARGETS.values():  # before the synthesis: a missing tool is told at once
         t.check_tools()
     synthesis = _synthesize(args, report)
@@ -218,13 +223,7 @@ def run_firmware(args: argparse.Namespace) -> int:
     return 0
 
 
-def _tune_parser() -> argparse.ArgumentParser:
-    p = _parser(
-        "tune", "Search the gains of a model's IBISMC on its scenarios (starts, parameter error, rates, "
-                    "disturbances, noise: the model file's `scenarios` section or its defaults), ranked by the "
-                    "share that settle, worst and median settling time, ITAE, the margin from the singular law "
-                    "and effort. Writes OUTDIR/<name>/tuned.yaml (the model file with only the gains changed) "
-                    "and tune.md with a before/after table and a convergence plot.")
+def _tune_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--budget", type=float, default=240.0, metavar="SECONDS",
                    help="wall-time budget of the search (default 240 s), kept within 10%%")
     p.add_argument("--seed", type=int, default=0, help="seed of the search (default 0)")
@@ -232,7 +231,6 @@ def _tune_parser() -> argparse.ArgumentParser:
     p.add_argument("--low-noise", action="store_true",
                    help="rank first that the law amplifies sensor noise no more than the LQR baseline "
                         "(its gains on the estimated velocities), then robustness as usual")
-    return p
 
 
 def run_tune(args: argparse.Namespace) -> int:
@@ -249,10 +247,10 @@ def run_tune(args: argparse.Namespace) -> int:
 
     if not args.budget > 0:
         raise UsageError("--budget must be a positive number of seconds")
-    report = _Reporter(args.quiet)
+    report = Progress(args.quiet)
     synthesis = _synthesize(args, report)
     report(f"tuning (budget {args.budget:g} s, seed {args.seed}{', low noise' if args.low_noise else ''})")
-    bar = _tune_bar(args.budget, args.quiet)
+    bar = tune_progress(args.budget, args.quiet)
     try:
         result = tune(synthesis, budget_s=args.budget, seed=args.seed, scheduler=args.scheduler,
                       progress=bar.update if bar else None, low_noise=args.low_noise)
@@ -270,46 +268,12 @@ def run_tune(args: argparse.Namespace) -> int:
     return 0
 
 
-class _TuneBar:
-    """Progress of the search: a tqdm bar over the budget on a terminal, else a line every 30 s;
-    the best so far in plain units."""
-
-    def __init__(self, budget: float):
-        self.bar = None
-        self.last = -math.inf
-        if sys.stderr.isatty():
-            self.bar = tqdm(total=round(budget), unit="s", desc="tuning", leave=False, file=sys.stderr)
-
-    def update(self, best: dict) -> None:
-        text = (f"settled {100 * best['settled']:.0f}%, worst settling {best['worst_settle']:.2f} s, "
-                f"TV(u) {best['tv']:.3g}, {best['evaluations']} gain sets")
-        if self.bar is not None:
-            self.bar.n = min(self.bar.total, round(best["elapsed_s"]))
-            self.bar.set_postfix_str(text, refresh=True)
-        elif best["elapsed_s"] - self.last >= 30.0:
-            self.last = best["elapsed_s"]
-            print(f"  [{best['elapsed_s']:5.0f} s] best so far: {text}", file=sys.stderr, flush=True)
-
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.close()
-
-
-def _tune_bar(budget: float, quiet: bool) -> _TuneBar | None:
-    return None if quiet else _TuneBar(budget)
-
-
-def _robustness_parser() -> argparse.ArgumentParser:
-    p = _parser(
-        "robustness", "Judge a model's IBISMC beside LQR: a region-of-attraction map over the (p1_0, p2_0) box, a "
-                    "Monte Carlo of parameter errors, a sweep of controller rates and measurement noise with a "
-                    "velocity estimator. Writes robustness.md, robustness.json and the plots into OUTDIR/<name>/.")
+def _robustness_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on a dask.distributed scheduler (tcp://host:port)")
     p.add_argument("--quick", action="store_true", help="smaller grids (for a first look)")
     p.add_argument("--compare", type=_nmpc_list, default=(), metavar="LIST",
                    help="NMPC variants beside the IBISMC and the LQR, from nmpc,nmpc-rti (default none: an NMPC "
                         "solves an NLP every sample; it runs on a subgrid and ten parameter draws)")
-    return p
 
 
 def _nmpc_list(text: str) -> tuple[str, ...]:
@@ -333,7 +297,7 @@ def run_robustness(args: argparse.Namespace) -> int:
     int
     """
 
-    report = _Reporter(args.quiet)
+    report = Progress(args.quiet)
     synthesis = _synthesize(args, report)
     report("simulating the robustness scenarios")
     with staged_output(args.outdir, synthesis.model.name, keep_existing=True) as folder:
@@ -346,16 +310,7 @@ def run_robustness(args: argparse.Namespace) -> int:
     return 0
 
 
-def _import_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="ibismc-synth import", epilog=EPILOG.replace("; on any failure nothing is written", "") +
-        " Without MuJoCo (pip install 'ibismc-sym[mujoco]') the command exits 5.",
-        description="Read a MuJoCo MJCF model of a planar chain of two joints (slide or hinge) with one actuator "
-                    "and write a commented model file in the `mechanics` form: the energies from MuJoCo's compiled "
-                    "masses, centres of mass, inertias, joint axes, damping, armature and stiffness, the "
-                    "actuator's gear as the input's generalized force and its control range as input.limit, "
-                    "the joints' ranges as the domain, and a scenarios section.")
-    p.add_argument("model", help="MJCF file (XML), e.g. examples/mujoco/cart_pole.xml")
+def _import_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--output", metavar="FILE",
                    help="the model file to write (default: <model name>.yaml in the current folder; - for stdout)")
     p.add_argument("--unactuated", metavar="JOINT", help="the MJCF joint that is p1 (default: see --actuated)")
@@ -365,9 +320,6 @@ def _import_parser() -> argparse.ArgumentParser:
     p.add_argument("--actuator", metavar="NAME",
                    help="the MJCF actuator that is the input (needed if there are several)")
     p.add_argument("--name", help="the model's name (default: the MJCF's model name)")
-    p.add_argument("-q", "--quiet", action="store_true", help="print errors only")
-    p.add_argument("--version", action="version", version=f"ibismc-synth {__version__}")
-    return p
 
 
 def run_import(args: argparse.Namespace) -> int:
@@ -381,7 +333,7 @@ def run_import(args: argparse.Namespace) -> int:
     -------
     int
     """
-    report = _Reporter(args.quiet)
+    report = Progress(args.quiet)
     report(f"reading {args.model} with MuJoCo")
     text = import_mjcf(args.model, unactuated=args.unactuated, actuated=args.actuated, actuator=args.actuator,
                        name=args.name)
@@ -395,13 +347,71 @@ def run_import(args: argparse.Namespace) -> int:
     return 0
 
 
-SUBCOMMANDS = {
-    "import": (_import_parser, run_import),
-    "simulate": (_simulate_parser, lambda args: run(args, simulate_only=True)),
-    "firmware": (_firmware_parser, run_firmware),
-    "tune": (_tune_parser, run_tune),
-    "robustness": (_robustness_parser, run_robustness),
-}
+# The first form, `ibismc-synth MODEL.yaml`: the whole pipeline.
+MAIN = Command(
+    "", "synthesize, write the code, simulate and report",
+    "Derive, certify and write the integral backstepping integral sliding mode controller (IBISMC) of a 2-DOF "
+    "underactuated model (regular form, assumptions, design, certificate), generate its C99, Python and CasADi "
+    "code, then simulate the closed loop beside the baselines.",
+    "synthesis.json, derivation.md, the code, metrics.json, report.md and the plots into OUTDIR/<name>/.",
+    run, _main_options)
+
+# Every command: one entry each. `ibismc-synth --help` lists them in this order.
+COMMANDS: dict[str, Command] = {c.name: c for c in (
+    Command("simulate", "simulate the closed loop beside the baselines and report",
+            "Synthesize the model's IBISMC as the first form does, then always simulate it beside the baselines.",
+            "everything the first form writes, the simulation's metrics.json, report.md and plots included, into "
+            "OUTDIR/<name>/.", lambda args: run(args, simulate_only=True), _simulation_options),
+    Command("tune", "search the gains on the model's scenarios",
+            "Search the gains of the model's IBISMC on its scenarios (starts, parameter error, rates, disturbances, "
+            "noise: the model file's `scenarios` section or its defaults), ranked by the share that settle, worst "
+            "and median settling time, ITAE, the margin from the singular law and effort.",
+            "tuned.yaml (the model file with only the gains changed), tune.md with a before/after table and a "
+            "convergence plot, and tune.json into OUTDIR/<name>/.", run_tune, _tune_options),
+    Command("robustness", "judge the controller beside LQR: region of attraction, parameter errors, rates, noise",
+            "Judge the model's IBISMC beside LQR: a region-of-attraction map over the (p1_0, p2_0) box, a Monte "
+            "Carlo of parameter errors, a sweep of controller rates and measurement noise with a velocity estimator.",
+            "robustness.md, robustness.json and the plots into OUTDIR/<name>/.", run_robustness,
+            _robustness_options),
+    Command("firmware", "build every deployment target: the Cortex-M4F image on QEMU, the FMU",
+            "Synthesize, then build lib<name>.a and a bare-metal Cortex-M4F image running the closed loop on QEMU's "
+            "mps2-an386 (processor in the loop), and <name>.fmu. Where the model declares its sensors the library "
+            "holds the estimator too, and a second image runs the loop with <name>_step_measured (estimator and "
+            "law), reported beside the law alone. A missing cross compiler or emulator names its Debian package.",
+            "firmware.md (flash, RAM, stack and instructions per step), the images and <name>.fmu into "
+            "OUTDIR/<name>/.", run_firmware, _firmware_options),
+    Command("import", "read a MuJoCo MJCF planar two-joint chain into a model file",
+            "Read a MuJoCo MJCF model of a planar chain of two joints (slide or hinge) with one actuator: the "
+            "energies from MuJoCo's compiled masses, centres of mass, inertias, joint axes, damping, armature and "
+            "stiffness, the actuator's gear as the input's generalized force and its control range as input.limit, "
+            "the joints' ranges as the domain, and a scenarios section. Without MuJoCo (pip install "
+            "'ibismc-sym[mujoco]') the command exits 5.",
+            "a commented model file in the `mechanics` form: FILE, or <model name>.yaml in the current folder.",
+            run_import, _import_options,
+            takes="MODEL.xml: the MJCF file (XML), e.g. examples/mujoco/cart_pole.xml", outdir=False),
+)}
+SUBCOMMANDS = COMMANDS  # the name before 0.2
+
+
+def _main_parser() -> argparse.ArgumentParser:
+    p = _parser(MAIN, "ibismc-synth")
+    p.usage = "ibismc-synth MODEL.yaml [options]\n       ibismc-synth COMMAND ... (ibismc-synth COMMAND --help)"
+    width = max(len(n) for n in COMMANDS) + 2
+    listing = "\n".join(f"  {'MODEL.yaml':<{width}}{MAIN.summary}" if not n else f"  {n:<{width}}{c.summary}"
+                        for n, c in {"": MAIN, **COMMANDS}.items())
+    p.description = f"{p.description}\n\ncommands:\n{listing}"
+    return p
+
+
+def _not_a_command(word: str) -> str | None:
+    """What is wrong with a first argument that is neither a command nor named like a model file."""
+    if word.startswith("-") or Path(word).suffix.lower() in MODEL_SUFFIXES:
+        return None
+    hint = closest(word, COMMANDS)
+    if hint:
+        return f"unknown command {word!r}{hint}"
+    return (f"{word!r} is neither a command ({', '.join(COMMANDS)}) nor a model file (YAML, named "
+            f"*{' or *'.join(MODEL_SUFFIXES)})")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -417,12 +427,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     int
     """
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv and argv[0] in SUBCOMMANDS:
-        make_parser, command = SUBCOMMANDS[argv[0]]
-        args = make_parser().parse_args(argv[1:])
+    if argv and argv[0] in COMMANDS:
+        c = COMMANDS[argv[0]]
+        args = _parser(c, f"ibismc-synth {c.name}").parse_args(argv[1:])
     else:
-        args = _main_parser().parse_args(argv)
-        command = run
+        parser = _main_parser()
+        wrong = _not_a_command(argv[0]) if argv else None
+        if wrong:
+            parser.error(wrong)
+        c = MAIN
+        args = parser.parse_args(argv)
+    command = c.run
     try:
         with warnings.catch_warnings():
             if args.quiet:

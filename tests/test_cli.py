@@ -12,7 +12,8 @@ import sympy
 from synth_models import CART, ROOT, variant
 
 from ibismc_sym import __version__
-from ibismc_sym.cli import main
+from ibismc_sym.cli import COMMANDS, MAIN, main
+from ibismc_sym.core.errors import EXIT_MEANINGS
 
 
 @pytest.fixture(scope="module")
@@ -73,7 +74,52 @@ def test_version_and_help(capsys):
     assert e.value.code == 0 and __version__ in capsys.readouterr().out
     with pytest.raises(SystemExit) as e:
         main(["--help"])
-    assert e.value.code == 0 and "Exit status" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert e.value.code == 0 and "exit statuses:" in out
+    # every command, with its one line
+    listing = out.split("commands:\n", 1)[1].split("\n\n", 1)[0].splitlines()
+    assert [line.split()[0] for line in listing] == ["MODEL.yaml", *COMMANDS]
+    for line, c in zip(listing[1:], COMMANDS.values()):
+        assert line.split(None, 1)[1] == c.summary
+
+
+def _help(capsys, *argv) -> str:
+    with pytest.raises(SystemExit) as e:
+        main([*argv, "--help"])
+    assert e.value.code == 0
+    return capsys.readouterr().out
+
+
+@pytest.mark.parametrize("name", ["", *COMMANDS])
+def test_every_commands_help_reads_the_same_way(capsys, name):
+    """usage, "ibismc-synth NAME: summary.", the description, "Writes ...", the options, then the exit
+    statuses as EXIT_MEANINGS' table, one a line."""
+    out = _help(capsys, *([name] if name else []))
+    prog = f"ibismc-synth {name}".strip()
+    c = COMMANDS.get(name, MAIN)
+    paragraphs = out.split("\n\n")
+    assert paragraphs[0].startswith("usage: ")
+    assert " ".join(paragraphs[1].split()) == f"{prog}: {c.summary}."
+    assert " ".join(paragraphs[3].split()).startswith("Writes ")
+    statuses = out.split("exit statuses:\n", 1)[1].splitlines()
+    assert [line.split(None, 1) for line in statuses[:len(EXIT_MEANINGS)]] == \
+        [[str(int(s)), m] for s, m in EXIT_MEANINGS.items()]
+    assert "-q, --quiet" in out and "--version" in out
+
+
+@pytest.mark.parametrize("argv,expected", [
+    (["simulat", "x.yaml"], "unknown command 'simulat' (did you mean 'simulate'?)"),
+    (["robustnes", "x.yaml"], "unknown command 'robustnes' (did you mean 'robustness'?)"),
+    (["README.md"], "'README.md' is neither a command (simulate, tune, robustness, firmware, import) nor a "
+                    "model file (YAML, named *.yaml or *.yml)"),
+    (["tune", "x.yaml", "--budjet", "3"], "unrecognized arguments: --budjet 3 (did you mean '--budget'?)"),
+])
+def test_a_mistyped_command_or_option_is_told_with_what_was_meant(capsys, argv, expected):
+    with pytest.raises(SystemExit) as e:
+        main(argv)
+    err = capsys.readouterr().err
+    assert e.value.code == 2 and expected in err, err
+    assert "Traceback" not in err and "invalid YAML" not in err
 
 
 @pytest.mark.slow

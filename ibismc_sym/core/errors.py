@@ -11,8 +11,9 @@ import enum
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["ExitStatus", "EXIT_MEANINGS", "exit_statuses_text", "Problem", "IbismcError", "ModelError",
-           "MethodModelError", "RegularFormError", "AssumptionError", "CertificateError", "UsageError", "ToolError"]
+__all__ = ["ExitStatus", "EXIT_MEANINGS", "exit_statuses_text", "exit_statuses_table", "Problem", "IbismcError",
+           "ModelError", "MethodModelError", "RegularFormError", "AssumptionError", "CertificateError", "UsageError",
+           "ToolError"]
 
 
 class ExitStatus(enum.IntEnum):
@@ -52,6 +53,21 @@ def exit_statuses_text() -> str:
     str
     """
     return ", ".join(f"{int(s)} {m}" for s, m in EXIT_MEANINGS.items())
+
+
+def exit_statuses_table(indent: str = "  ") -> str:
+    """Every exit status with its meaning, one a line ("  0    ok"), as the command line's help shows them.
+
+    Parameters
+    ----------
+    indent : str, optional
+        What each line starts with.
+
+    Returns
+    -------
+    str
+    """
+    return "\n".join(f"{indent}{int(s):<5}{m}" for s, m in EXIT_MEANINGS.items())
 
 
 @dataclass(frozen=True)
