@@ -13,6 +13,7 @@ from typing import Sequence
 import sympy
 from sympy.calculus.util import continuous_domain
 
+from ibismc_sym.core.plain import plain, plain_points
 from ibismc_sym.model.draft import Draft, Reading, valid
 from ibismc_sym.model.expressions import ExpressionError
 from ibismc_sym.model.realness import ACTUATED_SEARCH_BOUND, Range, not_real_message
@@ -82,14 +83,14 @@ def check_reference(rd: Reading, draft: Draft) -> None:
     for k, expr in enumerate(chain):
         if expr.has(*rough) or expr.has(sympy.zoo, sympy.nan, sympy.oo, -sympy.oo):
             rd.add(node, draft.reference_where, f"the reference is not smooth: its derivative of order {k} "
-                   f"is {expr}; the design needs r and its first four derivatives")
+                   f"is {plain(expr)}; the design needs r and its first four derivatives")
             return
     run = sympy.Interval(0, draft.duration)
     domain = run if not chain[0].has(t) else _continuous_domain(chain[0], t, run)
     if domain is not None and domain != run:
         gap = run - domain
         rd.add(node, draft.reference_where, f"the reference is not defined or not continuous on all of the run "
-               f"[0, {draft.duration:g}]: it is not at {gap}")
+               f"[0, {draft.duration:g}]: it is not at {plain_points(gap, str(t))}")
         return
     f = sympy.lambdify(t, chain, modules="math")
     for i in range(REFERENCE_SAMPLES):
@@ -193,7 +194,7 @@ def check_real(rd: Reading, draft: Draft) -> None:
             continue
         node, parsed = rd.parsed[where]
         if parsed.expr.has(sympy.I):
-            shown = str(parsed.expr)
+            shown = plain(parsed.expr)
             shown = shown if len(shown) <= 120 else shown[:117] + "..."
-            rd.add(node, where, f"the expression is not real: sympy evaluates it to {shown}")
+            rd.add(node, where, f"the expression is not real: it evaluates to {shown}")
             draft.not_real.add(where)

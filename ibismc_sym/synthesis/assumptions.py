@@ -14,6 +14,7 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 import sympy
 
+from ibismc_sym.core.plain import plain_number
 from ibismc_sym.core.symbols import W, X
 from ibismc_sym.model.loading import Model
 from ibismc_sym.synthesis.regular_form import DEFAULT_HALF_WIDTH, SEARCH_BOUND, RegularForm, singular_mask
@@ -177,7 +178,7 @@ def check_equilibrium(model: Model, rf: RegularForm) -> AssumptionResult:
               for name, e in (("H1", rf.H1), ("H2", rf.H2))}
     off = {k: float(v) for k, v in values.items() if abs(float(v)) > ZERO_TOL}
     if off:
-        what = ", ".join(f"{k}(0) = {v:.6g}" for k, v in off.items())
+        what = ", ".join(f"{k}(0) = {plain_number(v)}" for k, v in off.items())
         return AssumptionResult("A2", "fail", f"the origin is not an equilibrium: {what}")
     return AssumptionResult("A2", "pass", "H1(0) = H2(0) = 0: the origin is an equilibrium with U = 0")
 
@@ -430,7 +431,8 @@ def check_design_gain(model: Model, rf: RegularForm, b: sympy.Expr, domain: Doma
     b_num = b_num.subs({s: 0 for s in b_num.free_symbols - set(X)})
     b0 = complex(b_num.subs({x: 0 for x in X}).evalf())
     if not np.isfinite(b0.real) or abs(b0) < ZERO_TOL:
-        return AssumptionResult("A5", "fail", f"b = {b0.real:.6g} at the equilibrium: U does not enter sigma'")
+        return AssumptionResult("A5", "fail",
+                                f"b = {plain_number(b0.real)} at the equilibrium: U does not enter sigma'")
     if result.status == "fail":
         return result
     detail = f"{result.detail}; b = {b0.real:.6g} at the equilibrium"

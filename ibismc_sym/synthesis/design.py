@@ -14,6 +14,7 @@ import numpy as np
 import sympy
 
 from ibismc_sym.core.errors import AssumptionError
+from ibismc_sym.core.plain import plain
 from ibismc_sym.core.symbols import CHI, ETA, KAPPA, SIGMA, U_SYM, R, T, W, X, Z
 from ibismc_sym.model.loading import Model
 from ibismc_sym.synthesis.assumptions import Domain, Factorization
@@ -282,7 +283,7 @@ def check_removable(model: Model, rf: RegularForm, design: Design, fact: Factori
     found = find_removable(numeric, symbols, points, scale)
     if found:
         r = found[0]
-        raise AssumptionError(describe(r) + f" in the design with the model's gains; {r.name} = {exprs[r.name]}")
+        raise AssumptionError(describe(r) + f" in the design with the model's gains; {r.name} = {plain(exprs[r.name])}")
 
 
 def derive_design(model: Model, rf: RegularForm, fact: Factorization | None,

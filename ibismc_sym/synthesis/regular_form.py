@@ -14,6 +14,7 @@ import numpy as np
 import sympy
 
 from ibismc_sym.core.errors import RegularFormError
+from ibismc_sym.core.plain import plain
 from ibismc_sym.core.symbols import U_SYM, X
 from ibismc_sym.model.loading import Model
 from ibismc_sym.synthesis.simplify import cancel_trig, compact
@@ -118,8 +119,13 @@ def g_prime_of(model: Model) -> sympy.Expr:
     if offending:
         names = ", ".join(f"'{s}'" for s in offending)
         raise RegularFormError(
-            f"dynamics.M12, dynamics.M22: no regular form: M12/M22 = {ratio} depends on {names}, "
+            f"dynamics.M12, dynamics.M22: no regular form: M12/M22 = {plain(ratio)} depends on {names}, "
             f"it may depend on the actuated coordinate '{p2}' alone (docs/method.md, section 2)")
+    at_rest = ratio.xreplace({p2: 0, **model.parameter_values()})
+    if at_rest.has(sympy.zoo, sympy.nan, sympy.oo, -sympy.oo):
+        raise RegularFormError(
+            f"dynamics.M12, dynamics.M22: no regular form at rest: M22 is 0 at {p2} = 0 (U does not drive "
+            f"'{p2}' there), so M12/M22 = {plain(ratio)} is {plain(at_rest)} at the equilibrium")
     return ratio
 
 
@@ -252,7 +258,8 @@ def antiderivative(g_prime: sympy.Expr, p2: sympy.Symbol, model: Model) -> tuple
         return sympy.Integer(0), "G = 0 (M12 = 0: the model is already regular)"
     F = sympy.integrate(g_prime, p2)
     if F.has(sympy.Integral):
-        raise RegularFormError(f"dynamics.M12, dynamics.M22: no closed-form antiderivative G of M12/M22 = {g_prime}")
+        raise RegularFormError(f"dynamics.M12, dynamics.M22: no closed-form antiderivative G of M12/M22 = "
+                               f"{plain(g_prime)}")
     G = F - F.subs(p2, 0)
     lo, hi = actuated_interval(g_prime, p2, model)
     grid = np.linspace(lo, hi, 41)
@@ -271,11 +278,11 @@ def antiderivative(g_prime: sympy.Expr, p2: sympy.Symbol, model: Model) -> tuple
         value = complex(gf(p))
         if abs(value.imag) > 1e-9 or not np.isfinite(value.real):
             raise RegularFormError(
-                f"dynamics.M12, dynamics.M22: G = {G} is not real at {p2} = {p:.6g}; "
+                f"dynamics.M12, dynamics.M22: G = {plain(G)} is not real at {p2} = {p:.6g}; "
                 "no real antiderivative of M12/M22 was found")
         worst = max(worst, abs(value.real - exact) / max(1.0, abs(exact)))
     if worst > QUADRATURE_TOLERANCE:
-        raise RegularFormError(f"dynamics.M12, dynamics.M22: G = {G} disagrees with quadrature of M12/M22 "
+        raise RegularFormError(f"dynamics.M12, dynamics.M22: G = {plain(G)} disagrees with quadrature of M12/M22 "
                                f"by {worst:.3g} on the domain")
     # the tolerance, not the deviation: its digits are round-off, and differ with the machine's libm
     return G, (f"real on [{lo:.6g}, {hi:.6g}], within {QUADRATURE_TOLERANCE:g} (relative) of quadrature "
@@ -360,8 +367,8 @@ def _check_finite_at_rest(model: Model) -> None:
         except (TypeError, ValueError):
             finite = False
         if not finite:
-            raise RegularFormError(f"dynamics.{key} is {value} at the equilibrium with these parameter values "
-                                   "(a mass, inertia or length of 0?): the model has no regular form there")
+            raise RegularFormError(f"dynamics.{key} is {plain(value)} at the equilibrium with these parameter "
+                                   "values (a mass, inertia or length of 0?): the model has no regular form there")
 
 
 def invert_input_map(model: Model, U: sympy.Symbol) -> sympy.Expr:
@@ -391,7 +398,7 @@ def invert_input_map(model: Model, U: sympy.Symbol) -> sympy.Expr:
     except NotImplementedError:
         solutions = []
     if len(solutions) != 1:
-        raise RegularFormError(f"input.u = {model.physical_input_expr} is not uniquely invertible for "
+        raise RegularFormError(f"input.u = {plain(model.physical_input_expr)} is not uniquely invertible for "
                                f"{model.transformed_input} ({len(solutions)} solutions): write u as a function "
                                f"of {model.transformed_input} that can be solved for it, e.g. affine in it")
     return solutions[0][U]

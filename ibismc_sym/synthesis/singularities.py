@@ -21,6 +21,8 @@ import numpy as np
 import scipy.optimize
 import sympy
 
+from ibismc_sym.core.plain import plain, plain_number
+
 __all__ = ["Removable", "sample_points", "find_removable", "describe"]
 
 # nearby points at these distances, relative to the box's half-widths, along +-d
@@ -211,6 +213,6 @@ def describe(r: Removable, expr: sympy.Expr | None = None) -> str:
     zero = [k for k, v in r.point.items() if v == 0.0]
     if zero and where != "the equilibrium":
         where += ", " + ", ".join(zero) + " = 0"
-    shown = f" = {expr}" if expr is not None else ""
-    return (f"{r.name}{shown} is 0/0 at {where}: floating point gives {r.value:.6g}, its limit there "
-            f"is {r.limit:.6g} (a removable singularity that was not cancelled)")
+    shown = f" = {plain(expr)}" if expr is not None else ""
+    return (f"{r.name}{shown} is 0/0 at {where}: floating point gives {plain_number(r.value)}, its limit there "
+            f"is {plain_number(r.limit)} (a removable singularity that was not cancelled)")
