@@ -28,7 +28,7 @@ def test_imports_only_stdlib_and_numpy(cart_generated):
 def test_source_has_no_third_party_imports(cart_generated):
     imports = [line for line in (cart_generated / "cart_pendulum.py").read_text().splitlines()
                if line.startswith(("import ", "from "))]
-    assert imports == ["import math", "import numpy as np"]
+    assert imports == ["import enum", "import math", "import numpy as np"]
 
 
 def test_controller_interface(cart_py):

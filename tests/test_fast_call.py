@@ -113,7 +113,14 @@ def test_keywords_and_defaults(pair):
     q, ref = [0.05, 0.0, 0.05, 0.0], [0.01, 0, 0, 0, 0]
     for c in (fast, slow):
         c.reset(q=q, ref=ref)
-    for call in (lambda c: c.step(q), lambda c: c.step(q, dt=1e-3), lambda c: c.step(q, ref, dt=1e-3),
+    for c in (fast, slow):  # dt is required: its omission is refused alike, nothing stepped
+        chi, z = c.chi, c.z
+        with pytest.raises(TypeError, match="needs dt"):
+            c.step(q)
+        with pytest.raises(TypeError, match="needs dt"):
+            c.step(q, ref)
+        assert (c.chi, c.z) == (chi, z)
+    for call in (lambda c: c.step(q, dt=1e-3), lambda c: c.step(q, ref, dt=1e-3),
                  lambda c: c.step(q=q, ref=ref, dt=1e-3), lambda c: c.step(q, None, 1e-3),
                  lambda c: c.step(tuple(q), np.array(ref), np.float64(1e-3)), lambda c: c.step([0, 0, 0, 0], None, 1)):
         assert _same_bits((call(fast),), (call(slow),))

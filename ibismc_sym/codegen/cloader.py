@@ -167,6 +167,9 @@ def _numbers(v, n: int, what: str):
     return [_number(a, what) for a in v]
 
 
+_NEEDS_DT = "step() needs dt, the time since the last step in s (it advances the integrators; 0 leaves them unchanged)"
+
+
 def _number(v, what: str) -> float:
     if type(v) is float:
         return v
@@ -199,8 +202,10 @@ class _CtypesCore:
         self._r[:] = _numbers(ref, interface.N_REF, "ref")
         return self._init(self._sp, self._pp, self._q, self._r)
 
-    def step(self, q, ref=None, dt=0.0) -> float:
+    def step(self, q, ref=None, dt=None) -> float:
         self._q[:] = _numbers(q, interface.N_Q, "q")
+        if dt is None:
+            raise TypeError(_NEEDS_DT)
         dt = _number(dt, "dt")
         if ref is None:
             self._step(self._sp, self._pp, self._q, None, dt, self._op)
@@ -372,7 +377,7 @@ class CController:
         """
         return self._core.reset(q, ref)
 
-    def step(self, q, ref=None, dt=0.0) -> float:
+    def step(self, q, ref=None, dt=None) -> float:
         """<name>_step: the output from the state on entry, then the integrators advanced by dt.
 
         Parameters
@@ -381,8 +386,8 @@ class CController:
             The state.
         ref : sequence of 5 numbers, optional
             The reference and its derivatives (None: 0).
-        dt : float, optional
-            The time step (0 leaves the integrators unchanged).
+        dt : float
+            The time since the last step, s (required; 0 leaves the integrators unchanged).
 
         Returns
         -------
@@ -413,7 +418,7 @@ class CController:
     U = property(lambda self: self._core.U, doc="transformed input of the last step")
     sigma = property(lambda self: self._core.sigma, doc="sliding variable of the last step")
     b = property(lambda self: self._core.b, doc="coefficient of U in sigma' at the last step")
-    status = property(lambda self: self._core.status, doc="status bit set of the last step")
+    status = property(lambda self: interface.Status(self._core.status), doc="status bit set of the last step")
     e = property(lambda self: self._core.e, doc="e1..e4 of the last step")
     x = property(lambda self: self._core.x, doc="regular-form state of the last step")
 

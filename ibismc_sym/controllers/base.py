@@ -31,11 +31,16 @@ class Controller(Protocol):
     sigma: float
     e: Sequence[float]  # e1..e4
     x: Sequence[float]  # regular-form state
-    status: int  # interface.Status bits
+
+    @property
+    def status(self) -> int:
+        """The interface.Status bits of the last step (a Status, an IntFlag, from the IBISMC's backends)."""
+        ...
 
     def reset(self, q: Sequence[float], ref: Sequence[float] | None = None) -> int: ...
 
-    def step(self, q: Sequence[float], ref: Sequence[float] | None = None, dt: float = 0.0) -> float: ...
+    # dt is required: the time since the last step advances the integrators (0 leaves them)
+    def step(self, q: Sequence[float], ref: Sequence[float] | None, dt: float) -> float: ...
 
 
 def resolve_backend(backend: str) -> str:

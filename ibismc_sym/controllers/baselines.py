@@ -132,9 +132,12 @@ class CBaseline:
         self.status = int(self._init(ctypes.byref(self._state), ctypes.byref(self._params), qa, ra))
         return self.status
 
-    def step(self, q: Sequence[float], ref: Sequence[float] | None = None, dt: float = 0.0) -> float:
-        """The output from the state on entry, then the state advanced by dt; returns u."""
+    def step(self, q: Sequence[float], ref: Sequence[float] | None = None, dt: float | None = None) -> float:
+        """The output from the state on entry, then the state advanced by dt (s, required); returns u."""
         qa, ra = self._args(q, ref)
+        if dt is None:
+            raise TypeError("step() needs dt, the time since the last step in s (it advances the state; "
+                            "0 leaves it unchanged)")
         self._step(ctypes.byref(self._state), ctypes.byref(self._params), qa, ra, float(dt), ctypes.byref(self._out))
         return self._out.u
 
@@ -174,8 +177,8 @@ class PythonBaseline:
         """See the generated module's Controller.reset."""
         return self._c.reset(q, ref)
 
-    def step(self, q: Sequence[float], ref: Sequence[float] | None = None, dt: float = 0.0) -> float:
-        """See the generated module's Controller.step."""
+    def step(self, q: Sequence[float], ref: Sequence[float] | None = None, dt: float | None = None) -> float:
+        """See the generated module's Controller.step (dt required)."""
         return self._c.step(q, ref, dt)
 
     def __getattr__(self, item: str) -> Any:  # u, U, sigma, e, x, b, status

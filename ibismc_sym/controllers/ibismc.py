@@ -121,13 +121,18 @@ class GeneratedPythonController:
         raw_law = _casadi_raw_law(casadi, self.module) if casadi is not None else None
         self._c = self.module.Controller(params, raw_law=raw_law)
 
-    def reset(self, q: Sequence[float], ref: Sequence[float] | None = None) -> int:
+    def reset(self, q: Sequence[float], ref: Sequence[float] | None = None) -> interface.Status:
         """See the generated module's Controller.reset."""
-        return self._c.reset(q, ref)
+        return interface.Status(int(self._c.reset(q, ref)))
 
-    def step(self, q: Sequence[float], ref: Sequence[float] | None = None, dt: float = 0.0) -> float:
-        """See the generated module's Controller.step."""
+    def step(self, q: Sequence[float], ref: Sequence[float] | None = None, dt: float | None = None) -> float:
+        """See the generated module's Controller.step (dt required)."""
         return self._c.step(q, ref, dt)
+
+    @property
+    def status(self) -> interface.Status:
+        """The status of the last step or reset, by name (ibismc_sym.core.interface.Status)."""
+        return interface.Status(int(self._c.status))
 
     def __getattr__(self, item: str) -> Any:  # u, U, sigma, e, x, status, chi, z, b, params
         return getattr(self.__dict__["_c"], item)

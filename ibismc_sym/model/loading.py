@@ -10,10 +10,14 @@ together as one ModelError.
 
 from __future__ import annotations
 
+import io
+import numbers
 import os
-from typing import Callable
+from typing import Any, Callable, Mapping
 
-from ibismc_sym.core.errors import MethodModelError
+from ruamel.yaml import YAML
+
+from ibismc_sym.core.errors import MethodModelError, ModelError, Problem
 from ibismc_sym.core.symbols import GAIN_NAMES
 from ibismc_sym.model import read_options, read_plant, read_sensors
 from ibismc_sym.model.checks import check_real, check_reference, check_simulation_size
@@ -26,29 +30,82 @@ from ibismc_sym.model.types import Coordinate, Model, Simulation
 from ibismc_sym.model.yaml_reader import compose
 
 __all__ = ["Coordinate", "GAIN_NAMES", "MAX_FILE_SIZE", "Model", "RESERVED_NAMES", "Simulation",
-           "load_model", "load_model_text"]
+           "load_model", "load_model_text", "model_text"]
 
 
-def load_model(path: str | os.PathLike) -> Model:
-    """Load, validate and return a model file.
+def load_model(path: str | os.PathLike | Mapping[str, Any]) -> Model:
+    """Load, validate and return a model: a model file, model text, or the model as a dict.
 
     Parameters
     ----------
-    path : str or os.PathLike
-        The YAML model file (at most MAX_FILE_SIZE bytes, UTF-8).
+    path : str, os.PathLike or mapping
+        The YAML model file (at most MAX_FILE_SIZE bytes, UTF-8); or YAML text, a str that holds
+        a line break or starts with "{"; or the model as a mapping of its sections (what reading
+        the file would give), written to YAML text by `model_text` first so that each problem is
+        located at a line of that text, which is named "<dict>".
 
     Returns
     -------
     Model
-        The validated model; its ``path`` is `path` as given.
+        The validated model; its ``path`` is `path` as given ("<string>", "<dict>" for text).
 
     Raises
     ------
     ModelError
         Every problem found, each located by file, line and column.
     """
+    if isinstance(path, Mapping):
+        return load_model_text(model_text(path), "<dict>")
+    if isinstance(path, str) and ("\n" in path or path.lstrip().startswith("{")):
+        return load_model_text(path)
     text, shown = read_model_file(path)
     return load_model_text(text, shown)
+
+
+def _plain_data(value: Any, where: str) -> Any:
+    """The value with plain types only (numpy's numbers made floats), or ModelError naming its key."""
+    if isinstance(value, Mapping):
+        return {str(k): _plain_data(v, f"{where}.{k}" if where else str(k)) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain_data(v, f"{where}[{i}]") for i, v in enumerate(value)]
+    if value is None or isinstance(value, (str, bool)):
+        return value
+    if isinstance(value, numbers.Integral):
+        return int(value)
+    if isinstance(value, numbers.Real):
+        return float(value)
+    raise ModelError([Problem("<dict>", 1, 1, where or "model",
+                              f"a {type(value).__name__} cannot be a model file's value: give a number, a "
+                              "string (an expression), a list or a dict")])
+
+
+def model_text(data: Mapping[str, Any]) -> str:
+    """The model file's YAML text of a model given as a dict (what `load_model` reads of a dict).
+
+    Parameters
+    ----------
+    data : mapping
+        The model's sections, as reading its file would give them: numbers, strings (names and
+        expressions), lists and dicts.
+
+    Returns
+    -------
+    str
+        Block-style YAML, every string quoted (so that ``on`` or ``1e5`` stay strings).
+
+    Raises
+    ------
+    ModelError
+        A value that is not a number, a string, a list or a dict, named by its key.
+    """
+    yaml = YAML(typ="safe", pure=True)
+    yaml.default_flow_style = False
+    yaml.sort_base_mapping_type_on_output = False  # type: ignore[assignment]  # the file's order: the parameters'
+    yaml.representer.add_representer(
+        str, lambda r, v: r.represent_scalar("tag:yaml.org,2002:str", v, style='"'))
+    out = io.StringIO()
+    yaml.dump(_plain_data(data, ""), out)
+    return out.getvalue()
 
 
 def load_model_text(text: str, path: str = "<string>") -> Model:

@@ -11,6 +11,7 @@ from typing import Mapping
 import sympy
 
 from ibismc_sym.core.interface import DEFAULT_SINGULAR_LAW
+from ibismc_sym.model.display import model_markdown
 from ibismc_sym.model.mechanics import MechanicsDerivation
 from ibismc_sym.model.scenarios import Scenarios
 from ibismc_sym.model.sensors import Sensors
@@ -165,6 +166,9 @@ class Model:
     def parameter_symbols(self) -> tuple[sympy.Symbol, ...]:
         """The parameters' symbols, in file order."""
         return tuple(self.symbols[n] for n in self.parameters)
+
+    def _repr_markdown_(self) -> str:
+        return model_markdown(self)  # Jupyter's rich display
 
     def parameter_values(self) -> dict[sympy.Symbol, float]:
         """The parameters as a substitution.

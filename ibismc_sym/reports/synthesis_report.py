@@ -25,6 +25,7 @@ from ibismc_sym.core.outputs import write_atomic, write_json
 from ibismc_sym.core.symbols import X
 from ibismc_sym.core.templating import environment
 from ibismc_sym.core.version import __version__
+from ibismc_sym.model.display import latex
 from ibismc_sym.model.types import Model
 from ibismc_sym.synthesis.friction import friction_effects
 from ibismc_sym.synthesis.stages import Synthesis
@@ -37,10 +38,6 @@ def _s(expr: sympy.Expr) -> str:
     return str(expr)
 
 
-def _tex(expr: sympy.Expr) -> str:
-    return sympy.latex(expr)
-
-
 def _mechanics_tex(model: Model) -> dict[str, Any] | None:
     """LaTeX of the `mechanics` section's derivation (ibismc_sym.model.mechanics) for derivation.md;
     None where the file gives `dynamics`."""
@@ -50,15 +47,17 @@ def _mechanics_tex(model: Model) -> dict[str, Any] | None:
     q = (model.unactuated.name, model.actuated.name)
     dots = {a: sympy.Symbol(rf"\ddot{{{sympy.latex(sympy.Symbol(n))}}}") for a, n in zip(d.accelerations, q)}
     lag = d.lagrangian
+    def tex(e: sympy.Expr) -> str:
+        return latex(model, e)
     return {
-        "T": _tex(lag.kinetic), "V": _tex(lag.potential),
-        "R": None if lag.dissipation == 0 else _tex(lag.dissipation),
-        "forces": [(sympy.latex(sympy.Symbol(n)), _tex(f)) for n, f in lag.forces.items()],
-        "inputs": [(sympy.latex(sympy.Symbol(n)), _tex(f)) for n, f in lag.input_force.items()],
-        "equations": [(_tex(lhs.xreplace(dots)), _tex(rhs)) for lhs, rhs in d.equations],
-        "driven": sympy.latex(sympy.Symbol(d.driven)),
-        "U": _tex(d.transformed_input),
-        "absorbed": None if d.absorbed == 0 else _tex(d.absorbed),
+        "T": tex(lag.kinetic), "V": tex(lag.potential),
+        "R": None if lag.dissipation == 0 else tex(lag.dissipation),
+        "forces": [(latex(model, n), tex(f)) for n, f in lag.forces.items()],
+        "inputs": [(latex(model, n), tex(f)) for n, f in lag.input_force.items()],
+        "equations": [(tex(lhs.xreplace(dots)), tex(rhs)) for lhs, rhs in d.equations],
+        "driven": latex(model, d.driven),
+        "U": tex(d.transformed_input),
+        "absorbed": None if d.absorbed == 0 else tex(d.absorbed),
     }
 
 
@@ -202,7 +201,7 @@ def derivation_markdown(s: Synthesis) -> str:
     return template.render(
         m=s.model, rf=s.regular_form, d=s.design, s=s, path=shown_path(s.model.path),
         version=__version__, authors=", ".join(paper.AUTHORS), operation_count=s.operation_count_U(),
-        tex=_tex, name_tex=lambda name: sympy.latex(sympy.Symbol(name)),
+        tex=lambda e: latex(s.model, e), name_tex=lambda name: latex(s.model, name),
         description=markdown_text(s.model.description or ""),
         friction=friction_effects(s.model, s.regular_form), mechanics=_mechanics_tex(s.model))
 

@@ -36,6 +36,7 @@ from ibismc_sym.controllers.base import Controller
 from ibismc_sym.core import interface, moved
 from ibismc_sym.core.cbuild import BASE_FLAGS, CompileError, build_shared
 from ibismc_sym.core.templating import render
+from ibismc_sym.simulation import display
 from ibismc_sym.simulation.plant import DEFAULT_SUBSTEPS, Plant
 from ibismc_sym.simulation.sensing import (
     Sensing,
@@ -69,6 +70,12 @@ FAULT_MASK = ~int(interface.INFORMATIONAL_STATUS)
 @dataclass
 class SimResult:
     """Samples at the controller instants t_k = k * period (the last one at the end of the run).
+
+    The fields hold the record as the loop wrote it, one row a sample (q is (n, 4)). The Python
+    API's convention is python-control's, states x time, one column a sample: `time`, `states`
+    (4, n), `inputs` (n,), `outputs` (2, n), `estimates`, `errors`, `regular_state` (4, n) and
+    `reference` (5, n) give the same samples that way, and `statuses` the status of each sample by
+    name.
 
     Parameters
     ----------
@@ -118,6 +125,62 @@ class SimResult:
     def ok(self) -> bool:
         """Whether the run completed without a fault."""
         return self.status == RUN_OK
+
+    @property
+    def time(self) -> np.ndarray:
+        """(n,) the sample times t_k, s."""
+        return self.t
+
+    @property
+    def states(self) -> np.ndarray:
+        """(4, n) the physical state (p1, p1', p2, p2'), one column a sample (python-control's layout)."""
+        return self.q.T
+
+    @property
+    def inputs(self) -> np.ndarray:
+        """(n,) the physical input u held from each sample."""
+        return self.u
+
+    @property
+    def outputs(self) -> np.ndarray:
+        """(2, n) the coordinates p1 and p2, one column a sample."""
+        return self.q[:, (0, 2)].T
+
+    @property
+    def estimates(self) -> np.ndarray:
+        """(4, n) what the controller read (the estimate of a sensed run), one column a sample."""
+        return np.asarray(self.q_read).T
+
+    @property
+    def errors(self) -> np.ndarray:
+        """(4, n) e1..e4 as the controller computed them, one column a sample."""
+        return self.e.T
+
+    @property
+    def regular_state(self) -> np.ndarray:
+        """(4, n) the regular-form state x1..x4 as the controller computed it, one column a sample."""
+        return self.x.T
+
+    @property
+    def reference(self) -> np.ndarray | None:
+        """(5, n) the reference chain r0..r4, one column a sample, or None where not recorded."""
+        return None if self.ref is None else self.ref.T
+
+    @property
+    def statuses(self) -> list[interface.Status | None]:
+        """The controller's status at each sample by name (with the estimator's for a sensed run); None
+        after the state diverged."""
+        return [None if s < 0 else interface.Status(int(s)) for s in self.ctrl_status]
+
+    @property
+    def status_seen(self) -> interface.Status:
+        """Every status bit the controller reported during the run, together."""
+        seen = np.bitwise_or.reduce(self.ctrl_status[self.ctrl_status >= 0].astype(int)) \
+            if np.any(self.ctrl_status >= 0) else 0
+        return interface.Status(int(seen))
+
+    def _repr_markdown_(self) -> str:
+        return display.result_markdown(self)
 
 
 class _Recorder:
@@ -205,6 +268,7 @@ def simulate(synthesis: Synthesis, controller: Controller, *, duration: float | 
     ref_fn = conditions.reference_function(synthesis)
     q = conditions.initial_state(synthesis, initial)
     settings = {"duration_s": duration, "controller_period_s": h, "substeps": plant.substeps,
+                "state_names": list(m.state_names),
                 "integrator": f"fixed-step RK4, {plant.substeps} steps per controller period ({plant.kernel} kernel)",
                 "initial": dict(zip(("p1", "dp1", "p2", "dp2"), q)),
                 "input_limit": m.input_limit, "zero_order_hold": True}

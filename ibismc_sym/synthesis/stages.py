@@ -27,6 +27,7 @@ from ibismc_sym.synthesis.assumptions import (
 )
 from ibismc_sym.synthesis.certificate import IdentityResult, certify
 from ibismc_sym.synthesis.design import Design, derive_design
+from ibismc_sym.synthesis.display import synthesis_markdown
 from ibismc_sym.synthesis.regular_form import RegularForm, derive_regular_form
 
 Progress = Callable[[str], None]
@@ -65,6 +66,9 @@ class Synthesis:
     design: Design
     certificate: list[IdentityResult]
     timings_s: dict[str, float] = field(default_factory=dict)
+
+    def _repr_markdown_(self) -> str:
+        return synthesis_markdown(self)  # Jupyter's rich display
 
     def operation_count_U(self) -> int:
         """Operations of U after common-subexpression elimination (computed once).
