@@ -11,9 +11,9 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
-# CI's install: the optional extras too (MuJoCo), so that the tests that need them run
+# CI's install: the optional extras too (MuJoCo, python-control), so that the tests that need them run
 install-all: $(STAMP)
-	$(PY) -m pip install --quiet -e '.[test,mujoco]'
+	$(PY) -m pip install --quiet -e '.[test,mujoco,control]'
 
 install: $(STAMP)
 

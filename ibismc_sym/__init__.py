@@ -10,6 +10,11 @@ The pipeline, stage by stage::
     controller = make_controller(synthesis, "c")  # the generated code, loaded
     result = simulate(synthesis, controller)      # the sampled closed loop
 
+A model may also be YAML text or a dict (``load_model({"name": ..., ...})``); arrays are states x
+time, python-control's layout (``result.states`` is (4, N)); ``linearize(synthesis)`` gives A, B
+(``.statespace()`` with python-control), and ``plant_system``, ``controller_system`` and
+``closed_loop_system`` are python-control NonlinearIOSystems (the extra ``ibismc-sym[control]``).
+
 or all of it, written atomically to OUTDIR/<name>/ as the command line does::
 
     from ibismc_sym import run_pipeline
@@ -22,7 +27,9 @@ from ibismc_sym.core.version import __version__
 moved.install()  # the modules that moved in 0.2 still import, with a DeprecationWarning (docs/CHANGELOG.md)
 
 __all__ = ["__version__", "load_model", "synthesize", "write_code", "make_controller", "simulate",
-           "run_pipeline"]
+           "run_pipeline", "linearize", "plant_system", "controller_system", "closed_loop_system"]
+
+_CONTROL_SYSTEMS = ("linearize", "plant_system", "controller_system", "closed_loop_system")
 
 
 def __getattr__(name: str):
@@ -46,4 +53,7 @@ def __getattr__(name: str):
     if name == "run_pipeline":
         from ibismc_sym.pipeline import run_pipeline
         return run_pipeline
+    if name in _CONTROL_SYSTEMS:
+        import ibismc_sym.analysis.control_systems as control_systems
+        return getattr(control_systems, name)
     raise AttributeError(f"module 'ibismc_sym' has no attribute {name!r}")

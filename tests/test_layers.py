@@ -138,7 +138,8 @@ LAZY_IMPORTS = {
     # sympy, scipy and casadi load only when one of them is asked for
     ("ibismc_sym/__init__.py", "__getattr__"): {
         "ibismc_sym.model.loading", "ibismc_sym.synthesis.stages", "ibismc_sym.codegen",
-        "ibismc_sym.controllers", "ibismc_sym.simulation.closed_loop", "ibismc_sym.pipeline"},
+        "ibismc_sym.controllers", "ibismc_sym.simulation.closed_loop", "ibismc_sym.pipeline",
+        "ibismc_sym.analysis.control_systems"},
     # matplotlib's import costs 1-2 s: only the commands that draw pay for it (bench/bench_cli.py)
     ("ibismc_sym/reports/plots.py", "_pyplot"): {"matplotlib", "matplotlib.pyplot"},
     # matplotlib again, with pyplot (see _pyplot): the outcome maps' colour map
@@ -148,6 +149,9 @@ LAZY_IMPORTS = {
     # mujoco is an optional extra (ibismc-sym[mujoco]): only `ibismc-synth import` and the MuJoCo closed
     # loop need it, and without it they exit 5 naming the extra
     ("ibismc_sym/model/importers/mjcf.py", "mujoco_module"): {"mujoco"},
+    # python-control is an optional extra (ibismc-sym[control]): only its adapters (StateSpace,
+    # NonlinearIOSystem) need it, and without it they raise a ToolError naming the extra
+    ("ibismc_sym/analysis/control_systems.py", "_control"): {"control"},
 }
 
 

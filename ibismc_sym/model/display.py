@@ -6,14 +6,13 @@ are known, so `dtheta` is $\\dot\\theta$, not the product d t h e t a.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Any
 
 import sympy
 
 from ibismc_sym.core.escaping import markdown_text
 
-if TYPE_CHECKING:
-    from ibismc_sym.model.types import Model
+Model = Any  # ibismc_sym.model.types.Model, which shows itself through this module (no import back)
 
 __all__ = ["latex_names", "latex", "model_markdown"]
 

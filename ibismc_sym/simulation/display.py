@@ -3,7 +3,7 @@ and the status bits the controller reported."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Any
 
 import numpy as np
 
@@ -11,8 +11,7 @@ from ibismc_sym.core.escaping import markdown_text
 from ibismc_sym.core.interface import STATUS_MEMBERS
 from ibismc_sym.simulation import metrics
 
-if TYPE_CHECKING:
-    from ibismc_sym.simulation.closed_loop import SimResult
+SimResult = Any  # ibismc_sym.simulation.closed_loop.SimResult, which shows itself through this module
 
 __all__ = ["result_markdown"]
 

@@ -32,18 +32,29 @@ what the linearization says of the eigenvalues.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any, Callable
+from typing import Any, Callable, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
-
-if TYPE_CHECKING:
-    from ibismc_sym.simulation.closed_loop import SimResult
 
 __all__ = ["SETTLING_BAND", "RISE_LIMITS", "SETTLE_DWELL_S", "SETTLE_DWELL_FRACTION", "settle_dwell",
            "held_to_the_end", "settling_time", "rise_time", "peak_time", "step_percentages", "signal_metrics",
            "input_metrics", "tracking_metrics", "run_metrics", "unsettled_text", "step_conventions",
            "TRACKING_TRANSIENT_FRACTION"]
+
+
+class SimResult(Protocol):
+    """What the metrics read of a run: ibismc_sym.simulation.closed_loop.SimResult's samples (a
+    protocol, so that a SimResult can show its own metrics without an import cycle)."""
+
+    t: np.ndarray
+    q: np.ndarray
+    u: np.ndarray
+    ref: np.ndarray | None
+    status: str
+    end_time: float
+    message: str
+
 
 SETTLING_BAND = 0.02  # stepinfo's SettlingTimeThreshold, step_info's too
 RISE_LIMITS = (0.1, 0.9)  # stepinfo's RiseTimeLimits: 10 % to 90 % of the way

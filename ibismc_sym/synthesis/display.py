@@ -3,14 +3,13 @@ verdicts, the certificate and the gains."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Any
 
 from ibismc_sym.core.escaping import markdown_text
 from ibismc_sym.core.symbols import GAIN_NAMES
 from ibismc_sym.model.display import latex
 
-if TYPE_CHECKING:
-    from ibismc_sym.synthesis.stages import Synthesis
+Synthesis = Any  # ibismc_sym.synthesis.stages.Synthesis, which shows itself through this module (no import back)
 
 __all__ = ["synthesis_markdown"]
 
