@@ -10,16 +10,20 @@ Imports only the standard library and numpy.
 
     c = Controller()                  # or Controller({"kappa1": 6.0, "u_limit": 50.0})
     c.reset(q, ref)                   # chi = 0, z = -e4 (sigma = 0)
-    u = c.step(q, ref, dt=1e-3)       # then c.U, c.sigma, c.e, c.x, c.b, c.status, c.chi, c.z
+    u = c.step(q, ref, dt=1e-3)       # dt required; then c.U, c.sigma, c.e, c.x, c.b, c.status, c.chi, c.z
     out = law(q, chi, z, ref)         # vectorized over numpy arrays: q shape (4, N), chi (3, N), ...
 
 q = (x, dx, theta, dtheta), ref = (r, r', r'', r''', r''''), both may be None where optional.
-Status bits as in the C header: STATUS_NONFINITE_INPUT, STATUS_OUT_OF_DOMAIN, STATUS_SINGULAR,
-STATUS_SATURATED, STATUS_STATE_LIMIT, STATUS_BAD_PARAMS, STATUS_B_FLOORED, STATUS_FALLBACK.
+Arrays are states x samples (python-control's convention): q (4, N), one column per sample.
+c.status is a Status, the bits by name as in the C header (Status.SATURATED in c.status,
+c.status.name); the same bits as plain ints: STATUS_NONFINITE_INPUT, STATUS_OUT_OF_DOMAIN,
+STATUS_SINGULAR, STATUS_SATURATED, STATUS_STATE_LIMIT, STATUS_BAD_PARAMS, STATUS_B_FLOORED,
+STATUS_FALLBACK.
 Where |b| < b_min (design.singular floor): U uses b_min with the sign of b for b
 (STATUS_B_FLOORED).
 """
 
+import enum
 import math
 
 import numpy as np
@@ -91,6 +95,23 @@ STATUS_MEASUREMENT_STALE = 512
 STATUS_MEASUREMENT_LOST = 1024
 # Bits that describe a working step; any other bit is a fault.
 INFORMATIONAL_STATUS = 904
+
+
+class Status(enum.IntFlag):
+    """The status bit set of a step (0: OK), by name; an int wherever a number is wanted."""
+
+    OK = 0
+    NONFINITE_INPUT = 1
+    OUT_OF_DOMAIN = 2
+    SINGULAR = 4
+    SATURATED = 8
+    STATE_LIMIT = 16
+    BAD_PARAMS = 32
+    NULL_ARGUMENT = 64
+    B_FLOORED = 128
+    FALLBACK = 256
+    MEASUREMENT_STALE = 512
+    MEASUREMENT_LOST = 1024
 
 # Where each value sits in the law's output tuple (as the C macros CART_PENDULUM_Y_*)
 Y_X1 = 0
@@ -456,6 +477,16 @@ def step_arrays(P, q, ref, chi, z, dt, raw_law=_law_array):
     return out, np.stack(chi_next), z_next
 
 
+def step_scalar(P, q, ref, chi, z, dt, raw_law=_safe_law):
+    """One step of one controller on floats: what step_arrays computes, without numpy's per-call cost.
+
+    q (4), ref (5) and chi (3) sequences of floats, z and dt floats; returns (out, chi_next, z_next)
+    with out as step_arrays' (e, x, chi_dot as lists).
+    """
+    return _step(_Scalars, None, P, [float(v) for v in q], [float(v) for v in ref], [float(v) for v in chi],
+                 float(z), float(dt), raw_law)
+
+
 def reset_arrays(P, q, ref, raw_law=_law_array):
     """The integrators at the start, over numpy arrays: exactly what cart_pendulum_init does.
 
@@ -498,7 +529,7 @@ class Controller:
         self.chi = [0.0, 0.0, 0.0]
         self.z = 0.0
         self._zero()
-        self.status = 0
+        self.status = Status.OK
 
     def _zero(self):
         self.u = self.U = self.sigma = self.b = 0.0
@@ -506,20 +537,25 @@ class Controller:
         self.x = [0.0, 0.0, 0.0, 0.0]
 
     def reset(self, q, ref=None):
-        """chi = 0, z = -e4 (sigma = 0); returns the status, also kept in .status."""
+        """chi = 0, z = -e4 (sigma = 0); returns the status (a Status), also kept in .status."""
         q, r = _floats(q, 4, "q"), _ref(ref)
         self._zero()
-        self.chi, self.z, self.status = _reset(_Scalars, None, self._P, q, r, self._raw_law)
+        self.chi, self.z, status = _reset(_Scalars, None, self._P, q, r, self._raw_law)
+        self.status = Status(status)
         return self.status
 
-    def step(self, q, ref=None, dt=0.0):
-        """The output from the state on entry, then the integrators advanced by dt; returns u."""
+    def step(self, q, ref=None, dt=None):
+        """The output from the state on entry, then the integrators advanced by dt (s, required:
+        the time since the last step; 0 leaves them); returns u, the status in .status (a Status)."""
         q, r = _floats(q, 4, "q"), _ref(ref)
-        if isinstance(dt, (str, bytes, bool)) or dt is None:
+        if dt is None:
+            raise TypeError("step() needs dt, the time since the last step in s (it advances the "
+                            "integrators; 0 leaves them unchanged)")
+        if isinstance(dt, (str, bytes, bool)):
             raise TypeError(f"dt must be a number, not {type(dt).__name__}")
         out, self.chi, self.z = _step(_Scalars, None, self._P, q, r, self.chi, self.z, float(dt), self._raw_law)
-        self.u, self.U, self.sigma, self.b, self.e, self.x, self.status = (
-            out[k] for k in ("u", "U", "sigma", "b", "e", "x", "status"))
+        self.u, self.U, self.sigma, self.b, self.e, self.x = (out[k] for k in ("u", "U", "sigma", "b", "e", "x"))
+        self.status = Status(out["status"])
         return self.u
 
 
