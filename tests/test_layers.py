@@ -139,7 +139,8 @@ LAZY_IMPORTS = {
     ("ibismc_sym/__init__.py", "__getattr__"): {
         "ibismc_sym.model.loading", "ibismc_sym.synthesis.stages", "ibismc_sym.codegen",
         "ibismc_sym.controllers", "ibismc_sym.simulation.closed_loop", "ibismc_sym.pipeline",
-        "ibismc_sym.analysis.identification", "ibismc_sym.reports.identify_report"},
+        "ibismc_sym.analysis.identification", "ibismc_sym.reports.identify_report",
+        "ibismc_sym.analysis.control_systems"},
     # matplotlib's import costs 1-2 s: only the commands that draw pay for it (bench/bench_cli.py)
     ("ibismc_sym/reports/plots.py", "_pyplot"): {"matplotlib", "matplotlib.pyplot"},
     # matplotlib again, with pyplot (see _pyplot): the outcome maps' colour map
@@ -152,6 +153,9 @@ LAZY_IMPORTS = {
     # pint builds its unit registry in about 0.5 s: only `ibismc-synth identify` reading a log's units
     # pays for it, not every command the command line starts
     ("ibismc_sym/analysis/identification/logs.py", "_registry"): {"pint"},
+    # python-control is an optional extra (ibismc-sym[control]): only its adapters (StateSpace,
+    # NonlinearIOSystem) need it, and without it they raise a ToolError naming the extra
+    ("ibismc_sym/analysis/control_systems.py", "_control"): {"control"},
 }
 
 
