@@ -148,6 +148,8 @@ LAZY_IMPORTS = {
     # mujoco is an optional extra (ibismc-sym[mujoco]): only `ibismc-synth import` and the MuJoCo closed
     # loop need it, and without it they exit 5 naming the extra
     ("ibismc_sym/model/importers/mjcf.py", "mujoco_module"): {"mujoco"},
+    # pint and its unit registry cost about a second: only a model file that writes a unit (`20 deg`) pays it
+    ("ibismc_sym/model/units.py", "_registry"): {"pint"},
 }
 
 

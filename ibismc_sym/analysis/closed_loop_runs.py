@@ -17,8 +17,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
-import sympy
-
 from ibismc_sym import controllers
 from ibismc_sym.analysis.linearization import LinearizationError, disturbance_steady_states
 from ibismc_sym.analysis.linearization.summary import linearization_dict
@@ -91,7 +89,8 @@ def is_paper_benchmark(synthesis: Synthesis) -> bool:
 
 
 def is_angle(synthesis: Synthesis, name: str) -> bool:
-    """Whether a coordinate enters the dynamics through sin/cos/tan: an angle, shown in degrees.
+    """Whether a coordinate enters the dynamics through sin/cos/tan: an angle, shown in degrees
+    (the model's one rule, `ibismc_sym.model.angles`).
 
     Parameters
     ----------
@@ -103,22 +102,17 @@ def is_angle(synthesis: Synthesis, name: str) -> bool:
     -------
     bool
     """
-    m = synthesis.model
-    sym = m.symbol(name)
-    for expr in (m.M11, m.M12, m.M21, m.M22):
-        for f in sympy.sympify(expr).atoms(sympy.sin, sympy.cos, sympy.tan):
-            if sym in f.free_symbols:
-                return True
-    return False
+    return synthesis.model.is_angle(name)
 
 
 def unit(angle: bool, linear: str) -> str:
-    """The unit a coordinate is shown in: degrees for an angle, else its linear unit.
+    """The unit a coordinate is shown in: degrees for an angle, else its unit as the file says it.
 
     Parameters
     ----------
     angle : bool
     linear : str
+        The coordinate's SI unit where the model file says it ("" where it does not).
 
     Returns
     -------
@@ -196,7 +190,9 @@ def closed_loop_runs(synthesis: Synthesis, folder: Path, backend: str = "python"
         "baselines": extra,
         "settings": {**runs["ibismc"].settings, "reference": {m.reference_coordinate: str(m.reference)},
                      "disturbance": {k: str(v) for k, v in m.simulation.disturbance.items()},
-                     "units": {"p1": unit(p1_angle, "m"), "p2": unit(p2_angle, "m"), "u": "N"},
+                     "units": {"p1": unit(p1_angle, m.units.get(m.unactuated.name, "")),
+                               "p2": unit(p2_angle, m.units.get(m.actuated.name, "")),
+                               "u": m.units.get(m.physical_input, "")},
                      "names": {"p1": m.unactuated.name, "p2": m.actuated.name, "u": m.physical_input}},
         "notes": [],
     }

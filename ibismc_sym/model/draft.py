@@ -13,9 +13,12 @@ from typing import Any, Mapping, Sequence
 import sympy
 
 from ibismc_sym.core.interface import DEFAULT_SINGULAR_LAW
+from ibismc_sym.model import units
 from ibismc_sym.model.expressions import ExpressionError, ParsedExpression, parse_with_calls
-from ibismc_sym.model.mechanics import MechanicsDerivation
+from ibismc_sym.model.located import Origin
+from ibismc_sym.model.mechanics import Lagrangian, MechanicsDerivation
 from ibismc_sym.model.names import closest
+from ibismc_sym.model.roles import Roles
 from ibismc_sym.model.schema import ModelFile
 from ibismc_sym.model.sensors import Sensors
 from ibismc_sym.model.tree import Hole, Node, Problems
@@ -138,6 +141,12 @@ class Reading:
         try:
             parsed = parse_with_calls(node.value, names)
         except ExpressionError as error:
+            quantity = units.split(node.value)
+            if quantity is not None:  # "20 cm", or "2 x" meant as a product
+                error = ExpressionError(f"{node.value.strip()!r}: an expression takes no unit (give the value in "
+                                        f"SI, or name it in `parameters`, where a unit may follow a number: "
+                                        f"`p: {node.value.strip()}`); for a product write "
+                                        f"{quantity[0].strip()}*{quantity[1]}", quantity[2])
             self.add(self.located(node, error), where, error.message)
             return None
         self.parsed[where] = (node, parsed)
@@ -192,7 +201,26 @@ class Draft:
     declared : list of Declared
         Every name declared so far.
     coordinates : dict
-        Role ("unactuated", "actuated") -> (coordinate name, velocity name).
+        Role ("unactuated", "actuated") -> (coordinate name, velocity name): the file's order until
+        the roles are chosen.
+    roles_by_file : bool
+        The file names the roles (coordinates.unactuated, .actuated: the form before 0.3).
+    order : (str, str) or None
+        The order the caller asks for (p1, p2), instead of the one the loader would choose.
+    roles : Roles
+        The order chosen, and why.
+    equations : dict of str to (sympy.Expr, sympy.Expr)
+        Coordinate -> its drift and input gain (from `dynamics`, or derived from `mechanics`).
+    lagrangian : Lagrangian
+        The parsed `mechanics` section (None with `dynamics`).
+    origins : dict of str to Origin
+        The synthesis's keys (dynamics.M11, input.u, ...) -> where the file gave them.
+    words : dict of str to str
+        The regular form's names (M11..M22) -> the file's, where the file does not use them.
+    angles : set of str
+        The coordinates that enter the dynamics through sin, cos or tan.
+    units : dict of str to str
+        Name -> its SI unit, where the file says it (a unit on one of its values, or an angle).
     parameters : dict of str to float
     definition_nodes : dict of str to Node
     inputs : dict
@@ -231,7 +259,8 @@ class Draft:
     description: str = ""
     declared: list[Declared] = field(default_factory=list)
     # role ("unactuated", "actuated") -> (coordinate name, velocity name)
-    coordinates: dict[str, tuple[str | None, str | None]] = field(default_factory=dict)
+    coordinates: dict[str, tuple[str | None, str | None]] = field(
+        default_factory=lambda: {"unactuated": (None, None), "actuated": (None, None)})
     parameters: dict[str, float | None] = field(default_factory=dict)
     definition_nodes: dict[str, Node] = field(default_factory=dict)
     inputs: dict[str, str | None] = field(default_factory=lambda: {"transformed": None, "physical": None})
@@ -261,6 +290,15 @@ class Draft:
     mechanics: MechanicsDerivation | None = None  # the `mechanics` section's derivation, None with `dynamics`
     # problems of a valid file whose system is not in the method's class (exit status 3)
     method_problems: list[tuple[Node, str, str]] = field(default_factory=list)
+    roles_by_file: bool = False
+    order: tuple[str, str] | None = None
+    roles: Roles | None = None
+    equations: dict[str, tuple[sympy.Expr | None, sympy.Expr | None]] = field(default_factory=dict)
+    lagrangian: Lagrangian | None = None
+    origins: dict[str, Origin] = field(default_factory=dict)
+    words: dict[str, str] = field(default_factory=dict)
+    angles: set[str] = field(default_factory=set)
+    units: dict[str, str] = field(default_factory=dict)
 
     @property
     def state_names(self) -> list[str]:
@@ -278,6 +316,20 @@ class Draft:
     def parameter_names(self) -> list[str]:
         """The parameters with a valid name, in file order."""
         return [n for n in self.parameters if n in self.symbols]
+
+    def origin(self, node: Node, where: str) -> Origin:
+        """Where a key of the synthesis came from: the file's key and its node's place.
+
+        Parameters
+        ----------
+        node : Node
+        where : str
+
+        Returns
+        -------
+        Origin
+        """
+        return Origin(where, node.line, node.column)
 
     def named(self, names: Sequence[str]) -> dict[str, sympy.Expr]:
         """Name -> symbol for the given declared names.

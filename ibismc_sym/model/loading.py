@@ -15,27 +15,32 @@ from typing import Callable
 
 from ibismc_sym.core.errors import MethodModelError
 from ibismc_sym.core.symbols import GAIN_NAMES
-from ibismc_sym.model import read_options, read_plant, read_sensors
+from ibismc_sym.model import plausibility, read_options, read_plant, read_roles, read_sensors
 from ibismc_sym.model.checks import check_real, check_reference, check_simulation_size
-from ibismc_sym.model.draft import Draft, Reading
+from ibismc_sym.model.draft import Draft, Reading, valid
+from ibismc_sym.model.located import PLANT, Origin
 from ibismc_sym.model.names import RESERVED_NAMES
 from ibismc_sym.model.scenarios import Disturbance, Scenarios
 from ibismc_sym.model.schema import validate
 from ibismc_sym.model.tree import MAX_FILE_SIZE, Problems, read_model_file
 from ibismc_sym.model.types import Coordinate, Model, Simulation
+from ibismc_sym.model.units import plain
 from ibismc_sym.model.yaml_reader import compose
 
 __all__ = ["Coordinate", "GAIN_NAMES", "MAX_FILE_SIZE", "Model", "RESERVED_NAMES", "Simulation",
            "load_model", "load_model_text"]
 
 
-def load_model(path: str | os.PathLike) -> Model:
+def load_model(path: str | os.PathLike, order: tuple[str, str] | None = None) -> Model:
     """Load, validate and return a model file.
 
     Parameters
     ----------
     path : str or os.PathLike
         The YAML model file (at most MAX_FILE_SIZE bytes, UTF-8).
+    order : (str, str), optional
+        The coordinates in the regular form's roles (p1, p2), for a file that lists them by name;
+        default: the loader's choice (`ibismc_sym.model.read_roles`).
 
     Returns
     -------
@@ -48,10 +53,10 @@ def load_model(path: str | os.PathLike) -> Model:
         Every problem found, each located by file, line and column.
     """
     text, shown = read_model_file(path)
-    return load_model_text(text, shown)
+    return load_model_text(text, shown, order)
 
 
-def load_model_text(text: str, path: str = "<string>") -> Model:
+def load_model_text(text: str, path: str = "<string>", order: tuple[str, str] | None = None) -> Model:
     """Validate model text (the contents of a model file) and return the Model.
 
     Parameters
@@ -60,6 +65,8 @@ def load_model_text(text: str, path: str = "<string>") -> Model:
         The YAML text.
     path : str, optional
         The name problems and the Model show for the text.
+    order : (str, str), optional
+        The coordinates in the regular form's roles (p1, p2), as `load_model` takes it.
 
     Returns
     -------
@@ -78,7 +85,8 @@ def load_model_text(text: str, path: str = "<string>") -> Model:
         raise problems.error()
     root = compose(text, problems)
     doc = validate(root, problems) if root is not None else None
-    model = _build(Reading(root, doc, problems), path, method) if root is not None and doc is not None else None
+    model = _build(Reading(root, doc, problems), path, method, text, order) \
+        if root is not None and doc is not None else None
     if not problems.items and method:  # a valid file, but not a system of the method's class
         for at, where, message in method:
             problems.add(at, where, message)
@@ -96,39 +104,42 @@ _Step = Callable[[Reading, Draft], None]
 # keep the order in which they were found (the schema's first), and later steps need the names
 # earlier ones declared (definitions see coordinates and parameters, the reference needs the case).
 _STEPS: tuple[_Step, ...] = (
-    *read_plant.STEPS, *read_options.DESIGN_STEPS, check_simulation_size, check_real, check_reference,
-    *read_options.SCENARIO_STEPS, *read_sensors.STEPS,
+    *read_plant.STEPS, *read_roles.STEPS, *read_options.DESIGN_STEPS, check_simulation_size, check_real,
+    check_reference, *read_options.SCENARIO_STEPS, *read_sensors.STEPS, *plausibility.STEPS,
 )
 
 
-def _build(rd: Reading, path: str, method: list) -> Model | None:
+def _build(rd: Reading, path: str, method: list, text: str, order: tuple[str, str] | None) -> Model | None:
     """Run every step on the file and assemble the Model (None when any problem was found, or the
     system is not in the method's class: those problems go to `method`)."""
-    draft = Draft()
+    draft = Draft(order=order)
     for step in _STEPS:
         step(rd, draft)
     method.extend(draft.method_problems)
     if rd.problems.items or method:
         return None
-    return _assemble(rd, path, draft)
+    return _assemble(rd, path, draft, text)
 
 
-def _scenarios(rd: Reading) -> Scenarios:
-    """The `scenarios` section as a Scenarios (its defaults where a key, or the section, is absent)."""
+def _scenarios(rd: Reading, draft: Draft) -> Scenarios:
+    """The `scenarios` section as a Scenarios (its defaults where a key, or the section, is absent); a
+    disturbance's channel named by its coordinate is that coordinate's role."""
     section = rd.doc.scenarios
     if section is None or not section.model_fields_set:
         return Scenarios()
-    values = {key: getattr(section, key) for key in section.model_fields_set}
+    values = {key: plain(getattr(section, key)) for key in section.model_fields_set}
+    roles = {draft.coordinates["unactuated"][0]: "unactuated", draft.coordinates["actuated"][0]: "actuated"}
     if "disturbances" in values:
-        values["disturbances"] = tuple(Disturbance(d.channel, d.value, d.at) for d in values["disturbances"])
+        values["disturbances"] = tuple(Disturbance(roles.get(d.channel, d.channel), float(d.value), float(d.at))
+                                       for d in section.disturbances)
     return Scenarios(**values)
 
 
-def _assemble(rd: Reading, path: str, d: Draft) -> Model:
+def _assemble(rd: Reading, path: str, d: Draft, text: str) -> Model:
     """The Model of a draft in which every step ran without a problem."""
     (p1, v1), (p2, v2) = d.coordinates["unactuated"], d.coordinates["actuated"]
     U_name, u_name = d.inputs["transformed"], d.inputs["physical"]
-    assert d.name is not None and d.case is not None and d.u_expr is not None
+    assert d.name is not None and d.case is not None and d.u_expr is not None and d.roles is not None
     assert (p1 is not None and v1 is not None and p2 is not None and v2 is not None and U_name is not None
             and u_name is not None and d.reference_coordinate is not None and d.reference is not None
             and d.duration is not None and d.period is not None)
@@ -145,18 +156,38 @@ def _assemble(rd: Reading, path: str, d: Draft) -> Model:
         transformed_input=U_name,
         physical_input=u_name,
         physical_input_expr=d.u_expr,
-        input_limit=d.limit,
-        domain=d.domain,
+        input_limit=None if d.limit is None else float(d.limit),
+        domain={k: (float(lo), float(hi)) for k, (lo, hi) in d.domain.items()},
         case=d.case,
         gains=d.gains,
         switching=d.switching,
         boundary_layer=d.boundary_layer,
         reference_coordinate=d.reference_coordinate,
         reference=d.reference,
-        simulation=Simulation(initial=d.initial, duration=d.duration, controller_period=d.period,
-                              disturbance=d.disturbance),
-        scenarios=_scenarios(rd),
+        simulation=Simulation(initial={k: float(v) for k, v in d.initial.items()}, duration=float(d.duration),
+                              controller_period=float(d.period), disturbance=d.disturbance),
+        scenarios=_scenarios(rd, d),
         singular=d.singular,
         sensors=d.sensors,
         mechanics=d.mechanics,
+        roles=d.roles,
+        origins=dict(d.origins, **_section_origins(rd)),
+        words=dict(d.words),
+        units=dict(d.units),
+        source=text,
     )
+
+
+def _section_origins(rd: Reading) -> dict[str, Origin]:
+    """Where the keys the synthesis names besides the plant's are in the file (the file's start where
+    one is not given)."""
+    origins = {}
+    for loc in (("domain",), ("design",), ("design", "gains"), ("reference",), ("coordinates",), ("input",),
+                *(("domain", name) for name in (rd.doc.domain if valid(rd.doc.domain) else ()))):
+        node = rd.node(*loc)
+        found = node is not rd.root
+        origins[".".join(loc)] = Origin(".".join(loc), node.line if found else 1, node.column if found else 1)
+    plant = "mechanics" if "mechanics" in rd.doc.model_fields_set else "dynamics"
+    node = rd.node(plant, "[key]")
+    origins[PLANT] = Origin(plant, node.line, node.column)
+    return origins

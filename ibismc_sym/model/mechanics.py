@@ -144,7 +144,7 @@ def _name(symbol: sympy.Symbol) -> str:
 
 def derive(coordinates: Sequence[sympy.Symbol], velocities: Sequence[sympy.Symbol], lagrangian: Lagrangian,
            physical: sympy.Symbol, transformed: sympy.Symbol,
-           values: Mapping[sympy.Symbol, float] | None = None) -> MechanicsDerivation:
+           values: Mapping[sympy.Symbol, float] | None = None, check_roles: bool = True) -> MechanicsDerivation:
     """Derive M11..M22 and the input map from the energies (the rule of the module's docstring).
 
     Parameters
@@ -159,6 +159,10 @@ def derive(coordinates: Sequence[sympy.Symbol], velocities: Sequence[sympy.Symbo
         u and U.
     values : mapping of sympy.Symbol to float, optional
         The parameters' values: the inertia is checked positive definite at q = 0 with them.
+    check_roles : bool, optional
+        Check that the order of `coordinates` is the method's, p1 then p2 (where the file names
+        the roles); False where the order is the file's and the roles are chosen afterwards
+        (`ibismc_sym.model.roles`).
 
     Returns
     -------
@@ -230,6 +234,19 @@ def derive(coordinates: Sequence[sympy.Symbol], velocities: Sequence[sympy.Symbo
     adj = ((inertia[1][1], -inertia[0][1]), (-inertia[1][0], inertia[0][0]))
     f = [canonical((adj[i][0] * rest[0] + adj[i][1] * rest[1]) / det) for i in range(2)]
     g = [canonical(adj[i][k] / det) for i in range(2)]
+    if check_roles:
+        _check_roles(names, v, q, k, g)
+    U_of_u = beta[names[k]] * physical + gamma[names[k]] - s
+    u_of_U = canonical((transformed - gamma[names[k]] + s) / beta[names[k]])
+    return MechanicsDerivation(
+        lagrangian=lagrangian, inertia=inertia, equations=equations, accelerations=a, driven=names[k],
+        absorbed=s, transformed_input=U_of_u, physical_input=u_of_U, M=(f[0], g[0], f[1], g[1]))
+
+
+def _check_roles(names: Sequence[str], v: Sequence[sympy.Symbol], q: Sequence[sympy.Symbol], k: int,
+                 g: Sequence[sympy.Expr]) -> None:
+    """The method's class in the order the file names: the input's gains g = (M12, M22) in the ratio
+    of a function of p2 alone (MechanicsProblem with ``method`` where not)."""
     if g[1] == 0:
         raise MechanicsProblem("input", f"not in the method's class: the input on {names[k]} does not reach "
                                f"{names[1]}'' (the kinetic energy couples the coordinates only through "
@@ -248,8 +265,3 @@ def derive(coordinates: Sequence[sympy.Symbol], velocities: Sequence[sympy.Symbo
             f"in the ratio M12/M22 = {entries} = {sympy.sstr(ratio)} of the kinetic energy's inertia, which "
             f"depends on {', '.join(outside)}; the regular form r = {names[0]} - G({names[1]}) needs it to depend "
             f"on {names[1]} alone (a pendubot's does not){hint}", method=True)
-    U_of_u = beta[names[k]] * physical + gamma[names[k]] - s
-    u_of_U = canonical((transformed - gamma[names[k]] + s) / beta[names[k]])
-    return MechanicsDerivation(
-        lagrangian=lagrangian, inertia=inertia, equations=equations, accelerations=a, driven=names[k],
-        absorbed=s, transformed_input=U_of_u, physical_input=u_of_U, M=(f[0], g[0], f[1], g[1]))

@@ -65,7 +65,8 @@ def _read_reference(rd: Reading, draft: Draft) -> None:
     coordinates = draft.coordinate_names
     if coordinates and key not in coordinates:
         rd.add(rd.node("reference", key, "[key]"), where, f"'{key}' is not a coordinate" + closest(key, coordinates))
-    elif case and draft.reference_coordinate is not None and key != draft.reference_coordinate:
+    elif case and draft.reference_coordinate is not None and key != draft.reference_coordinate \
+            and draft.roles_by_file:  # the coordinates listed by name: the role choice checked it
         role = "unactuated" if case == "II" else "actuated"
         rd.add(rd.node("reference", key, "[key]"), where,
                f"for case {case} the reference applies to the {role} coordinate "
@@ -110,6 +111,16 @@ def _read_scenarios(rd: Reading, draft: Draft) -> None:
                              ("noise", draft.coordinate_names, "coordinate"),
                              ("bands", draft.state_names, "coordinate or velocity")):
         rd.named_entries(getattr(section, key), ("scenarios", key), names, what)
+    coordinates = draft.coordinate_names
+    allowed = (*coordinates, "matched", *(("unactuated", "actuated") if draft.roles_by_file else ()))
+    for index, entry in enumerate(section.disturbances if valid(section.disturbances) and section.disturbances else ()):
+        if not valid(entry) or not valid(entry.channel) or entry.channel in allowed or len(coordinates) != 2:
+            continue
+        roles = " (the roles are the tool's to choose where the coordinates are listed by name)" \
+            if entry.channel in ("unactuated", "actuated") else closest(entry.channel, allowed)
+        rd.add(rd.node("scenarios", "disturbances", index, "channel"), f"scenarios.disturbances[{index}].channel",
+               f"unknown channel {entry.channel!r}: name the coordinate whose equation it enters "
+               f"({' or '.join(coordinates)}), or matched (added to U){roles}")
 
 
 # In the order they must run.

@@ -15,10 +15,11 @@ import sympy
 from ibismc_sym.core.errors import Problem
 from ibismc_sym.model.draft import Declared, Draft, Reading, valid
 from ibismc_sym.model.mechanics import Lagrangian, MechanicsProblem, derive
+from ibismc_sym.model.names import name_problem
 from ibismc_sym.model.schema import BadKey
 from ibismc_sym.model.tree import Problems
 
-__all__ = ["DYNAMICS_KEYS", "STEPS"]
+__all__ = ["DYNAMICS_KEYS", "STEPS", "derive_mechanics", "place_equations"]
 
 
 DYNAMICS_KEYS = ("M11", "M12", "M21", "M22")
@@ -31,17 +32,48 @@ def _read_name(rd: Reading, draft: Draft) -> None:
 
 
 def _read_coordinates(rd: Reading, draft: Draft) -> None:
-    """`coordinates`: the unactuated (p1) and actuated (p2) name and velocity, declared."""
+    """`coordinates`: the two coordinates and their velocities, declared, in the file's order (the
+    roles are chosen later, `ibismc_sym.model.read_roles`), or in the roles the file names (the form
+    before 0.3: unactuated is p1, actuated p2)."""
     section = rd.doc.coordinates
-    for role in ("unactuated", "actuated"):
-        entry = getattr(section, role) if valid(section) else None
-        got: list[str | None] = [None, None]
-        for index, key in enumerate(("name", "velocity")):
-            if valid(entry) and entry is not None and valid(getattr(entry, key)):
-                got[index] = getattr(entry, key)
-                where = f"coordinates.{role}.{key}"
-                draft.declared.append(Declared(got[index], "coordinates", rd.node("coordinates", role, key), where))  # type: ignore[arg-type]  # noqa: E501  # set just above
-        draft.coordinates[role] = (got[0], got[1])
+    if not valid(section):
+        return
+    listed = dict(section.model_extra or {})
+    if {"unactuated", "actuated"} & section.model_fields_set:
+        draft.roles_by_file = True
+        for key in listed:
+            rd.add(rd.node("coordinates", key, "[key]"), f"coordinates.{key}",
+                   "list the coordinates by name (`x: dx`) or name the roles (unactuated, actuated), not both")
+        for role in ("unactuated", "actuated"):
+            if role not in section.model_fields_set:
+                rd.add(rd.node("coordinates"), "coordinates", f"missing required key '{role}'")
+            entry = getattr(section, role)
+            got: list[str | None] = [None, None]
+            for index, key in enumerate(("name", "velocity")):
+                if entry is not None and valid(entry) and valid(getattr(entry, key)):
+                    got[index] = getattr(entry, key)
+                    where = f"coordinates.{role}.{key}"
+                    draft.declared.append(Declared(got[index], "coordinates", rd.node("coordinates", role, key), where))  # type: ignore[arg-type]  # noqa: E501  # set just above
+            draft.coordinates[role] = (got[0], got[1])
+        return
+    entries: list[tuple[str | None, str | None]] = []
+    for key, velocity in listed.items():
+        problem = name_problem(key)
+        name = None if problem else key
+        if problem:
+            rd.add(rd.node("coordinates", key, "[key]"), f"coordinates.{key}", problem)
+        else:
+            draft.declared.append(Declared(key, "coordinates", rd.node("coordinates", key, "[key]"), f"coordinates.{key}"))
+        if valid(velocity):
+            draft.declared.append(Declared(velocity, "coordinates", rd.node("coordinates", key), f"coordinates.{key}"))
+        entries.append((name, velocity if valid(velocity) else None))
+    if len(entries) != 2:
+        rd.add(rd.node("coordinates"), "coordinates", "expected two coordinates, each with its velocity "
+               f"(`coordinates: {{x: dx, theta: dtheta}}`), got {len(entries)}")
+        return
+    if draft.order is not None and (entries[1][0], entries[0][0]) == tuple(draft.order):
+        entries.reverse()
+    draft.coordinates = {"unactuated": entries[0], "actuated": entries[1]}
 
 
 def _read_parameters(rd: Reading, draft: Draft) -> None:
@@ -143,8 +175,21 @@ def _inputs_as_names(draft: Draft) -> dict[str, sympy.Expr]:
     return {**draft.with_definitions, **draft.named([n for n in (U_name, u_name) if n is not None])}
 
 
+def _plant_expression(rd: Reading, draft: Draft, loc: tuple[str, ...], names: dict[str, sympy.Expr]) -> sympy.Expr | None:
+    """One expression of `dynamics`, free of the inputs (they enter only through the gains)."""
+    where = ".".join(loc)
+    value = rd.expression(rd.node(*loc), where, dict(names))
+    for role in ("transformed", "physical"):
+        input_name = draft.inputs[role]
+        if value is not None and input_name is not None and draft.symbols[input_name] in value.free_symbols:
+            rd.add(rd.node(*loc), where, f"the {role} input '{input_name}' must not appear in the dynamics")
+            return None
+    return value
+
+
 def _read_dynamics(rd: Reading, draft: Draft) -> None:
-    """`dynamics`: M11, M12, M21, M22 (paper eq. 2), free of the inputs; or `mechanics` instead (one of the two)."""
+    """`dynamics`: each coordinate's drift and gain (p'' = drift + gain (U + d)), or M11, M12, M21, M22
+    (paper eq. 2, the form before 0.3); free of the inputs.  Or `mechanics` instead (one of the two)."""
     names = _inputs_as_names(draft)
     section = rd.doc.dynamics
     given = {key for key in ("dynamics", "mechanics") if key in rd.doc.model_fields_set}
@@ -156,21 +201,61 @@ def _read_dynamics(rd: Reading, draft: Draft) -> None:
         return
     if "dynamics" not in given:
         return
-    for key in DYNAMICS_KEYS:
-        draft.dynamics[key] = None
-        if not valid(section):
+    per_coordinate = dict(section.model_extra or {}) if valid(section) else {}
+    m_form = valid(section) and bool(set(DYNAMICS_KEYS) & section.model_fields_set)
+    if m_form or (draft.roles_by_file and not per_coordinate):
+        for key in per_coordinate:
+            rd.add(rd.node("dynamics", key, "[key]"), f"dynamics.{key}",
+                   "give each coordinate's equation or M11..M22, not both")
+        if not draft.roles_by_file:
+            rd.add(rd.node("dynamics", "[key]"), "dynamics", "M11..M22 are written in the regular form's roles, "
+                   "which the coordinates listed by name leave to the tool: give each coordinate's acceleration, "
+                   "`dynamics: {x: {drift: ..., gain: ...}, theta: {drift: ..., gain: ...}}`")
+        for key in DYNAMICS_KEYS:
+            draft.dynamics[key] = None
+            if not valid(section):
+                continue
+            if key not in section.model_fields_set:
+                rd.add(rd.node("dynamics"), "dynamics", f"missing required key '{key}'")
+                continue
+            draft.origins[f"dynamics.{key}"] = draft.origin(rd.node("dynamics", key), f"dynamics.{key}")
+            draft.dynamics[key] = _plant_expression(rd, draft, ("dynamics", key), names) \
+                if valid(getattr(section, key)) else None
+        return
+    coordinates = [n for n in draft.coordinate_names]
+    entries = rd.named_entries(per_coordinate, ("dynamics",), coordinates, "coordinate")
+    for name in coordinates:
+        if name not in entries and len(coordinates) == 2 and valid(section):
+            rd.add(rd.node("dynamics"), "dynamics", f"missing the equation of '{name}' (`{name}: {{drift: ..., gain: ...}}`)")
+    for name, equation in entries.items():
+        parts = [_plant_expression(rd, draft, ("dynamics", name, part), names)
+                 if valid(equation) and valid(getattr(equation, part)) else None for part in ("drift", "gain")]
+        draft.equations[name] = (parts[0], parts[1])
+    place_equations(rd, draft)
+
+
+def place_equations(rd: Reading, draft: Draft) -> None:
+    """M11..M22 from each coordinate's drift and gain, in the roles' order, with their origins in the
+    file and the file's words for them.
+
+    Parameters
+    ----------
+    rd : Reading
+    draft : Draft
+        Its ``equations`` (coordinate -> drift, gain) and ``coordinates`` (the order).
+    """
+    (p1, _), (p2, _) = draft.coordinates["unactuated"], draft.coordinates["actuated"]
+    for key, name, index in (("M11", p1, 0), ("M12", p1, 1), ("M21", p2, 0), ("M22", p2, 1)):
+        draft.dynamics[key] = draft.equations.get(name, (None, None))[index] if name else None
+        if name is None:
             continue
-        where = f"dynamics.{key}"
-        value = rd.expression(rd.node("dynamics", key), where, dict(names)) if valid(getattr(section, key)) else None
-        if value is not None:
-            for role in ("transformed", "physical"):
-                input_name = draft.inputs[role]
-                if input_name is not None and draft.symbols[input_name] in value.free_symbols:
-                    rd.add(rd.node("dynamics", key), where, f"the {role} input '{input_name}' must not appear "
-                           "in the dynamics")
-                    value = None
-                    break
-        draft.dynamics[key] = value
+        part = ("drift", "gain")[index]
+        draft.words[key] = f"{part}({name})"
+        if draft.mechanics is None and draft.lagrangian is None:
+            draft.origins[f"dynamics.{key}"] = draft.origin(rd.node("dynamics", name, part), f"dynamics.{name}.{part}")
+        else:  # the gains are the inertia's; the drifts are the whole section's
+            loc = ("mechanics", "kinetic") if part == "gain" else ("mechanics",)
+            draft.origins[f"dynamics.{key}"] = draft.origin(rd.node(*loc, "[key]"), ".".join(loc))
 
 
 def _read_input(rd: Reading, draft: Draft) -> None:
@@ -197,6 +282,7 @@ def _read_input(rd: Reading, draft: Draft) -> None:
         rd.add(rd.node("input", "u"), "input.u", f"the physical input must depend on the transformed input '{U_name}'")
         value = None
     draft.u_expr = value
+    draft.origins["input.u"] = draft.origin(rd.node("input", "u"), "input.u")
 
 
 def _mechanics_expression(rd: Reading, draft: Draft, loc: tuple[str, ...], names: dict[str, sympy.Expr],
@@ -244,14 +330,29 @@ def _read_mechanics(rd: Reading, draft: Draft) -> None:
     if not ok or len(coordinates) != 2 or None in (U_name, u_name) or None in draft.parameters.values() \
             or None in draft.state_names or len(draft.state_names) != 4:
         return
+    draft.lagrangian = Lagrangian(parsed["kinetic"], parsed["potential"], parsed["dissipation"],
+                                  per_coordinate["forces"], per_coordinate["input"])
+    derive_mechanics(rd, draft)
+
+
+def derive_mechanics(rd: Reading, draft: Draft) -> None:
+    """M11..M22 and input.u derived from the parsed `mechanics` section, in the roles' order (the file's
+    order where the roles are not chosen yet; then the method's check is the role choice's).
+
+    Parameters
+    ----------
+    rd : Reading
+    draft : Draft
+        Its ``lagrangian``, ``coordinates``, symbols and parameters; receives the derivation.
+    """
     (p1, v1), (p2, v2) = draft.coordinates["unactuated"], draft.coordinates["actuated"]
-    assert p1 and v1 and p2 and v2 and U_name and u_name  # every name is valid: checked above
-    lagrangian = Lagrangian(parsed["kinetic"], parsed["potential"], parsed["dissipation"],
-                            per_coordinate["forces"], per_coordinate["input"])
+    U_name, u_name = draft.inputs["transformed"], draft.inputs["physical"]
+    assert p1 and v1 and p2 and v2 and U_name and u_name and draft.lagrangian is not None  # checked by the caller
     sym = draft.symbols
     values = {sym[n]: v for n, v in draft.parameters.items() if n in sym and v is not None}
     try:
-        derived = derive((sym[p1], sym[p2]), (sym[v1], sym[v2]), lagrangian, sym[u_name], sym[U_name], values)
+        derived = derive((sym[p1], sym[p2]), (sym[v1], sym[v2]), draft.lagrangian, sym[u_name], sym[U_name], values,
+                         check_roles=draft.roles_by_file)
     except MechanicsProblem as problem:
         node = rd.node("mechanics", problem.key)
         if problem.method:
@@ -260,8 +361,10 @@ def _read_mechanics(rd: Reading, draft: Draft) -> None:
             rd.add(node, f"mechanics.{problem.key}", problem.message)
         return
     draft.mechanics = derived
-    draft.dynamics = dict(zip(DYNAMICS_KEYS, derived.M))
+    draft.equations = {p1: (derived.M[0], derived.M[1]), p2: (derived.M[2], derived.M[3])}
+    place_equations(rd, draft)
     draft.u_expr = derived.physical_input
+    draft.origins["input.u"] = draft.origin(rd.node("mechanics", "input", "[key]"), "mechanics.input")
 
 
 # In the order they must run.

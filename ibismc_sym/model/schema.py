@@ -51,12 +51,14 @@ from ibismc_sym.model.schema_values import (
     Positive,
     Singular,
     Switching,
+    Velocity,
     _section,
     _shape,
 )
 from ibismc_sym.model.tree import Hole, Node, Problems
 
-__all__ = ["BadKey", "CASE_REQUIRED_GAINS", "CoordinateEntry", "Coordinates", "Design", "DisturbanceEntry",
+__all__ = ["BadKey", "CASE_REQUIRED_GAINS", "CoordinateEntry", "CoordinateEquation", "Coordinates", "Design",
+           "DisturbanceEntry",
            "Dynamics", "EstimatorSection", "Gains", "Input", "MeasuredSignal", "Mechanics", "ModelFile",
            "ScenariosSection", "Section", "SensorsSection", "SimulationSection",
            "SWITCHING", "validate"]
@@ -89,33 +91,62 @@ class CoordinateEntry(Section):
 
 
 class Coordinates(Section):
-    """`coordinates`: p1 (unactuated) and p2 (actuated).
+    """`coordinates`: the two coordinates, each with its velocity (``{x: dx, theta: dtheta}``); the tool
+    finds which takes which role of the regular form (`ibismc_sym.model.roles`).
+
+    Files written before 0.3 name the roles instead, ``unactuated`` (p1) and ``actuated`` (p2),
+    each ``{name, velocity}``; the loader reads them, with a note, and refuses a mixture.
 
     Parameters
     ----------
-    unactuated : CoordinateEntry
-        p1, the coordinate the input does not drive directly.
-    actuated : CoordinateEntry
-        p2, the driven one.
+    unactuated : CoordinateEntry, optional
+        The old form's p1.
+    actuated : CoordinateEntry, optional
+        The old form's p2.
+    **coordinates : str
+        Coordinate name -> its velocity's name, in the file's order.
     """
 
-    unactuated: _section(CoordinateEntry)
-    actuated: _section(CoordinateEntry)
+    model_config = ConfigDict(extra="allow", frozen=True)
+    __pydantic_extra__: dict[str, Velocity]  # type: ignore[assignment]  # pydantic reads the value type
+    unactuated: _section(CoordinateEntry) = None
+    actuated: _section(CoordinateEntry) = None
+
+
+class CoordinateEquation(Section):
+    """One coordinate's acceleration in `dynamics`: p'' = drift + gain (U + d).
+
+    Parameters
+    ----------
+    drift : Expression
+        What p'' is without the input, in the state and the parameters.
+    gain : Expression
+        How the transformed input U (and a matched disturbance d) enter p''.
+    """
+
+    drift: Expression
+    gain: Expression
 
 
 class Dynamics(Section):
-    """`dynamics`: p1'' = M11 + M12 (U + d1), p2'' = M21 + M22 (U + d2) (paper eq. 2).
+    """`dynamics`: each coordinate's acceleration, ``{x: {drift: ..., gain: ...}, theta: {...}}``, or, in
+    the regular form's roles (files before 0.3), p1'' = M11 + M12 (U + d1), p2'' = M21 + M22 (U + d2)
+    (paper eq. 2); the loader requires one form, whole.
 
     Parameters
     ----------
-    M11, M12, M21, M22 : str
+    M11, M12, M21, M22 : str, optional
         Expressions of the state and the parameters (text here; parsed by the loader).
+    **coordinates : CoordinateEquation
+        Coordinate name -> its drift and gain.
     """
 
-    M11: Expression
-    M12: Expression
-    M21: Expression
-    M22: Expression
+    model_config = ConfigDict(extra="allow", frozen=True)
+    __pydantic_extra__: dict[str, _section(CoordinateEquation)]  # type: ignore[assignment,valid-type]  # pydantic
+    M11: Expression = None
+    M12: Expression = None
+    M21: Expression = None
+    M22: Expression = None
 
 
 class Mechanics(Section):
@@ -227,7 +258,9 @@ class DisturbanceEntry(Section):
 
     Parameters
     ----------
-    channel : {"unactuated", "actuated", "matched"}
+    channel : str
+        The coordinate whose equation it enters, or "matched" (added to U); files before 0.3 may
+        name the roles, "unactuated" or "actuated" (the loader checks which).
     value : float
         The acceleration.
     at : float, optional
@@ -279,7 +312,7 @@ class ScenariosSection(Section):
         "expected a list of controller rates in Hz, e.g. [1000, 100]")) = None
     disturbances: _section(tuple[_section(DisturbanceEntry), ...], _shape(
         lambda v: None if isinstance(v, list) else
-        "expected a list of {channel: unactuated|actuated|matched, value: number, at: time}")) = None
+        "expected a list of {channel: <coordinate>|matched, value: number, at: time}")) = None
     noise: _section(dict[str, NonNegative]) = None
     velocity_tau: NonNegative = None
     seed: Count = None
@@ -368,7 +401,7 @@ class ModelFile(Section):
     definitions : dict of str to str, optional
         Named expressions, in file order, each may use the earlier ones.
     dynamics : Dynamics
-        M11..M22 as written (or `mechanics`, not both).
+        Each coordinate's drift and gain, or M11..M22 (or `mechanics`, not both).
     mechanics : Mechanics
         The energies and forces M11..M22 are derived from.
     input : Input

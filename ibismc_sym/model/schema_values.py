@@ -23,15 +23,15 @@ from pydantic_core import PydanticCustomError
 
 from ibismc_sym import estimators
 from ibismc_sym.core.interface import SINGULAR_LAWS
+from ibismc_sym.model import units
 from ibismc_sym.model.expressions import ExpressionError, parse_number
 from ibismc_sym.model.names import closest, model_name_problem, name_problem
-from ibismc_sym.model.scenarios import CHANNELS
 from ibismc_sym.model.sensors import MAX_DELAY
 from ibismc_sym.model.tree import Hole, describe
 
 __all__ = ["Box", "Case", "Channel", "Count", "Counts", "Delay", "Description", "EstimatorKind",
            "Expression", "Interval", "ModelName", "Name", "NonNegative", "Number", "Pole", "Positive",
-           "SWITCHING", "Singular", "Switching"]
+           "SWITCHING", "Singular", "Switching", "Velocity"]
 
 
 SWITCHING = ("sign", "sat", "tanh")
@@ -52,6 +52,11 @@ def _number(value: Any) -> Any:
         raise _refuse(f"expected a number, got {describe(value)}")
     try:
         return parse_number(value)
+    except ExpressionError as error:
+        if units.split(value) is None:
+            raise _refuse(error.message, error.offset) from None
+    try:  # a number and its unit (pint, imported only now)
+        return units.quantity(value)
     except ExpressionError as error:
         raise _refuse(error.message, error.offset) from None
 
@@ -85,6 +90,11 @@ def _text(what: str) -> Callable[[Any], Any]:
 def _name(value: Any) -> Any:
     value = _text("a name")(value)
     problem = None if isinstance(value, Hole) else name_problem(value)
+    if problem and len(value.split()) > 1:
+        first, rest = value.split(None, 1)
+        if name_problem(first) is None and units.split(f"1 {rest}"):
+            problem = (f"'{value}' is not a name: a name takes no unit (units go on numbers, as in "
+                       "`limit: 100 N` or `initial: {theta: 20 deg}`)")
     if problem:
         raise _refuse(problem)
     return value
@@ -119,10 +129,16 @@ def _case(value: Any) -> Any:
 
 
 def _channel(value: Any) -> Any:
-    value = _text("a string")(value)
-    if not isinstance(value, Hole) and value not in CHANNELS:
-        raise _refuse(f"unknown channel {value!r} (choose from {', '.join(CHANNELS)})")
-    return value
+    """A coordinate's name or "matched" (which names are coordinates is the loader's to say)."""
+    return _text("a coordinate's name or matched")(value)
+
+
+def _velocity(value: Any) -> Any:
+    """A coordinate's velocity name in `coordinates` (``x: dx``)."""
+    if isinstance(value, dict):
+        raise _refuse("expected the velocity's name, as in `coordinates: {x: dx, theta: dtheta}`, got a mapping "
+                      "(the roles' form, before 0.3, is `unactuated: {name: x, velocity: dx}`)")
+    return _name(value)
 
 
 def _expression(value: Any) -> Any:
@@ -216,6 +232,7 @@ Case = Annotated[str, PlainValidator(_case)]
 Switching = Annotated[str, PlainValidator(_choice("switching", SWITCHING))]
 Singular = Annotated[str, PlainValidator(_choice("singular", SINGULAR_LAWS))]
 Channel = Annotated[str, PlainValidator(_channel)]
+Velocity = Annotated[str, PlainValidator(_velocity)]
 Expression = Annotated[Any, PlainValidator(_expression)]
 Delay = Annotated[int, PlainValidator(_delay)]
 Counts = Annotated[int, PlainValidator(_counts)]

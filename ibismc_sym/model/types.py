@@ -11,7 +11,10 @@ from typing import Mapping
 import sympy
 
 from ibismc_sym.core.interface import DEFAULT_SINGULAR_LAW
+from ibismc_sym.model.located import Origin
 from ibismc_sym.model.mechanics import MechanicsDerivation
+from ibismc_sym.model.angles import angle_coordinates
+from ibismc_sym.model.roles import Roles
 from ibismc_sym.model.scenarios import Scenarios
 from ibismc_sym.model.sensors import Sensors
 
@@ -100,6 +103,19 @@ class Model:
     mechanics : MechanicsDerivation, optional
         Where the file gives `mechanics`: the derivation M11..M22 and physical_input_expr come
         from (None where it gives `dynamics`).
+    roles : Roles, optional
+        Which coordinate takes which role, and why (None: as `unactuated` and `actuated` say).
+    origins : mapping of str to Origin, optional
+        The synthesis's keys (dynamics.M11, input.u, domain, ...) -> where the file gave them.
+    words : mapping of str to str, optional
+        The regular form's names (M11..M22) -> the file's (drift(x), gain(x), ...), where the file
+        does not write M11..M22.
+    units : mapping of str to str, optional
+        Coordinate, velocity, parameter or input name -> its SI unit, where the file says it (a unit
+        on one of its values, or an angle's rad).
+    source : str, optional
+        The file's text, from which the other order of the roles is read where the synthesis needs
+        it (not compared).
     """
 
     path: str
@@ -133,6 +149,25 @@ class Model:
     # where the file gives `mechanics`: M11..M22 and physical_input_expr are derived from it;
     # None where it gives `dynamics`
     mechanics: MechanicsDerivation | None = None
+    roles: Roles | None = None
+    origins: Mapping[str, Origin] = field(default_factory=dict)
+    words: Mapping[str, str] = field(default_factory=dict)
+    units: Mapping[str, str] = field(default_factory=dict)
+    source: str = field(default="", compare=False, repr=False)
+
+    def is_angle(self, name: str) -> bool:
+        """Whether a coordinate is an angle: it enters the dynamics through sin, cos or tan.
+
+        Parameters
+        ----------
+        name : str
+            A coordinate's name.
+
+        Returns
+        -------
+        bool
+        """
+        return name in angle_coordinates((self.M11, self.M12, self.M21, self.M22), {name: self.symbol(name)})
 
     def symbol(self, name: str) -> sympy.Symbol:
         """The real Symbol of a declared name.

@@ -88,8 +88,8 @@ def plot_outputs(runs: Mapping[str, SimResult], folder: Path, names: Mapping[str
     """
     plt = _pyplot()
     paths = []
-    specs = [("p1", 0, f"{names['p1']}_position.png", f"{names['p1']} [{units['p1']}]"),
-             ("p2", 2, f"{names['p2']}_angle.png", f"{names['p2']} [{units['p2']}]")]
+    specs = [("p1", 0, f"{names['p1']}_position.png", _label(names['p1'], units['p1'])),
+             ("p2", 2, f"{names['p2']}_angle.png", _label(names['p2'], units['p2']))]
     for key, col, fname, ylabel in specs:
         fig, ax = plt.subplots(figsize=(8, 4))
         for name, res in runs.items():
@@ -113,12 +113,12 @@ def plot_outputs(runs: Mapping[str, SimResult], folder: Path, names: Mapping[str
         for a in (ax, az):
             a.plot(res.t, res.u, label=LABELS.get(name, name), **{**_style(name), "lw": 1.0})
     ax.set_xlabel("time t [s]")
-    ax.set_ylabel(f"{names['u']} [{units['u']}]")
+    ax.set_ylabel(_label(names['u'], units['u']))
     ax.set_title("control input")
     ax.legend(loc="best", fontsize=9)
     az.set_xlim(0, min(1.0, max(r.t[-1] for r in runs.values())))
     az.set_xlabel("time t [s]")
-    az.set_ylabel(f"{names['u']} [{units['u']}]")
+    az.set_ylabel(_label(names['u'], units['u']))
     az.set_title("first second")
     paths.append(_save(fig, folder / "control_input.png"))
     return paths
@@ -158,6 +158,11 @@ def plot_errors(res: SimResult, folder: Path, fname: str = "sliding_and_errors.p
     axes[0].set_title(f"{title}: sliding variable and backstepping errors (regular-form units)")
     axes[-1].set_xlabel("time t [s]")
     return _save(fig, folder / fname)
+
+
+def _label(name: str, unit: str) -> str:
+    """An axis label: the name, with its unit where the model file says it."""
+    return f"{name} [{unit}]" if unit else name
 
 
 def angle_scale(is_angle: bool) -> float:
@@ -214,9 +219,9 @@ def plot_outputs_single(published: SimResult, reference_run: SimResult, folder: 
         if res.status != "ok":
             for ax, col, sc in ((axes[0], 0, scales["p1"]), (axes[1], 2, scales["p2"])):
                 ax.plot([res.end_time], [res.q[-1, col] * sc], "x", color=_style(name)["color"], ms=9, mew=2)
-    axes[0].set_ylabel(f"{names['p1']} [{units['p1']}]")
-    axes[1].set_ylabel(f"{names['p2']} [{units['p2']}]")
-    axes[2].set_ylabel(f"{names['u']} [{units['u']}]")
+    axes[0].set_ylabel(_label(names['p1'], units['p1']))
+    axes[1].set_ylabel(_label(names['p2'], units['p2']))
+    axes[2].set_ylabel(_label(names['u'], units['u']))
     axes[2].set_xlabel("time t [s]")
     axes[0].set_title("published gains vs shipped gains (x: where a run ended)")
     axes[0].legend(loc="best", fontsize=9)

@@ -21,6 +21,7 @@ from ibismc_sym.core.escaping import markdown_text
 from ibismc_sym.core.outputs import write_atomic
 from ibismc_sym.core.templating import render
 from ibismc_sym.reports import plots
+from ibismc_sym.reports.synthesis_report import roles_sentences
 from ibismc_sym.simulation import metrics
 
 if TYPE_CHECKING:
@@ -158,6 +159,8 @@ def simulation_markdown(synthesis: Synthesis, runs: ClosedLoopRuns, pngs: list[s
         lqr_Q=str(tuple(lqr["Q"])) if lqr else "",
         lqr_poles=", ".join(f"{_f(re)}{'+' if im >= 0 else '-'}{_f(abs(im))}j"
                             for re, im in lqr["closed_loop_poles"]) if lqr else "",
+        roles_text=" ".join(roles_sentences(m)) or "as the file names them",
+        channels={"unactuated": m.unactuated.name, "actuated": m.actuated.name, "matched": "matched (U)"},
         pngs=pngs)
 
 

@@ -8,8 +8,8 @@ differ from run to run, go to timings.json beside them.
 
 from __future__ import annotations
 
-__all__ = ["DERIVATION_TEMPLATE", "derivation_markdown", "shown_path", "synthesis_dict", "residual_bound",
-           "timings_dict", "write_synthesis"]
+__all__ = ["DERIVATION_TEMPLATE", "derivation_markdown", "roles_sentences", "shown_path", "synthesis_dict",
+           "residual_bound", "timings_dict", "write_synthesis"]
 
 import math
 import os
@@ -25,6 +25,7 @@ from ibismc_sym.core.outputs import write_atomic, write_json
 from ibismc_sym.core.symbols import X
 from ibismc_sym.core.templating import environment
 from ibismc_sym.core.version import __version__
+from ibismc_sym.model.roles import statement
 from ibismc_sym.model.types import Model
 from ibismc_sym.synthesis.friction import friction_effects
 from ibismc_sym.synthesis.stages import Synthesis
@@ -60,6 +61,33 @@ def _mechanics_tex(model: Model) -> dict[str, Any] | None:
         "U": _tex(d.transformed_input),
         "absorbed": None if d.absorbed == 0 else _tex(d.absorbed),
     }
+
+
+def roles_sentences(model: Model) -> list[str]:
+    """What derivation.md and report.md say of the roles: which coordinate takes which, why, what the
+    other order gave, and the old form's note, in the file's names.
+
+    Parameters
+    ----------
+    model : Model
+
+    Returns
+    -------
+    list of str
+        Sentences; none for a Model built without its roles.
+    """
+    roles = model.roles
+    if roles is None:
+        return []
+    said = [statement(roles) + "."]
+    if not roles.by_file:
+        p1, p2 = roles.p1, roles.p2
+        said.append(f"So M11 and M12 below are {p1}'s drift and input gain, M21 and M22 {p2}'s "
+                    f"(each acceleration is drift + gain (U + d)).")
+        said += [f"The other order was tried first and does not hold: {r}." for r in roles.rejected]
+    if roles.note:
+        said.append(f"Note: {roles.note}.")
+    return said
 
 
 def shown_path(path: str) -> str:
@@ -204,7 +232,8 @@ def derivation_markdown(s: Synthesis) -> str:
         version=__version__, authors=", ".join(paper.AUTHORS), operation_count=s.operation_count_U(),
         tex=_tex, name_tex=lambda name: sympy.latex(sympy.Symbol(name)),
         description=markdown_text(s.model.description or ""),
-        friction=friction_effects(s.model, s.regular_form), mechanics=_mechanics_tex(s.model))
+        friction=friction_effects(s.model, s.regular_form), mechanics=_mechanics_tex(s.model),
+        roles=[markdown_text(sentence) for sentence in roles_sentences(s.model)])
 
 
 def write_synthesis(s: Synthesis, outdir: str | os.PathLike) -> Path:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -11,8 +12,16 @@ import sympy
 
 from ibismc_sym.core.budget import symbolic_budget, time_budget
 from ibismc_sym.core.cache import per_synthesis
-from ibismc_sym.core.errors import AssumptionError, CertificateError
-from ibismc_sym.model.loading import Model, load_model
+from ibismc_sym.core.errors import (
+    AssumptionError,
+    CertificateError,
+    MethodModelError,
+    ModelError,
+    Problem,
+    RegularFormError,
+)
+from ibismc_sym.model.loading import Model, load_model, load_model_text
+from ibismc_sym.model.located import PLANT, Origin, located_problems
 from ibismc_sym.synthesis.assumptions import (
     AssumptionResult,
     Domain,
@@ -158,7 +167,7 @@ def synthesize(model: Model, progress: Progress | None = None,
         The stages did not finish within the symbolic budget.
     """
     with symbolic_budget():
-        return _synthesize(model, progress, symbolic_max_ops)
+        return _in_roles(model, progress, symbolic_max_ops)
 
 
 def synthesize_file(path: str, progress: Progress | None = None) -> Synthesis:
@@ -169,7 +178,9 @@ def synthesize_file(path: str, progress: Progress | None = None) -> Synthesis:
     path : str
         The model file.
     progress : callable, optional
-        Called with "reading model", then with the name of each stage of `synthesize` as it starts.
+        Called with "reading model", then with the name of each stage of `synthesize` as it starts;
+        where it has an ``info`` method (the command line's reporter), the file's notes go there
+        (the form before 0.3 says how to write it now).
 
     Returns
     -------
@@ -189,7 +200,77 @@ def synthesize_file(path: str, progress: Progress | None = None) -> Synthesis:
         t: dict[str, float] = {}
         with _timed(t, "reading model", progress):
             model = load_model(path)
-        return _synthesize(model, progress, None)
+        tell = getattr(progress, "info", None)
+        if tell is not None and model.roles is not None and model.roles.note:
+            at = model.origins.get("coordinates")
+            tell(f"{model.path}:{at.line}:{at.column}: coordinates: note: {model.roles.note}" if at else
+                 f"{model.path}: note: {model.roles.note}")
+        return _in_roles(model, progress, None)
+
+
+class LocatedRegularFormError(MethodModelError, RegularFormError):
+    """No regular form, told at the file's keys (a RegularFormError and a ModelError both).
+
+    Parameters
+    ----------
+    problems : list of Problem
+    """
+
+
+class LocatedAssumptionError(MethodModelError, AssumptionError):
+    """An assumption fails, told at the file's keys (an AssumptionError and a ModelError both).
+
+    Parameters
+    ----------
+    problems : list of Problem
+    """
+
+
+def _located(model: Model, error: RegularFormError | AssumptionError, prefix: str = "") -> list[Problem]:
+    """The synthesis's message at the file's keys and lines, in its words."""
+    problems = located_problems(model.path, model.origins, str(error), model.words)
+    return [dataclasses.replace(p, message=prefix + p.message) for p in problems]
+
+
+def _order_words(model: Model) -> str:
+    assert model.roles is not None
+    return f"with {model.roles.p1} in the p1 role and {model.roles.p2} in the p2 role: "
+
+
+def _in_roles(model: Model, progress: Progress | None, symbolic_max_ops: int | None) -> Synthesis:
+    """The synthesis in the model's roles; where their assumptions fail and the file lists its
+    coordinates by name, in the other order (read again from the file, `ibismc_sym.model.read_roles`).
+
+    Both failing, the error tells each order's reasons at the file's keys.
+    """
+    roles = model.roles
+    try:
+        return _synthesize(model, progress, symbolic_max_ops)
+    except (RegularFormError, AssumptionError) as error:
+        if isinstance(error, ModelError):  # located already
+            raise
+        kind = LocatedAssumptionError if isinstance(error, AssumptionError) else LocatedRegularFormError
+        if roles is None or roles.by_file:
+            raise kind(_located(model, error)) from None
+        first = _located(model, error, _order_words(model))
+        if roles.rejected or not model.source:  # the other order is known not to hold: both reasons
+            plant = model.origins.get(PLANT, Origin(PLANT, 1, 1))
+            raise kind(first + [Problem(model.path, plant.line, plant.column, plant.where, message)
+                                for message in roles.rejected]) from None
+    assert roles is not None  # the synthesis returned, or its failure was raised, otherwise
+    try:
+        other = load_model_text(model.source, model.path, order=(roles.p2, roles.p1))
+    except ModelError as refused:  # the other order fails its own check
+        raise kind(first + refused.problems) from None
+    assert other.roles is not None
+    other = dataclasses.replace(other, roles=dataclasses.replace(other.roles, rejected=tuple(
+        p.message for p in first)))
+    try:
+        return _synthesize(other, progress, symbolic_max_ops)
+    except (RegularFormError, AssumptionError) as error:
+        second = _located(other, error, _order_words(other))
+        kind = LocatedAssumptionError if isinstance(error, AssumptionError) else LocatedRegularFormError
+        raise kind(first + second) from None
 
 
 def _synthesize(model: Model, progress: Progress | None, symbolic_max_ops: int | None) -> Synthesis:
@@ -221,4 +302,4 @@ def _synthesize(model: Model, progress: Progress | None, symbolic_max_ops: int |
     return synthesis
 
 
-__all__ = ["Synthesis", "synthesize", "synthesize_file"]
+__all__ = ["LocatedAssumptionError", "LocatedRegularFormError", "Synthesis", "synthesize", "synthesize_file"]
