@@ -10,11 +10,9 @@ description: >
 # reach rb'' (M12 = 0): the ball's friction is unmatched and enters H1 as a velocity term (the
 # report's friction section says so).  cb = 0.01 N s/m and cp = 0.005 N m s/rad are
 # illustrative values, not those of a particular rig.
-coordinates:
-  unactuated: {name: rb, velocity: drb}
-  actuated: {name: al, velocity: dal}
+coordinates: {rb: drb, al: dal}   # each coordinate with its velocity; the tool finds their roles
 parameters: {mb: 0.05, Rb: 0.01, Jb: 2.0e-6, Jbeam: 0.02, g: 9.81, cb: 0.01, cp: 0.005}
-mechanics:                     # M11..M22 and input.u are derived from these
+mechanics:                     # each coordinate's drift and gain, and input.u, are derived from these
   kinetic: (mb + Jb/Rb**2)*drb**2/2 + (Jbeam + Jb + mb*rb**2)*dal**2/2
   potential: mb*g*rb*sin(al)
   dissipation: cb*drb**2/2
@@ -46,6 +44,6 @@ scenarios:                          # what `ibismc-synth tune` and `robustness` 
   draws: 1
   rates: [100]
   disturbances:
-    - {channel: unactuated, value: 0.05}   # m/s^2 on the ball (a beam tilted by 0.4 deg), from rest
+    - {channel: rb, value: 0.05}   # m/s^2 on the ball (a beam tilted by 0.4 deg), from rest
   noise: {rb: 0.001, al: 0.0017}    # 1 mm and 0.1 deg
   seed: 0

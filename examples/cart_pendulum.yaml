@@ -1,21 +1,17 @@
 name: cart_pendulum            # identifier; prefix of every generated symbol
 description: Cart with an inverted rod pendulum (Ullah et al., section 4)
-coordinates:
-  unactuated: {name: x, velocity: dx}          # p1
-  actuated: {name: theta, velocity: dtheta}    # p2
+coordinates: {x: dx, theta: dtheta}   # each coordinate with its velocity; the tool finds their roles
 parameters: {m: 0.23, M: 2.5, l: 0.36, g: 9.81}
 definitions:                   # helpers, evaluated in order
   Xi: 4/3*(M + m) - m*cos(theta)**2
-dynamics:                      # paper eq. 2, U the transformed input
-  M11: -m*g*cos(theta)*sin(theta)/Xi
-  M12: 4/(3*Xi)
-  M21: (M + m)*g*sin(theta)/(l*Xi)
-  M22: -cos(theta)/(l*Xi)
+dynamics:                      # paper eq. 2: each acceleration is drift + gain (U + d), U the transformed input
+  x: {drift: -m*g*cos(theta)*sin(theta)/Xi, gain: 4/(3*Xi)}
+  theta: {drift: (M + m)*g*sin(theta)/(l*Xi), gain: -cos(theta)/(l*Xi)}
 input:
   transformed: U
   physical: u
   u: U - m*l*dtheta**2*sin(theta)   # physical input from U and the state
-  limit: 100                        # optional |u| bound
+  limit: 100 N                      # optional |u| bound; a number may carry a unit
 domain: {theta: [-1.2, 1.2]}        # where the controller must be valid
 design:
   case: II
@@ -29,10 +25,10 @@ design:
   switching: sign                   # sign | sat | tanh (with boundary_layer)
 reference: {x: 0}                   # number, or expression of t
 simulation:
-  initial: {x: 0.2, dx: 0, theta: pi/4, dtheta: 0}
+  initial: {x: 20 cm, dx: 0, theta: 45 deg, dtheta: 0}   # converted to SI: 0.2 m, pi/4 rad
   duration: 10
   controller_period: 0.001
-  disturbance: {theta: x1 + 3*sin(x3)}   # matched, added to theta''; may use x1..x4, coordinates, parameters, t
+  disturbance: {theta: x1 + 3*sin(x3)}   # added to theta''; may use x1..x4, coordinates, parameters, t
 scenarios:                          # what `ibismc-synth tune` and `robustness` judge the gains on
   box: {x: [-0.6, 0.6], theta: [-1.05, 1.05]}   # starts: the model's, the box's corners, `count` random
   count: 6
@@ -40,7 +36,7 @@ scenarios:                          # what `ibismc-synth tune` and `robustness` 
   draws: 1                          # parameter draws per start
   rates: [100]                      # Hz, besides the model's 1 kHz
   disturbances:
-    - {channel: actuated, value: 0.5}  # rad/s^2 on theta'' from t = 0: integral action must remove it
+    - {channel: theta, value: 0.5}  # rad/s^2 on theta'' from t = 0: integral action must remove it
   noise: {x: 0.001, theta: 0.001745}  # 1 mm and 0.1 deg, velocities from a filtered difference (tau 10 ms)
   bands: {x: 0.02, dx: 0.05, theta: 0.0175, dtheta: 0.05}   # settled: inside from some time to the end
   seed: 0

@@ -31,9 +31,9 @@ description: Quanser IP02 cart driven by its DC motor through a rack and pinion,
 # and solves them with U = F + m l dtheta^2 sin(theta), so the physical input is the voltage
 # V = (U + B dx - m l dtheta^2 sin(theta))/A: the back-EMF and the winding resistance are
 # compensated through the input and do not enter the design.
-coordinates:
-  unactuated: {name: x, velocity: dx}          # p1, cart position, m
-  actuated: {name: theta, velocity: dtheta}    # p2, pendulum angle from upright, rad
+coordinates:                   # each coordinate with its velocity; the tool finds their roles
+  x: dx                             # cart position, m
+  theta: dtheta                     # pendulum angle from upright, rad
 # Meq = 0.94 + Jm Kg^2/r^2 = 0.94 + 0.13313 kg, given as a number: the symbolic stages are
 # several times faster with one mass symbol than with the five it is made of.
 parameters: {Meq: 1.0731, m: 0.230, l: 0.3302, Jp: 7.88e-3, g: 9.81, bc: 5.4, bp: 0.0024,
@@ -43,7 +43,7 @@ definitions:
   Jt: Jp + m*l**2
   A: eta_g*Kg*eta_m*Kt/(Rm*r)
   B: A*Kg*Km/r
-mechanics:                     # M11..M22 and input.u are derived from these
+mechanics:                     # each coordinate's drift and gain, and input.u, are derived from these
   kinetic: Mt*dx**2/2 + m*l*cos(theta)*dx*dtheta + Jt*dtheta**2/2
   potential: m*g*l*cos(theta)
   dissipation: bc*dx**2/2 + bp*dtheta**2/2     # the cart's equivalent damping and the pivot's
@@ -51,7 +51,7 @@ mechanics:                     # M11..M22 and input.u are derived from these
 input:
   transformed: U
   physical: V                         # motor voltage
-  limit: 10                           # V: the data-acquisition board's +-10 V analog output [2]
+  limit: 10 V                         # the data-acquisition board's +-10 V analog output [2]
 domain: {theta: [-1.2, 1.2]}
 design:
   case: II
@@ -79,6 +79,6 @@ scenarios:                          # what `ibismc-synth tune` and `robustness` 
   draws: 1
   rates: [100]
   disturbances:
-    - {channel: actuated, value: 0.5}      # rad/s^2 on theta'', from rest
+    - {channel: theta, value: 0.5}      # rad/s^2 on theta'', from rest
   noise: {x: 0.00005, theta: 0.0015}   # the encoders' counts: 0.05 mm on the cart, 0.09 deg on the pendulum
   seed: 0

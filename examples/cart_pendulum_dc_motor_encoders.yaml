@@ -31,9 +31,9 @@ description: Quanser IP02 cart driven by its DC motor, with the long pendulum, r
 # solved for x'', theta'' with U = F + m l dtheta^2 sin(theta) (determinant D below).  The
 # physical input is the voltage, V = (U + B dx - m l dtheta^2 sin(theta))/A: the back-EMF
 # and the winding resistance are compensated through input.u and do not enter the design.
-coordinates:
-  unactuated: {name: x, velocity: dx}          # p1, cart position, m
-  actuated: {name: theta, velocity: dtheta}    # p2, pendulum angle from upright, rad
+coordinates:                   # each coordinate with its velocity; the tool finds their roles
+  x: dx                             # cart position, m
+  theta: dtheta                     # pendulum angle from upright, rad
 # Meq = 0.94 + Jm Kg^2/r^2 = 0.94 + 0.13313 kg, given as a number: the symbolic stages are
 # several times faster with one mass symbol than with the five it is made of.
 parameters: {Meq: 1.0731, m: 0.230, l: 0.3302, Jp: 7.88e-3, g: 9.81, bc: 5.4, bp: 0.0024,
@@ -44,16 +44,14 @@ definitions:
   D: Mt*Jt - m**2*l**2*cos(theta)**2
   A: eta_g*Kg*eta_m*Kt/(Rm*r)
   B: A*Kg*Km/r
-dynamics:
-  M11: (-Jt*bc*dx - m*l*cos(theta)*(m*g*l*sin(theta) - bp*dtheta))/D
-  M12: Jt/D
-  M21: (Mt*(m*g*l*sin(theta) - bp*dtheta) + m*l*cos(theta)*bc*dx)/D
-  M22: -m*l*cos(theta)/D
+dynamics:                           # each coordinate's acceleration: drift + gain (U + d)
+  x: {drift: (-Jt*bc*dx - m*l*cos(theta)*(m*g*l*sin(theta) - bp*dtheta))/D, gain: Jt/D}
+  theta: {drift: (Mt*(m*g*l*sin(theta) - bp*dtheta) + m*l*cos(theta)*bc*dx)/D, gain: -m*l*cos(theta)/D}
 input:
   transformed: U
   physical: V                         # motor voltage
   u: (U + B*dx - m*l*dtheta**2*sin(theta))/A
-  limit: 10                           # V: the data-acquisition board's +-10 V analog output [2]
+  limit: 10 V                         # the data-acquisition board's +-10 V analog output [2]
 domain: {theta: [-1.2, 1.2]}
 design:
   case: II
@@ -77,7 +75,7 @@ scenarios:                          # what `ibismc-synth tune` and `robustness` 
   draws: 1
   rates: [100]
   disturbances:
-    - {channel: actuated, value: 0.5}      # rad/s^2 on theta'', from rest
+    - {channel: theta, value: 0.5}      # rad/s^2 on theta'', from rest
   seed: 0
 sensors:                            # what the rig measures: the positions, by optical encoders
   measured:

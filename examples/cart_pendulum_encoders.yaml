@@ -1,16 +1,12 @@
 name: cart_pendulum_encoders   # identifier; prefix of every generated symbol
 description: Cart with an inverted rod pendulum (Ullah et al., section 4), read by 4096-count encoders one sample late
-coordinates:
-  unactuated: {name: x, velocity: dx}          # p1
-  actuated: {name: theta, velocity: dtheta}    # p2
+coordinates: {x: dx, theta: dtheta}   # each coordinate with its velocity; the tool finds their roles
 parameters: {m: 0.23, M: 2.5, l: 0.36, g: 9.81}
 definitions:                   # helpers, evaluated in order
   Xi: 4/3*(M + m) - m*cos(theta)**2
-dynamics:                      # paper eq. 2, U the transformed input
-  M11: -m*g*cos(theta)*sin(theta)/Xi
-  M12: 4/(3*Xi)
-  M21: (M + m)*g*sin(theta)/(l*Xi)
-  M22: -cos(theta)/(l*Xi)
+dynamics:                           # each coordinate's acceleration: drift + gain (U + d)
+  x: {drift: -m*g*cos(theta)*sin(theta)/Xi, gain: 4/(3*Xi)}
+  theta: {drift: (M + m)*g*sin(theta)/(l*Xi), gain: -cos(theta)/(l*Xi)}
 input:
   transformed: U
   physical: u
@@ -39,7 +35,7 @@ scenarios:                          # what `ibismc-synth tune` and `robustness` 
   draws: 1                          # parameter draws per start
   rates: [100]                      # Hz, besides the model's 1 kHz
   disturbances:
-    - {channel: actuated, value: 0.5}  # rad/s^2 on theta'' from t = 0: integral action must remove it
+    - {channel: theta, value: 0.5}  # rad/s^2 on theta'' from t = 0: integral action must remove it
   bands: {x: 0.02, dx: 0.05, theta: 0.0175, dtheta: 0.05}   # settled: inside from some time to the end
   seed: 0
 sensors:                            # what the rig measures: the positions, by optical encoders

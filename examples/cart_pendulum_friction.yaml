@@ -13,11 +13,9 @@ description: Cart with an inverted rod pendulum and viscous friction on the cart
 # What friction does to the design (ibismc_sym.friction.friction_effects): the cart friction
 # enters both equations in the ratio of the input channel and cancels from H1 (matched: the law
 # compensates it); the pivot friction does not, and adds -bp x4/(l m cos x3) to delta2.
-coordinates:
-  unactuated: {name: x, velocity: dx}          # p1
-  actuated: {name: theta, velocity: dtheta}    # p2
+coordinates: {x: dx, theta: dtheta}   # each coordinate with its velocity; the tool finds their roles
 parameters: {m: 0.23, M: 2.5, l: 0.36, g: 9.81, bc: 0.1, bp: 0.005}
-mechanics:                     # M11..M22 and input.u are derived from these
+mechanics:                     # each coordinate's drift and gain, and input.u, are derived from these
   kinetic: (M + m)*dx**2/2 + m*l*cos(theta)*dx*dtheta + (4/3*m*l**2)*dtheta**2/2
   potential: m*g*l*cos(theta)
   dissipation: bc*dx**2/2 + bp*dtheta**2/2     # Rayleigh: viscous friction on the cart and the pivot
@@ -25,7 +23,7 @@ mechanics:                     # M11..M22 and input.u are derived from these
 input:
   transformed: U
   physical: u
-  limit: 100
+  limit: 100 N
 domain: {theta: [-1.2, 1.2]}
 design:
   case: II

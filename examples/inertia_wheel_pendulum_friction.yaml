@@ -12,11 +12,9 @@ description: >
 # friction reaches q1'' and q2'' in the ratio -1, the input in the ratio -J2/J1: it is unmatched
 # and adds a velocity term to H1 (the report's friction section says so).  b1 = 2e-4 N m s/rad
 # and b2 = 1e-5 N m s/rad are illustrative values, not those of a particular rig.
-coordinates:
-  unactuated: {name: q1, velocity: dq1}
-  actuated: {name: q2, velocity: dq2}
+coordinates: {q1: dq1, q2: dq2}   # each coordinate with its velocity; the tool finds their roles
 parameters: {J1: 4.5e-3, J2: 2.4e-4, mgl: 0.3, b1: 2.0e-4, b2: 1.0e-5}
-mechanics:                     # M11..M22 and input.u are derived from these
+mechanics:                     # each coordinate's drift and gain, and input.u, are derived from these
   kinetic: (J1 - J2)*dq1**2/2 + J2*(dq1 + dq2)**2/2
   potential: mgl*cos(q1)
   dissipation: b1*dq1**2/2
@@ -24,7 +22,7 @@ mechanics:                     # M11..M22 and input.u are derived from these
 input:
   transformed: U
   physical: tau
-  limit: 0.5
+  limit: 0.5 N*m                   # the motor's torque
 # The wheel may turn four revolutions: the acceleration-level path needs dH1d/dx3, a multiple of
 # cos(x1 - J2 x3/J1), away from 0, which holds for |x3| < (pi/2) J1/J2 = 29.5 rad at x1 = 0.
 domain: {q1: [-0.8, 0.8], q2: [-25, 25]}
@@ -49,7 +47,7 @@ scenarios:                          # what `ibismc-synth tune` and `robustness` 
   draws: 1
   rates: [100]
   disturbances:
-    - {channel: unactuated, value: 0.5}    # rad/s^2 on the pendulum, from rest
+    - {channel: q1, value: 0.5}    # rad/s^2 on the pendulum, from rest
   noise: {q1: 0.0017, q2: 0.0017}   # 0.1 deg on both encoders
   bands: {q1: 0.0175, dq1: 0.05, q2: 0.1, dq2: 0.5}   # the wheel's angle matters less than the pendulum's
   seed: 0

@@ -8,11 +8,9 @@ description: >
 #   (M + m) xc'' + m e cos(th) th'' - m e dth^2 sin(th) + k xc = 0
 #   m e cos(th) xc'' + (I + m e^2) th''                         = tau
 # and M11..M22 with U = tau (the rotor's equation has no velocity terms).
-coordinates:
-  unactuated: {name: xc, velocity: dxc}
-  actuated: {name: th, velocity: dth}
+coordinates: {xc: dxc, th: dth}   # each coordinate with its velocity; the tool finds their roles
 parameters: {M: 1.3608, m: 0.096, e: 0.0592, I: 2.175e-4, k: 186.3}
-mechanics:                     # M11..M22 and input.u are derived from these
+mechanics:                     # each coordinate's drift and gain, and input.u, are derived from these
   kinetic: (M + m)*dxc**2/2 + m*e*cos(th)*dxc*dth + (I + m*e**2)*dth**2/2
   potential: k*xc**2/2
   input: {th: tau}
@@ -40,7 +38,7 @@ scenarios:                          # what `ibismc-synth tune` and `robustness` 
   draws: 1
   rates: [100]                      # Hz, besides the model's 1 kHz
   disturbances:
-    - {channel: actuated, value: 1.0}   # rad/s^2 on the rotor (a constant torque), from rest
+    - {channel: th, value: 1.0}   # rad/s^2 on the rotor (a constant torque), from rest
   noise: {xc: 0.0002, th: 0.0017}   # 0.2 mm and 0.1 deg, velocities from a filtered difference
   seed: 0
   duration: 20                      # s: the oscillator is pumped down over many periods

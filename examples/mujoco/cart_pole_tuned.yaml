@@ -6,9 +6,9 @@ description: Imported from the MuJoCo model cart_pole.xml by ibismc-synth import
 # chain's energies as MuJoCo's kinematics give them; the tool derives M11..M22 from them (see
 # derivation.md).  Contacts and joint limits are not part of the model: the domain below is the
 # joints' ranges.
-coordinates:
-  unactuated: {name: x, velocity: dx}   # MJCF slide joint x
-  actuated: {name: theta, velocity: dtheta}     # MJCF hinge joint theta
+coordinates:                   # each coordinate with its velocity; the tool finds their roles
+  x: dx                             # MJCF slide joint x
+  theta: dtheta                     # MJCF hinge joint theta
 parameters:
   m_cart: 2.5   # mass, kg
   m_pole: 0.23   # mass, kg

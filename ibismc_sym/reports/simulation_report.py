@@ -143,7 +143,8 @@ def simulation_markdown(synthesis: Synthesis, runs: ClosedLoopRuns, pngs: list[s
     return render(
         "reports/simulation.md.j2", filters={"f": _f, "md": markdown_text},
         model=m, settings=st, names=st["names"], units=st["units"], ctrls=ctrls, order=order, titles=titles,
-        initial_text=", ".join(f"{n} = {v:g}" for n, v in zip(names, st["initial"].values())),
+        initial_text=", ".join(f"{n} = {v:g}" + (f" {m.units[n]}" if m.units.get(n) else "")
+                               for n, v in zip(names, st["initial"].values())),
         reference_text=", ".join(f"{k} = {v}" for k, v in st["reference"].items()),
         disturbance_text=", ".join(f"{v} added to {k}''" for k, v in st["disturbance"].items()),
         backend=out["ibismc"]["backend"],
@@ -159,7 +160,7 @@ def simulation_markdown(synthesis: Synthesis, runs: ClosedLoopRuns, pngs: list[s
         lqr_Q=str(tuple(lqr["Q"])) if lqr else "",
         lqr_poles=", ".join(f"{_f(re)}{'+' if im >= 0 else '-'}{_f(abs(im))}j"
                             for re, im in lqr["closed_loop_poles"]) if lqr else "",
-        roles_text=" ".join(roles_sentences(m)) or "as the file names them",
+        roles_text=" ".join(roles_sentences(m, derivation=False)) or "as the file names them",
         channels={"unactuated": m.unactuated.name, "actuated": m.actuated.name, "matched": "matched (U)"},
         pngs=pngs)
 

@@ -63,13 +63,15 @@ def _mechanics_tex(model: Model) -> dict[str, Any] | None:
     }
 
 
-def roles_sentences(model: Model) -> list[str]:
+def roles_sentences(model: Model, derivation: bool = True) -> list[str]:
     """What derivation.md and report.md say of the roles: which coordinate takes which, why, what the
     other order gave, and the old form's note, in the file's names.
 
     Parameters
     ----------
     model : Model
+    derivation : bool, optional
+        Also say which of M11..M22 (derivation.md's section 1) is which coordinate's drift and gain.
 
     Returns
     -------
@@ -82,8 +84,9 @@ def roles_sentences(model: Model) -> list[str]:
     said = [statement(roles) + "."]
     if not roles.by_file:
         p1, p2 = roles.p1, roles.p2
-        said.append(f"So M11 and M12 below are {p1}'s drift and input gain, M21 and M22 {p2}'s "
-                    f"(each acceleration is drift + gain (U + d)).")
+        if derivation:
+            said.append(f"So M11 and M12 below are {p1}'s drift and input gain, M21 and M22 {p2}'s "
+                        f"(each acceleration is drift + gain (U + d)).")
         said += [f"The other order was tried first and does not hold: {r}." for r in roles.rejected]
     if roles.note:
         said.append(f"Note: {roles.note}.")

@@ -1,0 +1,46 @@
+name: cart_pendulum            # identifier; prefix of every generated symbol
+description: Cart with an inverted rod pendulum (Ullah et al., section 4)
+coordinates:
+  unactuated: {name: x, velocity: dx}          # p1
+  actuated: {name: theta, velocity: dtheta}    # p2
+parameters: {m: 0.23, M: 2.5, l: 0.36, g: 9.81}
+definitions:                   # helpers, evaluated in order
+  Xi: 4/3*(M + m) - m*cos(theta)**2
+dynamics:                      # paper eq. 2, U the transformed input
+  M11: -m*g*cos(theta)*sin(theta)/Xi
+  M12: 4/(3*Xi)
+  M21: (M + m)*g*sin(theta)/(l*Xi)
+  M22: -cos(theta)/(l*Xi)
+input:
+  transformed: U
+  physical: u
+  u: U - m*l*dtheta**2*sin(theta)   # physical input from U and the state
+  limit: 100                        # optional |u| bound
+domain: {theta: [-1.2, 1.2]}        # where the controller must be valid
+design:
+  case: II
+  # The paper-speed point: gains from a seeded search on the paper's start alone (the tool's
+  # earlier single-start tuner, seed 0), which meet Table 1's settling (2.97 s / 1.95 s) but hold
+  # up less beyond that start; cart_pendulum_robust.yaml ships the robust point (README, "Robust
+  # gains"). The paper's published kappa = (5.65, 2.65, 4.35, 2.09, 0.003) make the exact design
+  # singular at 0.14 s.
+  gains: {kappa1: 3.5923, kappa2: 0.032794, kappa3: 20.193, kappa4: 0.66151, kappa5: 7.5775e-05,
+          eta1: 0.01677, eta2: 0.00097749, eta3: 0.00029778, eta4: 4.7203}
+  switching: sign                   # sign | sat | tanh (with boundary_layer)
+reference: {x: 0}                   # number, or expression of t
+simulation:
+  initial: {x: 0.2, dx: 0, theta: pi/4, dtheta: 0}
+  duration: 10
+  controller_period: 0.001
+  disturbance: {theta: x1 + 3*sin(x3)}   # matched, added to theta''; may use x1..x4, coordinates, parameters, t
+scenarios:                          # what `ibismc-synth tune` and `robustness` judge the gains on
+  box: {x: [-0.6, 0.6], theta: [-1.05, 1.05]}   # starts: the model's, the box's corners, `count` random
+  count: 6
+  uncertainty: {m: 0.2, M: 0.2, l: 0.2, g: 0}  # relative, drawn uniformly
+  draws: 1                          # parameter draws per start
+  rates: [100]                      # Hz, besides the model's 1 kHz
+  disturbances:
+    - {channel: actuated, value: 0.5}  # rad/s^2 on theta'' from t = 0: integral action must remove it
+  noise: {x: 0.001, theta: 0.001745}  # 1 mm and 0.1 deg, velocities from a filtered difference (tau 10 ms)
+  bands: {x: 0.02, dx: 0.05, theta: 0.0175, dtheta: 0.05}   # settled: inside from some time to the end
+  seed: 0
