@@ -24,6 +24,7 @@ _SECTIONS = ("coordinates", "parameters", "definitions", "dynamics", "mechanics"
              "reference", "simulation", "scenarios", "sensors")
 _KEY = r"(?:%s)(?:\.[A-Za-z0-9_]+)*" % "|".join(_SECTIONS)
 _KEYED = re.compile(rf"^({_KEY}(?:, {_KEY})*): (.*)$", re.S)
+_SUBJECT = re.compile(rf"^({_KEY}) (.*)$", re.S)  # "dynamics.M11 is zoo at ...": the key is the sentence's subject
 _SYMPY_WORDS = ((re.compile(r"-zoo\b|\bzoo\b"), "infinite (a division by zero)"),
                 (re.compile(r"\bnan\b"), "undefined (0/0)"),
                 (re.compile(r"-oo\b"), "-infinity"), (re.compile(r"\boo\b"), "infinity"))
@@ -90,13 +91,15 @@ def located_problems(path: str, origins: Mapping[str, Origin], message: str,
     for line in message.splitlines():
         if not line.strip():
             continue
-        found = _KEYED.match(line)
-        keys, text = (found.group(1).split(", "), found.group(2)) if found else ([PLANT], line)
+        found, subject = _KEYED.match(line), _SUBJECT.match(line)
+        keys, text = (found.group(1).split(", "), found.group(2)) if found else \
+            ([subject.group(1)], subject.group(2)) if subject else ([PLANT], line)
         places: list[Origin] = []
         for key in keys:
             origin = origins.get(key) or origins.get(key.split(".")[0]) or Origin(key, 1, 1)
             if all(origin.where != p.where for p in places):
                 places.append(origin)
         where = ", ".join(p.where for p in places)
+        text = f"{where} {text}" if subject and not found else text
         problems.append(Problem(path, places[0].line, places[0].column, where, plain_words(text, words)))
     return problems

@@ -148,10 +148,11 @@ def scenario_runs(engine: BatchEngine, synthesis: Synthesis, scenarios: Scenario
     for rate in scenarios.rates:
         add(engine.runs(q0=q_model, period=1.0 / float(rate), duration=duration), [f"{rate:g} Hz"], "rate")
     q_rest = np.array([reference_function(synthesis)(0.0)[0], 0.0, 0.0, 0.0])
+    onto = {"unactuated": f"{m.unactuated.name}''", "actuated": f"{m.actuated.name}''", "matched": "U (matched)"}
     for d in scenarios.disturbances:
         key = {"unactuated": "accel_p1", "actuated": "accel_p2", "matched": "accel_matched"}[d.channel]
         add(engine.runs(q0=q_rest, duration=duration, accel_t_on=d.at, **{key: d.value}),  # type: ignore[arg-type]  # accel_*
-            [f"{d.value:g} on the {d.channel} channel from t = {d.at:g} s, from rest"], "disturbance")
+            [f"{d.value:g} on {onto[d.channel]} from t = {d.at:g} s, from rest"], "disturbance")
     if scenarios.noise:
         sensing = engine.sensing
         std = sensing.noise_for(scenarios.noise)
