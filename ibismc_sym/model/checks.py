@@ -111,7 +111,7 @@ def _state_ranges(draft: Draft) -> dict[str, Range]:
     its interval found within +-ACTUATED_SEARCH_BOUND, so that is where it ranges; anything
     else it does not bound is a physical state that can take any value.
     """
-    p2 = draft.coordinates["actuated"][0]
+    p2 = draft.coordinates["actuated"][0]  # the role is chosen already (ibismc_sym.model.read_roles)
     ranges = {}
     for name in draft.state_names:
         if name in draft.domain:
@@ -170,9 +170,9 @@ def check_real(rd: Reading, draft: Draft) -> None:
     # of p1, p1', which they equal where p2 = p2' = 0 (G(0) = 0)
     regular = {sympy.Symbol(f"x{i}", real=True): by_name.get(n, Range(-math.inf, math.inf, ""))
                for i, n in enumerate((p1, v1, p2, v2), start=1) if n is not None}
-    plant = [f"dynamics.{k}" for k, v in draft.dynamics.items() if v is not None]
+    # M11..M22 as written, or each coordinate's drift and gain, or what the mechanics derives them from
+    plant = [where for where in rd.parsed if where.startswith(("dynamics.", "mechanics."))]
     plant += ["input.u"] if draft.u_expr is not None else []
-    plant += [where for where in rd.parsed if where.startswith("mechanics.")]  # what M11..M22 are derived from
     used = _used_definitions(rd, plant)
     checked: dict[str, dict[sympy.Symbol, Range]] = {where: state for where in plant + sorted(used)}
     if draft.reference is not None and draft.reference_node is not None:

@@ -134,8 +134,11 @@ def _check_bare_angles(rd: Reading, draft: Draft) -> None:
 
 def _check_start_in_domain(rd: Reading, draft: Draft) -> None:
     """The start lies inside the domain (the simulation would stop at once with left_domain)."""
+    told = {p.where for p in rd.problems.items}
     for name, (low, high) in draft.domain.items():
         value = draft.initial.get(name)
+        if f"simulation.initial.{name}" in told:  # a bare angle's degrees, said already
+            continue
         if not all(isinstance(v, float) for v in (value, low, high)) or low <= value <= high:  # type: ignore[operator]
             continue
         given = valid(rd.doc.simulation) and valid(rd.doc.simulation.initial) and name in rd.doc.simulation.initial
