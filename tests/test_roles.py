@@ -71,7 +71,8 @@ design:
 
 @pytest.fixture(scope="module")
 def engineers():
-    return synthesize(load_model_text(EQUATIONS, "cartpole.yaml")), synthesize(load_model_text(MECHANICS, "energy.yaml"))
+    return (synthesize(load_model_text(EQUATIONS, "cartpole.yaml")),
+            synthesize(load_model_text(MECHANICS, "energy.yaml")))
 
 
 def test_a_cart_pole_written_the_engineers_way_takes_the_cart_as_p1(engineers):
@@ -161,8 +162,8 @@ def test_the_old_form_gives_the_identical_model_and_synthesis():
 
 
 def test_channels_name_the_coordinate_whose_equation_they_enter():
-    text = EQUATIONS + "scenarios:\n  disturbances:\n    - {channel: th, value: 0.5}\n    - {channel: pos, value: 1}\n" \
-        "    - {channel: matched, value: 2}\n"
+    text = EQUATIONS + ("scenarios:\n  disturbances:\n    - {channel: th, value: 0.5}\n"
+                        "    - {channel: pos, value: 1}\n    - {channel: matched, value: 2}\n")
     assert [d.channel for d in load_model_text(text).scenarios.disturbances] == ["actuated", "unactuated", "matched"]
     with pytest.raises(ModelError) as info:
         load_model_text(text.replace("channel: th,", "channel: actuated,").replace("channel: pos,", "channel: poss,"))

@@ -140,7 +140,8 @@ class Reading:
             return None
         try:
             parsed = parse_with_calls(node.value, names)
-        except ExpressionError as error:
+        except ExpressionError as refused:
+            error = refused
             quantity = units.split(node.value)
             if quantity is not None:  # "20 cm", or "2 x" meant as a product
                 error = ExpressionError(f"{node.value.strip()!r}: an expression takes no unit (give the value in "

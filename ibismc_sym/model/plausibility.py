@@ -58,8 +58,11 @@ def _values(rd: Reading, draft: Draft) -> Iterator[tuple[tuple[Any, ...], Any, s
         return
     for key in ("box", "bands", "noise"):
         for name, entry in (getattr(scenarios, key) or {}).items() if valid(getattr(scenarios, key)) else ():
-            for index, value in (enumerate(entry) if isinstance(entry, tuple) else ((None, entry),)):
-                yield ("scenarios", key, name, *(() if index is None else (index,))), value, *state(name)
+            if isinstance(entry, tuple):
+                for index, value in enumerate(entry):
+                    yield ("scenarios", key, name, index), value, *state(name)
+            else:
+                yield ("scenarios", key, name), entry, *state(name)
     for key in ("duration", "velocity_tau"):
         if key in scenarios.model_fields_set:
             yield ("scenarios", key), getattr(scenarios, key), None, -1

@@ -63,7 +63,8 @@ def _read_coordinates(rd: Reading, draft: Draft) -> None:
         if problem:
             rd.add(rd.node("coordinates", key, "[key]"), f"coordinates.{key}", problem)
         else:
-            draft.declared.append(Declared(key, "coordinates", rd.node("coordinates", key, "[key]"), f"coordinates.{key}"))
+            draft.declared.append(Declared(key, "coordinates", rd.node("coordinates", key, "[key]"),
+                                           f"coordinates.{key}"))
         if valid(velocity):
             draft.declared.append(Declared(velocity, "coordinates", rd.node("coordinates", key), f"coordinates.{key}"))
         entries.append((name, velocity if valid(velocity) else None))
@@ -175,7 +176,8 @@ def _inputs_as_names(draft: Draft) -> dict[str, sympy.Expr]:
     return {**draft.with_definitions, **draft.named([n for n in (U_name, u_name) if n is not None])}
 
 
-def _plant_expression(rd: Reading, draft: Draft, loc: tuple[str, ...], names: dict[str, sympy.Expr]) -> sympy.Expr | None:
+def _plant_expression(rd: Reading, draft: Draft, loc: tuple[str, ...],
+                      names: dict[str, sympy.Expr]) -> sympy.Expr | None:
     """One expression of `dynamics`, free of the inputs (they enter only through the gains)."""
     where = ".".join(loc)
     value = rd.expression(rd.node(*loc), where, dict(names))
@@ -226,7 +228,8 @@ def _read_dynamics(rd: Reading, draft: Draft) -> None:
     entries = rd.named_entries(per_coordinate, ("dynamics",), coordinates, "coordinate")
     for name in coordinates:
         if name not in entries and len(coordinates) == 2 and valid(section):
-            rd.add(rd.node("dynamics"), "dynamics", f"missing the equation of '{name}' (`{name}: {{drift: ..., gain: ...}}`)")
+            rd.add(rd.node("dynamics"), "dynamics",
+                   f"missing the equation of '{name}' (`{name}: {{drift: ..., gain: ...}}`)")
     for name, equation in entries.items():
         parts = [_plant_expression(rd, draft, ("dynamics", name, part), names)
                  if valid(equation) and valid(getattr(equation, part)) else None for part in ("drift", "gain")]

@@ -108,7 +108,7 @@ class Coordinates(Section):
     """
 
     model_config = ConfigDict(extra="allow", frozen=True)
-    __pydantic_extra__: dict[str, Velocity]  # type: ignore[assignment]  # pydantic reads the value type
+    __pydantic_extra__: dict[str, Velocity]  # pydantic validates the extra keys' values as this
     unactuated: _section(CoordinateEntry) = None
     actuated: _section(CoordinateEntry) = None
 
@@ -142,7 +142,7 @@ class Dynamics(Section):
     """
 
     model_config = ConfigDict(extra="allow", frozen=True)
-    __pydantic_extra__: dict[str, _section(CoordinateEquation)]  # type: ignore[assignment,valid-type]  # pydantic
+    __pydantic_extra__: dict[str, _section(CoordinateEquation)]  # pydantic validates the extra keys' values as this
     M11: Expression = None
     M12: Expression = None
     M21: Expression = None

@@ -11,9 +11,9 @@ from typing import Mapping
 import sympy
 
 from ibismc_sym.core.interface import DEFAULT_SINGULAR_LAW
+from ibismc_sym.model.angles import angle_coordinates
 from ibismc_sym.model.located import Origin
 from ibismc_sym.model.mechanics import MechanicsDerivation
-from ibismc_sym.model.angles import angle_coordinates
 from ibismc_sym.model.roles import Roles
 from ibismc_sym.model.scenarios import Scenarios
 from ibismc_sym.model.sensors import Sensors

@@ -63,6 +63,9 @@ class Quantity(float):
         The SI base units' exponents, sorted (radian counts as one).
     """
 
+    written: str
+    dimension: Dimension
+
     def __new__(cls, value: float, written: str = "", dimension: Dimension = ()) -> "Quantity":
         self = super().__new__(cls, value)
         self.written = written

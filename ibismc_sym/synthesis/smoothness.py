@@ -54,8 +54,8 @@ def _keyed_expressions(model: Model) -> Iterator[tuple[str, sympy.Expr]]:
         return
     for key in DYNAMICS_KEYS:  # at the file's own key: M11, or the drift of the coordinate in the p1 role
         origin = model.origins.get(f"dynamics.{key}")
-        yield origin.where if origin else f"dynamics.{key}", sympy.Add(*[a for a in _offenders(model, getattr(model, key))
-                                            if a not in from_definitions])
+        yield origin.where if origin else f"dynamics.{key}", sympy.Add(
+            *[a for a in _offenders(model, getattr(model, key)) if a not in from_definitions])
     yield "input.u", sympy.Add(*[a for a in _offenders(model, model.physical_input_expr)
                                  if a not in from_definitions])
 
