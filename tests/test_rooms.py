@@ -85,6 +85,8 @@ REGEX_USES = {
     "ibismc_sym/model/importers/mjcf.py": "MJCF names made identifiers",
     "ibismc_sym/core/escaping.py": "Markdown's special characters",
     "ibismc_sym/targets/firmware/measurements.py": "gcc's -fcallgraph-info output (the stack bound)",
+    "ibismc_sym/model/units.py": "a number and its unit as the model file writes them (`20 deg`)",
+    "ibismc_sym/model/located.py": "the keys of the synthesis's own messages (`dynamics.M12: ...`)",
 }
 
 

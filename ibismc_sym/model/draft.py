@@ -204,24 +204,6 @@ class Draft:
     coordinates : dict
         Role ("unactuated", "actuated") -> (coordinate name, velocity name): the file's order until
         the roles are chosen.
-    roles_by_file : bool
-        The file names the roles (coordinates.unactuated, .actuated: the form before 0.3).
-    order : (str, str) or None
-        The order the caller asks for (p1, p2), instead of the one the loader would choose.
-    roles : Roles
-        The order chosen, and why.
-    equations : dict of str to (sympy.Expr, sympy.Expr)
-        Coordinate -> its drift and input gain (from `dynamics`, or derived from `mechanics`).
-    lagrangian : Lagrangian
-        The parsed `mechanics` section (None with `dynamics`).
-    origins : dict of str to Origin
-        The synthesis's keys (dynamics.M11, input.u, ...) -> where the file gave them.
-    words : dict of str to str
-        The regular form's names (M11..M22) -> the file's, where the file does not use them.
-    angles : set of str
-        The coordinates that enter the dynamics through sin, cos or tan.
-    units : dict of str to str
-        Name -> its SI unit, where the file says it (a unit on one of its values, or an angle).
     parameters : dict of str to float
     definition_nodes : dict of str to Node
     inputs : dict
@@ -254,6 +236,24 @@ class Draft:
         The `mechanics` section's derivation, None with `dynamics`.
     method_problems : list of (Node, str, str)
         Problems of a valid file whose system is not in the method's class (exit status 3).
+    roles_by_file : bool
+        The file names the roles (coordinates.unactuated, .actuated: the form before 0.3).
+    order : (str, str) or None
+        The order the caller asks for (p1, p2), instead of the one the loader would choose.
+    roles : Roles
+        The order chosen, and why.
+    equations : dict of str to (sympy.Expr, sympy.Expr)
+        Coordinate -> its drift and input gain (from `dynamics`, or derived from `mechanics`).
+    lagrangian : Lagrangian
+        The parsed `mechanics` section (None with `dynamics`).
+    origins : dict of str to Origin
+        The synthesis's keys (dynamics.M11, input.u, ...) -> where the file gave them.
+    words : dict of str to str
+        The regular form's names (M11..M22) -> the file's, where the file does not use them.
+    angles : set of str
+        The coordinates that enter the dynamics through sin, cos or tan.
+    units : dict of str to str
+        Name -> its SI unit, where the file says it (a unit on one of its values, or an angle).
     """
 
     name: str | None = None

@@ -103,7 +103,7 @@ class Coordinates(Section):
         The old form's p1.
     actuated : CoordinateEntry, optional
         The old form's p2.
-    **coordinates : str
+    **extra_data : str
         Coordinate name -> its velocity's name, in the file's order.
     """
 
@@ -137,7 +137,7 @@ class Dynamics(Section):
     ----------
     M11, M12, M21, M22 : str, optional
         Expressions of the state and the parameters (text here; parsed by the loader).
-    **coordinates : CoordinateEquation
+    **extra_data : CoordinateEquation
         Coordinate name -> its drift and gain.
     """
 
