@@ -155,7 +155,8 @@ def test_the_command_reports_the_stage_and_exit_status_7(monkeypatch, tmp_path, 
     assert line.startswith(f"{CART}: design: did not finish within the ")
     left, total = map(float, LEFT.search(line).groups())
     assert total == 5.0 and left < 3.0  # the regular form's 2 s are gone
-    assert "(5 s for the whole run, $IBISMC_SYMBOLIC_BUDGET_S; too large or too slow); simplify the unactuated" in line
+    assert "(5 s for the whole run, $IBISMC_SYMBOLIC_BUDGET_S; too large or too slow); simplify drift(x) and " \
+           "gain(x) (H1 is differentiated three times)" in line  # in the file's words: it lists x by name
     assert not list(tmp_path.iterdir())
 
 

@@ -1,6 +1,8 @@
 """A corpus of hostile and unusual model files, by class: each case has its expected exit
 status, prints no traceback, writes nothing when it fails (and leaves an earlier good result
-whole), and ends in bounded time.  Mutations of examples/cart_pendulum.yaml."""
+whole), and ends in bounded time.  Mutations of the paper's cart-pendulum: most of them of its file in
+the roles' form (tests/models/old_form/cart_pendulum.yaml, which every old file still is), the class
+"listed" of examples/cart_pendulum.yaml, whose coordinates are listed by name, with units."""
 
 from __future__ import annotations
 
@@ -17,7 +19,8 @@ from ibismc_sym.cli import main
 from ibismc_sym.core.budget import BUDGET_VARIABLE, OLD_BUDGET_VARIABLE
 
 ROOT = Path(__file__).resolve().parents[1]
-BASE = (ROOT / "examples" / "cart_pendulum.yaml").read_text()
+BASE = (ROOT / "tests" / "models" / "old_form" / "cart_pendulum.yaml").read_text()
+LISTED = (ROOT / "examples" / "cart_pendulum.yaml").read_text()
 SYMBOLIC_BUDGET_S = 30.0  # the total in this test (exit 7 beyond it): the cart takes about 4 s, a loaded machine more
 SLOWEST_S = 60.0  # no case may take longer than this, whatever it is
 
@@ -163,6 +166,39 @@ for ident, old, new in [("bad-channel", "{channel: actuated, value: 0.5}", "{cha
                         ("negative-rate", "  rates: [100]", "  rates: [-100]")]:
     case("scenarios", ident, sub(old, new), 2)
 
+# --- coordinates listed by name, and units -------------------------------------------------
+def listed(old: str, new: str) -> str:
+    assert old in LISTED, old
+    return LISTED.replace(old, new, 1)
+
+
+GAIN = "gain: -cos(theta)/(l*Xi)}"
+for ident, old, new, status in [
+        ("three-coordinates", "{x: dx, theta: dtheta}", "{x: dx, theta: dtheta, y: dy}", 2),
+        ("mixed-forms", "{x: dx, theta: dtheta}", "{x: dx, theta: dtheta, unactuated: {name: q, velocity: dq}}", 2),
+        ("velocity-mapping", "{x: dx, theta: dtheta}", "{x: {name: dx}, theta: dtheta}", 2),
+        ("coordinate-reserved", "{x: dx, theta: dtheta}", "{sigma: dx, theta: dtheta}", 2),
+        ("m-keys", "  x: {drift: -m*g*cos(theta)*sin(theta)/Xi, gain: 4/(3*Xi)}",
+         "  M11: -m*g*cos(theta)*sin(theta)/Xi\n  M12: 4/(3*Xi)", 2),
+        ("missing-gain", ", gain: 4/(3*Xi)}", "}", 2),
+        ("unknown-coordinate-equation", "  theta: {drift:", "  phi: {drift:", 2),
+        ("both-orders-fail", GAIN, "gain: -cos(theta)/(l*Xi)*(1 + x**2)}", 3),
+        ("reference-on-the-other", "reference: {x: 0}", "reference: {theta: 0}", 3),
+        ("channel-a-role", "{channel: theta, value: 0.5}", "{channel: actuated, value: 0.5}", 2),
+        ("listed-the-other-way", "{x: dx, theta: dtheta}", "{theta: dtheta, x: dx}", 0),
+        ("unit-unknown", "limit: 100 N", "limit: 100 blargh", 2),
+        ("unit-exponent", "limit: 100 N", "limit: 100 m**999", 2),
+        ("unit-dunder", "limit: 100 N", "limit: 100 __class__", 2),
+        ("unit-long", "limit: 100 N", "limit: 100 " + "m*" * 40 + "m", 2),
+        ("unit-on-a-name", "  physical: u\n", "  physical: u N\n", 2),
+        ("unit-in-an-expression", "reference: {x: 0}", "reference: {x: 20 cm}", 2),
+        ("unit-wrong-dimension", "theta: 45 deg,", "theta: 45 cm,", 2),
+        ("bare-degrees", "theta: 45 deg,", "theta: 45,", 2),
+        ("domain-in-degrees", "domain: {theta: [-1.2, 1.2]}", "domain: {theta: [-60, 60]}", 2),
+        ("start-outside-the-domain", "theta: 45 deg,", "theta: 80 deg,", 2),
+        ("time-not-a-time", "  controller_period: 0.001", "  controller_period: 1 m", 2)]:
+    case("listed", ident, listed(old, new), status)
+
 # --- text copied into generated files: accepted and escaped ------------------------------
 for ident, desc in [("backslash", r"'C:\Users\Nick'"), ("nul", '"nul\\0byte"'), ("comment", "'a */ b /* c'"),
                     ("unicode", "'Wagen mit Pendel — θ ≈ 45°'")]:
@@ -182,7 +218,7 @@ def budget():
 def test_the_corpus_is_large_and_covers_every_class():
     assert len(CASES) >= 100
     assert {"yaml", "names", "numbers", "expressions", "method", "realness", "references", "simulation",
-            "scenarios", "text"} <= set(CLASSES)
+            "scenarios", "listed", "text"} <= set(CLASSES)
 
 
 @pytest.mark.slow
@@ -218,7 +254,8 @@ def test_hostile_case(cls, ident, text, status, tmp_path, capsys, budget, monkey
         assert problem.startswith(f"{path}:{number}:{column}: "), problem
         assert took < 10.0, took  # at load, not after the symbolic budget
     if status in (3, 4):  # the method's failures name the model key to change
-        assert all(re.search(r": (dynamics|input|domain|design)[.:,]", ln) for ln in err.strip().splitlines()), err
+        assert all(re.search(r": (dynamics|mechanics|input|domain|design|reference)[.:,]", ln)
+                   for ln in err.strip().splitlines()), err
     leftovers = [p for p in out.rglob("*")] if out.exists() else []
     assert not [p for p in leftovers if p.is_file()], leftovers
 

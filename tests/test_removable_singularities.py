@@ -40,10 +40,10 @@ def issue_model_text() -> str:
     for old, new in (
             ("parameters: {m: 0.23, M: 2.5, l: 0.36, g: 9.81}",
              "parameters: {m: 0.23, M: 2.5, l: 0.36, g: 9.81, bc: 0.1, bp: 0.005}"),
-            ("M11: -m*g*cos(theta)*sin(theta)/Xi",
-             "M11: (-m*g*cos(theta)*sin(theta) - 4/3*bc*dx + bp*cos(theta)*dtheta/l)/Xi"),
-            ("M21: (M + m)*g*sin(theta)/(l*Xi)",
-             "M21: ((M + m)*g*sin(theta) + bc*cos(theta)*dx - (M + m)*bp*dtheta/(m*l))/(l*Xi)")):
+            ("drift: -m*g*cos(theta)*sin(theta)/Xi",
+             "drift: (-m*g*cos(theta)*sin(theta) - 4/3*bc*dx + bp*cos(theta)*dtheta/l)/Xi"),
+            ("drift: (M + m)*g*sin(theta)/(l*Xi)",
+             "drift: ((M + m)*g*sin(theta) + bc*cos(theta)*dx - (M + m)*bp*dtheta/(m*l))/(l*Xi)")):
         assert old in text
         text = text.replace(old, new)
     return text

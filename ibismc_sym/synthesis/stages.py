@@ -21,7 +21,7 @@ from ibismc_sym.core.errors import (
     RegularFormError,
 )
 from ibismc_sym.model.loading import Model, load_model, load_model_text
-from ibismc_sym.model.located import PLANT, Origin, located_problems
+from ibismc_sym.model.located import PLANT, Origin, located_problems, plain_words
 from ibismc_sym.synthesis.assumptions import (
     AssumptionResult,
     Domain,
@@ -93,21 +93,23 @@ def _operation_count_U(s: Synthesis) -> int:
 
 
 # What to simplify when the budget runs out in a stage.
+# (M11..M22 said in the file's words where it does not write them: `ibismc_sym.model.located`)
 _HINTS = {
     "reading model": "a parameter or expression is too large to evaluate",
-    "regular form": "simplify M11..M22 (fewer nested functions; name repeated parts in `definitions`)",
+    "regular form": "simplify M11, M12, M21 and M22 (fewer nested functions; name repeated parts in `definitions`)",
     "assumptions": "narrow `domain`, or simplify M21 and M22",
-    "design": "simplify the unactuated dynamics M11, M12 (H1 is differentiated three times)",
+    "design": "simplify M11 and M12 (H1 is differentiated three times)",
     "certificate": "simplify the model: the identities could not be checked in time",
 }
 
 
 @contextmanager
-def _timed(timings: dict[str, float], stage: str, progress: Progress | None) -> Iterator[None]:
+def _timed(timings: dict[str, float], stage: str, progress: Progress | None,
+           model: Model | None = None) -> Iterator[None]:
     if progress:
         progress(stage)
     start = time.perf_counter()
-    with time_budget(stage, hint=_HINTS.get(stage, "")):
+    with time_budget(stage, hint=plain_words(_HINTS.get(stage, ""), model.words if model else None)):
         yield
     timings[stage] = time.perf_counter() - start
 
@@ -277,9 +279,9 @@ def _in_roles(model: Model, progress: Progress | None, symbolic_max_ops: int | N
 
 def _synthesize(model: Model, progress: Progress | None, symbolic_max_ops: int | None) -> Synthesis:
     t: dict[str, float] = {}
-    with _timed(t, "regular form", progress):
+    with _timed(t, "regular form", progress, model):
         rf = derive_regular_form(model)
-    with _timed(t, "assumptions", progress):
+    with _timed(t, "assumptions", progress, model):
         equilibrium = check_equilibrium(model, rf)
         _raise_on_failure([equilibrium])  # cheap, and the domain search below assumes it
         fact = factorize(rf)
@@ -288,11 +290,11 @@ def _synthesize(model: Model, progress: Progress | None, symbolic_max_ops: int |
                    check_factorization(model, rf, fact, domain),
                    check_input_channel(model, rf, domain)]
         _raise_on_failure(results)
-    with _timed(t, "design", progress):
+    with _timed(t, "design", progress, model):
         design = derive_design(model, rf, fact, domain=domain)
         results[3] = check_design_gain(model, rf, design.b, domain, results[3])
         _raise_on_failure(results)
-    with _timed(t, "certificate", progress):
+    with _timed(t, "certificate", progress, model):
         kwargs = {} if symbolic_max_ops is None else {"max_ops": symbolic_max_ops}
         cert = certify(model, rf, design, domain, **kwargs)
     synthesis = Synthesis(model, rf, fact, domain, results, design, cert, t)
