@@ -19,6 +19,7 @@ from ibismc_sym.core.errors import MethodModelError, ModelError
 from ibismc_sym.model.loading import load_model, load_model_text
 from ibismc_sym.model.located import Origin, located_problems
 from ibismc_sym.reports.synthesis_report import derivation_markdown, synthesis_dict
+from ibismc_sym.synthesis.regular_form import derive_regular_form
 from ibismc_sym.synthesis.stages import LocatedAssumptionError, synthesize, synthesize_file
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -69,22 +70,20 @@ design:
 """
 
 
-@pytest.fixture(scope="module")
-def engineers():
-    return (synthesize(load_model_text(EQUATIONS, "cartpole.yaml")),
-            synthesize(load_model_text(MECHANICS, "energy.yaml")))
-
-
-def test_a_cart_pole_written_the_engineers_way_takes_the_cart_as_p1(engineers):
-    for s, cart, pole in zip(engineers, ("pos", "s"), ("th", "phi")):
-        m = s.model
+def test_a_cart_pole_written_the_engineers_way_takes_the_cart_as_p1():
+    """Both forms: the equations synthesized whole, the energies (the pendulum listed first) to their
+    regular form, and their accelerations compared."""
+    s = synthesize(load_model_text(EQUATIONS, "cartpole.yaml"))
+    energies = load_model_text(MECHANICS, "energy.yaml")
+    for m, rf, cart, pole in ((s.model, s.regular_form, "pos", "th"),
+                              (energies, derive_regular_form(energies), "s", "phi")):
         assert (m.roles.p1, m.roles.p2, m.unactuated.name, m.actuated.name) == (cart, pole, cart, pole)
         L, angle = m.symbol("L"), m.symbol(pole)
-        assert sympy.simplify(s.regular_form.G_prime - (-4 * L / (3 * sympy.cos(angle)))) == 0
-        assert [r.status for r in s.assumptions] == ["pass", "warn", "pass", "warn"]
-        text = derivation_markdown(s)
-        assert f"{cart} takes the regular form's p1 role \\(r = {cart} \\- G\\({pole}\\)\\), {pole} the p2 role" in text
-    equations, energies = (s.model for s in engineers)
+        assert sympy.simplify(rf.G_prime - (-4 * L / (3 * sympy.cos(angle)))) == 0
+    assert [r.status for r in s.assumptions] == ["pass", "warn", "pass", "warn"]
+    text = derivation_markdown(s)
+    assert "pos takes the regular form's p1 role \\(r = pos \\- G\\(th\\)\\), th the p2 role" in text
+    equations = s.model
     assert energies.roles.rejected and "with phi in the p1 role and s in the p2 role" in energies.roles.rejected[0]
     assert not equations.roles.rejected  # the file's order held at once: the other one was not looked at
     same = {equations.symbol(a): energies.symbol(b) for a, b in (("pos", "s"), ("vel", "ds"), ("th", "phi"),

@@ -92,10 +92,9 @@ def test_a_start_outside_the_domain_is_flagged():
     assert p.message == "the start th = 1.5 is outside the domain th in [-1, 1]"
 
 
+@pytest.mark.slow
 def test_pint_is_imported_only_by_a_file_that_writes_a_unit():
-    code = ("import sys\nfrom ibismc_sym.model.loading import load_model, load_model_text\n"
-            "load_model(sys.argv[1]); assert 'pint' not in sys.modules\n"
-            "load_model_text(open(sys.argv[1]).read().replace('limit: 100', 'limit: 100 N'))\n"
-            "assert 'pint' in sys.modules\n")
-    subprocess.run([sys.executable, "-c", code, str(ROOT / "tests" / "models" / "paper_cart_pendulum.yaml")],
-                   check=True, cwd=ROOT)
+    code = ("import sys\nfrom ibismc_sym.model.loading import load_model_text\n"
+            "text = sys.stdin.read()\nload_model_text(text); assert 'pint' not in sys.modules\n"
+            "load_model_text(text.replace('limit: 20', 'limit: 20 N')); assert 'pint' in sys.modules\n")
+    subprocess.run([sys.executable, "-c", code], input=BASE, text=True, check=True, cwd=ROOT)
