@@ -258,7 +258,9 @@ def _check_roles(names: Sequence[str], v: Sequence[sympy.Symbol], q: Sequence[sy
         entries = (f"-m22/m12 = -(d2T/d{n2}^2)/(d2T/d{n1}d{n2})" if k == 0 else
                    f"-m12/m11 = -(d2T/d{n1}d{n2})/(d2T/d{n1}^2)")
         swapped = sympy.simplify(g[1] / g[0]) if g[0] != 0 else None
-        hint = (f"; with {names[0]} as the actuated coordinate and {names[1]} as the unactuated one it does"
+        hint = (f"; with {names[0]} as the actuated coordinate and {names[1]} as the unactuated one it does "
+                f"(list the coordinates by name, `coordinates: {{{names[1]}: {_name(v[1])}, {names[0]}: "
+                f"{_name(v[0])}}}`, and the tool finds the roles)"
                 if swapped is not None and not swapped.free_symbols & {q[1], v[0], v[1]} else "")
         raise MechanicsProblem(
             "kinetic", f"not in the method's class: the input on {names[k]} reaches {names[0]}'' and {names[1]}'' "
