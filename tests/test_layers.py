@@ -156,6 +156,8 @@ LAZY_IMPORTS = {
     # python-control is an optional extra (ibismc-sym[control]): only its adapters (StateSpace,
     # NonlinearIOSystem) need it, and without it they raise a ToolError naming the extra
     ("ibismc_sym/analysis/control_systems.py", "_control"): {"control"},
+    # pint and its unit registry cost about a second: only a model file that writes a unit (`20 deg`) pays it
+    ("ibismc_sym/model/units.py", "_registry"): {"pint"},
 }
 
 

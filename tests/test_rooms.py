@@ -87,6 +87,8 @@ REGEX_USES = {
     "ibismc_sym/targets/firmware/measurements.py": "gcc's -fcallgraph-info output (the stack bound)",
     "ibismc_sym/analysis/identification/logs.py": "a logged run's CSV header (a signal and its unit)",
     "ibismc_sym/reports/identify_report.py": "a run's name made a file name",
+    "ibismc_sym/model/units.py": "a number and its unit as the model file writes them (`20 deg`)",
+    "ibismc_sym/model/located.py": "the keys of the synthesis's own messages (`dynamics.M12: ...`)",
 }
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -11,8 +12,16 @@ import sympy
 
 from ibismc_sym.core.budget import symbolic_budget, time_budget
 from ibismc_sym.core.cache import per_synthesis
-from ibismc_sym.core.errors import AssumptionError, CertificateError
-from ibismc_sym.model.loading import Model, load_model
+from ibismc_sym.core.errors import (
+    AssumptionError,
+    CertificateError,
+    MethodModelError,
+    ModelError,
+    Problem,
+    RegularFormError,
+)
+from ibismc_sym.model.loading import Model, load_model, load_model_text
+from ibismc_sym.model.located import PLANT, Origin, located_problems, plain_words
 from ibismc_sym.synthesis.assumptions import (
     AssumptionResult,
     Domain,
@@ -88,21 +97,23 @@ def _operation_count_U(s: Synthesis) -> int:
 
 
 # What to simplify when the budget runs out in a stage.
+# (M11..M22 said in the file's words where it does not write them: `ibismc_sym.model.located`)
 _HINTS = {
     "reading model": "a parameter or expression is too large to evaluate",
-    "regular form": "simplify M11..M22 (fewer nested functions; name repeated parts in `definitions`)",
+    "regular form": "simplify M11, M12, M21 and M22 (fewer nested functions; name repeated parts in `definitions`)",
     "assumptions": "narrow `domain`, or simplify M21 and M22",
-    "design": "simplify the unactuated dynamics M11, M12 (H1 is differentiated three times)",
+    "design": "simplify M11 and M12 (H1 is differentiated three times)",
     "certificate": "simplify the model: the identities could not be checked in time",
 }
 
 
 @contextmanager
-def _timed(timings: dict[str, float], stage: str, progress: Progress | None) -> Iterator[None]:
+def _timed(timings: dict[str, float], stage: str, progress: Progress | None,
+           model: Model | None = None) -> Iterator[None]:
     if progress:
         progress(stage)
     start = time.perf_counter()
-    with time_budget(stage, hint=_HINTS.get(stage, "")):
+    with time_budget(stage, hint=plain_words(_HINTS.get(stage, ""), model.words if model else None)):
         yield
     timings[stage] = time.perf_counter() - start
 
@@ -162,7 +173,7 @@ def synthesize(model: Model, progress: Progress | None = None,
         The stages did not finish within the symbolic budget.
     """
     with symbolic_budget():
-        return _synthesize(model, progress, symbolic_max_ops)
+        return _in_roles(model, progress, symbolic_max_ops)
 
 
 def synthesize_file(path: str, progress: Progress | None = None) -> Synthesis:
@@ -173,7 +184,9 @@ def synthesize_file(path: str, progress: Progress | None = None) -> Synthesis:
     path : str
         The model file.
     progress : callable, optional
-        Called with "reading model", then with the name of each stage of `synthesize` as it starts.
+        Called with "reading model", then with the name of each stage of `synthesize` as it starts;
+        where it has an ``info`` method (the command line's reporter), the file's notes go there
+        (the form before 0.3 says how to write it now).
 
     Returns
     -------
@@ -193,14 +206,86 @@ def synthesize_file(path: str, progress: Progress | None = None) -> Synthesis:
         t: dict[str, float] = {}
         with _timed(t, "reading model", progress):
             model = load_model(path)
-        return _synthesize(model, progress, None)
+        tell = getattr(progress, "info", None)
+        if tell is not None and model.roles is not None and model.roles.note:
+            at = model.origins.get("coordinates")
+            tell(f"{model.path}:{at.line}:{at.column}: coordinates: note: {model.roles.note}" if at else
+                 f"{model.path}: note: {model.roles.note}")
+        return _in_roles(model, progress, None)
+
+
+class LocatedRegularFormError(MethodModelError, RegularFormError):
+    """No regular form, told at the file's keys (a RegularFormError and a ModelError both).
+
+    Parameters
+    ----------
+    problems : list of Problem
+    """
+
+
+class LocatedAssumptionError(MethodModelError, AssumptionError):
+    """An assumption fails, told at the file's keys (an AssumptionError and a ModelError both).
+
+    Parameters
+    ----------
+    problems : list of Problem
+    """
+
+
+def _located(model: Model, error: RegularFormError | AssumptionError, prefix: str = "") -> list[Problem]:
+    """The synthesis's message at the file's keys and lines, in its words."""
+    problems = located_problems(model.path, model.origins, str(error), model.words)
+    return [dataclasses.replace(p, message=prefix + p.message) for p in problems]
+
+
+def _order_words(model: Model) -> str:
+    assert model.roles is not None
+    return f"with {model.roles.p1} in the p1 role and {model.roles.p2} in the p2 role: "
+
+
+def _in_roles(model: Model, progress: Progress | None, symbolic_max_ops: int | None) -> Synthesis:
+    """The synthesis in the model's roles; where their assumptions fail and the file lists its
+    coordinates by name, in the other order (read again from the file, `ibismc_sym.model.read_roles`).
+
+    Both failing, the error tells each order's reasons at the file's keys.
+    """
+    roles = model.roles
+    try:
+        return _synthesize(model, progress, symbolic_max_ops)
+    except (RegularFormError, AssumptionError) as error:
+        if isinstance(error, ModelError):  # located already
+            raise
+        kind = LocatedAssumptionError if isinstance(error, AssumptionError) else LocatedRegularFormError
+        if roles is None or roles.by_file:
+            raise kind(_located(model, error)) from None
+        first = _located(model, error, _order_words(model))
+        if roles.rejected or not model.source:  # the other order is known not to hold: both reasons
+            plant = model.origins.get(PLANT, Origin(PLANT, 1, 1))
+            raise kind(first + [Problem(model.path, plant.line, plant.column, plant.where, message)
+                                for message in roles.rejected]) from None
+    assert roles is not None  # the synthesis returned, or its failure was raised, otherwise
+    if progress:
+        progress(f"the other order: {roles.p2} in the p1 role, {roles.p1} in the p2 role")
+    try:
+        other = load_model_text(model.source, model.path, order=(roles.p2, roles.p1))
+    except ModelError as refused:  # the other order fails its own check
+        raise kind(first + refused.problems) from None
+    assert other.roles is not None
+    other = dataclasses.replace(other, roles=dataclasses.replace(other.roles, rejected=tuple(
+        p.message for p in first)))
+    try:
+        return _synthesize(other, progress, symbolic_max_ops)
+    except (RegularFormError, AssumptionError) as error:
+        second = _located(other, error, _order_words(other))
+        kind = LocatedAssumptionError if isinstance(error, AssumptionError) else LocatedRegularFormError
+        raise kind(first + second) from None
 
 
 def _synthesize(model: Model, progress: Progress | None, symbolic_max_ops: int | None) -> Synthesis:
     t: dict[str, float] = {}
-    with _timed(t, "regular form", progress):
+    with _timed(t, "regular form", progress, model):
         rf = derive_regular_form(model)
-    with _timed(t, "assumptions", progress):
+    with _timed(t, "assumptions", progress, model):
         equilibrium = check_equilibrium(model, rf)
         _raise_on_failure([equilibrium])  # cheap, and the domain search below assumes it
         fact = factorize(rf)
@@ -209,11 +294,11 @@ def _synthesize(model: Model, progress: Progress | None, symbolic_max_ops: int |
                    check_factorization(model, rf, fact, domain),
                    check_input_channel(model, rf, domain)]
         _raise_on_failure(results)
-    with _timed(t, "design", progress):
+    with _timed(t, "design", progress, model):
         design = derive_design(model, rf, fact, domain=domain)
         results[3] = check_design_gain(model, rf, design.b, domain, results[3])
         _raise_on_failure(results)
-    with _timed(t, "certificate", progress):
+    with _timed(t, "certificate", progress, model):
         kwargs = {} if symbolic_max_ops is None else {"max_ops": symbolic_max_ops}
         cert = certify(model, rf, design, domain, **kwargs)
     synthesis = Synthesis(model, rf, fact, domain, results, design, cert, t)
@@ -225,4 +310,4 @@ def _synthesize(model: Model, progress: Progress | None, symbolic_max_ops: int |
     return synthesis
 
 
-__all__ = ["Synthesis", "synthesize", "synthesize_file"]
+__all__ = ["LocatedAssumptionError", "LocatedRegularFormError", "Synthesis", "synthesize", "synthesize_file"]
