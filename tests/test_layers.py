@@ -148,6 +148,13 @@ LAZY_IMPORTS = {
     # mujoco is an optional extra (ibismc-sym[mujoco]): only `ibismc-synth import` and the MuJoCo closed
     # loop need it, and without it they exit 5 naming the extra
     ("ibismc_sym/model/importers/mjcf.py", "mujoco_module"): {"mujoco"},
+    # scipy.signal's import costs 1-1.5 s, more than sympy's: only a model with a Luenberger observer
+    # pays for it, not every `ibismc-synth FILE` (bench/plant_suite.py, the import stage)
+    ("ibismc_sym/estimators/luenberger.py", "_gain"): {"scipy.signal"},
+    # scipy.optimize's import costs 0.5-1 s: the basic command pays it only where it needs a root
+    ("ibismc_sym/analysis/tuning/search.py", "tune"): {"scipy.optimize"},
+    ("ibismc_sym/analysis/linearization/equilibria.py", "_newton"): {"scipy.optimize"},
+    ("ibismc_sym/synthesis/singularities.py", "_roots"): {"scipy.optimize"},
 }
 
 

@@ -8,7 +8,6 @@ from __future__ import annotations
 from typing import Any, Mapping
 
 import numpy as np
-import scipy.signal
 
 from ibismc_sym.estimators.kind import DesignInputs, EstimatorError, EstimatorKind, Setting
 from ibismc_sym.estimators.observer import matrices, observer_design, observer_params, observer_state
@@ -22,6 +21,8 @@ def _gain(settings: Mapping[str, Any], inputs: DesignInputs) -> tuple[np.ndarray
     if not poles:
         poles = tuple(4.0 * complex(p) for p in inputs.lqr_poles())
     z = np.exp(np.asarray(poles, dtype=complex) * inputs.period)
+    # scipy.signal's import costs 1-1.5 s (more than sympy's): only a model with a Luenberger observer pays it
+    import scipy.signal
     try:
         placed = scipy.signal.place_poles(Ad.T, (C @ Ad).T, z)
     except (ValueError, np.linalg.LinAlgError) as err:

@@ -16,7 +16,14 @@ from __future__ import annotations
 
 import sympy
 
-__all__ = ["compact", "cancel_trig", "tan_as_sin_cos"]
+__all__ = ["SIMPLIFY_MAX_OPS", "compact", "cancel_trig", "tan_as_sin_cos"]
+
+# sympy.simplify (its trigsimp and factor above all) is tried only on expressions of at most this
+# many operations: its cost grows steeply with the size (0.05 s at 15 operations, 1.3 s at 66,
+# 10 s at 240 on a Furuta pendulum's H2), and what it saves on a large one the CSE of the generated
+# code mostly finds anyway.  The bundled examples' largest is 53.  A bound on the size, not on a
+# clock: the same model gets the same closed forms on every machine.
+SIMPLIFY_MAX_OPS = 60
 
 
 def _trig_atoms(expr: sympy.Expr) -> list[sympy.Expr]:
@@ -120,7 +127,10 @@ def compact(expr: sympy.Expr) -> sympy.Expr:
     # 0.25 s on the DC-motor cart's H1): it starts from the cheapest of a few rational forms.
     rational = sympy.cancel(sympy.together(expr))
     cheap = [expr, rational, sympy.factor_terms(rational)]
-    simplified = sympy.simplify(min(cheap, key=_size))
+    smallest = min(cheap, key=_size)
+    if _size(smallest)[0] > SIMPLIFY_MAX_OPS:
+        return smallest
+    simplified = sympy.simplify(smallest)
     candidates = [simplified, sympy.factor_terms(simplified), sympy.factor(simplified), sympy.cancel(simplified),
                   *cheap]
     if isinstance(simplified, sympy.Add):

@@ -18,7 +18,6 @@ from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
-import scipy.optimize
 import sympy
 
 __all__ = ["Removable", "sample_points", "find_removable", "describe"]
@@ -72,6 +71,8 @@ def _roots(base: sympy.Expr, symbol: sympy.Symbol, lo: float, hi: float) -> list
         return []
     v = v.real
     found = [float(g) for g, y in zip(grid, v) if y == 0.0]
+    # scipy.optimize's import costs 0.5-1 s: paid only where a denominator changes sign in the box
+    import scipy.optimize
     for i in np.flatnonzero(np.sign(v[:-1]) * np.sign(v[1:]) < 0):
         if np.isfinite(v[i]) and np.isfinite(v[i + 1]):
             try:

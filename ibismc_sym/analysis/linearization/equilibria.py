@@ -8,7 +8,6 @@ from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
-import scipy.optimize
 import sympy
 
 from ibismc_sym.analysis.linearization.loop import LinearizationError, _evaluate, _Loop
@@ -55,6 +54,8 @@ def _newton(fun, w0: np.ndarray, tol: float) -> np.ndarray | None:
     sol = _damped_newton(fun, w0, tol)
     if sol is not None:
         return sol
+    # scipy.optimize's import costs 0.5-1 s; plain Newton above finds the bundled models' equilibria
+    import scipy.optimize
     for method in ("hybr", "lm"):
         sol = scipy.optimize.root(fun, w0, jac=True, method=method, options={"xtol": 1e-14})
         if np.all(np.isfinite(sol.x)) and np.max(np.abs(fun(sol.x)[0])) <= tol:

@@ -10,7 +10,6 @@ from dataclasses import dataclass, field
 from typing import Callable, Mapping, Sequence
 
 import numpy as np
-import scipy.optimize
 
 from ibismc_sym.analysis.tuning.evaluator import Evaluator
 from ibismc_sym.analysis.tuning.objective import Evaluation
@@ -180,6 +179,9 @@ def tune(synthesis: Synthesis, scenarios: Scenarios | None = None, *, budget_s: 
             record(10 ** x, e)
             step_s[0] = time.perf_counter() - t0
             return e.J
+
+        # scipy.optimize's import costs 0.5-1 s: the basic command, which never tunes, does not pay it
+        import scipy.optimize
 
         def stop(intermediate_result: scipy.optimize.OptimizeResult) -> bool:
             return not fits()  # True: scipy ends the search before a generation that would not fit

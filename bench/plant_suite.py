@@ -1,0 +1,200 @@
+"""The plant suite: every bundled example and the plants of bench/plants/, timed stage by stage.
+
+Each plant runs in a fresh interpreter (so its peak memory is its own): import, load, regular form,
+assumptions, design, certificate, code (`write_code`), writing (`write_synthesis`), under the default
+symbolic budget, as `ibismc-synth` runs them; then the basic command `ibismc-synth FILE --no-simulate`
+is timed from the interpreter's start.  An MJCF plant (bench/plants/*.xml) is first imported with
+`ibismc-synth import`.  Figures are reported as ratios to the cart-pendulum's in the same run, and,
+with --baseline, beside the same plant on another checkout (e.g. an older commit in a temporary
+worktree), run interleaved with this one so that both meet the same load on a shared machine.
+
+    .venv/bin/python bench/plant_suite.py [--baseline DIR] [--only NAME,...] [--json FILE] [--markdown]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+STAGES = ("import", "load", "regular form", "assumptions", "design", "certificate", "code", "writing")
+REFERENCE = "cart_pendulum"
+
+
+def plants() -> dict[str, Path]:
+    """name -> model file (YAML) or MJCF (XML), the bundled examples first."""
+    found = {p.stem: p for p in sorted((ROOT / "examples").glob("*.yaml"))}
+    found.update({p.stem: p for p in sorted((ROOT / "bench" / "plants").glob("*.yaml"))})
+    found.update({p.stem: p for p in sorted((ROOT / "bench" / "plants").glob("*.xml"))})
+    return found
+
+
+def driver(model: str, outdir: str) -> None:
+    """Run in a child interpreter: time each stage of one plant, print one JSON line."""
+    start = time.perf_counter()
+    result: dict = {"stages": {}, "exit": 0}
+    try:
+        from ibismc_sym.codegen import write_code
+        from ibismc_sym.core.budget import symbolic_budget, time_budget
+        from ibismc_sym.core.errors import IbismcError
+        from ibismc_sym.model.loading import load_model
+        from ibismc_sym.reports.synthesis_report import write_synthesis
+        from ibismc_sym.synthesis.stages import synthesize
+        result["stages"]["import"] = time.perf_counter() - start
+        try:
+            with symbolic_budget():
+                t = time.perf_counter()
+                with time_budget("reading model"):
+                    model_ = load_model(model)
+                result["stages"]["load"] = time.perf_counter() - t
+                s = synthesize(model_)
+            result["stages"].update(s.timings_s)
+            t = time.perf_counter()
+            (Path(outdir) / s.model.name).mkdir(parents=True, exist_ok=True)
+            write_code(s, Path(outdir) / s.model.name)
+            result["stages"]["code"] = time.perf_counter() - t
+            t = time.perf_counter()
+            write_synthesis(s, outdir)
+            result["stages"]["writing"] = time.perf_counter() - t
+            result["U_ops"] = s.operation_count_U()
+        except IbismcError as err:
+            result["exit"] = int(err.exit_status)
+            result["error"] = str(err).splitlines()[0][:300]
+    except Exception as err:  # noqa: BLE001 -- reported as the tool would: an internal error
+        result["exit"] = 1
+        result["error"] = f"internal error: {type(err).__name__}: {err}"[:300]
+    result["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    print(json.dumps(result))
+
+
+def _child(tree: Path, argv: list[str], timeout: float) -> tuple[float, float, int | None, str, str]:
+    """(wall s, peak MB, exit status or None on timeout, stdout, stderr) of `python argv` with `tree`
+    first on the path; the peak is the child's own (wait4's rusage)."""
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
+        start = time.perf_counter()
+        proc = subprocess.Popen([sys.executable, *argv], stdout=out, stderr=err, text=True, env=env, cwd=tree)
+        timer = threading.Timer(timeout, proc.kill)
+        timer.start()
+        _, status, usage = os.wait4(proc.pid, 0)
+        timer.cancel()
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        wall = time.perf_counter() - start
+        out.seek(0)
+        err.seek(0)
+        code = None if proc.returncode == -9 else proc.returncode
+        return wall, usage.ru_maxrss / 1024.0, code, out.read(), err.read()
+
+
+def measure(tree: Path, model: Path, work: Path, timeout: float) -> dict:
+    """Stage timings and peak memory of one plant on one checkout, then the basic command's wall time."""
+    out = work / "stages"
+    _, _, code, stdout, stderr = _child(tree, [str(Path(__file__).resolve()), "--driver", str(model), str(out)],
+                                        timeout)
+    lines = [line for line in stdout.splitlines() if line.startswith("{")]
+    row: dict = json.loads(lines[-1]) if lines else {"exit": "timeout" if code is None else code, "stages": {},
+                                                     "error": stderr.strip()[-300:]}
+    wall, peak, code, _, stderr = _child(tree, ["-m", "ibismc_sym.cli", str(model), "-o", str(work / "cli"),
+                                                "--no-simulate", "-q"], timeout)
+    row["command_s"] = wall
+    row["command_peak_mb"] = peak
+    row["command_exit"] = "timeout" if code is None else code
+    if code and not row.get("error"):
+        row["error"] = stderr.strip()[:300]
+    return row
+
+
+def imported(xml: Path, work: Path) -> Path:
+    """The MJCF imported by this checkout's `ibismc-synth import` into a model file in `work`."""
+    target = work / f"{xml.stem}.yaml"
+    subprocess.run([sys.executable, "-m", "ibismc_sym.cli", "import", str(xml), "-o", str(target), "-q"],
+                   check=True, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    return target
+
+
+def ratio(value: float | None, reference: float | None) -> str:
+    if value is None or not reference:
+        return "-"
+    return f"{value / reference:.2f}"
+
+
+def table(results: dict[str, dict[str, dict]], trees: list[str]) -> str:
+    """Markdown: per plant and checkout, the seconds of each stage, the command and the peak memory,
+    with the ratio to the cart-pendulum's in brackets."""
+    lines = ["| plant | code | " + " | ".join(STAGES) + " | command s | peak MB | exit |",
+             "|---|---|" + "---|" * (len(STAGES) + 3)]
+    for name, per_tree in results.items():
+        for tree in trees:
+            row = per_tree.get(tree)
+            if row is None:
+                continue
+            ref = results.get(REFERENCE, {}).get(tree, {})
+            cells = []
+            for stage in STAGES:
+                v = row["stages"].get(stage)
+                r = ref.get("stages", {}).get(stage)
+                cells.append("-" if v is None else f"{v:.2f} ({ratio(v, r)})")
+            status = row.get("exit")
+            if row.get("error"):
+                status = f"{status}: {row['error'][:90]}"
+            cells += [f"{row['command_s']:.2f} ({ratio(row['command_s'], ref.get('command_s'))})",
+                      f"{row.get('command_peak_mb', float('nan')):.0f}", str(status).replace("|", "/")]
+            lines.append(f"| {name} | {tree} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--baseline", type=Path, help="another checkout, run interleaved with this one")
+    ap.add_argument("--only", help="comma-separated plant names")
+    ap.add_argument("--json", type=Path, help="write the figures here")
+    ap.add_argument("--timeout", type=float, default=900.0, help="per child (s)")
+    ap.add_argument("--driver", nargs=2, metavar=("MODEL", "OUTDIR"), help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.driver:
+        driver(*args.driver)
+        return
+    trees = {"new": ROOT}
+    if args.baseline:
+        trees["baseline"] = args.baseline.resolve()
+    chosen = plants()
+    if args.only:
+        names = args.only.split(",")
+        chosen = {k: v for k, v in chosen.items() if k in names or k == REFERENCE}
+    results: dict[str, dict[str, dict]] = {}
+    start = time.perf_counter()
+    load_before = os.getloadavg()
+    with tempfile.TemporaryDirectory() as folder:
+        work = Path(folder)
+        for name, path in chosen.items():
+            model = imported(path, work) if path.suffix == ".xml" else path
+            results[name] = {}
+            for label, tree in trees.items():
+                results[name][label] = measure(tree, model.resolve(), work / label / name, args.timeout)
+                row = results[name][label]
+                stages = " ".join(f"{k} {v:.2f}" for k, v in row["stages"].items())
+                print(f"{name:36s} {label:8s} exit {row.get('exit')} command {row['command_s']:6.2f} s "
+                      f"peak {row.get('command_peak_mb', float('nan')):5.0f} MB  {stages}  {row.get('error', '')[:120]}",
+                      flush=True)
+    total = time.perf_counter() - start
+    load_after = os.getloadavg()
+    print()
+    print(table(results, list(trees)))
+    print(f"\nwhole suite {total:.1f} s on {os.cpu_count()} cores; load average (1, 5, 15 min) "
+          f"{load_before[0]:.2f} {load_before[1]:.2f} {load_before[2]:.2f} before, "
+          f"{load_after[0]:.2f} {load_after[1]:.2f} {load_after[2]:.2f} after")
+    if args.json:
+        args.json.write_text(json.dumps({"results": results, "total_s": total, "load": [load_before, load_after]},
+                                        indent=1))
+
+
+if __name__ == "__main__":
+    main()
