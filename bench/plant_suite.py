@@ -181,9 +181,9 @@ def main() -> None:
                 results[name][label] = measure(tree, model.resolve(), work / label / name, args.timeout)
                 row = results[name][label]
                 stages = " ".join(f"{k} {v:.2f}" for k, v in row["stages"].items())
+                peak = row.get("command_peak_mb", float("nan"))
                 print(f"{name:36s} {label:8s} exit {row.get('exit')} command {row['command_s']:6.2f} s "
-                      f"peak {row.get('command_peak_mb', float('nan')):5.0f} MB  {stages}  {row.get('error', '')[:120]}",
-                      flush=True)
+                      f"peak {peak:5.0f} MB  {stages}  {row.get('error', '')[:120]}", flush=True)
     total = time.perf_counter() - start
     load_after = os.getloadavg()
     print()

@@ -215,9 +215,15 @@ def test_case_I():
 
 # --- certificate ----------------------------------------------------------------------------
 
+def exact(method: str) -> bool:
+    """A proof, not a sample: the reduction modulo sin^2 + cos^2 - 1, or the exact evaluation at random
+    points modulo a prime (Schwartz-Zippel, its probability of error stated)."""
+    return method == "symbolic" or method.startswith("exact (Schwartz-Zippel")
+
+
 def test_certificate_holds_symbolically_for_the_cart(cart):
     assert len(cart.certificate) == 6
-    assert all(c.holds and c.method == "symbolic" for c in cart.certificate)
+    assert all(c.holds and exact(c.method) for c in cart.certificate)
 
 
 def test_numeric_fallback_agrees(cart):
@@ -275,7 +281,7 @@ def test_identities_cover_the_note(cart):
 @pytest.mark.parametrize("example", ["cart_pendulum", "inertia_wheel_pendulum", "tora", "ball_and_beam"])
 def test_every_bundled_example_synthesizes_with_a_symbolic_certificate(examples, example):
     s = examples(example)
-    assert all(c.holds and c.method == "symbolic" for c in s.certificate)
+    assert all(c.holds and exact(c.method) for c in s.certificate)
     assert not [r for r in s.assumptions if r.status == "fail"]
     # the law is finite at the equilibrium with the model's gains
     constants = dict(s.model.parameter_values())

@@ -19,7 +19,7 @@ from typing import Any, Sequence
 
 import sympy
 
-from ibismc_sym.codegen.printers import CPrinter, PyPrinter, float_literal
+from ibismc_sym.codegen.printers import CPrinter, PyPrinter, float_literal, series_context, series_of
 from ibismc_sym.core import interface
 from ibismc_sym.core.symbols import R, X
 from ibismc_sym.core.templating import render
@@ -143,6 +143,8 @@ def render_baseline(law: BaselineLaw, name: str) -> BaselineCode:
         "status": {s.name: int(s) for s in interface.STATUS_MEMBERS},
         "functions": sorted(cprinter.used_functions | {"fabs", "copysign"}),
         "c": c_code, "py": py_code,
+        "g_series": series_context(series_of(e for b in blocks.values()
+                                             for e in (*b.outputs, *(v for _, v in b.temps)))),
     }
     files = {f"{pre}.h": render("baselines/baseline.h.j2", **ctx),
              f"{pre}.c": render(f"baselines/{law.kind}.c.j2", **ctx),

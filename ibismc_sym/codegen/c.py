@@ -8,7 +8,7 @@ from ibismc_sym.codegen.finite_guard import finite_guard
 from ibismc_sym.codegen.law import LawExpressions
 from ibismc_sym.codegen.law_symbols import B_MIN, LAW_OUTPUTS
 from ibismc_sym.codegen.preamble import preamble
-from ibismc_sym.codegen.printers import CPrinter, float_literal
+from ibismc_sym.codegen.printers import CPrinter, float_literal, series_context
 from ibismc_sym.core import interface
 from ibismc_sym.core.symbols import CHI, ETA, KAPPA, R, X, Z
 from ibismc_sym.core.templating import render
@@ -154,7 +154,9 @@ def context(le: LawExpressions) -> dict:
         "guard_terms": guard_terms(le, printer), "param_values": param_members(le), "functions": functions,
         "x_ops": le.x_stage.ops_after, "law_ops": le.law_stage.ops_after,
         "law_ops_before": le.law_stage.ops_before, "param_width": width, "singular": le.singular,
+        "g_series": series_context(le.g_series),
     }
+
 
 
 def estimator_build_context(design: EstimatorDesign | None, le: LawExpressions) -> dict | None:

@@ -28,6 +28,7 @@ import sympy
 from ibismc_sym.codegen.law import LawExpressions
 from ibismc_sym.codegen.law_symbols import B_MIN, LAW_OUTPUTS, FloorB
 from ibismc_sym.core.symbols import CHI, ETA, KAPPA, R, Z
+from ibismc_sym.synthesis.antiderivative import SeriesData, SeriesG
 
 __all__ = ["FUNCTION_NAMES", "SympyToCasadi", "functions", "serialize", "load", "loads"]
 
@@ -82,6 +83,9 @@ class SympyToCasadi:
                 except KeyError:
                     raise ValueError(f"no CasADi value for the symbol {node}") from None
                 continue
+            if isinstance(node, SeriesData):  # read by its SeriesG, never a value of its own
+                self.memo[node] = None
+                continue
             if node.is_Number or node.is_NumberSymbol:
                 if not node.is_real:
                     raise ValueError(f"non-real constant {node}")
@@ -122,6 +126,15 @@ class SympyToCasadi:
             return self.unary[func](args[0])
         if func is sympy.atan2:
             return ca.atan2(args[0], args[1])
+        if func is SeriesG:  # Clenshaw's recurrence, in the order of the C and the Python
+            s = node.series
+            t = (args[0] - s.mid) * s.scale
+            t2 = 2.0 * t
+            c = s.coefficients
+            c0, c1 = ca.SX(c[-2]), ca.SX(c[-1])
+            for k in range(3, len(c) + 1):
+                c0, c1 = c[-k] - c1, c0 + c1 * t2
+            return c0 + c1 * t
         if func is FloorB:  # as the C macro: b, or b_min with the sign of b (+b_min for b = 0)
             b, m = args
             return ca.if_else(ca.fabs(b) >= m, b, ca.if_else(b < 0, -m, m))

@@ -43,6 +43,7 @@ from ibismc_sym.codegen.structured_law import error_coordinates, expand_named, s
 from ibismc_sym.core import interface
 from ibismc_sym.core.cache import per_synthesis
 from ibismc_sym.core.symbols import CHI, ETA, KAPPA, SIGMA, U_SYM, R, X, Z
+from ibismc_sym.synthesis.antiderivative import ChebyshevG
 from ibismc_sym.synthesis.lqr import LQRError, lqr_design
 
 if TYPE_CHECKING:
@@ -124,6 +125,8 @@ class LawExpressions:
         design.singular: "zero", "floor" or "lqr" (`interface.SINGULAR_LAWS`).
     lqr_gain : tuple of float, optional
         K of the LQR of the linearization, in q order.
+    g_series : ChebyshevG or None, optional
+        G's Chebyshev series where G has no closed form (the x stage calls it).
     """
 
     name: str  # C identifier, the prefix of every generated symbol
@@ -147,6 +150,7 @@ class LawExpressions:
     # design.singular: "zero", "floor" or "lqr" (interface.SINGULAR_LAWS)
     singular: str = interface.DEFAULT_SINGULAR_LAW
     lqr_gain: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)  # K of the LQR of the linearization, in q order
+    g_series: ChebyshevG | None = None  # G's series where it has no closed form
 
     @property
     def upper(self) -> str:
@@ -260,7 +264,7 @@ def _build(synthesis: Synthesis) -> LawExpressions:
         b_min=B_MIN_FRACTION * abs(b0), state_limit=STATE_LIMIT,
         domain=tuple(domain), x_stage=x_stage, law_stage=law_stage, b_at_rest=b0,
         example_q=tuple(float(model.simulation.initial.get(n, 0.0)) for n in names),
-        singular=singular, lqr_gain=_lqr_gain(synthesis, singular))
+        singular=singular, lqr_gain=_lqr_gain(synthesis, singular), g_series=rf.G_series)
 
 
 def _lqr_gain(synthesis: Synthesis, singular: str) -> tuple[float, ...]:

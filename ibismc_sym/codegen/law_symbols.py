@@ -14,6 +14,7 @@ import sympy
 from ibismc_sym.core import interface
 from ibismc_sym.core.errors import ExitStatus, IbismcError
 from ibismc_sym.core.symbols import SIGMA, U_SYM
+from ibismc_sym.synthesis.antiderivative import SeriesG
 
 __all__ = ["LAW_OUTPUTS", "CodegenError", "E4", "B", "ERRORS", "B_MIN", "INTERNAL_NAMES", "FloorB",
            "INLINE_FUNCTIONS", "SUPPORTED_FUNCTIONS", "checked_expr"]
@@ -60,7 +61,8 @@ class FloorB(sympy.Function):
 
 # Printed as expressions, not library calls.
 INLINE_FUNCTIONS = (sympy.sign, sympy.Abs, FloorB)
-SUPPORTED_FUNCTIONS = (FloorB, sympy.sin, sympy.cos, sympy.tan, sympy.asin, sympy.acos, sympy.atan, sympy.atan2,
+SUPPORTED_FUNCTIONS = (FloorB, SeriesG, sympy.sin, sympy.cos,
+                       sympy.tan, sympy.asin, sympy.acos, sympy.atan, sympy.atan2,
                        sympy.sinh, sympy.cosh, sympy.tanh, sympy.asinh, sympy.acosh, sympy.atanh,
                        sympy.exp, sympy.log, sympy.Abs, sympy.sign, sympy.Max, sympy.Min)
 

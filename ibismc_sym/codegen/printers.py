@@ -16,7 +16,10 @@ from sympy.printing.c import C99CodePrinter
 from sympy.printing.precedence import PRECEDENCE
 from sympy.printing.pycode import PythonCodePrinter
 
-__all__ = ["MAX_UNROLLED_POWER", "C_FUNCTIONS", "float_literal", "CPrinter", "PyPrinter"]
+from ibismc_sym.synthesis.antiderivative import ChebyshevG, SeriesG
+
+__all__ = ["MAX_UNROLLED_POWER", "C_FUNCTIONS", "float_literal", "series_of", "series_context", "CPrinter",
+           "PyPrinter"]
 
 # Largest |integer exponent| printed as repeated multiplication.
 MAX_UNROLLED_POWER = 8
@@ -52,6 +55,46 @@ def float_literal(value: float) -> str:
     if "inf" in text or "nan" in text:
         raise ValueError(f"non-finite constant {value}")
     return text
+
+
+def series_of(exprs) -> ChebyshevG | None:
+    """The Chebyshev series of G in the expressions (a `SeriesG`), or None where G has a closed form.
+
+    Parameters
+    ----------
+    exprs : iterable of sympy.Expr
+
+    Returns
+    -------
+    ChebyshevG or None
+        Without its error bounds (the regular form keeps those).
+    """
+    for e in exprs:
+        for g in sympy.sympify(e).atoms(SeriesG):
+            return g.series
+    return None
+
+
+def series_context(s: ChebyshevG | None) -> dict | None:
+    """G's Chebyshev series for the templates' _g_series.*.j2 (None where G has a closed form): the
+    map to [-1, 1] and the coefficients, each as `float_literal` prints it.
+
+    Parameters
+    ----------
+    s : ChebyshevG or None
+
+    Returns
+    -------
+    dict or None
+        ``mid``, ``scale``, ``coefficients`` (texts), ``bound`` (the error bound, "-" where not
+        known), ``degree``, ``lo`` and ``hi``.
+    """
+    if s is None:
+        return None
+    return {"mid": float_literal(s.mid), "scale": float_literal(s.scale),
+            "coefficients": [float_literal(c) for c in s.coefficients],
+            "bound": f"{s.error_bound:.3g}" if s.error_bound == s.error_bound else "-",
+            "degree": len(s.coefficients) - 1, "lo": f"{s.lo:.6g}", "hi": f"{s.hi:.6g}"}
 
 
 class _ControllerPrinting:
@@ -163,6 +206,10 @@ class CPrinter(_ControllerPrinting, C99CodePrinter):
         self.used_functions.update({"atanh", "log", "fabs", "copysign"})
         return f"{self.prefix.lower()}_atanh({self._print(expr.args[0])})"
 
+    def _print_SeriesG(self, expr):
+        # the controller template defines <name>_g_series, Clenshaw's recurrence on G's Chebyshev series
+        return f"{self.prefix.lower()}_g_series({self._print(expr.args[0])})"
+
     def _print_FloorB(self, expr):
         # the template defines the macro (design.singular floor): b, or +-b_min where |b| < b_min
         self.used_functions.add("fabs")
@@ -246,6 +293,10 @@ class PyPrinter(_ControllerPrinting, PythonCodePrinter):
     def _print_sign(self, expr):
         a = self._print(expr.args[0])
         return f"np.sign({a})" if self.numpy else f"_sign({a})"
+
+    def _print_SeriesG(self, expr):
+        # the module defines _g_series (Clenshaw's recurrence on G's Chebyshev series, floats and arrays)
+        return f"_g_series({self._print(expr.args[0])})"
 
     def _print_FloorB(self, expr):
         # the module defines _floor_b and _floor_b_np (design.singular floor)

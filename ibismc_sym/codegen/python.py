@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from ibismc_sym.codegen.law import LawExpressions
 from ibismc_sym.codegen.preamble import preamble
-from ibismc_sym.codegen.printers import PyPrinter, float_literal
+from ibismc_sym.codegen.printers import PyPrinter, float_literal, series_context
 from ibismc_sym.core import interface
 from ibismc_sym.core.escaping import python_text
 from ibismc_sym.core.symbols import X
@@ -75,6 +75,7 @@ def context(le: LawExpressions) -> dict:
         "status_bits": [{"name": s.name, "value": int(s)} for s in interface.STATUS_MEMBERS],
         "informational_status": int(interface.INFORMATIONAL_STATUS),
         "case": le.case, "switching": le.switching, "singular": le.singular,
+        "g_series": series_context(le.g_series),
     }
 
 

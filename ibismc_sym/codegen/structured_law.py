@@ -17,6 +17,7 @@ import sympy
 
 from ibismc_sym.codegen.law_symbols import B_MIN, E4, ERRORS, LAW_OUTPUTS, B, CodegenError, FloorB
 from ibismc_sym.core.symbols import CHI, ETA, KAPPA, SIGMA, U_SYM, R, X, Z
+from ibismc_sym.synthesis.zero_test import zero_test
 
 __all__ = ["error_coordinates", "expand_named", "structured_law"]
 
@@ -119,6 +120,11 @@ def structured_law(model, rf, design, floor: bool = False) -> tuple[list[sympy.E
 
 
 def _agree(a: Sequence[sympy.Expr], b: Sequence[sympy.Expr], model, points: int = 16) -> bool:
+    # exactly first (ibismc_sym.synthesis.zero_test, milliseconds); at random floats where that
+    # does not show a difference zero
+    verdicts = [zero_test(sympy.sympify(x) - sympy.sympify(y)) for x, y in zip(a, b)]
+    if all(v is not None and v.zero for v in verdicts):
+        return True
     syms = (*X, *CHI, Z, *R[:5], *model.parameter_symbols, *KAPPA, *ETA)
     rng = np.random.default_rng(1)
     fa = sympy.lambdify(syms, list(a), modules="numpy")

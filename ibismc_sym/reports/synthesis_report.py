@@ -20,6 +20,7 @@ import sympy
 
 from ibismc_sym.analysis.linearization.summary import linearization_dict
 from ibismc_sym.core import paper
+from ibismc_sym.core.cache import per_synthesis
 from ibismc_sym.core.escaping import markdown_text
 from ibismc_sym.core.outputs import write_atomic, write_json
 from ibismc_sym.core.symbols import X
@@ -162,8 +163,14 @@ def synthesis_dict(s: Synthesis) -> dict[str, Any]:
                          "max_residual": residual_bound(c.max_residual)} for c in s.certificate],
         "operation_counts": {"U": s.operation_count_U(), "U_without_cse": int(sympy.count_ops(d.U))},
         "linearization": linearization_dict(s),
-        "friction": friction_effects(m, rf),
+        "friction": _friction(s),
     }
+
+
+@per_synthesis
+def _friction(s: Synthesis) -> list[str]:
+    """The friction sentences, once per synthesis (synthesis.json and derivation.md both show them)."""
+    return friction_effects(s.model, s.regular_form)
 
 
 def timings_dict(s: Synthesis) -> dict[str, Any]:
@@ -204,7 +211,7 @@ def derivation_markdown(s: Synthesis) -> str:
         version=__version__, authors=", ".join(paper.AUTHORS), operation_count=s.operation_count_U(),
         tex=_tex, name_tex=lambda name: sympy.latex(sympy.Symbol(name)),
         description=markdown_text(s.model.description or ""),
-        friction=friction_effects(s.model, s.regular_form), mechanics=_mechanics_tex(s.model))
+        friction=_friction(s), mechanics=_mechanics_tex(s.model))
 
 
 def write_synthesis(s: Synthesis, outdir: str | os.PathLike) -> Path:

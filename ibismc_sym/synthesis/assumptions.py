@@ -17,7 +17,7 @@ import sympy
 from ibismc_sym.core.symbols import W, X
 from ibismc_sym.model.loading import Model
 from ibismc_sym.synthesis.regular_form import DEFAULT_HALF_WIDTH, SEARCH_BOUND, RegularForm, singular_mask
-from ibismc_sym.synthesis.simplify import compact, tan_as_sin_cos
+from ibismc_sym.synthesis.simplify import bounded_simplify, compact, tan_as_sin_cos
 
 __all__ = ["GRID_POINTS", "ZERO_TOL", "VELOCITY_SCAN", "AssumptionResult", "Factorization",
            "Domain", "check_equilibrium", "check_velocity_free", "factorize", "working_domain",
@@ -224,14 +224,14 @@ def factorize(rf: RegularForm) -> Factorization | None:
         depends on x3): the design then takes the acceleration-level path.
     """
     x1, x2, x3, _ = X
-    H10 = sympy.simplify(rf.H1d.subs(x3, 0))
-    rest = sympy.simplify(rf.H1d - H10)
+    H10 = bounded_simplify(rf.H1d.subs(x3, 0))
+    rest = bounded_simplify(rf.H1d - H10)
     if rest == 0 or not rest.has(x3):
         return None
     H12_raw = rest.subs({x1: 0, x2: 0})
     if H12_raw == 0 or H12_raw.has(x1, x2):
         return None
-    ratio = sympy.simplify(rest / H12_raw)
+    ratio = bounded_simplify(rest / H12_raw)
     if ratio.has(x3):
         return None
     coeff, H12 = H12_raw.as_independent(x3, as_Add=False)

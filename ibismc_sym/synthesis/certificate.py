@@ -1,12 +1,16 @@
 """The certificate: the Lyapunov identities of docs/method.md, section 3, proved along the closed loop.
 
-Each identity lhs = rhs is checked symbolically first: the residual, with
-tan written as sin/cos, is brought over one denominator and its numerator,
-a polynomial in sin(a), cos(a) and the other atoms, is reduced modulo
-sin(a)^2 + cos(a)^2 - 1.  Where the residual is too large for that (more than
-SYMBOLIC_MAX_OPS operations, or a numerator of more than SYMBOLIC_MAX_TERMS
-terms), or the reduction is inconclusive, the residual is evaluated at random
-points of the domain.  The decision depends on the size of the problem alone,
+Each identity lhs = rhs is proved exactly first, cheapest method first: the
+residual is evaluated exactly at random points modulo a prime, each sin(a),
+cos(a) written in tan(a/2) (ibismc_sym.synthesis.zero_test: Schwartz-Zippel,
+with the degree bound and the probability of error stated in the method).
+Where that does not show it zero (atoms related otherwise, sin(2a) beside
+sin(a)), the residual, with tan written as sin/cos, is brought over one
+denominator and its numerator, a polynomial in sin(a), cos(a) and the other
+atoms, is reduced modulo sin(a)^2 + cos(a)^2 - 1 ("symbolic").  Where the
+residual is too large for that (more than SYMBOLIC_MAX_OPS operations, or a
+numerator of more than SYMBOLIC_MAX_TERMS terms), or the reduction is
+inconclusive, the residual is evaluated at random points of the domain.  The decision depends on the size of the problem alone,
 never on a clock, so a model gets the same methods on every machine (and so
 the same synthesis.json), and the proof runs in the calling process: a dask
 worker, which cannot start children, certifies too.  The run's symbolic
@@ -35,6 +39,7 @@ from ibismc_sym.synthesis.assumptions import Domain
 from ibismc_sym.synthesis.design import Design, augmented_field, lie
 from ibismc_sym.synthesis.regular_form import RegularForm
 from ibismc_sym.synthesis.simplify import tan_as_sin_cos
+from ibismc_sym.synthesis.zero_test import zero_test
 
 __all__ = ["RELATIVE_TOLERANCE", "NUMERIC_POINTS", "SYMBOLIC_MAX_OPS", "SYMBOLIC_MAX_TERMS", "IdentityResult",
            "Identity", "identities", "lyapunov_identity", "prove_symbolically", "sample_points",
@@ -328,7 +333,7 @@ def check_numerically(identity: Identity, model: Model, points: Mapping[sympy.Sy
 
 
 def certify(model: Model, rf: RegularForm, d: Design, domain: Domain,
-            max_ops: int = SYMBOLIC_MAX_OPS, points: int = NUMERIC_POINTS) -> list[IdentityResult]:
+            max_ops: int | None = None, points: int = NUMERIC_POINTS) -> list[IdentityResult]:
     """Prove every identity; symbolic where the residual is small enough and that proves it, else numerically.
 
     The numerical check drops the points where |b| is below 1e-6 of its median: b -> 0 is the
@@ -345,8 +350,9 @@ def certify(model: Model, rf: RegularForm, d: Design, domain: Domain,
     domain : Domain
         Where points are sampled.
     max_ops : int, optional
-        The largest residual (``sympy.count_ops``) a symbolic proof is tried on; 0 samples
-        every identity whose residual is not 0 as built.
+        The largest residual (``sympy.count_ops``) an exact proof is tried on; 0 samples
+        every identity whose residual is not 0 as built.  Default: the evaluation at random
+        points modulo a prime at any size, the reduction up to `SYMBOLIC_MAX_OPS`.
     points : int, optional
         Number of random points of the numerical check.
 
@@ -364,7 +370,16 @@ def certify(model: Model, rf: RegularForm, d: Design, domain: Domain,
             holds = sympy.expand(identity.lhs - identity.rhs) == 0
             results.append(IdentityResult(identity.name, holds, "symbolic", 0.0 if holds else float("inf")))
             continue
-        if prove_symbolically(identity.lhs - identity.rhs, max_ops):
+        residual = identity.lhs - identity.rhs
+        if residual == 0:  # cancels as built
+            results.append(IdentityResult(identity.name, True, "symbolic", 0.0))
+            continue
+        exact = zero_test(residual) if max_ops is None or (
+            max_ops > 0 and sympy.count_ops(residual) <= max_ops) else None
+        if exact is not None and exact.zero:
+            results.append(IdentityResult(identity.name, True, exact.method, 0.0))
+            continue
+        if prove_symbolically(residual, SYMBOLIC_MAX_OPS if max_ops is None else max_ops):
             results.append(IdentityResult(identity.name, True, "symbolic", 0.0))
             continue
         if sample is None:

@@ -21,6 +21,7 @@ import sympy
 from ibismc_sym.core.symbols import X
 from ibismc_sym.model.loading import Model
 from ibismc_sym.synthesis.regular_form import RegularForm
+from ibismc_sym.synthesis.simplify import SIMPLIFY_MAX_OPS, bounded_simplify, is_zero
 
 __all__ = ["ViscousTerm", "viscous_terms", "friction_effects"]
 
@@ -65,7 +66,8 @@ class ViscousTerm:
 
 def _linear_part(expr: sympy.Expr, v: sympy.Symbol, velocities: tuple[sympy.Symbol, ...]) -> sympy.Expr:
     """v * d expr/dv at zero velocities: the term linear in v (quadratic terms drop out)."""
-    return sympy.factor(sympy.cancel(sympy.together(v * sympy.diff(expr, v).subs({w: 0 for w in velocities}))))
+    linear = sympy.cancel(sympy.together(v * sympy.diff(expr, v).subs({w: 0 for w in velocities})))
+    return sympy.factor(linear) if sympy.count_ops(linear) <= SIMPLIFY_MAX_OPS else linear
 
 
 def viscous_terms(model: Model, rf: RegularForm) -> list[ViscousTerm]:
@@ -91,9 +93,11 @@ def viscous_terms(model: Model, rf: RegularForm) -> list[ViscousTerm]:
         f2 = _linear_part(model.M21, v, velocities)
         if f1 == 0 and f2 == 0:
             continue
-        residual = sympy.simplify(sympy.cancel(sympy.together((f1 - rf.G_prime * f2).xreplace(to_x))))
-        to_delta2 = sympy.simplify(X[3] * sympy.diff(residual, X[3]))
-        to_H1d = sympy.simplify(residual - to_delta2)
+        residual = bounded_simplify(sympy.cancel(sympy.together((f1 - rf.G_prime * f2).xreplace(to_x))))
+        if is_zero(residual):
+            residual = sympy.Integer(0)
+        to_delta2 = bounded_simplify(X[3] * sympy.diff(residual, X[3]))
+        to_H1d = bounded_simplify(residual - to_delta2)
         found.append(ViscousTerm(str(v), coordinate, role, f1, f2, residual, to_H1d, to_delta2))
     return found
 
@@ -103,7 +107,7 @@ def _input_velocity_terms(model: Model) -> list[str]:
     U = model.symbol(model.transformed_input)
     u = model.physical_input_expr
     at_rest = {dp1: 0, dp2: 0, U: 0}
-    return [str(v) for v in (dp1, dp2) if sympy.simplify(sympy.diff(u, v).subs(at_rest)) != 0]
+    return [str(v) for v in (dp1, dp2) if not is_zero(sympy.diff(u, v).subs(at_rest))]
 
 
 def friction_effects(model: Model, rf: RegularForm) -> list[str]:
@@ -153,7 +157,7 @@ def _delta2_sentence(rf: RegularForm, terms: list[ViscousTerm]) -> str:
     if rf.delta2 == 0:
         return "delta2 = 0: H1 does not depend on x4 and the design compensates all of H1."
     friction = sympy.Add(*[t.to_delta2 for t in terms])
-    rest = sympy.simplify(rf.delta2 - friction)
+    rest = bounded_simplify(rf.delta2 - friction)
     listed = []
     if friction != 0:
         listed.append(f"{friction} from friction (linear in x4)")

@@ -16,12 +16,13 @@ import sympy
 from ibismc_sym.core.errors import RegularFormError
 from ibismc_sym.core.symbols import U_SYM, X
 from ibismc_sym.model.loading import Model
-from ibismc_sym.synthesis.simplify import cancel_trig, compact
+from ibismc_sym.synthesis.antiderivative import ChebyshevG, antiderivative
+from ibismc_sym.synthesis.simplify import bounded_simplify, cancel_trig, compact, is_zero
 from ibismc_sym.synthesis.singularities import describe, find_removable, sample_points
 from ibismc_sym.synthesis.smoothness import check_smooth
 
 __all__ = ["SEARCH_BOUND", "DEFAULT_HALF_WIDTH", "RegularForm", "g_prime_of", "singular_mask",
-           "actuated_interval", "antiderivative", "sampling_box", "without_removable", "invert_input_map",
+           "actuated_interval", "sampling_box", "without_removable", "invert_input_map",
            "derive_regular_form"]
 
 
@@ -63,6 +64,8 @@ class RegularForm:
         Remarks for the report.
     transformed_input : sympy.Expr or None, optional
         U in q, u and the parameters (the model's symbols).
+    G_series : ChebyshevG or None, optional
+        Where G has no closed form: its Chebyshev series (G is then a `SeriesG`), with its error bound.
     """
 
     p2: sympy.Symbol  # the actuated coordinate G is a function of
@@ -79,10 +82,7 @@ class RegularForm:
     G_check: str  # how G was checked real, and the largest deviation from quadrature
     notes: tuple[str, ...]
     transformed_input: sympy.Expr | None = None  # U in q, u and the parameters (the model's symbols)
-
-
-QUADRATURE_TOLERANCE = 1e-8  # G against quadrature of G' (relative, or absolute below 1)
-QUADRATURE_NODES = 96  # Gauss-Legendre nodes of that quadrature
+    G_series: ChebyshevG | None = None  # G's series where it has no closed form
 
 
 def _numeric(expr: sympy.Expr, arg: sympy.Symbol, model: Model) -> Callable[..., Any]:
@@ -113,7 +113,7 @@ def g_prime_of(model: Model) -> sympy.Expr:
         raise RegularFormError("dynamics.M22: M22 is identically 0: the actuated coordinate is not driven by U")
     if model.M12 == 0:
         return sympy.Integer(0)
-    ratio = sympy.simplify(model.M12 / model.M22)
+    ratio = bounded_simplify(model.M12 / model.M22)
     offending = sorted(ratio.free_symbols - {p2} - set(model.parameter_symbols), key=str)
     if offending:
         names = ", ".join(f"'{s}'" for s in offending)
@@ -121,40 +121,6 @@ def g_prime_of(model: Model) -> sympy.Expr:
             f"dynamics.M12, dynamics.M22: no regular form: M12/M22 = {ratio} depends on {names}, "
             f"it may depend on the actuated coordinate '{p2}' alone (docs/method.md, section 2)")
     return ratio
-
-
-def _log_pairs_to_atanh(expr: sympy.Expr) -> sympy.Expr:
-    """c log(k + s) - c log(k - s) -> 2 c atanh(s / k): the real form of a log difference."""
-    terms = list(sympy.Add.make_args(sympy.expand(expr)))
-    logs = [(t.as_independent(sympy.log)[0], t.as_independent(sympy.log)[1]) for t in terms]
-    used: set[int] = set()
-    out = []
-    for i, (ci, li) in enumerate(logs):
-        if i in used or not isinstance(li, sympy.log):
-            continue
-        for j in range(i + 1, len(logs)):
-            cj, lj = logs[j]
-            if j in used or not isinstance(lj, sympy.log) or sympy.simplify(ci + cj) != 0:
-                continue
-            a, b = li.args[0], lj.args[0]
-            k = sympy.simplify((a + b) / 2)
-            if k.free_symbols - expr.free_symbols == set() and k.is_positive:
-                s = sympy.simplify((a - b) / 2)
-                out.append(2 * ci * sympy.atanh(sympy.simplify(s / k)))
-                used.update((i, j))
-                break
-    rest = [t for i, t in enumerate(terms) if i not in used]
-    return sympy.Add(*out, *rest)
-
-
-def _realify_logs(expr: sympy.Expr, p2: sympy.Symbol, model: Model, grid: np.ndarray) -> sympy.Expr:
-    """Replace log(A) by log(-A) + i pi where A < 0 all over the grid (principal branch)."""
-    replacements = {}
-    for lg in expr.atoms(sympy.log):
-        values = np.asarray(_numeric(lg.args[0], p2, model)(grid), dtype=complex) * np.ones_like(grid)
-        if np.all(np.abs(values.imag) < 1e-12) and np.all(values.real < 0):
-            replacements[lg] = sympy.log(sympy.expand(-lg.args[0])) + sympy.I * sympy.pi
-    return sympy.expand(expr.xreplace(replacements)) if replacements else expr
 
 
 def singular_mask(values: np.ndarray) -> np.ndarray:
@@ -219,67 +185,6 @@ def actuated_interval(g_prime: sympy.Expr, p2: sympy.Symbol, model: Model) -> tu
     if g_prime == 0:
         return float(lo), float(hi)
     return _finite_interval(_numeric(g_prime, p2, model), lo, hi)
-
-
-def antiderivative(g_prime: sympy.Expr, p2: sympy.Symbol, model: Model) -> tuple[sympy.Expr, str]:
-    """Real G with G' = g_prime and G(0) = 0, checked against quadrature on the domain.
-
-    Logarithms negative all over the interval are taken on their real branch and pairs
-    c log(k + s) - c log(k - s) are written 2 c atanh(s/k) (eq. 3, docs/method.md, section 2).
-
-    Parameters
-    ----------
-    g_prime : sympy.Expr
-        G'(p2) = M12/M22.
-    p2 : sympy.Symbol
-        The actuated coordinate.
-    model : Model
-        Gives the domain and the parameter values for the check.
-
-    Returns
-    -------
-    tuple of (sympy.Expr, str)
-        G in p2, and how it was checked: real at 41 points of `actuated_interval`, and within
-        `QUADRATURE_TOLERANCE` of quadrature there.
-
-    Raises
-    ------
-    RegularFormError
-        Where sympy finds no closed-form antiderivative, G is not real or not finite at a
-        checked point, or it deviates from quadrature by more than `QUADRATURE_TOLERANCE`.
-    """
-    if g_prime == 0:
-        return sympy.Integer(0), "G = 0 (M12 = 0: the model is already regular)"
-    F = sympy.integrate(g_prime, p2)
-    if F.has(sympy.Integral):
-        raise RegularFormError(f"dynamics.M12, dynamics.M22: no closed-form antiderivative G of M12/M22 = {g_prime}")
-    G = F - F.subs(p2, 0)
-    lo, hi = actuated_interval(g_prime, p2, model)
-    grid = np.linspace(lo, hi, 41)
-    if G.has(sympy.log):
-        G = _realify_logs(G, p2, model, grid)
-        G = _log_pairs_to_atanh(G)
-    G = compact(G)
-    gp = _numeric(g_prime, p2, model)
-    gf = _numeric(G, p2, model)
-    worst = 0.0
-    nodes, weights = np.polynomial.legendre.leggauss(QUADRATURE_NODES)
-    for p in grid:
-        # Gauss-Legendre on [0, p]: G' is smooth on the working interval, so the rule is exact to
-        # round-off far inside the tolerance
-        exact = 0.5 * p * float(np.sum(weights * np.asarray(gp(0.5 * p * (nodes + 1.0)), dtype=float)))
-        value = complex(gf(p))
-        if abs(value.imag) > 1e-9 or not np.isfinite(value.real):
-            raise RegularFormError(
-                f"dynamics.M12, dynamics.M22: G = {G} is not real at {p2} = {p:.6g}; "
-                "no real antiderivative of M12/M22 was found")
-        worst = max(worst, abs(value.real - exact) / max(1.0, abs(exact)))
-    if worst > QUADRATURE_TOLERANCE:
-        raise RegularFormError(f"dynamics.M12, dynamics.M22: G = {G} disagrees with quadrature of M12/M22 "
-                               f"by {worst:.3g} on the domain")
-    # the tolerance, not the deviation: its digits are round-off, and differ with the machine's libm
-    return G, (f"real on [{lo:.6g}, {hi:.6g}], within {QUADRATURE_TOLERANCE:g} (relative) of quadrature "
-               f"at 41 points")
 
 
 def sampling_box(model: Model, p2_interval: tuple[float, float]) -> dict[sympy.Symbol, tuple[float, float]]:
@@ -386,6 +291,11 @@ def invert_input_map(model: Model, U: sympy.Symbol) -> sympy.Expr:
         When input.u has no unique solution for U.
     """
     u = model.symbol(model.physical_input)
+    expr = sympy.sympify(model.physical_input_expr)
+    slope = sympy.diff(expr, U)
+    if U not in slope.free_symbols and not is_zero(slope):
+        # affine in U (every `mechanics` model, and most written by hand): one division, not a solve
+        return sympy.expand((u - expr.subs(U, 0)) / slope)
     try:
         solutions = sympy.solve(sympy.Eq(u, model.physical_input_expr), U, dict=True)
     except NotImplementedError:
@@ -422,8 +332,9 @@ def derive_regular_form(model: Model) -> RegularForm:
         Where the plant uses sign() or abs() of the state.
     RegularFormError
         Where M11..M22 are not finite at the equilibrium, input.u cannot be solved uniquely
-        for U, M12/M22 is not a function of p2 alone, G has no real closed form, U does not
-        cancel from H1, or a removable 0/0 cannot be cancelled.
+        for U, M12/M22 is not a function of p2 alone or not finite and real on the interval (G
+        has then neither a closed form nor a series), U does not cancel from H1, or a removable
+        0/0 cannot be cancelled.
     """
     check_smooth(model)
     _check_finite_at_rest(model)
@@ -431,7 +342,7 @@ def derive_regular_form(model: Model) -> RegularForm:
     U = model.symbol(model.transformed_input)
     U_of_u = invert_input_map(model, U)
     g_prime = g_prime_of(model)
-    G, G_check = antiderivative(g_prime, p2, model)
+    G, G_check, G_series = antiderivative(g_prime, p2, model, actuated_interval(g_prime, p2, model))
     notes = ("M12 = 0: the model is already in regular form (G = 0)",) if g_prime == 0 else ()
 
     x_to_q = (X[0] + G.subs(p2, X[2]), X[1] + g_prime.subs(p2, X[2]) * X[3], X[2], X[3])
@@ -442,7 +353,7 @@ def derive_regular_form(model: Model) -> RegularForm:
     r_ddot = (model.M11 + model.M12 * U - sympy.diff(g_prime, p2) * dp2**2
               - g_prime * (model.M21 + model.M22 * U))
     H1_with_U = r_ddot.xreplace(to_x) if to_x else r_ddot
-    if sympy.simplify(sympy.diff(H1_with_U, U)) != 0:
+    if not is_zero(sympy.diff(H1_with_U, U)):
         raise RegularFormError("dynamics.M12, dynamics.M22: U does not cancel from H1 = r'': M12/M22 is not G'")
     box = sampling_box(model, actuated_interval(g_prime, p2, model))
     H1 = without_removable({"H1": compact(H1_with_U.subs(U, 0))}, model, box)["H1"]
@@ -457,5 +368,5 @@ def derive_regular_form(model: Model) -> RegularForm:
         H1=H1, H2=forms["H2"], G2=forms["G2"], H1d=forms["H1d"], delta2=forms["delta2"],
         q_to_x=q_to_x, x_to_q=x_to_q,
         physical_input=forms["u"].xreplace({U: U_SYM}),  # the design's own U, whatever the file calls it
-        G_check=G_check, notes=notes, transformed_input=U_of_u,
+        G_check=G_check, notes=notes, transformed_input=U_of_u, G_series=G_series,
     )

@@ -16,7 +16,9 @@ from __future__ import annotations
 
 import sympy
 
-__all__ = ["SIMPLIFY_MAX_OPS", "compact", "cancel_trig", "tan_as_sin_cos"]
+from ibismc_sym.synthesis.zero_test import zero_test
+
+__all__ = ["SIMPLIFY_MAX_OPS", "compact", "bounded_simplify", "is_zero", "cancel_trig", "tan_as_sin_cos"]
 
 # sympy.simplify (its trigsimp and factor above all) is tried only on expressions of at most this
 # many operations: its cost grows steeply with the size (0.05 s at 15 operations, 1.3 s at 66,
@@ -140,3 +142,44 @@ def compact(expr: sympy.Expr) -> sympy.Expr:
 
 def _size(expr: sympy.Expr) -> tuple[int, int]:
     return sympy.count_ops(expr), len(str(expr))
+
+
+def bounded_simplify(expr: sympy.Expr) -> sympy.Expr:
+    """sympy.simplify where `expr` has at most `SIMPLIFY_MAX_OPS` operations, else its rational form
+    over one denominator (cancel): equal to `expr` either way, cheap where it is large.
+
+    Parameters
+    ----------
+    expr : sympy.Expr
+
+    Returns
+    -------
+    sympy.Expr
+    """
+    expr = sympy.sympify(expr)
+    if sympy.count_ops(expr) <= SIMPLIFY_MAX_OPS:
+        return sympy.simplify(expr)
+    return sympy.cancel(sympy.together(expr))
+
+
+def is_zero(expr: sympy.Expr) -> bool:
+    """Whether `expr` is identically 0: exact evaluation at random points (ibismc_sym.synthesis.zero_test)
+    first, then, for a small expression that test does not settle, sympy.simplify.
+
+    Parameters
+    ----------
+    expr : sympy.Expr
+
+    Returns
+    -------
+    bool
+        True where proved 0 (by the zero test, with its stated probability of error); False where
+        not (nonzero, or not shown zero).
+    """
+    expr = sympy.sympify(expr)
+    if expr == 0:
+        return True
+    verdict = zero_test(expr)
+    if verdict is not None and verdict.zero:
+        return True
+    return bool(bounded_simplify(expr) == 0)
