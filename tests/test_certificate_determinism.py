@@ -20,25 +20,34 @@ from ibismc_sym.synthesis.stages import synthesize
 ROOT = Path(__file__).resolve().parents[1]
 NUMERIC = "numeric (1000 points, float64)"
 SYMBOLIC = "symbolic"
+EXACT = "exact"  # the evaluation at random points modulo a prime (its degree and probability stated)
 # Every bundled example's certificate, method per identity in the order of synthesis.json (e1', e2',
-# e3', sigma', e4', V'), as the forked, time-bounded proof of before gave them: e2' of the two
-# models with friction on the pivot is not reduced to 0 (delta2 brings a second angle's atoms) and
-# is sampled.
+# e3', sigma', e4', V'): e1' cancels as built and V' is algebra in abstract symbols ("symbolic"), the
+# others are proved by the exact evaluation, but e2' of the models with friction on the pivot, which
+# neither that nor the reduction shows zero (delta2 brings a second angle's atoms): it is sampled.
+PROVED = [SYMBOLIC, EXACT, EXACT, EXACT, EXACT, SYMBOLIC]
+FRICTION = [SYMBOLIC, NUMERIC, EXACT, EXACT, EXACT, SYMBOLIC]
 EXPECTED = {
-    "ball_and_beam": [SYMBOLIC] * 6,
-    "ball_and_beam_friction": [SYMBOLIC] * 6,
-    "cart_pendulum": [SYMBOLIC] * 6,
-    "cart_pendulum_dc_motor": [SYMBOLIC, NUMERIC] + [SYMBOLIC] * 4,
-    "cart_pendulum_dc_motor_encoders": [SYMBOLIC, NUMERIC] + [SYMBOLIC] * 4,
-    "cart_pendulum_encoders": [SYMBOLIC] * 6,
-    "cart_pendulum_friction": [SYMBOLIC, NUMERIC] + [SYMBOLIC] * 4,
-    "cart_pendulum_quiet": [SYMBOLIC] * 6,
-    "cart_pendulum_robust": [SYMBOLIC] * 6,
-    "inertia_wheel_pendulum": [SYMBOLIC] * 6,
-    "inertia_wheel_pendulum_friction": [SYMBOLIC] * 6,
-    "tora": [SYMBOLIC] * 6,
-    "tora_friction": [SYMBOLIC] * 6,
+    "ball_and_beam": PROVED,
+    "ball_and_beam_friction": PROVED,
+    "cart_pendulum": PROVED,
+    "cart_pendulum_dc_motor": FRICTION,
+    "cart_pendulum_dc_motor_encoders": FRICTION,
+    "cart_pendulum_encoders": PROVED,
+    "cart_pendulum_friction": FRICTION,
+    "cart_pendulum_quiet": PROVED,
+    "cart_pendulum_robust": PROVED,
+    "inertia_wheel_pendulum": PROVED,
+    "inertia_wheel_pendulum_friction": PROVED,
+    "tora": PROVED,
+    "tora_friction": PROVED,
 }
+
+
+def kinds(methods) -> list[str]:
+    """Each method as its kind: the exact evaluation's text carries its degree bound and probability."""
+    return [EXACT if m.startswith("exact (Schwartz-Zippel: ") and "error probability <= " in m else m
+            for m in methods]
 
 
 def test_every_example_is_in_the_table():
@@ -55,7 +64,7 @@ SAME_PLANT = {"cart_pendulum_encoders", "cart_pendulum_dc_motor_encoders"}
 @pytest.mark.parametrize("name", sorted(set(EXPECTED) - SAME_PLANT))
 def test_every_example_gets_the_same_methods(name):
     s = synthesize(load_model(str(ROOT / "examples" / f"{name}.yaml")))
-    assert [c.method for c in s.certificate] == EXPECTED[name]
+    assert kinds(c.method for c in s.certificate) == EXPECTED[name]
     assert all(c.holds for c in s.certificate)
 
 
@@ -79,7 +88,8 @@ def a_clock_that_races_and_no_processes(monkeypatch):
 def test_the_method_does_not_depend_on_a_clock_or_a_process(cart_synthesis, a_clock_that_races_and_no_processes):
     s = cart_synthesis
     results = certify(s.model, s.regular_form, s.design, s.domain)
-    assert [r.method for r in results] == [c.method for c in s.certificate] == [SYMBOLIC] * 6
+    assert [r.method for r in results] == [c.method for c in s.certificate]
+    assert kinds(r.method for r in results) == PROVED
     assert all(r.holds for r in results)
 
 
@@ -92,8 +102,8 @@ def test_the_method_follows_the_size_of_the_residual(cart_synthesis):
     assert prove_symbolically(residual, max_ops=size) is True
     assert prove_symbolically(residual, max_ops=size - 1) is None  # too large: not tried
     at_bound = certify(s.model, s.regular_form, s.design, s.domain, max_ops=size - 1, points=200)
-    methods = {r.identity.split(" =")[0]: r.method for r in at_bound}
-    assert methods["sigma'"].startswith("numeric") and methods["e3'"] == SYMBOLIC
+    methods = {r.identity.split(" =")[0]: kinds([r.method])[0] for r in at_bound}
+    assert methods["sigma'"].startswith("numeric") and methods["e3'"] == EXACT
     assert all(r.holds for r in at_bound)
 
 

@@ -1,20 +1,18 @@
 """The certificate: the Lyapunov identities of docs/method.md, section 3, proved along the closed loop.
 
-Each identity lhs = rhs is proved exactly first, cheapest method first: the
-residual is evaluated exactly at random points modulo a prime, each sin(a),
-cos(a) written in tan(a/2) (ibismc_sym.synthesis.zero_test: Schwartz-Zippel,
-with the degree bound and the probability of error stated in the method).
-Where that does not show it zero (atoms related otherwise, sin(2a) beside
-sin(a)), the residual, with tan written as sin/cos, is brought over one
-denominator and its numerator, a polynomial in sin(a), cos(a) and the other
-atoms, is reduced modulo sin(a)^2 + cos(a)^2 - 1 ("symbolic").  Where the
-residual is too large for that (more than SYMBOLIC_MAX_OPS operations, or a
-numerator of more than SYMBOLIC_MAX_TERMS terms), or the reduction is
-inconclusive, the residual is evaluated at random points of the domain.  The decision depends on the size of the problem alone,
-never on a clock, so a model gets the same methods on every machine (and so
-the same synthesis.json), and the proof runs in the calling process: a dask
-worker, which cannot start children, certifies too.  The run's symbolic
-budget (ibismc_sym.core.budget) bounds the time of a proof that is attempted.
+Each identity lhs = rhs is proved exactly first, cheapest method first: the residual is evaluated
+exactly at random points modulo a prime, each sin(a), cos(a) written in tan(a/2)
+(ibismc_sym.synthesis.zero_test: Schwartz-Zippel, with the degree bound and the probability of error
+stated in the method). Where that does not show it zero (atoms related otherwise, sin(2a) beside
+sin(a)), the residual, with tan written as sin/cos, is brought over one denominator and its
+numerator, a polynomial in sin(a), cos(a) and the other atoms, is reduced modulo sin(a)^2 + cos(a)^2
+- 1 ("symbolic").  Where the residual is too large for that (more than SYMBOLIC_MAX_OPS operations,
+or a numerator of more than SYMBOLIC_MAX_TERMS terms), or the reduction is inconclusive, the
+residual is evaluated at random points of the domain. The decision depends on the size of the
+problem alone, never on a clock, so a model gets the same methods on every machine (and so the same
+synthesis.json), and the proof runs in the calling process: a dask worker, which cannot start
+children, certifies too.  The run's symbolic budget (ibismc_sym.core.budget) bounds the time of a
+proof that is attempted.
 
 Numerical tolerance (relative): every term is a float64 evaluation of an
 expression of at most a few thousand operations; its rounding error is about

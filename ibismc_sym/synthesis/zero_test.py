@@ -7,14 +7,14 @@ function once each sin(a), cos(a), tan(a) is written in t_a = tan(a/2):
     sin a = 2 t/(1 + t^2),  cos a = (1 - t^2)/(1 + t^2),  tan a = 2 t/(1 - t^2)
 
 (so sin^2 + cos^2 = 1 holds exactly), and every other function value, every symbol, and pi are
-independent variables (so is any other node: a square root, a piecewise function: an identity
-in independent variables holds whatever their values).  Its value at a point with coordinates drawn uniformly from the integers
-modulo the prime P = 2^61 - 1 is computed exactly in that field, node by node over the expression's
-tree (shared subtrees once).  Along the tree a degree bound D of a numerator is carried (a sum of
-fractions over the product of their denominators, and so on).  If the expression is not identically
-zero, that numerator is a nonzero polynomial of degree at most D, which vanishes at a uniformly
-random point with probability at most D/P (Schwartz-Zippel lemma); at k independent points, at
-most (D/P)^k.  A point where a denominator vanishes is drawn again.
+independent variables (so is any other node: a square root, a piecewise function: an identity in
+independent variables holds whatever their values).  Its value at a point with coordinates drawn
+uniformly from the integers modulo the prime P = 2^61 - 1 is computed exactly in that field, node by
+node over the expression's tree (shared subtrees once).  Along the tree a degree bound D of a
+numerator is carried (a sum of fractions over the product of their denominators, and so on).  If the
+expression is not identically zero, that numerator is a nonzero polynomial of degree at most D,
+which vanishes at a uniformly random point with probability at most D/P (Schwartz-Zippel lemma); at
+k independent points, at most (D/P)^k.  A point where a denominator vanishes is drawn again.
 
 The test is one-sided as the certificate needs it: "zero" is a proof with the stated probability of
 error; "not zero" means that the expression is not zero as a rational function of independent
