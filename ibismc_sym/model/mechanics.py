@@ -195,6 +195,11 @@ def derive(coordinates: Sequence[sympy.Symbol], velocities: Sequence[sympy.Symbo
     if values is not None:
         at_rest = {**{c: 0 for c in q}, **values}
         m11, det0 = (sympy.sympify(e).subs(at_rest) for e in (inertia[0][0], det))
+        if m11.is_number and det0.is_number and not (m11.is_extended_real and det0.is_extended_real
+                                                     and m11.is_finite and det0.is_finite):
+            raise MechanicsProblem("kinetic", "the kinetic energy's inertia is not finite at q = 0 with these "
+                                   f"parameter values (d2T/d{_name(v[0])}^2 = {m11}, det d2T/dq'dq' = {det0}): "
+                                   "a length, radius or mass of 0 in a denominator?")
         if m11.is_number and det0.is_number and not (float(m11) > 0 and float(det0) > 0):
             raise MechanicsProblem("kinetic", "the kinetic energy is not positive definite at q = 0 "
                                    f"(d2T/d{_name(v[0])}^2 = {float(m11):.6g}, det d2T/dq'dq' = {float(det0):.6g})")

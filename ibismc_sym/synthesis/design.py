@@ -17,6 +17,7 @@ from ibismc_sym.core.errors import AssumptionError
 from ibismc_sym.core.symbols import CHI, ETA, KAPPA, SIGMA, U_SYM, R, T, W, X, Z
 from ibismc_sym.model.loading import Model
 from ibismc_sym.synthesis.assumptions import Domain, Factorization
+from ibismc_sym.synthesis.degenerate import check_finite
 from ibismc_sym.synthesis.regular_form import RegularForm, actuated_interval, sampling_box
 from ibismc_sym.synthesis.singularities import describe, find_removable, sample_points
 
@@ -275,6 +276,7 @@ def check_removable(model: Model, rf: RegularForm, design: Design, fact: Factori
     values.update({k: model.gains[f"kappa{i}"] for i, k in enumerate(KAPPA, 1)})
     values.update({k: model.gains[f"eta{i}"] for i, k in enumerate(ETA, 1)})
     exprs = design_expressions(design, fact)
+    check_finite(exprs, model, "design (with the model's gains)", values, error=AssumptionError)
     numeric = {k: sympy.sympify(e.xreplace(values)) for k, e in exprs.items()}
     symbols = (*X, *aux)
     points = sample_points(list(numeric.values()), symbols, box)

@@ -17,6 +17,7 @@ from ibismc_sym.core.errors import RegularFormError
 from ibismc_sym.core.symbols import U_SYM, X
 from ibismc_sym.model.loading import Model
 from ibismc_sym.synthesis.antiderivative import ChebyshevG, antiderivative
+from ibismc_sym.synthesis.degenerate import check_finite
 from ibismc_sym.synthesis.simplify import bounded_simplify, cancel_trig, compact, is_zero
 from ibismc_sym.synthesis.singularities import describe, find_removable, sample_points
 from ibismc_sym.synthesis.smoothness import check_smooth
@@ -337,11 +338,17 @@ def derive_regular_form(model: Model) -> RegularForm:
         0/0 cannot be cancelled.
     """
     check_smooth(model)
+    plant = "mechanics" if getattr(model, "mechanics", None) is not None else "dynamics"
+    check_finite({key: getattr(model, key) for key in ("M11", "M12", "M21", "M22")}, model, plant)
+    check_finite({"input.u": model.physical_input_expr}, model,
+                 "mechanics.input" if plant == "mechanics" else "input.u")
     _check_finite_at_rest(model)
     p1, dp1, p2, dp2 = model.state_symbols
     U = model.symbol(model.transformed_input)
     U_of_u = invert_input_map(model, U)
     g_prime = g_prime_of(model)
+    check_finite({"G' = M12/M22": g_prime}, model, f"{plant}: no regular form" if plant == "mechanics"
+                 else "dynamics.M12, dynamics.M22: no regular form")
     G, G_check, G_series = antiderivative(g_prime, p2, model, actuated_interval(g_prime, p2, model))
     notes = ("M12 = 0: the model is already in regular form (G = 0)",) if g_prime == 0 else ()
 
@@ -363,6 +370,8 @@ def derive_regular_form(model: Model) -> RegularForm:
         "H2": compact(model.M21.xreplace(to_x)), "G2": compact(model.M22.xreplace(to_x)),
         "u": model.physical_input_expr.xreplace(to_x),
     }, model, {**box, U: (-1.0, 1.0)}, extra=(U,))
+    check_finite({"H1": H1, **{k: forms[k] for k in ("H1d", "delta2", "H2", "G2", "u")}}, model,
+                 f"{plant}: the regular form")
     return RegularForm(
         p2=p2, G=forms["G"].subs(X[2], p2), G_prime=forms["G'"].subs(X[2], p2),
         H1=H1, H2=forms["H2"], G2=forms["G2"], H1d=forms["H1d"], delta2=forms["delta2"],

@@ -1,0 +1,97 @@
+"""Degenerate plants named: an expression that is infinite, undefined or divided by an identical 0
+with the model's parameter values, and what causes it.
+
+A model can load and still degenerate once its numbers are in: a pendulum of mass 0 makes G' =
+M12/M22 = -(Jp + l^2 m)/(l m cos(theta)) a division by 0.  Every symbolic stage passes the
+expressions it is about to evaluate numerically through `check_finite` first, which refuses zoo, oo
+and nan (as built, or once the parameter values are substituted) and a denominator that vanishes
+identically, and names the factor of the denominator and the parameters (or coordinates) in it.
+"""
+
+from __future__ import annotations
+
+from typing import Mapping
+
+import sympy
+
+from ibismc_sym.core.errors import IbismcError, RegularFormError
+from ibismc_sym.model.loading import Model
+
+__all__ = ["BAD_VALUES", "check_finite"]
+
+BAD_VALUES = (sympy.zoo, sympy.oo, -sympy.oo, sympy.nan)
+
+
+def _bad(expr: sympy.Expr) -> bool:
+    return any(expr.has(v) for v in BAD_VALUES)
+
+
+def _names(symbols: set[sympy.Basic], values: Mapping[sympy.Symbol, float]) -> str:
+    parts = []
+    for s in sorted(symbols, key=str):
+        parts.append(f"{s} = {float(values[s]):g}" if s in values else f"{s}")
+    return ", ".join(parts)
+
+
+def _vanishing_factors(expr: sympy.Expr, values: Mapping[sympy.Symbol, float]) -> list[sympy.Expr]:
+    """Factors of expr's denominators (bases of negative powers) that are identically 0 with the values."""
+    found = []
+    for power in sympy.preorder_traversal(expr):
+        if not (isinstance(power, sympy.Pow) and power.exp.is_negative):
+            continue
+        for factor in sympy.Mul.make_args(power.base):
+            if factor.is_number or factor in found:
+                continue
+            try:
+                numeric = sympy.sympify(factor).xreplace(values)
+            except (TypeError, ValueError):  # pragma: no cover - xreplace of numbers does not fail
+                continue
+            if numeric.is_zero or (numeric.free_symbols and sympy.expand(numeric) == 0):
+                found.append(factor)
+    return found
+
+
+def check_finite(exprs: Mapping[str, sympy.Expr], model: Model, where: str,
+                 values: Mapping[sympy.Symbol, float] | None = None,
+                 error: type[IbismcError] = RegularFormError) -> None:
+    """Raise `error` naming the first expression that is zoo, oo or nan, or divides by an identical 0.
+
+    Parameters
+    ----------
+    exprs : mapping of str to sympy.Expr
+        Name (as the user reads it, e.g. "G' = M12/M22") -> expression.
+    model : Model
+        Gives the parameter values.
+    where : str
+        The model keys the expressions come from, the message's prefix (e.g. "dynamics.M12, dynamics.M22").
+    values : mapping, optional
+        Further values (the gains) substituted with the parameters'.
+    error : type, optional
+        The exception raised (exit status 3 for RegularFormError and AssumptionError).
+
+    Raises
+    ------
+    IbismcError
+        Of type `error`, naming the expression, the vanishing factor and the parameters in it.
+    """
+    numbers = {k: sympy.sympify(v) for k, v in {**model.parameter_values(), **(values or {})}.items()}
+    for name, expr in exprs.items():
+        expr = sympy.sympify(expr)
+        if _bad(expr):
+            raise error(f"{where}: {name} = {expr} is infinite or undefined for every value of the parameters "
+                        "(a division by an expression that is identically 0)")
+        factors = _vanishing_factors(expr, numbers)
+        if factors:
+            params = set().union(*(f.free_symbols for f in factors)) & set(numbers)
+            states = set().union(*(f.free_symbols for f in factors)) - set(numbers)
+            culprit = f" with {_names(params, numbers)}" if params else ""
+            also = f" (for every {', '.join(sorted(map(str, states)))})" if states else ""
+            raise error(f"{where}: {name} divides by {factors[0]}, which is 0{culprit}{also}: the model degenerates "
+                        "with these parameter values (a mass, inertia or length of 0, or parameters that cancel)")
+        try:
+            numeric = expr.xreplace(numbers)
+        except (TypeError, ValueError):  # pragma: no cover - numbers substitute
+            continue
+        if _bad(numeric):
+            raise error(f"{where}: {name} is infinite or undefined with these parameter values "
+                        f"({_names(expr.free_symbols & set(numbers), numbers)})")
