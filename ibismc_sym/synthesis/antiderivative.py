@@ -220,6 +220,8 @@ class SeriesG(sympy.Function):
     _lambdacode = _numpycode
 
     def _pythoncode(self, printer: Any) -> str:
+        if hasattr(printer, "_print_SeriesG"):  # the generated module's own printer: its _g_series
+            return printer._print_SeriesG(self)
         # floats with `math` (lambdify's "math" module): the series' sum, Clenshaw's value to rounding
         s = self.series
         return (f"(lambda t: sum(c*math.cos(k*math.acos(t)) for k, c in enumerate({s.coefficients!r})))"

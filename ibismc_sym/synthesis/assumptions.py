@@ -19,11 +19,12 @@ from ibismc_sym.model.loading import Model
 from ibismc_sym.synthesis.regular_form import DEFAULT_HALF_WIDTH, SEARCH_BOUND, RegularForm, singular_mask
 from ibismc_sym.synthesis.simplify import bounded_simplify, compact, tan_as_sin_cos
 
-__all__ = ["GRID_POINTS", "ZERO_TOL", "VELOCITY_SCAN", "AssumptionResult", "Factorization",
+__all__ = ["GRID_POINTS", "INVERSE_MAX_OPS", "ZERO_TOL", "VELOCITY_SCAN", "AssumptionResult", "Factorization",
            "Domain", "check_equilibrium", "check_velocity_free", "factorize", "working_domain",
            "check_factorization", "check_input_channel", "check_design_gain"]
 
 GRID_POINTS = 2001
+INVERSE_MAX_OPS = 20  # the largest H12 whose inverse x3* = H12^-1(zeta*) is sought (the bundled ones: 1-6)
 ZERO_TOL = 1e-9
 # The sign of b is scanned with velocities up to VELOCITY_SCAN times the sampling box where
 # the model does not bound them: a pendulum swinging at a few rad/s is ordinary.
@@ -237,8 +238,12 @@ def factorize(rf: RegularForm) -> Factorization | None:
     coeff, H12 = H12_raw.as_independent(x3, as_Add=False)
     H11 = compact(ratio * coeff)
     inverse = None
+    # sympy.solve can run for minutes on a transcendental H12 (exp(sin x3), a series G): the inverse
+    # is only reported (x3*), so it is sought for small trigonometric-polynomial forms alone
+    solvable = sympy.count_ops(H12) <= INVERSE_MAX_OPS and not (
+        H12.atoms(sympy.Function) - H12.atoms(sympy.sin, sympy.cos, sympy.tan))
     try:
-        for sol in sympy.solve(sympy.Eq(H12, W), x3):
+        for sol in (sympy.solve(sympy.Eq(H12, W), x3) if solvable else ()):
             if sympy.simplify(sol.subs(W, 0)) == 0:
                 inverse = sol
                 break
