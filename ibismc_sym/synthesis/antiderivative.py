@@ -33,10 +33,13 @@ from ibismc_sym.core.errors import RegularFormError
 from ibismc_sym.model.loading import Model
 from ibismc_sym.synthesis.simplify import compact
 
-__all__ = ["CHECK_POINTS", "MAX_DEGREE", "ChebyshevG", "SeriesData", "SeriesG", "clenshaw", "quadrature", "closed_form",
+__all__ = ["CHECK_POINTS", "INTEGRATE_MAX_OPS", "MAX_DEGREE", "ChebyshevG", "SeriesData", "SeriesG", "clenshaw", "quadrature", "closed_form",
            "chebyshev_series", "antiderivative"]
 
 CHECK_POINTS = 41  # points of the interval where G is compared with quadrature
+# sympy's table integration is tried on a G' of at most this many operations: on an acrobot's (26) it
+# takes seconds to find nothing, and the bundled models' are 0-8.  A bound on the size, not a clock.
+INTEGRATE_MAX_OPS = 20
 MAX_DEGREE = 1024  # the interpolant's largest degree: beyond, G' is too rough for a series
 _EPS = float(np.finfo(float).eps)
 
@@ -320,10 +323,13 @@ def closed_form(g_prime: sympy.Expr, p2: sympy.Symbol, model: Model,
     Returns
     -------
     tuple of (sympy.Expr, str) or None
-        G and how it was checked; None where sympy's table integration finds none, or it is not
+        G and how it was checked; None where G' has more than `INTEGRATE_MAX_OPS` operations,
+        sympy's table integration (without Risch and Meijer G) finds none, or it is not
         real and finite on the interval, or it departs from quadrature by more than the tolerance.
     """
-    F = sympy.integrate(g_prime, p2, risch=False, heurisch=False)
+    if sympy.count_ops(g_prime) > INTEGRATE_MAX_OPS:
+        return None
+    F = sympy.integrate(g_prime, p2, risch=False, heurisch=False, meijerg=False)
     if F.has(sympy.Integral):
         return None
     G = F - F.subs(p2, 0)
