@@ -27,7 +27,7 @@ from typing import Iterator
 
 from ibismc_sym.core.errors import ExitStatus, IbismcError
 
-__all__ = ["BudgetExceeded", "SymbolicRun", "symbolic_budget", "time_budget", "DEFAULT_SYMBOLIC_BUDGET_S",
+__all__ = ["BudgetExceeded", "SymbolicRun", "symbolic_budget", "time_budget", "note_size", "DEFAULT_SYMBOLIC_BUDGET_S",
            "DEFAULT_STAGE_BUDGET_S", "BUDGET_VARIABLE", "OLD_BUDGET_VARIABLE", "symbolic_budget_s",
            "stage_budget_s"]
 
@@ -82,11 +82,14 @@ class SymbolicRun:
         Wall time spent in the run's stages so far.
     armed : bool
         A stage of the run is under the timer; a stage inside it does not arm it again.
+    largest : tuple of (str, int)
+        The largest expression a stage has built so far (`note_size`): what, and its operations.
     """
 
     total_s: float
     spent_s: float = 0.0
     armed: bool = False
+    largest: tuple[str, int] = ("", 0)
 
     @property
     def left_s(self) -> float:
@@ -123,14 +126,31 @@ def symbolic_budget(seconds: float | None = None) -> Iterator[SymbolicRun]:
         _RUN.reset(token)
 
 
+def note_size(what: str, operations: int) -> None:
+    """Record the size of an expression a stage built: the message of a budget run out names the largest.
+
+    Parameters
+    ----------
+    what : str
+        The expression, as the user reads it (e.g. "H1 (regular form)").
+    operations : int
+        Its size (``sympy.count_ops``).
+    """
+    run = _RUN.get()
+    if run is not None and operations > run.largest[1]:
+        run.largest = (what, int(operations))
+
+
 class _Expired(BaseException):
     """Raised by the alarm handler; a BaseException so that no `except Exception` in sympy eats it."""
 
 
 def _exceeded(stage: str, run: SymbolicRun, left: float, hint: str) -> BudgetExceeded:
+    grown = (f"; the largest expression built so far: {run.largest[0]}, {run.largest[1]} operations"
+             if run.largest[1] else "")
     return BudgetExceeded(
         f"{stage}: did not finish within the {max(left, 0.0):.3g} s left of the symbolic budget "
-        f"({run.total_s:g} s for the whole run, ${BUDGET_VARIABLE}; too large or too slow)"
+        f"({run.total_s:g} s for the whole run, ${BUDGET_VARIABLE}; too large or too slow){grown}"
         + (f"; {hint}" if hint else ""))
 
 

@@ -8,7 +8,8 @@ differ from run to run, go to timings.json beside them.
 
 from __future__ import annotations
 
-__all__ = ["DERIVATION_TEMPLATE", "derivation_markdown", "shown_path", "synthesis_dict", "residual_bound",
+__all__ = ["DERIVATION_TEMPLATE", "DERIVATION_MAX_OPS", "SIDE_FILE", "derivation_markdown",
+           "derivation_side_text", "shown_path", "synthesis_dict", "residual_bound",
            "timings_dict", "write_synthesis"]
 
 import math
@@ -40,6 +41,29 @@ def _s(expr: sympy.Expr) -> str:
 
 def _tex(expr: sympy.Expr) -> str:
     return sympy.latex(expr)
+
+
+# An expression of derivation.md with more operations than this is shown by its size, and given in
+# full (sympy's text, not LaTeX, which costs seconds at that size) in derivation-full.txt.  The bundled
+# examples' largest shown is 152 (x4* of ball_and_beam_friction): they are shown whole.
+DERIVATION_MAX_OPS = 300
+SIDE_FILE = "derivation-full.txt"
+
+
+class _BoundedTex:
+    """LaTeX of the small expressions; for a large one a summary, its text kept for the side file."""
+
+    def __init__(self) -> None:
+        self.side: list[str] = []
+
+    def __call__(self, expr: sympy.Expr) -> str:
+        if not isinstance(expr, sympy.Basic):  # a name or a number: as sympy.latex prints it
+            return sympy.latex(expr)
+        size = sympy.count_ops(expr)
+        if size <= DERIVATION_MAX_OPS:
+            return sympy.latex(expr)
+        self.side.append(f"[{len(self.side) + 1}] ({size} operations)\n{expr}\n")
+        return rf"\text{{[{len(self.side)}]: {size} operations, in full in {SIDE_FILE}}}"
 
 
 def _mechanics_tex(model: Model) -> dict[str, Any] | None:
@@ -147,6 +171,7 @@ def synthesis_dict(s: Synthesis) -> dict[str, Any]:
             "H1d": _s(rf.H1d), "delta2": _s(rf.delta2),
             "x_of_q": [_s(e) for e in rf.q_to_x],
             "G_check": rf.G_check, "notes": list(rf.notes),
+            **({"G_series": rf.G_series.as_dict()} if rf.G_series is not None else {}),
         },
         "domain": {"limits": {k: list(v) for k, v in s.domain.limits.items()},
                    "sampling_box": {k: list(v) for k, v in s.domain.box.items()}, "note": s.domain.note},
@@ -193,6 +218,9 @@ def timings_dict(s: Synthesis) -> dict[str, Any]:
 def derivation_markdown(s: Synthesis) -> str:
     """The derivation of the law in LaTeX, with the paper's equation numbers (derivation.md).
 
+    Expressions of more than `DERIVATION_MAX_OPS` operations are shown by their size and numbered;
+    `derivation_side_text` gives them in full.
+
     Parameters
     ----------
     s : Synthesis
@@ -203,15 +231,42 @@ def derivation_markdown(s: Synthesis) -> str:
     str
         The Markdown text, rendered from the template derivation.md.j2.
     """
+    return _derivation(s)[0]
+
+
+def derivation_side_text(s: Synthesis) -> str | None:
+    """The expressions derivation.md only summarizes, in full (derivation-full.txt), or None.
+
+    Parameters
+    ----------
+    s : Synthesis
+        A completed synthesis.
+
+    Returns
+    -------
+    str or None
+        One numbered entry per summarized expression, with its size and sympy's text of it.
+    """
+    return _derivation(s)[1]
+
+
+@per_synthesis
+def _derivation(s: Synthesis) -> tuple[str, str | None]:
     # Not codegen.render.render: that strips trailing blanks, and the text must keep the
     # model's description exactly as written.
     template = environment().get_template(DERIVATION_TEMPLATE)
-    return template.render(
+    tex = _BoundedTex()
+    text = template.render(
         m=s.model, rf=s.regular_form, d=s.design, s=s, path=shown_path(s.model.path),
         version=__version__, authors=", ".join(paper.AUTHORS), operation_count=s.operation_count_U(),
-        tex=_tex, name_tex=lambda name: sympy.latex(sympy.Symbol(name)),
+        tex=tex, name_tex=lambda name: sympy.latex(sympy.Symbol(name)),
         description=markdown_text(s.model.description or ""),
         friction=_friction(s), mechanics=_mechanics_tex(s.model))
+    side = None
+    if tex.side:
+        side = (f"{s.model.name}: the expressions derivation.md shows by their size (more than "
+                f"{DERIVATION_MAX_OPS} operations), in sympy's notation\n\n" + "\n".join(tex.side))
+    return text, side
 
 
 def write_synthesis(s: Synthesis, outdir: str | os.PathLike) -> Path:
@@ -233,5 +288,8 @@ def write_synthesis(s: Synthesis, outdir: str | os.PathLike) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
     write_json(folder / "synthesis.json", synthesis_dict(s), digits=None)
     write_atomic(folder / "derivation.md", derivation_markdown(s))
+    side = derivation_side_text(s)
+    if side is not None:
+        write_atomic(folder / SIDE_FILE, side)
     write_json(folder / "timings.json", timings_dict(s))
     return folder

@@ -33,8 +33,8 @@ from ibismc_sym.core.errors import RegularFormError
 from ibismc_sym.model.loading import Model
 from ibismc_sym.synthesis.simplify import compact
 
-__all__ = ["CHECK_POINTS", "INTEGRATE_MAX_OPS", "MAX_DEGREE", "ChebyshevG", "SeriesData", "SeriesG", "clenshaw", "quadrature", "closed_form",
-           "chebyshev_series", "antiderivative"]
+__all__ = ["CHECK_POINTS", "INTEGRATE_MAX_OPS", "MAX_DEGREE", "ChebyshevG", "SeriesData", "SeriesG", "clenshaw",
+           "quadrature", "closed_form", "chebyshev_series", "antiderivative"]
 
 CHECK_POINTS = 41  # points of the interval where G is compared with quadrature
 # sympy's table integration is tried on a G' of at most this many operations: on an acrobot's (26) it

@@ -16,6 +16,7 @@ import sympy
 
 from ibismc_sym.core.errors import IbismcError, RegularFormError
 from ibismc_sym.model.loading import Model
+from ibismc_sym.synthesis.zero_test import zero_test
 
 __all__ = ["BAD_VALUES", "check_finite"]
 
@@ -33,22 +34,34 @@ def _names(symbols: set[sympy.Basic], values: Mapping[sympy.Symbol, float]) -> s
     return ", ".join(parts)
 
 
-def _vanishing_factors(expr: sympy.Expr, values: Mapping[sympy.Symbol, float]) -> list[sympy.Expr]:
+def _vanishing_factors(expr: sympy.Expr, values: Mapping[sympy.Symbol, sympy.Expr]) -> list[sympy.Expr]:
     """Factors of expr's denominators (bases of negative powers) that are identically 0 with the values."""
     found = []
-    for power in sympy.preorder_traversal(expr):
-        if not (isinstance(power, sympy.Pow) and power.exp.is_negative):
+    for power in expr.atoms(sympy.Pow):
+        if not power.exp.is_negative:
             continue
         for factor in sympy.Mul.make_args(power.base):
             if factor.is_number or factor in found:
                 continue
-            try:
-                numeric = sympy.sympify(factor).xreplace(values)
-            except (TypeError, ValueError):  # pragma: no cover - xreplace of numbers does not fail
-                continue
-            if numeric.is_zero or (numeric.free_symbols and sympy.expand(numeric) == 0):
+            numeric = factor.xreplace(values)
+            if numeric.is_number:
+                vanishes = bool(numeric.is_zero)
+            else:
+                verdict = zero_test(numeric)
+                vanishes = verdict is not None and verdict.zero
+            if vanishes:
                 found.append(factor)
     return found
+
+
+def _bad_atoms(expr: sympy.Expr, values: Mapping[sympy.Symbol, sympy.Expr]) -> list[sympy.Expr]:
+    """The powers and function values of expr that are infinite or undefined with the values: sums and
+    products of finite terms are finite, so these are the only places zoo or nan can arise."""
+    bad = []
+    for atom in expr.atoms(sympy.Pow, sympy.Function):
+        if atom.free_symbols & values.keys() and _bad(atom.xreplace(values)):
+            bad.append(atom)
+    return bad
 
 
 def check_finite(exprs: Mapping[str, sympy.Expr], model: Model, where: str,
@@ -88,10 +101,7 @@ def check_finite(exprs: Mapping[str, sympy.Expr], model: Model, where: str,
             also = f" (for every {', '.join(sorted(map(str, states)))})" if states else ""
             raise error(f"{where}: {name} divides by {factors[0]}, which is 0{culprit}{also}: the model degenerates "
                         "with these parameter values (a mass, inertia or length of 0, or parameters that cancel)")
-        try:
-            numeric = expr.xreplace(numbers)
-        except (TypeError, ValueError):  # pragma: no cover - numbers substitute
-            continue
-        if _bad(numeric):
-            raise error(f"{where}: {name} is infinite or undefined with these parameter values "
-                        f"({_names(expr.free_symbols & set(numbers), numbers)})")
+        bad = _bad_atoms(expr, numbers)
+        if bad:
+            raise error(f"{where}: {name} is infinite or undefined with these parameter values: {bad[0]} with "
+                        f"{_names(bad[0].free_symbols & set(numbers), numbers)}")

@@ -13,6 +13,7 @@ from typing import Mapping
 import numpy as np
 import sympy
 
+from ibismc_sym.core.budget import note_size
 from ibismc_sym.core.errors import AssumptionError
 from ibismc_sym.core.symbols import CHI, ETA, KAPPA, SIGMA, U_SYM, R, T, W, X, Z
 from ibismc_sym.model.loading import Model
@@ -325,6 +326,7 @@ def derive_design(model: Model, rf: RegularForm, fact: Factorization | None,
     e4 = x4 - x4_star
     field = augmented_field(rf, (e1, e2, e3), U_SYM, 0)
     e4_dot = lie(e4, field)  # z' is added separately below
+    note_size("e4' = a + b U (design)", sympy.count_ops(e4_dot))
     b = sympy.diff(e4_dot, U_SYM)
     a = e4_dot.subs(U_SYM, 0)
     sigma = e4 + Z

@@ -13,6 +13,7 @@ from typing import Any, Callable
 import numpy as np
 import sympy
 
+from ibismc_sym.core.budget import note_size
 from ibismc_sym.core.errors import RegularFormError
 from ibismc_sym.core.symbols import U_SYM, X
 from ibismc_sym.model.loading import Model
@@ -360,6 +361,7 @@ def derive_regular_form(model: Model) -> RegularForm:
     r_ddot = (model.M11 + model.M12 * U - sympy.diff(g_prime, p2) * dp2**2
               - g_prime * (model.M21 + model.M22 * U))
     H1_with_U = r_ddot.xreplace(to_x) if to_x else r_ddot
+    note_size("H1 = r'' (regular form)", sympy.count_ops(H1_with_U))
     if not is_zero(sympy.diff(H1_with_U, U)):
         raise RegularFormError("dynamics.M12, dynamics.M22: U does not cancel from H1 = r'': M12/M22 is not G'")
     box = sampling_box(model, actuated_interval(g_prime, p2, model))

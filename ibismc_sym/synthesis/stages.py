@@ -86,10 +86,13 @@ def _operation_count_U(s: Synthesis) -> int:
 # What to simplify when the budget runs out in a stage.
 _HINTS = {
     "reading model": "a parameter or expression is too large to evaluate",
-    "regular form": "simplify M11..M22 (fewer nested functions; name repeated parts in `definitions`)",
-    "assumptions": "narrow `domain`, or simplify M21 and M22",
-    "design": "simplify the unactuated dynamics M11, M12 (H1 is differentiated three times)",
-    "certificate": "simplify the model: the identities could not be checked in time",
+    "regular form": "simplify M11..M22 (fewer nested functions; name repeated parts in `definitions`; in "
+                    "`mechanics`, drop a negligible term of the energies, e.g. a small inertia about a "
+                    "rod's axis), or raise the budget",
+    "assumptions": "narrow `domain` (the actuated coordinate's interval), or simplify M21 and M22",
+    "design": "simplify the unactuated dynamics M11, M12 (H1 is differentiated three times): drop a "
+              "negligible term (a small damping or inertia), or raise the budget",
+    "certificate": "simplify the model: the identities could not be checked in time; or raise the budget",
 }
 
 
