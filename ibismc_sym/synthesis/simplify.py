@@ -23,9 +23,10 @@ __all__ = ["SIMPLIFY_MAX_OPS", "compact", "bounded_simplify", "is_zero", "cancel
 # sympy.simplify (its trigsimp and factor above all) is tried only on expressions of at most this
 # many operations: its cost grows steeply with the size (0.05 s at 15 operations, 1.3 s at 66,
 # 10 s at 240 on a Furuta pendulum's H2), and what it saves on a large one the CSE of the generated
-# code mostly finds anyway.  The bundled examples' largest is 53.  A bound on the size, not on a
+# code mostly finds anyway.  The bundled examples' largest is 53 (a rolling ball-and-beam's 69, whose
+# simplified H2 saves 12 operations of the law after CSE).  A bound on the size, not on a
 # clock: the same model gets the same closed forms on every machine.
-SIMPLIFY_MAX_OPS = 60
+SIMPLIFY_MAX_OPS = 80
 
 
 def _trig_atoms(expr: sympy.Expr) -> list[sympy.Expr]:
