@@ -38,33 +38,68 @@ def plants() -> dict[str, Path]:
 
 
 def driver(model: str, outdir: str) -> None:
-    """Run in a child interpreter: time each stage of one plant, print one JSON line."""
-    start = time.perf_counter()
-    result: dict = {"stages": {}, "exit": 0}
+    """Run in a child interpreter: time each stage of one plant (wall and CPU), print one JSON line.
+
+    The stages are called one by one, as `ibismc_sym.synthesis.stages` chains them, with functions
+    every checkout since the suite began has, so that an older one is timed the same way."""
+    wall0, cpu0 = time.perf_counter(), time.process_time()
+    result: dict = {"stages": {}, "cpu": {}, "exit": 0}
+
+    class Stage:
+        def __init__(self, name: str):
+            self.name = name
+
+        def __enter__(self) -> None:
+            self.wall, self.cpu = time.perf_counter(), time.process_time()
+
+        def __exit__(self, *exc: object) -> None:
+            result["stages"][self.name] = time.perf_counter() - self.wall
+            result["cpu"][self.name] = time.process_time() - self.cpu
+
     try:
         from ibismc_sym.codegen import write_code
         from ibismc_sym.core.budget import symbolic_budget, time_budget
         from ibismc_sym.core.errors import IbismcError
         from ibismc_sym.model.loading import load_model
         from ibismc_sym.reports.synthesis_report import write_synthesis
-        from ibismc_sym.synthesis.stages import synthesize
-        result["stages"]["import"] = time.perf_counter() - start
+        from ibismc_sym.synthesis import assumptions as a
+        from ibismc_sym.synthesis.certificate import certify
+        from ibismc_sym.synthesis.design import derive_design
+        from ibismc_sym.synthesis.regular_form import derive_regular_form
+        from ibismc_sym.synthesis.stages import Synthesis
+        result["stages"]["import"] = time.perf_counter() - wall0
+        result["cpu"]["import"] = time.process_time() - cpu0
         try:
             with symbolic_budget():
-                t = time.perf_counter()
-                with time_budget("reading model"):
-                    model_ = load_model(model)
-                result["stages"]["load"] = time.perf_counter() - t
-                s = synthesize(model_)
-            result["stages"].update(s.timings_s)
-            t = time.perf_counter()
-            (Path(outdir) / s.model.name).mkdir(parents=True, exist_ok=True)
-            write_code(s, Path(outdir) / s.model.name)
-            result["stages"]["code"] = time.perf_counter() - t
-            t = time.perf_counter()
-            write_synthesis(s, outdir)
-            result["stages"]["writing"] = time.perf_counter() - t
+                with Stage("load"), time_budget("reading model"):
+                    m = load_model(model)
+                with Stage("regular form"), time_budget("regular form"):
+                    rf = derive_regular_form(m)
+                with Stage("assumptions"), time_budget("assumptions"):
+                    eq = a.check_equilibrium(m, rf)
+                    if eq.status == "fail":
+                        raise a_error(eq)
+                    fact = a.factorize(rf)
+                    domain = a.working_domain(m, rf, fact)
+                    results = [eq, a.check_velocity_free(rf), a.check_factorization(m, rf, fact, domain),
+                               a.check_input_channel(m, rf, domain)]
+                    for r in results:
+                        if r.status == "fail":
+                            raise a_error(r)
+                with Stage("design"), time_budget("design"):
+                    d = derive_design(m, rf, fact, domain=domain)
+                    results[3] = a.check_design_gain(m, rf, d.b, domain, results[3])
+                with Stage("certificate"), time_budget("certificate"):
+                    cert = certify(m, rf, d, domain)
+            s = Synthesis(m, rf, fact, domain, results, d, cert, dict(result["stages"]))
+            folder = Path(outdir) / m.name
+            folder.mkdir(parents=True, exist_ok=True)
+            with Stage("code"):
+                write_code(s, folder)
+            with Stage("writing"):
+                write_synthesis(s, outdir)
             result["U_ops"] = s.operation_count_U()
+            result["certificate"] = [c.method[:40] for c in cert]
         except IbismcError as err:
             result["exit"] = int(err.exit_status)
             result["error"] = str(err).splitlines()[0][:300]
@@ -75,9 +110,15 @@ def driver(model: str, outdir: str) -> None:
     print(json.dumps(result))
 
 
-def _child(tree: Path, argv: list[str], timeout: float) -> tuple[float, float, int | None, str, str]:
-    """(wall s, peak MB, exit status or None on timeout, stdout, stderr) of `python argv` with `tree`
-    first on the path; the peak is the child's own (wait4's rusage)."""
+def a_error(r: object) -> Exception:
+    """An assumption's failure, as the tool raises it (exit 3)."""
+    from ibismc_sym.core.errors import AssumptionError
+    return AssumptionError(f"assumption {r.id} fails: {r.detail}")  # type: ignore[attr-defined]
+
+
+def _child(tree: Path, argv: list[str], timeout: float) -> tuple[tuple[float, float], float, int | None, str, str]:
+    """((wall s, CPU s), peak MB, exit status or None on timeout, stdout, stderr) of `python argv` with
+    `tree` first on the path; CPU time and peak are the child's own (wait4's rusage)."""
     env = {**os.environ, "PYTHONPATH": str(tree)}
     with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
         start = time.perf_counter()
@@ -91,7 +132,7 @@ def _child(tree: Path, argv: list[str], timeout: float) -> tuple[float, float, i
         out.seek(0)
         err.seek(0)
         code = None if proc.returncode == -9 else proc.returncode
-        return wall, usage.ru_maxrss / 1024.0, code, out.read(), err.read()
+        return (wall, usage.ru_utime + usage.ru_stime), usage.ru_maxrss / 1024.0, code, out.read(), err.read()
 
 
 def measure(tree: Path, model: Path, work: Path, timeout: float) -> dict:
@@ -104,7 +145,7 @@ def measure(tree: Path, model: Path, work: Path, timeout: float) -> dict:
                                                      "error": stderr.strip()[-300:]}
     wall, peak, code, _, stderr = _child(tree, ["-m", "ibismc_sym.cli", str(model), "-o", str(work / "cli"),
                                                 "--no-simulate", "-q"], timeout)
-    row["command_s"] = wall
+    row["command_s"], row["command_cpu_s"] = wall
     row["command_peak_mb"] = peak
     row["command_exit"] = "timeout" if code is None else code
     if code and not row.get("error"):
@@ -126,9 +167,10 @@ def ratio(value: float | None, reference: float | None) -> str:
     return f"{value / reference:.2f}"
 
 
-def table(results: dict[str, dict[str, dict]], trees: list[str]) -> str:
-    """Markdown: per plant and checkout, the seconds of each stage, the command and the peak memory,
-    with the ratio to the cart-pendulum's in brackets."""
+def table(results: dict[str, dict[str, dict]], trees: list[str], key: str = "cpu") -> str:
+    """Markdown: per plant and checkout, the seconds of each stage (CPU time by default: on a shared
+    machine it varies far less than wall time), the command's wall time and peak memory, with the
+    ratio to the cart-pendulum's in the same run in brackets."""
     lines = ["| plant | code | " + " | ".join(STAGES) + " | command s | peak MB | exit |",
              "|---|---|" + "---|" * (len(STAGES) + 3)]
     for name, per_tree in results.items():
@@ -139,13 +181,14 @@ def table(results: dict[str, dict[str, dict]], trees: list[str]) -> str:
             ref = results.get(REFERENCE, {}).get(tree, {})
             cells = []
             for stage in STAGES:
-                v = row["stages"].get(stage)
-                r = ref.get("stages", {}).get(stage)
+                v = row.get(key, {}).get(stage)
+                r = ref.get(key, {}).get(stage)
                 cells.append("-" if v is None else f"{v:.2f} ({ratio(v, r)})")
             status = row.get("exit")
             if row.get("error"):
                 status = f"{status}: {row['error'][:90]}"
-            cells += [f"{row['command_s']:.2f} ({ratio(row['command_s'], ref.get('command_s'))})",
+            command = "command_cpu_s" if key == "cpu" else "command_s"
+            cells += [f"{row[command]:.2f} ({ratio(row[command], ref.get(command))})",
                       f"{row.get('command_peak_mb', float('nan')):.0f}", str(status).replace("|", "/")]
             lines.append(f"| {name} | {tree} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
@@ -180,14 +223,17 @@ def main() -> None:
             for label, tree in trees.items():
                 results[name][label] = measure(tree, model.resolve(), work / label / name, args.timeout)
                 row = results[name][label]
-                stages = " ".join(f"{k} {v:.2f}" for k, v in row["stages"].items())
+                stages = " ".join(f"{k} {v:.2f}" for k, v in row.get("cpu", {}).items())
                 peak = row.get("command_peak_mb", float("nan"))
                 print(f"{name:36s} {label:8s} exit {row.get('exit')} command {row['command_s']:6.2f} s "
-                      f"peak {peak:5.0f} MB  {stages}  {row.get('error', '')[:120]}", flush=True)
+                      f"(CPU {row['command_cpu_s']:5.2f} s) "
+                      f"peak {peak:5.0f} MB  CPU: {stages}  {row.get('error', '')[:120]}", flush=True)
     total = time.perf_counter() - start
     load_after = os.getloadavg()
-    print()
+    print("\nCPU seconds per stage (ratio to the cart-pendulum's):\n")
     print(table(results, list(trees)))
+    print("\nwall seconds per stage (ratio to the cart-pendulum's):\n")
+    print(table(results, list(trees), key="stages"))
     print(f"\nwhole suite {total:.1f} s on {os.cpu_count()} cores; load average (1, 5, 15 min) "
           f"{load_before[0]:.2f} {load_before[1]:.2f} {load_before[2]:.2f} before, "
           f"{load_after[0]:.2f} {load_after[1]:.2f} {load_after[2]:.2f} after")
