@@ -198,6 +198,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--baseline", type=Path, help="another checkout, run interleaved with this one")
     ap.add_argument("--only", help="comma-separated plant names")
+    ap.add_argument("--baseline-only", help="comma-separated plant names the baseline is measured on (default all)")
     ap.add_argument("--json", type=Path, help="write the figures here")
     ap.add_argument("--timeout", type=float, default=900.0, help="per child (s)")
     ap.add_argument("--driver", nargs=2, metavar=("MODEL", "OUTDIR"), help=argparse.SUPPRESS)
@@ -221,6 +222,8 @@ def main() -> None:
             model = imported(path, work) if path.suffix == ".xml" else path
             results[name] = {}
             for label, tree in trees.items():
+                if label == "baseline" and args.baseline_only and name not in args.baseline_only.split(","):
+                    continue
                 results[name][label] = measure(tree, model.resolve(), work / label / name, args.timeout)
                 row = results[name][label]
                 stages = " ".join(f"{k} {v:.2f}" for k, v in row.get("cpu", {}).items())
