@@ -343,7 +343,8 @@ def closed_form(g_prime: sympy.Expr, p2: sympy.Symbol, model: Model,
         return None
     gp = _numeric(g_prime, p2, model)
     exact, error = quadrature(gp, grid)
-    slope = np.abs(_sample(gp, grid) if _sample(gp, grid) is not None else np.zeros_like(grid))
+    sampled = _sample(gp, grid)
+    slope = np.zeros_like(grid) if sampled is None else np.abs(sampled)
     # the closed form's own rounding: a few ulps of its value and of its argument times G'
     tolerance = 10.0 * error + 64.0 * _EPS * (1.0 + np.abs(exact) + np.abs(grid) * slope)
     if np.any(np.abs(values - exact) > tolerance):
