@@ -161,8 +161,8 @@ class SeriesG(sympy.Function):
 
     Parameters
     ----------
-    x : sympy.Expr
-    data : SeriesData
+    *args : sympy.Expr
+        (x, data): the argument x and its `SeriesData`.
     """
 
     nargs = 2
