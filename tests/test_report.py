@@ -134,8 +134,8 @@ def test_case_I_derivation():
 
 
 def test_module_lists_its_public_names():
-    assert set(report.__all__) == {"DERIVATION_TEMPLATE", "derivation_markdown", "shown_path", "synthesis_dict",
-                                   "residual_bound",
+    assert set(report.__all__) == {"DERIVATION_TEMPLATE", "DERIVATION_MAX_OPS", "SIDE_FILE", "derivation_markdown",
+                                   "derivation_side_text", "shown_path", "synthesis_dict", "residual_bound",
                                    "timings_dict", "write_synthesis"}
     for name in report.__all__:
         obj = getattr(report, name)

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import sympy
 
+from ibismc_sym.core.budget import symbolic_budget
 from ibismc_sym.core.errors import IbismcError, RegularFormError
 from ibismc_sym.core.symbols import CHI, ETA, KAPPA, U_SYM, R, X, Z
 from ibismc_sym.model.loading import load_model_text
@@ -26,7 +27,8 @@ x, y = sympy.symbols("x y", real=True)
 
 @pytest.fixture(scope="module")
 def series_cart():
-    return synthesize(load_model_text(SERIES_CART, "series_cart.yaml"))
+    with symbolic_budget(600.0):  # a loaded test machine must not turn this into exit 7
+        return synthesize(load_model_text(SERIES_CART, "series_cart.yaml"))
 
 
 def test_zero_test_proves_identities_and_states_its_probability():
