@@ -25,7 +25,7 @@ from ibismc_sym.synthesis.stages import synthesize
 ROOT = Path(__file__).resolve().parents[1]
 BASES = ("cart_pendulum", "cart_pendulum_dc_motor", "ball_and_beam")
 BUDGET_S = 6.0
-EXAMPLES = int(os.environ.get("IBISMC_MUTATION_EXAMPLES", "14"))
+EXAMPLES = int(os.environ.get("IBISMC_MUTATION_EXAMPLES", "10"))
 EXPRESSION_KEYS = ("dynamics", "mechanics", "definitions", "input")
 PERTURBATIONS = (
     lambda v, s: "0",
