@@ -3,7 +3,7 @@ a key dropped) loads and synthesizes, or ends with the tool's own error (an Ibis
 7), never another exception.  Hypothesis draws the mutations of three bundled examples (the `dynamics`
 cart-pendulum, the `mechanics` DC-motor cart and ball-and-beam), derandomized so that every run tries
 the same files; each synthesis runs under a short symbolic budget (exit 7 beyond it counts as the
-tool's own answer).  $IBISMC_MUTATION_EXAMPLES sets how many files are tried (default 14: a few tens
+tool's own answer).  $IBISMC_MUTATION_EXAMPLES sets how many files are tried (default 10: a few tens
 of seconds).
 """
 
