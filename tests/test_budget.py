@@ -35,7 +35,7 @@ def no_budget_variables(monkeypatch):
 
 
 def test_the_default_and_the_variables(monkeypatch, no_budget_variables):
-    assert symbolic_budget_s() == DEFAULT_SYMBOLIC_BUDGET_S == 45.0
+    assert symbolic_budget_s() == DEFAULT_SYMBOLIC_BUDGET_S == 120.0
     monkeypatch.setenv(OLD_BUDGET_VARIABLE, "7")  # the former name still works
     assert symbolic_budget_s() == 7.0
     monkeypatch.setenv(BUDGET_VARIABLE, "3.5")  # and the new one wins

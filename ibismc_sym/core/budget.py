@@ -31,10 +31,12 @@ __all__ = ["BudgetExceeded", "SymbolicRun", "symbolic_budget", "time_budget", "n
            "DEFAULT_STAGE_BUDGET_S", "BUDGET_VARIABLE", "OLD_BUDGET_VARIABLE", "symbolic_budget_s",
            "stage_budget_s"]
 
-# Every bundled example's symbolic work takes 3.0-10.9 s on a loaded 2-core machine
-# (bench/symbolic_budget.py, docs/cli.md): 45 s is four times the slowest, and with the
-# interpreter's start a file the budget stops still ends within a minute (48.6 s there).
-DEFAULT_SYMBOLIC_BUDGET_S = 45.0
+# The slowest plant of the suite (bench/plant_suite.py, docs/performance.md), an acrobot whose G is a
+# series, takes 14-17 s of CPU for its symbolic work and the command; on a shared 2-core machine at a
+# load of 10-14 its wall time reached 45-60 s, past the former 45 s.  120 s is twice that: every
+# plant of the suite finishes on a loaded machine, and one that cannot still ends within about two
+# minutes with exit status 7.
+DEFAULT_SYMBOLIC_BUDGET_S = 120.0
 DEFAULT_STAGE_BUDGET_S = DEFAULT_SYMBOLIC_BUDGET_S  # the former name, for callers that import it
 BUDGET_VARIABLE = "IBISMC_SYMBOLIC_BUDGET_S"
 OLD_BUDGET_VARIABLE = "IBISMC_STAGE_BUDGET_S"  # its former name, still read where the new one is unset
