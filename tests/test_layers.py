@@ -158,6 +158,13 @@ LAZY_IMPORTS = {
     ("ibismc_sym/analysis/control_systems.py", "_control"): {"control"},
     # pint and its unit registry cost about a second: only a model file that writes a unit (`20 deg`) pays it
     ("ibismc_sym/model/units.py", "_registry"): {"pint"},
+    # scipy.signal's import costs 1-1.5 s, more than sympy's: only a model with a Luenberger observer
+    # pays for it, not every `ibismc-synth FILE` (bench/plant_suite.py, the import stage)
+    ("ibismc_sym/estimators/luenberger.py", "_gain"): {"scipy.signal"},
+    # scipy.optimize's import costs 0.5-1 s: the basic command pays it only where it needs a root
+    ("ibismc_sym/analysis/tuning/search.py", "tune"): {"scipy.optimize"},
+    ("ibismc_sym/analysis/linearization/equilibria.py", "_newton"): {"scipy.optimize"},
+    ("ibismc_sym/synthesis/singularities.py", "_roots"): {"scipy.optimize"},
 }
 
 

@@ -27,14 +27,16 @@ from typing import Iterator
 
 from ibismc_sym.core.errors import ExitStatus, IbismcError
 
-__all__ = ["BudgetExceeded", "SymbolicRun", "symbolic_budget", "time_budget", "DEFAULT_SYMBOLIC_BUDGET_S",
+__all__ = ["BudgetExceeded", "SymbolicRun", "symbolic_budget", "time_budget", "note_size", "DEFAULT_SYMBOLIC_BUDGET_S",
            "DEFAULT_STAGE_BUDGET_S", "BUDGET_VARIABLE", "OLD_BUDGET_VARIABLE", "symbolic_budget_s",
            "stage_budget_s"]
 
-# Every bundled example's symbolic work takes 3.0-10.9 s on a loaded 2-core machine
-# (bench/symbolic_budget.py, docs/cli.md): 45 s is four times the slowest, and with the
-# interpreter's start a file the budget stops still ends within a minute (48.6 s there).
-DEFAULT_SYMBOLIC_BUDGET_S = 45.0
+# The slowest plant of the suite (bench/plant_suite.py, docs/performance.md), an acrobot whose G is a
+# series, takes 14-17 s of CPU for its symbolic work and the command; on a shared 2-core machine at a
+# load of 10-14 its wall time reached 45-60 s, past the former 45 s.  120 s is twice that: every
+# plant of the suite finishes on a loaded machine, and one that cannot still ends within about two
+# minutes with exit status 7.
+DEFAULT_SYMBOLIC_BUDGET_S = 120.0
 DEFAULT_STAGE_BUDGET_S = DEFAULT_SYMBOLIC_BUDGET_S  # the former name, for callers that import it
 BUDGET_VARIABLE = "IBISMC_SYMBOLIC_BUDGET_S"
 OLD_BUDGET_VARIABLE = "IBISMC_STAGE_BUDGET_S"  # its former name, still read where the new one is unset
@@ -82,11 +84,14 @@ class SymbolicRun:
         Wall time spent in the run's stages so far.
     armed : bool
         A stage of the run is under the timer; a stage inside it does not arm it again.
+    largest : tuple of (str, int)
+        The largest expression a stage has built so far (`note_size`): what, and its operations.
     """
 
     total_s: float
     spent_s: float = 0.0
     armed: bool = False
+    largest: tuple[str, int] = ("", 0)
 
     @property
     def left_s(self) -> float:
@@ -123,14 +128,31 @@ def symbolic_budget(seconds: float | None = None) -> Iterator[SymbolicRun]:
         _RUN.reset(token)
 
 
+def note_size(what: str, operations: int) -> None:
+    """Record the size of an expression a stage built: the message of a budget run out names the largest.
+
+    Parameters
+    ----------
+    what : str
+        The expression, as the user reads it (e.g. "H1 (regular form)").
+    operations : int
+        Its size (``sympy.count_ops``).
+    """
+    run = _RUN.get()
+    if run is not None and operations > run.largest[1]:
+        run.largest = (what, int(operations))
+
+
 class _Expired(BaseException):
     """Raised by the alarm handler; a BaseException so that no `except Exception` in sympy eats it."""
 
 
 def _exceeded(stage: str, run: SymbolicRun, left: float, hint: str) -> BudgetExceeded:
+    grown = (f"; the largest expression built so far: {run.largest[0]}, {run.largest[1]} operations"
+             if run.largest[1] else "")
     return BudgetExceeded(
         f"{stage}: did not finish within the {max(left, 0.0):.3g} s left of the symbolic budget "
-        f"({run.total_s:g} s for the whole run, ${BUDGET_VARIABLE}; too large or too slow)"
+        f"({run.total_s:g} s for the whole run, ${BUDGET_VARIABLE}; too large or too slow){grown}"
         + (f"; {hint}" if hint else ""))
 
 

@@ -11,8 +11,8 @@ from typing import Mapping
 import sympy
 
 from ibismc_sym.core.interface import DEFAULT_SINGULAR_LAW
-from ibismc_sym.model.display import model_markdown
 from ibismc_sym.model.angles import angle_coordinates
+from ibismc_sym.model.display import model_markdown
 from ibismc_sym.model.located import Origin
 from ibismc_sym.model.mechanics import MechanicsDerivation
 from ibismc_sym.model.roles import Roles

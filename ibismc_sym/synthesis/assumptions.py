@@ -18,13 +18,14 @@ from ibismc_sym.core.plain import plain_number
 from ibismc_sym.core.symbols import W, X
 from ibismc_sym.model.loading import Model
 from ibismc_sym.synthesis.regular_form import DEFAULT_HALF_WIDTH, SEARCH_BOUND, RegularForm, singular_mask
-from ibismc_sym.synthesis.simplify import compact, tan_as_sin_cos
+from ibismc_sym.synthesis.simplify import bounded_simplify, compact, tan_as_sin_cos
 
-__all__ = ["GRID_POINTS", "ZERO_TOL", "VELOCITY_SCAN", "AssumptionResult", "Factorization",
+__all__ = ["GRID_POINTS", "INVERSE_MAX_OPS", "ZERO_TOL", "VELOCITY_SCAN", "AssumptionResult", "Factorization",
            "Domain", "check_equilibrium", "check_velocity_free", "factorize", "working_domain",
            "check_factorization", "check_input_channel", "check_design_gain"]
 
 GRID_POINTS = 2001
+INVERSE_MAX_OPS = 20  # the largest H12 whose inverse x3* = H12^-1(zeta*) is sought (the bundled ones: 1-6)
 ZERO_TOL = 1e-9
 # The sign of b is scanned with velocities up to VELOCITY_SCAN times the sampling box where
 # the model does not bound them: a pendulum swinging at a few rad/s is ordinary.
@@ -225,21 +226,25 @@ def factorize(rf: RegularForm) -> Factorization | None:
         depends on x3): the design then takes the acceleration-level path.
     """
     x1, x2, x3, _ = X
-    H10 = sympy.simplify(rf.H1d.subs(x3, 0))
-    rest = sympy.simplify(rf.H1d - H10)
+    H10 = bounded_simplify(rf.H1d.subs(x3, 0))
+    rest = bounded_simplify(rf.H1d - H10)
     if rest == 0 or not rest.has(x3):
         return None
     H12_raw = rest.subs({x1: 0, x2: 0})
     if H12_raw == 0 or H12_raw.has(x1, x2):
         return None
-    ratio = sympy.simplify(rest / H12_raw)
+    ratio = bounded_simplify(rest / H12_raw)
     if ratio.has(x3):
         return None
     coeff, H12 = H12_raw.as_independent(x3, as_Add=False)
     H11 = compact(ratio * coeff)
     inverse = None
+    # sympy.solve can run for minutes on a transcendental H12 (exp(sin x3), a series G): the inverse
+    # is only reported (x3*), so it is sought for small trigonometric-polynomial forms alone
+    solvable = sympy.count_ops(H12) <= INVERSE_MAX_OPS and not (
+        H12.atoms(sympy.Function) - H12.atoms(sympy.sin, sympy.cos, sympy.tan))
     try:
-        for sol in sympy.solve(sympy.Eq(H12, W), x3):
+        for sol in (sympy.solve(sympy.Eq(H12, W), x3) if solvable else ()):
             if sympy.simplify(sol.subs(W, 0)) == 0:
                 inverse = sol
                 break

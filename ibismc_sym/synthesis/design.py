@@ -13,11 +13,13 @@ from typing import Mapping
 import numpy as np
 import sympy
 
+from ibismc_sym.core.budget import note_size
 from ibismc_sym.core.errors import AssumptionError
 from ibismc_sym.core.plain import plain
 from ibismc_sym.core.symbols import CHI, ETA, KAPPA, SIGMA, U_SYM, R, T, W, X, Z
 from ibismc_sym.model.loading import Model
 from ibismc_sym.synthesis.assumptions import Domain, Factorization
+from ibismc_sym.synthesis.degenerate import check_finite
 from ibismc_sym.synthesis.regular_form import RegularForm, actuated_interval, sampling_box
 from ibismc_sym.synthesis.singularities import describe, find_removable, sample_points
 
@@ -276,6 +278,7 @@ def check_removable(model: Model, rf: RegularForm, design: Design, fact: Factori
     values.update({k: model.gains[f"kappa{i}"] for i, k in enumerate(KAPPA, 1)})
     values.update({k: model.gains[f"eta{i}"] for i, k in enumerate(ETA, 1)})
     exprs = design_expressions(design, fact)
+    check_finite(exprs, model, "design (with the model's gains)", values, error=AssumptionError)
     numeric = {k: sympy.sympify(e.xreplace(values)) for k, e in exprs.items()}
     symbols = (*X, *aux)
     points = sample_points(list(numeric.values()), symbols, box)
@@ -324,6 +327,7 @@ def derive_design(model: Model, rf: RegularForm, fact: Factorization | None,
     e4 = x4 - x4_star
     field = augmented_field(rf, (e1, e2, e3), U_SYM, 0)
     e4_dot = lie(e4, field)  # z' is added separately below
+    note_size("e4' = a + b U (design)", sympy.count_ops(e4_dot))
     b = sympy.diff(e4_dot, U_SYM)
     a = e4_dot.subs(U_SYM, 0)
     sigma = e4 + Z
