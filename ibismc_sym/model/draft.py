@@ -19,6 +19,7 @@ from ibismc_sym.model.names import closest
 from ibismc_sym.model.schema import ModelFile
 from ibismc_sym.model.sensors import Sensors
 from ibismc_sym.model.tree import Hole, Node, Problems
+from ibismc_sym.model.types import LQRSettings
 
 __all__ = ["Declared", "Draft", "Reading", "valid"]
 
@@ -208,6 +209,9 @@ class Draft:
     domain : dict of str to (float, float)
     case : str
     gains : dict of str to float
+    gains_auto : bool
+        `design.gains` absent or ``auto``.
+    lqr : LQRSettings
     switching : str
     boundary_layer : float
     singular : str
@@ -245,6 +249,8 @@ class Draft:
     domain: dict[str, tuple[float, float]] = field(default_factory=dict)
     case: str | None = None
     gains: dict[str, float] = field(default_factory=dict)
+    gains_auto: bool = False
+    lqr: LQRSettings = field(default_factory=LQRSettings)
     switching: str = "sign"
     boundary_layer: float | None = None
     singular: str = DEFAULT_SINGULAR_LAW

@@ -149,6 +149,8 @@ def _assemble(rd: Reading, path: str, d: Draft) -> Model:
         domain=d.domain,
         case=d.case,
         gains=d.gains,
+        gains_source="auto" if d.gains_auto else "file",
+        lqr=d.lqr,
         switching=d.switching,
         boundary_layer=d.boundary_layer,
         reference_coordinate=d.reference_coordinate,

@@ -12,6 +12,7 @@ from ibismc_sym.core.symbols import GAIN_NAMES
 from ibismc_sym.model.draft import Draft, Reading, valid
 from ibismc_sym.model.names import closest
 from ibismc_sym.model.schema import CASE_REQUIRED_GAINS, SimulationSection
+from ibismc_sym.model.types import LQRSettings
 
 __all__ = ["DESIGN_STEPS", "SCENARIO_STEPS"]
 
@@ -23,13 +24,15 @@ def _read_domain(rd: Reading, draft: Draft) -> None:
 
 
 def _read_design(rd: Reading, draft: Draft) -> None:
-    """`design`: the case, the gains the case requires, the switching function and its boundary layer."""
+    """`design`: the case, the gains the case requires (absent or `auto`: proposed by the synthesis),
+    the LQR weights, the switching function and its boundary layer."""
     section = rd.doc.design
     if not valid(section):
         return
     draft.case = section.case if valid(section.case) else None
     gains = section.gains
-    if valid(gains):
+    draft.gains_auto = gains is None
+    if gains is not None and valid(gains):
         for gain in CASE_REQUIRED_GAINS.get(draft.case, ()) if draft.case else ():
             if gain not in gains.model_fields_set:
                 rd.add(rd.node("design", "gains"), "design.gains", f"missing required key '{gain}'")
@@ -47,6 +50,12 @@ def _read_design(rd: Reading, draft: Draft) -> None:
                    "boundary_layer is only used with switching sat or tanh")
     if valid(section.singular):
         draft.singular = section.singular
+    lqr = section.lqr
+    if valid(lqr):
+        weights = rd.named_entries(lqr.Q, ("design", "lqr", "Q"), draft.state_names, "coordinate or velocity")
+        draft.lqr = LQRSettings(Q={k: float(v) for k, v in weights.items() if valid(v)},
+                                R=lqr.R if valid(lqr.R) else None,
+                                integral_time=lqr.integral_time if valid(lqr.integral_time) else None)
 
 
 def _read_reference(rd: Reading, draft: Draft) -> None:

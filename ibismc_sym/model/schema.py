@@ -24,6 +24,7 @@ from pydantic import (
     BaseModel,
     ConfigDict,
     ValidationError,
+    WrapValidator,
     create_model,
 )
 
@@ -33,6 +34,7 @@ from ibismc_sym.core.symbols import GAIN_NAMES
 from ibismc_sym.model.schema_problems import BadKey, repaired, report
 from ibismc_sym.model.schema_values import (
     SWITCHING,
+    gains_or_auto,
     Box,
     Case,
     Channel,
@@ -57,7 +59,7 @@ from ibismc_sym.model.schema_values import (
 from ibismc_sym.model.tree import Hole, Node, Problems
 
 __all__ = ["BadKey", "CASE_REQUIRED_GAINS", "CoordinateEntry", "Coordinates", "Design", "DisturbanceEntry",
-           "Dynamics", "EstimatorSection", "Gains", "Input", "MeasuredSignal", "Mechanics", "ModelFile",
+           "Dynamics", "EstimatorSection", "Gains", "Input", "LQRSection", "MeasuredSignal", "Mechanics", "ModelFile",
            "ScenariosSection", "Section", "SensorsSection", "SimulationSection",
            "SWITCHING", "validate"]
 
@@ -178,6 +180,26 @@ Gains = create_model("Gains", __base__=Section, __doc__=_GAINS_DOC,  # type: ign
                      **{g: (Positive if g.startswith("kappa") else NonNegative, 0.0) for g in GAIN_NAMES})
 
 
+class LQRSection(Section):
+    """`design.lqr`: the weights of every LQR the tool builds (the baseline, the NMPC's cost, the
+    proposed gains' targets); an absent one follows Bryson's rule (the loader and
+    ibismc_sym.synthesis.lqr).
+
+    Parameters
+    ----------
+    Q : dict of str to float, optional
+        Coordinate or velocity name -> its weight (>= 0).
+    R : float, optional
+        The weight of the physical input (> 0).
+    integral_time : float, optional
+        The time scale T of the integral states' weights, s (> 0).
+    """
+
+    Q: _section(dict[str, NonNegative]) = {}
+    R: Positive = None
+    integral_time: Positive = None
+
+
 class Design(Section):
     """`design`: the case, the gains, the switching function and the singular law.
 
@@ -185,7 +207,9 @@ class Design(Section):
     ----------
     case : {"I", "II"}
         Which coordinate the reference acts on (paper section 3).
-    gains : Gains
+    gains : Gains, optional
+        None (absent, or ``auto``): the synthesis proposes them.
+    lqr : LQRSection, optional
     switching : {"sign", "sat", "tanh"}, optional
         The switching function of the sliding term.
     boundary_layer : float, optional
@@ -195,7 +219,8 @@ class Design(Section):
     """
 
     case: Case
-    gains: _section(Gains)
+    gains: _section(Gains, WrapValidator(gains_or_auto)) = None  # absent or `auto`: proposed
+    lqr: _section(LQRSection) = LQRSection()
     switching: Switching = "sign"
     boundary_layer: Positive = None  # with sat and tanh (the loader checks which)
     singular: Singular = DEFAULT_SINGULAR_LAW

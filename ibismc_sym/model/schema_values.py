@@ -29,7 +29,7 @@ from ibismc_sym.model.scenarios import CHANNELS
 from ibismc_sym.model.sensors import MAX_DELAY
 from ibismc_sym.model.tree import Hole, describe
 
-__all__ = ["Box", "Case", "Channel", "Count", "Counts", "Delay", "Description", "EstimatorKind",
+__all__ = ["Box", "Case", "Channel", "Count", "Counts", "Delay", "Description", "EstimatorKind", "gains_or_auto",
            "Expression", "Interval", "ModelName", "Name", "NonNegative", "Number", "Pole", "Positive",
            "SWITCHING", "Singular", "Switching"]
 
@@ -169,6 +169,16 @@ _HOLES = WrapValidator(lambda value, handler: value if isinstance(value, Hole) e
 
 def _section(annotation: Any, *checks: Any) -> Any:
     return Annotated[(annotation, *checks, _HOLES)]
+
+
+def gains_or_auto(value: Any, handler: Callable[[Any], Any]) -> Any:
+    """`design.gains`: ``auto`` is None (the synthesis proposes them, as when the key is absent);
+    any other text is refused; a mapping is the gains' own section."""
+    if isinstance(value, str):
+        if value.strip() == "auto":
+            return None
+        raise _refuse(f"expected a mapping of gains (kappa1: ..., eta4: ...) or auto, got {value!r}")
+    return handler(value)
 
 
 def _delay(value: Any) -> Any:

@@ -15,7 +15,11 @@ from ibismc_sym.model.mechanics import MechanicsDerivation
 from ibismc_sym.model.scenarios import Scenarios
 from ibismc_sym.model.sensors import Sensors
 
-__all__ = ["Coordinate", "Model", "Simulation"]
+__all__ = ["Coordinate", "LQRSettings", "Model", "Simulation", "GAINS_SOURCES"]
+
+# Where a Model's gains come from: the file's `design.gains`; "auto" (absent or `auto`: the
+# mapping is empty until the synthesis proposes them); "proposed" (the synthesis's proposal).
+GAINS_SOURCES = ("file", "auto", "proposed")
 
 
 @dataclass(frozen=True)
@@ -30,6 +34,26 @@ class Coordinate:
 
     name: str
     velocity: str
+
+
+@dataclass(frozen=True)
+class LQRSettings:
+    """The `design.lqr` section as written: what is absent follows Bryson's rule
+    (ibismc_sym.synthesis.lqr.lqr_weights).
+
+    Parameters
+    ----------
+    Q : mapping of str to float
+        Coordinate or velocity name -> its weight; names not listed: absent.
+    R : float or None
+        The physical input's weight.
+    integral_time : float or None
+        The time scale of the integral states' weights, s.
+    """
+
+    Q: Mapping[str, float] = field(default_factory=dict)
+    R: float | None = None
+    integral_time: float | None = None
 
 
 @dataclass(frozen=True)
@@ -83,7 +107,7 @@ class Model:
         Coordinate or velocity name -> (low, high), as given.
     case : {"I", "II"}
     gains : mapping of str to float
-        All of GAIN_NAMES; absent ones are 0.
+        All of GAIN_NAMES; absent ones are 0.  Empty where `gains_source` is "auto".
     switching : {"sign", "sat", "tanh"}
     boundary_layer : float or None
         With sat and tanh.
@@ -100,6 +124,10 @@ class Model:
     mechanics : MechanicsDerivation, optional
         Where the file gives `mechanics`: the derivation M11..M22 and physical_input_expr come
         from (None where it gives `dynamics`).
+    gains_source : {"file", "auto", "proposed"}, optional
+        Where `gains` come from (`GAINS_SOURCES`).
+    lqr : LQRSettings, optional
+        The `design.lqr` section.
     """
 
     path: str
@@ -133,6 +161,8 @@ class Model:
     # where the file gives `mechanics`: M11..M22 and physical_input_expr are derived from it;
     # None where it gives `dynamics`
     mechanics: MechanicsDerivation | None = None
+    gains_source: str = "file"  # GAINS_SOURCES
+    lqr: LQRSettings = field(default_factory=LQRSettings)  # design.lqr as written
 
     def symbol(self, name: str) -> sympy.Symbol:
         """The real Symbol of a declared name.

@@ -18,6 +18,7 @@ import numpy as np
 from ibismc_sym.model.scenarios import Scenarios
 from ibismc_sym.simulation.batch import BatchEngine
 from ibismc_sym.simulation.batch_runs import Runs
+from ibismc_sym.synthesis import conditions
 from ibismc_sym.synthesis.conditions import initial_state, reference_function
 
 if TYPE_CHECKING:
@@ -61,16 +62,7 @@ def settle_bands(synthesis: Synthesis, scenarios: Scenarios) -> np.ndarray:
     numpy.ndarray
         (4,)
     """
-    names = synthesis.model.state_names
-    q0 = np.abs(np.array(initial_state(synthesis), dtype=float))
-    out = np.zeros(4)
-    for i in (0, 2):
-        out[i] = 0.05 * max(q0[i], 0.1)
-        out[i + 1] = 5.0 * out[i]
-    for i, n in enumerate(names):
-        if n in scenarios.bands:
-            out[i] = float(scenarios.bands[n])
-    return out
+    return np.array(conditions.settle_bands(synthesis.model, scenarios), dtype=float)
 
 
 def _box(synthesis: Synthesis, scenarios: Scenarios) -> list[tuple[float, float]]:

@@ -15,10 +15,12 @@ import sympy
 from ibismc_sym.core.symbols import T
 
 if TYPE_CHECKING:
+    from ibismc_sym.model.scenarios import Scenarios
+    from ibismc_sym.model.types import Model
     from ibismc_sym.synthesis.stages import Synthesis
 
 __all__ = ["Reference", "reference_chain", "reference_from_chain", "reference_function", "initial_state",
-           "domain_checker"]
+           "model_initial_state", "settle_bands", "domain_checker"]
 
 Reference = Callable[[float], tuple[float, ...]]
 
@@ -94,10 +96,53 @@ def initial_state(synthesis: Synthesis,
     -------
     tuple of 4 floats
     """
-    m = synthesis.model
-    values = dict(m.simulation.initial)
+    return model_initial_state(synthesis.model, initial)
+
+
+def model_initial_state(model: Model,
+                        initial: Mapping[str, float] | None = None) -> tuple[float, float, float, float]:
+    """`initial_state` from the model alone (before the synthesis is whole).
+
+    Parameters
+    ----------
+    model : Model
+    initial : mapping, optional
+        Values by coordinate or velocity name.
+
+    Returns
+    -------
+    tuple of 4 floats
+    """
+    values = dict(model.simulation.initial)
     values.update(initial or {})
-    return tuple(float(values.get(n, 0.0)) for n in m.state_names)  # type: ignore[return-value]
+    return tuple(float(values.get(n, 0.0)) for n in model.state_names)  # type: ignore[return-value]
+
+
+def settle_bands(model: Model, scenarios: Scenarios | None = None) -> tuple[float, float, float, float]:
+    """The absolute settling band per coordinate (p1, p1', p2, p2'): the scenarios' `bands`, else
+    5 % of the larger of the start's |p| and 0.1 for a position and five times that (per second)
+    for its velocity.
+
+    Parameters
+    ----------
+    model : Model
+    scenarios : Scenarios, optional
+        Default the model's own.
+
+    Returns
+    -------
+    tuple of 4 floats
+    """
+    scenarios = model.scenarios if scenarios is None else scenarios
+    q0 = [abs(v) for v in model_initial_state(model)]
+    out = [0.0] * 4
+    for i in (0, 2):
+        out[i] = 0.05 * max(q0[i], 0.1)
+        out[i + 1] = 5.0 * out[i]
+    for i, n in enumerate(model.state_names):
+        if n in scenarios.bands:
+            out[i] = float(scenarios.bands[n])
+    return tuple(out)  # type: ignore[return-value]
 
 
 def domain_checker(

@@ -286,7 +286,7 @@ def check_removable(model: Model, rf: RegularForm, design: Design, fact: Factori
 
 
 def derive_design(model: Model, rf: RegularForm, fact: Factorization | None,
-                  domain: Domain | None = None) -> Design:
+                  domain: Domain | None = None, check: bool = True) -> Design:
     """Derive x2*, x3*, x4*, sigma and U (Case II: eq. 20-36; Case I: eq. 7-18), and check that
     none of them is 0/0 at a point of the domain where its limit is finite.
 
@@ -295,6 +295,9 @@ def derive_design(model: Model, rf: RegularForm, fact: Factorization | None,
     model, rf, fact : the model, its regular form and the factorization of H1d (None: the
         acceleration path, or Case I).
     domain : the working domain for the 0/0 check (default: the model's).
+    check : bool, optional
+        Run the 0/0 check, which reads the model's gains (False: the caller runs
+        `check_removable` once the gains are proposed).
 
     Returns
     -------
@@ -336,5 +339,6 @@ def derive_design(model: Model, rf: RegularForm, fact: Factorization | None,
         a=a, b=b, U0=U0, U1=U1.subs(SIGMA, sigma), U=U, z_dot=h4 * e4,
         H11=H11, e3_slope=slope, reference_chain=reference_chain(model),
     )
-    check_removable(model, rf, design, fact, domain)
+    if check:
+        check_removable(model, rf, design, fact, domain)
     return design

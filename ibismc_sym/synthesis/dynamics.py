@@ -19,9 +19,12 @@ import sympy
 from ibismc_sym.core.symbols import T, X
 
 if TYPE_CHECKING:
+    from ibismc_sym.model.types import Model
+    from ibismc_sym.synthesis.regular_form import RegularForm
     from ibismc_sym.synthesis.stages import Synthesis
 
-__all__ = ["EXTRA_NAMES", "extra_symbols", "parameter_values", "input_maps", "plant_accelerations"]
+__all__ = ["EXTRA_NAMES", "extra_symbols", "parameter_values", "input_maps", "plant_accelerations",
+           "model_accelerations"]
 
 # The kernels' trailing parameters of a plant with extra accelerations, in this order.
 EXTRA_NAMES = ("extra_p1", "extra_p2", "extra_matched", "extra_t_on")
@@ -94,8 +97,28 @@ def plant_accelerations(synthesis: Synthesis, with_disturbance: bool = True,
     -------
     tuple of sympy.Expr
     """
-    m = synthesis.model
-    _, U_of_u, Usym, _ = input_maps(synthesis)
+    return model_accelerations(synthesis.model, synthesis.regular_form, with_disturbance, extra)
+
+
+def model_accelerations(model: Model, rf: RegularForm, with_disturbance: bool = True,
+                        extra: bool = False) -> tuple[sympy.Expr, sympy.Expr]:
+    """`plant_accelerations` from the model and its regular form, before the synthesis is whole
+    (the gains' proposal needs the plant's linearization during the synthesis).
+
+    Parameters
+    ----------
+    model : Model
+    rf : RegularForm
+        Supplies x(q) and U(u, q).
+    with_disturbance : bool, optional
+    extra : bool, optional
+
+    Returns
+    -------
+    tuple of sympy.Expr
+    """
+    m = model
+    U_of_u, Usym = rf.transformed_input, m.symbol(m.transformed_input)
     a1 = m.M11 + m.M12 * Usym
     a2 = m.M21 + m.M22 * Usym
     if extra:
@@ -104,7 +127,7 @@ def plant_accelerations(synthesis: Synthesis, with_disturbance: bool = True,
         a1 = m.M11 + m.M12 * (Usym + sympy.Piecewise((dm, on), (0, True))) + sympy.Piecewise((d1, on), (0, True))
         a2 = m.M21 + m.M22 * (Usym + sympy.Piecewise((dm, on), (0, True))) + sympy.Piecewise((d2, on), (0, True))
     if with_disturbance:
-        to_q = dict(zip(X, synthesis.regular_form.q_to_x))
+        to_q = dict(zip(X, rf.q_to_x))
         sim_t = m.symbol("t")
         for name, expr in m.simulation.disturbance.items():
             d = sympy.sympify(expr).xreplace(to_q).xreplace({sim_t: T})

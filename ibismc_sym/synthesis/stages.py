@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -26,7 +27,8 @@ from ibismc_sym.synthesis.assumptions import (
     working_domain,
 )
 from ibismc_sym.synthesis.certificate import IdentityResult, certify
-from ibismc_sym.synthesis.design import Design, derive_design
+from ibismc_sym.synthesis.design import Design, check_removable, derive_design
+from ibismc_sym.synthesis.gain_proposal import GainProposal, propose_gains
 from ibismc_sym.synthesis.regular_form import RegularForm, derive_regular_form
 
 Progress = Callable[[str], None]
@@ -54,7 +56,11 @@ class Synthesis:
     certificate : list of IdentityResult
         The Lyapunov identities, every one of them holding.
     timings_s : dict of str to float, optional
-        Wall time of each stage in seconds ("regular form", "assumptions", "design", "certificate").
+        Wall time of each stage in seconds ("regular form", "assumptions", "design", "gains",
+        "certificate").
+    gain_proposal : GainProposal or None, optional
+        Where the model file gives no gains: the proposal the model's gains are (its
+        `gains_source` is then "proposed").
     """
 
     model: Model
@@ -65,6 +71,7 @@ class Synthesis:
     design: Design
     certificate: list[IdentityResult]
     timings_s: dict[str, float] = field(default_factory=dict)
+    gain_proposal: GainProposal | None = None
 
     def operation_count_U(self) -> int:
         """Operations of U after common-subexpression elimination (computed once).
@@ -89,6 +96,7 @@ _HINTS = {
     "regular form": "simplify M11..M22 (fewer nested functions; name repeated parts in `definitions`)",
     "assumptions": "narrow `domain`, or simplify M21 and M22",
     "design": "simplify the unactuated dynamics M11, M12 (H1 is differentiated three times)",
+    "gains": "give design.gains: proposing them linearizes the designed law at rest",
     "certificate": "simplify the model: the identities could not be checked in time",
 }
 
@@ -205,14 +213,23 @@ def _synthesize(model: Model, progress: Progress | None, symbolic_max_ops: int |
                    check_factorization(model, rf, fact, domain),
                    check_input_channel(model, rf, domain)]
         _raise_on_failure(results)
+    proposal, auto = None, model.gains_source == "auto"
     with _timed(t, "design", progress):
-        design = derive_design(model, rf, fact, domain=domain)
-        results[3] = check_design_gain(model, rf, design.b, domain, results[3])
-        _raise_on_failure(results)
+        design = derive_design(model, rf, fact, domain=domain, check=not auto)
+        if not auto:
+            results[3] = check_design_gain(model, rf, design.b, domain, results[3])
+            _raise_on_failure(results)
+    if auto:  # the checks that read the gains run on the proposed ones
+        with _timed(t, "gains", progress):
+            proposal = propose_gains(model, rf, design)
+            model = dataclasses.replace(model, gains=proposal.gains, gains_source="proposed")
+            check_removable(model, rf, design, fact, domain)
+            results[3] = check_design_gain(model, rf, design.b, domain, results[3])
+            _raise_on_failure(results)
     with _timed(t, "certificate", progress):
         kwargs = {} if symbolic_max_ops is None else {"max_ops": symbolic_max_ops}
         cert = certify(model, rf, design, domain, **kwargs)
-    synthesis = Synthesis(model, rf, fact, domain, results, design, cert, t)
+    synthesis = Synthesis(model, rf, fact, domain, results, design, cert, t, proposal)
     failed = [c for c in cert if not c.holds]
     if failed:
         raise CertificateError(
