@@ -163,6 +163,11 @@ def run(args: argparse.Namespace, simulate_only: bool = False) -> int:
     if result.metrics is not None:
         for name, m in result.metrics["controllers"].items():
             report.info(f"  {name}: {_outcome(m)}")
+        rb = result.metrics["ibismc"]["robustness"]
+        if rb.get("advice"):
+            report.info(f"warning: IBISMC: the robustness condition kappa4 kappa5 >= sup |Delta db| does not hold "
+                        f"along the run ({rb['kappa4_kappa5']:.3g} < {rb['sup_abs_delta_db_along_run']:.3g}); "
+                        f"{rb['advice']}")
     report.info(f"wrote {result.folder}")
     return 0
 
@@ -266,6 +271,9 @@ def run_tune(args: argparse.Namespace) -> int:
                 f"after: {100 * b['settled']:.0f} % settled, worst settling {b['worst_settle']:.2f} s, "
                 f"TV(u) {b['tv']:.3g} ({result.evaluations} gain sets on {result.n_scenarios} scenarios, "
                 f"{result.wall_s:.0f} s)")
+    report.info(f"  {result.message}")
+    for text in result.warnings:
+        print(f"warning: {text}", file=sys.stderr)
     report.info(f"wrote {Path(args.outdir) / synthesis.model.name / 'tuned.yaml'}")
     return 0
 
@@ -281,14 +289,14 @@ class _TuneBar:
             self.bar = tqdm(total=round(budget), unit="s", desc="tuning", leave=False, file=sys.stderr)
 
     def update(self, best: dict) -> None:
-        text = (f"settled {100 * best['settled']:.0f}%, worst settling {best['worst_settle']:.2f} s, "
-                f"TV(u) {best['tv']:.3g}, {best['evaluations']} gain sets")
+        text = (f"best so far: objective {best['J']:.5g}, settled {100 * best['settled']:.0f}%, worst settling "
+                f"{best['worst_settle']:.2f} s, TV(u) {best['tv']:.3g}, {best['evaluations']} gain sets")
         if self.bar is not None:
             self.bar.n = min(self.bar.total, round(best["elapsed_s"]))
             self.bar.set_postfix_str(text, refresh=True)
         elif best["elapsed_s"] - self.last >= 30.0:
             self.last = best["elapsed_s"]
-            print(f"  [{best['elapsed_s']:5.0f} s] best so far: {text}", file=sys.stderr, flush=True)
+            print(f"  [{best['elapsed_s']:5.0f} s] {text}", file=sys.stderr, flush=True)
 
     def close(self) -> None:
         if self.bar is not None:

@@ -71,7 +71,9 @@ def robustness_check(synthesis: Synthesis, result, gains: Mapping[str, float]) -
     Returns
     -------
     dict
-        kappa4_kappa5, sup_abs_delta_db_along_run, abs_delta_db_at_start, holds_along_run.
+        kappa4_kappa5, sup_abs_delta_db_along_run, abs_delta_db_at_start, holds_along_run, and
+        where it fails, kappa5_needed, chatter_per_sample (2 kappa4 kappa5 / |b| at rest with that
+        kappa5: how far sampled sign switching makes u jump) and advice (what to do, in a sentence).
     """
     f = disturbance_in_sigma(synthesis)
     m = synthesis.model
@@ -88,9 +90,25 @@ def robustness_check(synthesis: Synthesis, result, gains: Mapping[str, float]) -
         v = np.asarray(f(*q.T, zeros, zeros, zeros, zeros, *refs.T, *pv, *g, t), dtype=float) * np.ones(n)
     sup = float(np.nanmax(np.abs(v))) if n else math.nan
     k45 = gains["kappa4"] * gains["kappa5"]
-    return {"kappa4_kappa5": k45, "sup_abs_delta_db_along_run": sup,
-            "abs_delta_db_at_start": float(abs(v[0])) if n else math.nan,
-            "holds_along_run": bool(k45 >= sup)}
+    out: dict[str, Any] = {"kappa4_kappa5": k45, "sup_abs_delta_db_along_run": sup,
+                           "abs_delta_db_at_start": float(abs(v[0])) if n else math.nan,
+                           "holds_along_run": bool(k45 >= sup)}
+    if not out["holds_along_run"] and math.isfinite(sup):
+        at_rest = {**m.parameter_values(), **{x: 0 for x in (*X, *CHI, Z, *R)},
+                   **{k: gains[str(k)] for k in (*KAPPA, *ETA)}}
+        b0 = abs(complex(sympy.sympify(synthesis.design.b).subs(at_rest).evalf()))
+        needed = sup / gains["kappa4"]
+        chatter = 2.0 * sup / b0 if b0 > 0 else math.inf
+        sampled = m.switching == "sign"
+        out.update(kappa5_needed=needed, chatter_per_sample=chatter, advice=(
+            f"to meet it, raise kappa5 to {needed:.3g} (kappa4 kappa5 >= {sup:.3g})"
+            + (f": with sign switching sampled every {m.simulation.controller_period:g} s, u then jumps by about "
+               f"{chatter:.3g} (in {m.physical_input}) per sample; `switching: tanh` with a `boundary_layer` meets it "
+               "without chattering" if sampled else "")
+            + "; the integral action removes a constant disturbance without it"
+            + ("; this one vanishes where the run ends, so it matters only on the way there"
+               if abs(v[-1]) <= 0.01 * sup else "")))
+    return out
 
 
 # --- the robustness report: region of attraction, parameter error, rates, noise, beside LQR ---------

@@ -27,9 +27,10 @@ solver and say so.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import casadi as ca
@@ -39,7 +40,7 @@ import sympy
 from ibismc_sym.codegen.casadi_export import SympyToCasadi
 from ibismc_sym.synthesis.conditions import domain_checker
 from ibismc_sym.synthesis.dynamics import input_maps, plant_accelerations
-from ibismc_sym.synthesis.lqr import LQRWeights, riccati_cost
+from ibismc_sym.synthesis.lqr import LQRWeights, lqr_weights, riccati_cost
 
 if TYPE_CHECKING:
     from ibismc_sym.synthesis.stages import Synthesis
@@ -72,7 +73,7 @@ class NmpcOptions:
     max_wall_s : float, optional
         IPOPT's wall-time limit per solve (None: none; a solve that reaches it has failed).
     weights : LQRWeights, optional
-        Q and R; default the LQR baseline's.
+        Q and R; default (None) the LQR baseline's, the model's design.lqr (set by `NmpcProblem`).
     """
 
     horizon: int = 40
@@ -82,7 +83,7 @@ class NmpcOptions:
     max_iter: int = 100
     tol: float = 1e-8
     max_wall_s: float | None = None
-    weights: LQRWeights = field(default_factory=LQRWeights)
+    weights: LQRWeights | None = None
 
     def describe(self) -> str:
         """One line for a report's header.
@@ -95,10 +96,11 @@ class NmpcOptions:
                % (self.tol, self.max_iter, "" if self.max_wall_s is None else f", {self.max_wall_s:g} s")
                if self.variant == "nmpc" else
                "one SQP step per sample (sqpmethod, qrqp), from the shifted previous solution and multipliers")
+        cost = ("Q and R the LQR baseline's" if self.weights is None else
+                f"Q = diag{tuple(self.weights.Q)}, R = {self.weights.R:g}")
         return (f"{self.variant}: horizon {self.horizon} x {1e3 * self.period:g} ms = {self.horizon * self.period:g} s"
                 f" at {1.0 / self.period:g} Hz, multiple shooting, RK4 ({self.rk4_steps} steps a period) of the "
-                f"nominal model; Q = diag{tuple(self.weights.Q)}, R = {self.weights.R:g}, terminal cost the LQR's "
-                f"Riccati P; {how}")
+                f"nominal model; {cost}, terminal cost the LQR's Riccati P; {how}")
 
 
 class NmpcProblem:
@@ -127,11 +129,14 @@ class NmpcProblem:
             raise ValueError(f"unknown NMPC variant {opt.variant!r}; choose one of {', '.join(NMPC_VARIANTS)}")
         if opt.horizon < 1 or not (opt.period > 0) or opt.rk4_steps < 1:
             raise ValueError("the NMPC needs horizon >= 1, period > 0 and rk4_steps >= 1")
+        if opt.weights is None:  # the one source of LQR weights: the model's design.lqr (Bryson's rule)
+            opt = dataclasses.replace(opt, weights=lqr_weights(synthesis.model))
         self.options = opt
         m = synthesis.model
         self.param_names = tuple(str(p) for p in m.parameter_symbols)
         self.nominal = np.array([float(m.parameters[n]) for n in self.param_names])
         self.u_limit = float(m.input_limit or 0.0)
+        assert opt.weights is not None  # set above
         self.Q = np.diag(np.asarray(opt.weights.Q, dtype=float))
         self.R = float(opt.weights.R)
         self.terminal = riccati_cost(synthesis, opt.weights)

@@ -34,7 +34,6 @@ from ibismc_sym.core.symbols import GAIN_NAMES
 from ibismc_sym.model.schema_problems import BadKey, repaired, report
 from ibismc_sym.model.schema_values import (
     SWITCHING,
-    gains_or_auto,
     Box,
     Case,
     Channel,
@@ -55,6 +54,7 @@ from ibismc_sym.model.schema_values import (
     Switching,
     _section,
     _shape,
+    gains_or_auto,
 )
 from ibismc_sym.model.tree import Hole, Node, Problems
 

@@ -21,6 +21,7 @@ from ibismc_sym.core.escaping import markdown_text
 from ibismc_sym.core.outputs import write_atomic
 from ibismc_sym.core.templating import render
 from ibismc_sym.reports import plots
+from ibismc_sym.reports.gains_report import gains_dict, pole_text
 from ibismc_sym.simulation import metrics
 
 if TYPE_CHECKING:
@@ -158,6 +159,7 @@ def simulation_markdown(synthesis: Synthesis, runs: ClosedLoopRuns, pngs: list[s
         lqr_Q=str(tuple(lqr["Q"])) if lqr else "",
         lqr_poles=", ".join(f"{_f(re)}{'+' if im >= 0 else '-'}{_f(abs(im))}j"
                             for re, im in lqr["closed_loop_poles"]) if lqr else "",
+        gains_info=gains_dict(synthesis), pole=lambda d: pole_text(complex(d["re"], d["im"])),
         pngs=pngs)
 
 

@@ -26,6 +26,7 @@ from ibismc_sym.core.symbols import X
 from ibismc_sym.core.templating import environment
 from ibismc_sym.core.version import __version__
 from ibismc_sym.model.types import Model
+from ibismc_sym.reports.gains_report import gains_dict
 from ibismc_sym.synthesis.friction import friction_effects
 from ibismc_sym.synthesis.stages import Synthesis
 
@@ -136,7 +137,7 @@ def synthesis_dict(s: Synthesis) -> dict[str, Any]:
             "dynamics": {k: _s(getattr(m, k)) for k in ("M11", "M12", "M21", "M22")},
             "input": {"transformed": m.transformed_input, "physical": m.physical_input,
                       "u": _s(m.physical_input_expr), "limit": m.input_limit},
-            "case": m.case, "gains": dict(m.gains), "switching": m.switching,
+            "case": m.case, "gains": dict(m.gains), "gains_source": m.gains_source, "switching": m.switching,
             "boundary_layer": m.boundary_layer,
             "reference": {m.reference_coordinate: _s(m.reference)},
         },
@@ -162,6 +163,7 @@ def synthesis_dict(s: Synthesis) -> dict[str, Any]:
                          "max_residual": residual_bound(c.max_residual)} for c in s.certificate],
         "operation_counts": {"U": s.operation_count_U(), "U_without_cse": int(sympy.count_ops(d.U))},
         "linearization": linearization_dict(s),
+        "gains": gains_dict(s),
         "friction": friction_effects(m, rf),
     }
 

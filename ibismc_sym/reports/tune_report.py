@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ruamel.yaml import YAML
+from ruamel.yaml.comments import CommentedMap
 
 from ibismc_sym.analysis.tuning import E1_BAND_FRACTION, NOISE_RMS_FRACTION, WRITTEN_DIGITS, Objective, TuneResult
 from ibismc_sym.core.escaping import markdown_text
@@ -66,7 +67,12 @@ def write_tuned_yaml(model_path: str, gains: dict[str, float], path: Path) -> di
     with open(model_path, encoding="utf-8") as f:
         data = yaml.load(f)
     written = {n: rounded(gains[n]) for n in GAIN_NAMES}
-    target = data["design"]["gains"]
+    design = data["design"]
+    target = design.get("gains")
+    if not isinstance(target, dict):  # absent or `auto`: the gains the search started from were proposed
+        target = CommentedMap()
+        target.fa.set_flow_style()
+        design["gains"] = target
     for n in GAIN_NAMES:
         target[n] = written[n]
     text = io.StringIO()
@@ -99,7 +105,10 @@ def write_tune_outputs(synthesis: Synthesis, result: TuneResult, folder: Path, a
     data = {"model": m.name, "command": command, "budget_s": args.budget, "seed": args.seed, "low_noise": low_noise,
             "wall_s": result.wall_s, "evaluations": result.evaluations, "scenarios": result.n_scenarios,
             "gains_before": {n: float(m.gains[n]) for n in GAIN_NAMES}, "gains_after": written,
-            "before": result.before, "after": result.after}
+            "start": "proposed" if m.gains_source == "proposed" else "file",
+            "before": result.before, "after": result.after, "improved": result.improved,
+            "message": result.message, "warnings": list(result.warnings),
+            "evaluation_s": result.evaluation_s, "suggested_budget_s": result.suggested_budget_s}
     write_json(folder / "tune.json", data)
     rows = [("scenarios settled [%]", "settled", 100.0), ("worst settling time [s]", "worst_settle", 1.0),
             ("median settling time [s]", "median_settle", 1.0), ("ITAE (normalized, mean)", "itae", 1.0),

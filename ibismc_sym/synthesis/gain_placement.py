@@ -210,12 +210,12 @@ def _left_out_candidates(poles: np.ndarray) -> list[tuple[int, ...]]:
     return sorted(out, key=lambda idx: sorted(-abs(poles[i]) for i in idx))
 
 
-def choose_six(poles: Sequence[complex], coupling: float, fastest_allowed: float) -> SixPoles:
+def choose_six(lqr_poles: Sequence[complex] | np.ndarray, coupling: float, fastest_allowed: float) -> SixPoles:
     """Which six of the eight LQR poles the structure takes (see the module docstring).
 
     Parameters
     ----------
-    poles : sequence of complex
+    lqr_poles : sequence of complex
         (8,) sorted by modulus.
     coupling : float
         H11 at rest.
@@ -226,7 +226,7 @@ def choose_six(poles: Sequence[complex], coupling: float, fastest_allowed: float
     -------
     SixPoles
     """
-    poles = np.asarray(poles, dtype=complex)
+    poles = np.asarray(lqr_poles, dtype=complex)
     candidates = _left_out_candidates(poles)
     for left in candidates:
         six = np.array([p for i, p in enumerate(poles) if i not in left])

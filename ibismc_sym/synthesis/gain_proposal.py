@@ -20,7 +20,9 @@ backstepping errors e1..e3 and their integrators, which kappa1..kappa3 and eta1.
 - kappa5 from the robustness condition kappa4 kappa5 >= sup |Delta db| + lambda for the
   scenarios' constant disturbances at rest (`SWITCHING_MARGIN`), else `SMALL_KAPPA5`.
 
-Of several exact solutions, the one whose u at the file's start is smallest is kept.
+Of several exact solutions, the one nearest backstepping's time-scale separation (each loop faster
+than the one it serves: kappa1 <= kappa2 <= kappa3) is kept, then the one whose u at the file's
+start is smallest.
 """
 
 from __future__ import annotations
@@ -148,9 +150,9 @@ class _Problem:
         # a constant acceleration d per channel enters (x2', x4') as (dx2, dx4) d
         entry = {"unactuated": (1.0, 0.0), "actuated": (-g_prime, 1.0), "matched": (0.0, G2)}
         self.disturbances = [(entry[d.channel], abs(d.value)) for d in model.scenarios.disturbances]
-        u_scale = float(model.input_limit) if model.input_limit else DEFAULT_INPUT_SCALE
-        b0 = abs(float(sympy.sympify(design.b).subs(pv).subs(zero).subs({r: 0 for r in R}).evalf()))
-        self.chatter_cap = CHATTER_FRACTION * u_scale * b0 / 2.0  # kappa4 kappa5 that chatters by that share
+        self.u_scale = float(model.input_limit) if model.input_limit else DEFAULT_INPUT_SCALE
+        b_rest = sympy.sympify(design.b).xreplace({**pv, **zero, **{r: 0 for r in R}, **{c: 0 for c in CHI}, Z: 0})
+        self._b0 = sympy.lambdify([[*KAPPA, *ETA]], b_rest, modules="numpy")  # b may hold the gains (x4* in x4)
         q0 = model_initial_state(model)
         x0 = [float(sympy.sympify(e).subs(pv).subs(dict(zip(model.state_symbols, q0))).evalf()) for e in rf.q_to_x]
         ref = [float(sympy.sympify(r).subs(pv).subs({model.symbol("t"): 0}).evalf()) for r in design.reference_chain]
@@ -169,6 +171,12 @@ class _Problem:
             v = complex(self._u0([float(g) for g in gains]))
         return abs(v.real) if math.isfinite(v.real) and abs(v.imag) < 1e-9 else math.inf
 
+    def chatter_cap(self, gains: Sequence[float]) -> float:
+        """The kappa4 kappa5 at which sampled sign(sigma) makes u jump by `CHATTER_FRACTION` of its scale."""
+        with np.errstate(all="ignore"):
+            b0 = abs(float(np.real(self._b0([float(g) for g in gains]))))
+        return CHATTER_FRACTION * self.u_scale * b0 / 2.0 if math.isfinite(b0) else 0.0
+
     def switching_need(self, gains: Sequence[float]) -> float:
         """sup |Delta db| at rest over the scenarios' constant disturbances (0: none)."""
         if not self.disturbances:
@@ -178,29 +186,48 @@ class _Problem:
 
 
 def _sliding_gains(problem: _Problem, block: np.ndarray, sigma_pole: float, z_pole: float) -> tuple[list[float], str]:
-    """kappa4, kappa5 and eta4 for the poles of sigma and z with block gains (kappa1..3, eta1..3)."""
+    """kappa4, kappa5 and eta4 for the poles of sigma and z with block gains (kappa1..3, eta1..3).
+
+    sigma's pole is kappa4 with sign(sigma) and kappa4 + kappa4 kappa5 / phi inside a boundary layer
+    phi; kappa4 kappa5 follows the robustness condition where the scenarios state a disturbance,
+    within what the switching allows: with sign(sigma), no more chattering than `CHATTER_FRACTION`
+    of the input; with a boundary layer, no more than nine tenths of sigma's pole.
+    """
     m = problem.model
-    slope = 0.0 if m.switching == "sign" else 1.0 / float(m.boundary_layer)  # type: ignore[arg-type]
+    phi = None if m.switching == "sign" else float(m.boundary_layer)  # type: ignore[arg-type]  # sat, tanh have one
     gains = [block[0], block[1], block[2], sigma_pole, SMALL_KAPPA5, block[3], block[4], block[5], z_pole]
     need = problem.switching_need(gains)
     if need == 0.0:
-        k4 = sigma_pole / (1.0 + SMALL_KAPPA5 * slope)
-        gains[3] = k4
+        gains[3] = sigma_pole if phi is None else sigma_pole / (1.0 + SMALL_KAPPA5 / phi)
         return gains, (f"kappa5 = {SMALL_KAPPA5:g}: the scenarios state no disturbance, so the robustness condition "
                        "asks for no switching gain")
-    product = SWITCHING_MARGIN * need
+    wanted = SWITCHING_MARGIN * need
+    cap = problem.chatter_cap(gains) if phi is None else 0.9 * phi * sigma_pole
+    product = min(wanted, cap)
     why = (f"kappa4 kappa5 = {product:.4g} = {SWITCHING_MARGIN:g} sup |Delta db| at rest over the scenarios' "
            f"constant disturbances (sup |Delta db| = {need:.4g}): the robustness condition with a margin")
-    if m.switching == "sign" and product > problem.chatter_cap:
-        product = problem.chatter_cap
-        why = (f"kappa4 kappa5 = {product:.4g}: the robustness condition asks {SWITCHING_MARGIN * need:.4g} "
-               f"(sup |Delta db| = {need:.4g} at rest over the scenarios' constant disturbances), but sign(sigma) "
-               f"sampled would make u chatter by 2 kappa4 kappa5 / |b| per sample; it is capped at "
-               f"{100 * CHATTER_FRACTION:g} % of the input's scale, and the integral action removes the constant "
-               "disturbances instead (switching: tanh with a boundary_layer meets the condition without chattering)")
-    k4 = max(sigma_pole - product * slope, 0.1 * sigma_pole)  # the boundary layer's slope adds kappa4 kappa5 / phi
+    if product < wanted and phi is None:
+        why = (f"kappa4 kappa5 = {product:.4g}: the robustness condition asks {wanted:.4g} (sup |Delta db| = "
+               f"{need:.4g} at rest over the scenarios' constant disturbances), but sign(sigma) sampled would make "
+               f"u chatter by 2 kappa4 kappa5 / |b| per sample; it is capped at {100 * CHATTER_FRACTION:g} % of the "
+               "input's scale, and the integral action removes the constant disturbances instead (switching: tanh "
+               "with a boundary_layer meets more of the condition without chattering)")
+    elif product < wanted:
+        why = (f"kappa4 kappa5 = {product:.4g}: the robustness condition asks {wanted:.4g} (sup |Delta db| = "
+               f"{need:.4g} at rest over the scenarios' constant disturbances), but inside the boundary layer "
+               f"(phi = {phi:g}) the switching term adds kappa4 kappa5 / phi to sigma's pole; it is capped at nine "
+               "tenths of that pole, and the integral action removes the constant disturbances instead (a wider "
+               "boundary_layer meets more of the condition)")
+    k4 = sigma_pole if phi is None else sigma_pole - product / phi
     gains[3], gains[4] = k4, product / k4
     return gains, why
+
+
+def _inversions(gains: dict[str, float]) -> float:
+    """How far the backstepping loops are from each being faster than the one it serves: the sum of
+    log(kappa_i / kappa_(i+1)) where an outer loop is the faster (0: kappa1 <= kappa2 <= kappa3)."""
+    k = [gains["kappa1"], gains["kappa2"], gains["kappa3"]]
+    return sum(max(0.0, math.log(k[i] / k[i + 1])) for i in range(2))
 
 
 def propose_gains(model: Model, rf: RegularForm, design: Design) -> GainProposal:
@@ -240,8 +267,9 @@ def propose_gains(model: Model, rf: RegularForm, design: Design) -> GainProposal
     best = None
     for block in chosen.solutions:
         candidate = _refined(problem, block, targets, sigma_pole, z_pole)
-        key = (candidate.residual > PLACED_TOLERANCE, problem.u0([candidate.gains[n] for n in GAIN_NAMES]),
-               candidate.residual)
+        g = candidate.gains
+        key = (candidate.residual > PLACED_TOLERANCE, round(_inversions(g), 6),
+               problem.u0([g[n] for n in GAIN_NAMES]), candidate.residual)
         if best is None or key < best[0]:
             best = (key, candidate)
     assert best is not None  # choose_six gives one gain set at least

@@ -182,4 +182,28 @@ def slowest_mode_warning(lin: Linearization, duration: float) -> str | None:
         return (f"{lin.controller}: the linearized closed loop has a mode with Re lambda >= 0 (lambda = {text} 1/s, "
                 f"mostly {state}): the equilibrium is not asymptotically stable and that mode never settles")
     return (f"{lin.controller}: the slowest closed-loop mode (lambda = {text} 1/s, mostly {state}) has a time "
-            f"constant of {tau:.3g} s, longer than the simulation's {duration:g} s: the run ends before it settles")
+            f"constant of {_duration_text(tau)}, longer than the simulation's {duration:g} s: the run ends before it "
+            f"settles; {_slow_mode_advice(lin.controller, state)}")
+
+
+def _duration_text(seconds: float) -> str:
+    """Seconds, with hours or days beside them where they are many."""
+    if seconds >= 2 * 86400:
+        return f"{seconds:.3g} s ({seconds / 86400:.3g} days)"
+    if seconds >= 2 * 3600:
+        return f"{seconds:.3g} s ({seconds / 3600:.3g} h)"
+    return f"{seconds:.3g} s"
+
+
+def _slow_mode_advice(controller: str, state: str) -> str:
+    """What to do about a slow mode, by what it mostly moves."""
+    integrators = {"chi1": "eta1", "chi2": "eta2", "chi3": "eta3", "z": "eta4"}
+    if controller == "IBISMC" and state in integrators:
+        return (f"it is an integral mode: raise {integrators[state]} (the gain of {state}), or leave design.gains out "
+                "(or write `gains: auto`) to have gains proposed whose integral modes are an LQR's, or run "
+                "`ibismc-synth tune`, which ranks a gain set with an integral mode slower than a quarter of the run "
+                "below every faster one")
+    if controller == "IBISMC":
+        return ("raise the kappa of that loop, leave design.gains out (or write `gains: auto`) to have gains "
+                "proposed, or run `ibismc-synth tune`")
+    return "weigh that coordinate more in design.lqr.Q"

@@ -18,6 +18,7 @@ from ibismc_sym.model.scenarios import Scenarios
 from ibismc_sym.simulation.batch import BatchEngine
 from ibismc_sym.simulation.distributed import run_batch
 from ibismc_sym.simulation.scenario_runs import ScenarioSet, scenario_runs, settle_bands
+from ibismc_sym.synthesis.lqr import DEFAULT_INPUT_SCALE
 from ibismc_sym.synthesis.stages import Synthesis
 
 __all__ = ["Evaluator"]
@@ -54,7 +55,7 @@ class Evaluator:
         m = synthesis.model
         self.duration = float(m.simulation.duration if scenarios.duration is None else scenarios.duration)
         self.objective = objective or Objective()
-        self.u_scale = float(m.input_limit) if m.input_limit else 100.0
+        self.u_scale = float(m.input_limit) if m.input_limit else DEFAULT_INPUT_SCALE
         self.noise_limit = noise_limits(synthesis, self.set.runs, self.bands, self.u_scale, self.set.kind == "noise")
         self.gain_index = [self.engine.param_names.index(n) for n in GAIN_NAMES]
         self.base = np.array(self.engine.runs().ctrl_params[0], dtype=float)

@@ -1,6 +1,13 @@
 """The search itself: random candidates (half log-uniform within the bounds, half log-normal
 around the best so far), then scipy's differential evolution from the best of them, within a
-time budget and optionally a number of evaluations."""
+time budget and optionally a number of evaluations.
+
+The start (the model's gains: the file's, or the synthesis's proposal) is scored first on the
+same objective, and the search hands back a gain set only when it scores better than the start,
+as written (rounded); else the start, saying so (`TuneResult.improved`, `TuneResult.message`).
+One evaluation's cost, measured on the first full step, times `SEARCH_EVALUATIONS` is the budget
+the search needs; a shorter one gets a warning with that budget (`TuneResult.warnings`).
+"""
 
 from __future__ import annotations
 
@@ -19,7 +26,7 @@ from ibismc_sym.model.scenarios import Scenarios
 from ibismc_sym.synthesis.lqr import significant
 from ibismc_sym.synthesis.stages import Synthesis
 
-__all__ = ["BOUNDS", "LOCAL_SPREAD", "WRITTEN_DIGITS", "TuneResult", "tune"]
+__all__ = ["BOUNDS", "LOCAL_SPREAD", "WRITTEN_DIGITS", "SEARCH_STEPS", "TuneResult", "tune", "suggested_budget"]
 
 # log-uniform search bounds per gain
 BOUNDS: dict[str, tuple[float, float]] = {
@@ -31,6 +38,9 @@ LOCAL_SPREAD = 0.3  # decades: the spread of the random phase's draws around the
 # tuned.yaml's significant digits per gain: the result is judged again as written, since a
 # borderline scenario can turn on the sixth digit
 WRITTEN_DIGITS = 5
+# Steps of `population` gain sets a search needs before its best stops moving much (measured on
+# the bundled examples: docs/cli.md, "tune"); the budget it suggests is that many steps' cost.
+SEARCH_STEPS = 20
 
 
 @dataclass
@@ -40,14 +50,24 @@ class TuneResult:
     Parameters
     ----------
     gains : dict
-        The best gain set.
+        The best gain set: the start where nothing better was found.
     before, after : dict
-        The measures of the model file's gains and of the best ones.
+        The measures of the start (the model's gains) and of `gains`, on the same objective.
     history : list of dict
         Per step of the search: elapsed s, evaluations, best measures.
     evaluations : int
     wall_s : float
     n_scenarios : int
+    improved : bool, optional
+        Whether `gains` score better than the start (False: `gains` are the start).
+    message : str, optional
+        What the search hands back, in a sentence.
+    warnings : list of str, optional
+        A budget too short for the plant, with the budget it suggests.
+    evaluation_s : float, optional
+        The measured cost of one gain set on every scenario, s.
+    suggested_budget_s : float, optional
+        `suggested_budget` from that cost.
     """
 
     gains: dict[str, float]
@@ -57,6 +77,30 @@ class TuneResult:
     evaluations: int = 0
     wall_s: float = 0.0
     n_scenarios: int = 0
+    improved: bool = False
+    message: str = ""
+    warnings: list[str] = field(default_factory=list)
+    evaluation_s: float = math.nan
+    suggested_budget_s: float = math.nan
+
+
+def suggested_budget(evaluation_s: float, setup_s: float, population: int) -> float:
+    """The budget a search needs: its setup and `SEARCH_STEPS` steps of `population` gain sets.
+
+    Parameters
+    ----------
+    evaluation_s : float
+        One gain set on every scenario, s.
+    setup_s : float
+        What the search spends before its first step (the scenarios, the engine), s.
+    population : int
+
+    Returns
+    -------
+    float
+        Seconds, rounded up to a multiple of 10.
+    """
+    return float(10 * math.ceil((setup_s + evaluation_s * population * SEARCH_STEPS) / 10))
 
 
 def tune(synthesis: Synthesis, scenarios: Scenarios | None = None, *, budget_s: float = 240.0, seed: int = 0,
@@ -127,6 +171,8 @@ def tune(synthesis: Synthesis, scenarios: Scenarios | None = None, *, budget_s: 
     history: list[dict] = []
     best = {"J": math.inf, "gains": shipped[0], "ev": None}
     step_s = [0.0]
+    setup_s = time.perf_counter() - start
+    per_set: list[float] = []  # the cost of one gain set, measured on each full step
 
     def record(gains: np.ndarray, e: Evaluation) -> None:
         i = int(np.argmin(e.J))
@@ -138,10 +184,11 @@ def tune(synthesis: Synthesis, scenarios: Scenarios | None = None, *, budget_s: 
             progress(entry)
 
     t0 = time.perf_counter()
-    e0 = ev(first)
+    e0 = ev(first)  # the start first: what the search must beat, on the same objective
     before = e0.row(0)
     record(first, e0)
-    step_s[0] = (time.perf_counter() - t0) * population / max(1, len(first))
+    t_first = time.perf_counter() - t0
+    step_s[0] = t_first * population / max(1, len(first))
 
     def fits() -> bool:
         if max_evaluations is not None and ev.evaluations + population > max_evaluations:
@@ -165,6 +212,7 @@ def tune(synthesis: Synthesis, scenarios: Scenarios | None = None, *, budget_s: 
         pool_x.append(x)
         pool_J.append(e.J)
         step_s[0] = time.perf_counter() - t0
+        per_set.append(step_s[0] / population)
     X, J = np.vstack(pool_x), np.concatenate(pool_J)
     init_pop = X[np.argsort(J)[:max(5, population)]]
     if len(init_pop) >= 5 and fits():
@@ -179,6 +227,7 @@ def tune(synthesis: Synthesis, scenarios: Scenarios | None = None, *, budget_s: 
             e = ev(10 ** x)
             record(10 ** x, e)
             step_s[0] = time.perf_counter() - t0
+            per_set.append(step_s[0] / x.shape[0])
             return e.J
 
         def stop(intermediate_result: scipy.optimize.OptimizeResult) -> bool:
@@ -188,9 +237,24 @@ def tune(synthesis: Synthesis, scenarios: Scenarios | None = None, *, budget_s: 
             f, list(zip(lb, ub)), init=init_pop, maxiter=10 ** 6, seed=seed, vectorized=True,
             updating="deferred", polish=False, tol=0.0, atol=0.0, callback=stop)
     written = np.array([significant(v, WRITTEN_DIGITS) for v in best["gains"]])
-    after = ev(written[None]).row(0)
-    if after["J"] > before["J"]:  # rounding lost what was found: keep the model file's own gains
+    after = ev(written[None]).row(0) if not np.array_equal(written, shipped[0]) else before
+    improved = bool(after["J"] < before["J"])
+    if not improved:  # nothing better, or rounding lost what was found: the start, as it came
         written, after = shipped[0], before
     gains = dict(zip(GAIN_NAMES, (float(v) for v in written)))
-    return TuneResult(gains, before, dict(after), history, ev.evaluations, time.perf_counter() - start,
-                      len(ev.set.runs))
+    # one gain set's cost: a full step's, else the start's (which carries the batch's fixed cost)
+    evaluation_s = float(np.median(per_set)) if per_set else (t_first / max(1, len(first)))
+    suggested = suggested_budget(evaluation_s, setup_s, population)
+    n = ev.evaluations
+    message = (f"returned better gains than the start: objective {after['J']:.6g} against {before['J']:.6g}"
+               if improved else
+               f"returned the start: no gain set of the {n} scored beat its objective {before['J']:.6g} "
+               "within the budget")
+    warnings = []
+    if budget_s < suggested and (max_evaluations is None or max_evaluations < population * SEARCH_STEPS):
+        warnings.append(
+            f"the budget of {budget_s:g} s is short for this plant: one gain set on the {len(ev.set.runs)} "
+            f"scenarios takes {evaluation_s:.3g} s, and a search needs about {SEARCH_STEPS} steps of {population} "
+            f"({SEARCH_STEPS * population} gain sets); give --budget {suggested:g} or more")
+    return TuneResult(gains, before, dict(after), history, n, time.perf_counter() - start, len(ev.set.runs),
+                      improved, message, warnings, evaluation_s, suggested)
