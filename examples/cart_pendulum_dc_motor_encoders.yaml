@@ -57,6 +57,7 @@ input:
 domain: {theta: [-1.2, 1.2]}
 design:
   case: II
+  lqr: {Q: {x: 10, dx: 1, theta: 100, dtheta: 1}, R: 0.01}   # the weights of every LQR comparison (docs/model-file.md)
   # From `ibismc-synth tune cart_pendulum_dc_motor_encoders.yaml --budget 600 --seed 0 --low-noise`,
   # started from the DC-motor cart's gains (examples/cart_pendulum_dc_motor.yaml), which settle none
   # of these scenarios once every one is read through the encoders one sample late: 19 of the 24

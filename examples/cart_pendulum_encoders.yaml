@@ -19,6 +19,7 @@ input:
 domain: {theta: [-1.2, 1.2]}        # where the controller must be valid
 design:
   case: II
+  lqr: {Q: {x: 10, dx: 1, theta: 100, dtheta: 1}, R: 0.01}   # the weights of every LQR comparison (docs/model-file.md)
   # From `ibismc-synth tune examples/cart_pendulum_encoders.yaml --budget 600 --seed 0`, started from
   # the quiet gains (examples/cart_pendulum_quiet.yaml), on the `scenarios` below with every run read
   # through the encoders one sample late and the Kalman filter (577 gain sets): README, "Read by

@@ -19,6 +19,7 @@ input:
 domain: {theta: [-1.2, 1.2]}        # where the controller must be valid
 design:
   case: II
+  lqr: {Q: {x: 10, dx: 1, theta: 100, dtheta: 1}, R: 0.01}   # the weights of every LQR comparison (docs/model-file.md)
   # Quiet gains, from `ibismc-synth tune cart_pendulum_quiet.yaml --budget 240 --seed 0 --low-noise`
   # (started from gains of bench/quiet_gains.py): the most robust gains on the scenarios below whose
   # gain from sensor noise to u (through the law's velocity gains) is no higher than LQR's.  Beside

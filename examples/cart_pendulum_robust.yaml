@@ -19,6 +19,7 @@ input:
 domain: {theta: [-1.2, 1.2]}        # where the controller must be valid
 design:
   case: II
+  lqr: {Q: {x: 10, dx: 1, theta: 100, dtheta: 1}, R: 0.01}   # the weights of every LQR comparison (docs/model-file.md)
   # Robust gains, from `ibismc-synth tune examples/cart_pendulum_robust.yaml --budget 900 --seed 0`
   # (started from the gains then in this file) on the `scenarios` below (25 runs: starts up to
   # 60 deg, +-20 % m, M, l, 100 Hz, 0.5 rad/s^2 on theta'' from rest, noise): 23 of them settle

@@ -24,6 +24,7 @@ input:
 domain: {q1: [-0.8, 0.8], q2: [-25, 25]}
 design:
   case: II
+  lqr: {Q: {q1: 10, dq1: 1, q2: 100, dq2: 1}, R: 0.01}   # the weights of every LQR comparison (docs/model-file.md)
   # Tuned by `ibismc-synth tune examples/inertia_wheel_pendulum.yaml --budget 300 --seed 0` (from the
   # gains then in this file) on the `scenarios` below (21 runs): 20 settle (18 before); the slowest
   # integral mode 2.5 s (4.7 days before).

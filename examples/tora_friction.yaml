@@ -28,6 +28,7 @@ input:
 domain: {th: [-1.3, 1.3]}
 design:
   case: II
+  lqr: {Q: {xc: 10, dxc: 1, th: 100, dth: 1}, R: 0.01}   # the weights of every LQR comparison (docs/model-file.md)
   # Tuned by `ibismc-synth tune examples/tora_friction.yaml --budget 240 --seed 0` (from the frictionless
   # TORA's earlier gains) on the `scenarios` below (25 runs, a narrower box than examples/tora.yaml's):
   # all settle (24 before).

@@ -4,6 +4,7 @@ and the files `tune` writes (tuned.yaml keeps the model file's comments)."""
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -288,3 +289,43 @@ def test_low_noise_evaluator_reports_the_ratio_and_refuses_without_lqr(cart, mon
     monkeypatch.setattr(tuning_noise, "lqr_design", no_lqr)  # where lqr_noise_gain looks it up
     with pytest.raises(TuningError, match="LQR baseline"):
         Evaluator(cart, SMALL, low_noise=True)
+
+
+class _WorseEvaluator(_CountingEvaluator):
+    """J is smallest at the start's gains (all 1): every other gain set scores worse."""
+
+
+def test_a_budget_that_finds_nothing_better_returns_the_start_saying_so(monkeypatch):
+    from ibismc_sym.analysis.tuning import search
+    monkeypatch.setattr(search, "Evaluator", _WorseEvaluator)
+    synthesis = SimpleNamespace(model=SimpleNamespace(gains={n: 1.0 for n in GAIN_NAMES}))
+    r = tune(synthesis, Scenarios(), budget_s=600.0, seed=0, population=8, max_evaluations=40)
+    assert r.evaluations > 1  # it searched
+    assert not r.improved and r.gains == {n: 1.0 for n in GAIN_NAMES} and r.after == r.before
+    assert "returned the start" in r.message
+
+
+@pytest.mark.slow
+def test_a_tiny_budget_returns_the_start_and_warns_with_the_budget_it_suggests(cart):
+    r = tune(cart, SMALL, budget_s=0.01, seed=0)
+    assert not r.improved and r.gains == {n: float(cart.model.gains[n]) for n in GAIN_NAMES}
+    assert "returned the start" in r.message and r.after["J"] == r.before["J"]
+    assert len(r.warnings) == 1 and f"--budget {r.suggested_budget_s:g}" in r.warnings[0]
+    # the suggestion is the measured cost of one gain set times the evaluations a search needs
+    from ibismc_sym.analysis.tuning.search import SEARCH_STEPS
+    assert r.suggested_budget_s >= r.evaluation_s * 32 * SEARCH_STEPS > 0.01
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_tune_never_hands_back_a_worse_objective_than_the_starts(cart, seed):
+    from ibismc_sym.analysis.tuning import Evaluator
+    # a poor start: the search can move either way, and must not hand back worse
+    start = {**cart.model.gains, "kappa1": 0.05, "kappa3": 2.0, "eta4": 0.5}
+    s = dataclasses.replace(cart, model=dataclasses.replace(cart.model, gains=start))
+    r = tune(s, SMALL, budget_s=600.0, seed=seed, population=6, max_evaluations=19)
+    ev = Evaluator(s, SMALL)  # scored again, independently of the search's own bookkeeping
+    e = ev(np.array([[start[n] for n in GAIN_NAMES], [r.gains[n] for n in GAIN_NAMES]]))
+    assert e.J[1] <= e.J[0]
+    assert r.after["J"] <= r.before["J"] and (r.improved == (r.after["J"] < r.before["J"]))
+    assert r.improved or r.gains == start

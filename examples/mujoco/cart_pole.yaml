@@ -28,6 +28,7 @@ input:
 domain: {x: [-2.0, 2.0]}   # the joints' ranges
 design:
   case: II                  # track the unactuated coordinate
+  lqr: {Q: {x: 10, dx: 1, theta: 100, dtheta: 1}, R: 0.01}   # the weights of every LQR comparison (docs/model-file.md)
   # A starting point, not tuned for this plant (examples/cart_pendulum_robust.yaml's gains):
   # ibismc-synth tune cart_pole.yaml searches this plant's own
   gains: {kappa1: 0.61416, kappa2: 0.010252, kappa3: 65.339, kappa4: 0.75492, kappa5: 0.025316, eta1: 3.0, eta2: 0.73442, eta3: 9.7936, eta4: 2.381}

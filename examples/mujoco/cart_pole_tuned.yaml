@@ -28,6 +28,7 @@ input:
 domain: {x: [-2.0, 2.0]}   # the joints' ranges
 design:
   case: II                  # track the unactuated coordinate
+  lqr: {Q: {x: 10, dx: 1, theta: 100, dtheta: 1}, R: 0.01}   # the weights of every LQR comparison (docs/model-file.md)
   # From `ibismc-synth tune examples/mujoco/cart_pole.yaml --budget 300 --seed 0` (this file is its
   # tuned.yaml): 55 % of the 22 scenarios settle (18 % with the import's starting gains); the starts
   # at the box's corners (0.5 m with 1 rad) do not, with the 50 N limit.  In MuJoCo

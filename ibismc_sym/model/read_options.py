@@ -32,6 +32,10 @@ def _read_design(rd: Reading, draft: Draft) -> None:
     draft.case = section.case if valid(section.case) else None
     gains = section.gains
     draft.gains_auto = gains is None
+    if gains is None and draft.case == "I":
+        at = rd.node("design", "gains") if "gains" in section.model_fields_set else rd.node("design")
+        rd.add(at, "design.gains", "case I needs its gains: the tool proposes gains for case II only "
+                                   "(give kappa3, kappa4, kappa5 and the etas)")
     if gains is not None and valid(gains):
         for gain in CASE_REQUIRED_GAINS.get(draft.case, ()) if draft.case else ():
             if gain not in gains.model_fields_set:

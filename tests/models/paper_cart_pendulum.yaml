@@ -19,6 +19,7 @@ input:
 domain: {theta: [-1.2, 1.2]}        # where the controller must be valid
 design:
   case: II
+  lqr: {Q: {x: 10, dx: 1, theta: 100, dtheta: 1}, R: 0.01}   # the weights of every LQR comparison (docs/model-file.md)
   gains: {kappa1: 5.65, kappa2: 2.65, kappa3: 4.35, kappa4: 2.09, kappa5: 0.003,
           eta1: 0.05, eta2: 0.05, eta3: 0.05, eta4: 5.0}
   switching: sign                   # sign | sat | tanh (with boundary_layer)

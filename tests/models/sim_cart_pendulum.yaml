@@ -19,6 +19,7 @@ input:
 domain: {theta: [-1.2, 1.2]}        # where the controller must be valid
 design:
   case: II
+  lqr: {Q: {x: 10, dx: 1, theta: 100, dtheta: 1}, R: 0.01}   # the weights of every LQR comparison (docs/model-file.md)
   gains: {kappa1: 3.5923, kappa2: 0.032794, kappa3: 20.193, kappa4: 0.66151, kappa5: 7.5775e-05,
           eta1: 0.01677, eta2: 0.00097749, eta3: 0.00029778, eta4: 4.7203}
   switching: sign                   # sign | sat | tanh (with boundary_layer)

@@ -13,6 +13,7 @@ input: {transformed: U, physical: u, u: U}
 domain: {a: [-1e12, 1e12]}   # no practical bound: the run must end as diverged
 design:
   case: II
+  lqr: {Q: {y: 10, dy: 1, a: 100, da: 1}, R: 0.01}   # the weights of every LQR comparison (docs/model-file.md)
   gains: {kappa1: 1.0, kappa2: 1.5, kappa3: 2.0, kappa4: 3.0, kappa5: 1.0,
           eta1: 0.1, eta2: 0.2, eta3: 0.3, eta4: 0.5}
   switching: sat

@@ -237,7 +237,7 @@ def tune(synthesis: Synthesis, scenarios: Scenarios | None = None, *, budget_s: 
             f, list(zip(lb, ub)), init=init_pop, maxiter=10 ** 6, seed=seed, vectorized=True,
             updating="deferred", polish=False, tol=0.0, atol=0.0, callback=stop)
     written = np.array([significant(v, WRITTEN_DIGITS) for v in best["gains"]])
-    after = ev(written[None]).row(0) if not np.array_equal(written, shipped[0]) else before
+    after = ev(written[None]).row(0)
     improved = bool(after["J"] < before["J"])
     if not improved:  # nothing better, or rounding lost what was found: the start, as it came
         written, after = shipped[0], before

@@ -22,6 +22,7 @@ input:
 domain: {al: [-0.5, 0.5], rb: [-0.5, 0.5]}
 design:
   case: II
+  lqr: {Q: {rb: 10, drb: 1, al: 100, dal: 1}, R: 0.01}   # the weights of every LQR comparison (docs/model-file.md)
   # Tuned by `ibismc-synth tune ball_and_beam.yaml --budget 240 --seed 0` (from the gains then in
   # this file, tuned on a box of +-0.3) on the `scenarios` below, whose box reaches the edge of what
   # LQR catches: 20 of the 25 runs settle; the others are the four starts and draws at the box's

@@ -57,6 +57,7 @@ input:
 domain: {theta: [-1.2, 1.2]}
 design:
   case: II
+  lqr: {Q: {x: 10, dx: 1, theta: 100, dtheta: 1}, R: 0.01}   # the weights of every LQR comparison (docs/model-file.md)
   # From `ibismc-synth tune cart_pendulum_dc_motor.yaml --budget 240 --seed 0 --low-noise`, started
   # from gains of `.venv/bin/python bench/quiet_gains.py`: the most robust gains on the scenarios
   # below whose gain from the encoders' noise to u is no higher than LQR's.  Beside LQR

@@ -32,6 +32,7 @@ input:
 domain: {theta: [-1.2, 1.2]}
 design:
   case: II
+  lqr: {Q: {x: 10, dx: 1, theta: 100, dtheta: 1}, R: 0.01}   # the weights of every LQR comparison (docs/model-file.md)
   # From `ibismc-synth tune cart_pendulum_friction.yaml --budget 240 --seed 0 --low-noise` on the
   # default scenarios (39 runs: starts up to 1.25x the model's in x and theta, +-10 % on every
   # parameter, 2 draws per start), started from the gains of the same command without --low-noise:

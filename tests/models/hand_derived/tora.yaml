@@ -22,6 +22,7 @@ input:
 domain: {th: [-1.3, 1.3]}
 design:
   case: II
+  lqr: {Q: {xc: 10, dxc: 1, th: 100, dth: 1}, R: 0.01}   # the weights of every LQR comparison (docs/model-file.md)
   # Tuned by `ibismc-synth tune examples/tora.yaml --budget 240 --seed 0`, twice: from the earlier gains on
   # a box of +-2 cm, +-0.1 rad and +-10 %, then from that result on the `scenarios` below (25 runs),
   # which all settle (the earlier gains, whose etas lay outside the search's default bounds, settled
