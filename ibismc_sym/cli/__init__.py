@@ -178,6 +178,11 @@ def run(args: argparse.Namespace, simulate_only: bool = False) -> int:
     if result.metrics is not None:
         for name, m in result.metrics["controllers"].items():
             report.info(f"  {name}: {outcome_line(m)}")
+        rb = result.metrics["ibismc"]["robustness"]
+        if rb.get("advice"):
+            report.info(f"warning: IBISMC: the robustness condition kappa4 kappa5 >= sup |Delta db| does not hold "
+                        f"along the run ({rb['kappa4_kappa5']:.3g} < {rb['sup_abs_delta_db_along_run']:.3g}); "
+                        f"{rb['advice']}")
     report.info(f"wrote {result.folder}")
     return 0
 
@@ -266,6 +271,9 @@ def run_tune(args: argparse.Namespace) -> int:
                 f"after: {100 * b['settled']:.0f} % settled, worst settling {b['worst_settle']:.2f} s, "
                 f"TV(u) {b['tv']:.3g} ({result.evaluations} gain sets on {result.n_scenarios} scenarios, "
                 f"{result.wall_s:.0f} s)")
+    report.info(f"  {result.message}")
+    for text in result.warnings:
+        print(f"warning: {text}", file=sys.stderr)
     report.info(f"wrote {Path(args.outdir) / synthesis.model.name / 'tuned.yaml'}")
     return 0
 

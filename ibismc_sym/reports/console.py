@@ -102,16 +102,16 @@ class TuneProgress:
         Parameters
         ----------
         best : dict
-            settled, worst_settle, tv, evaluations and elapsed_s of the best gain set so far.
+            J, settled, worst_settle, tv, evaluations and elapsed_s of the best gain set so far.
         """
-        text = (f"settled {100 * best['settled']:.0f}%, worst settling {best['worst_settle']:.2f} s, "
-                f"TV(u) {best['tv']:.3g}, {best['evaluations']} gain sets")
+        text = (f"best so far: objective {best['J']:.5g}, settled {100 * best['settled']:.0f}%, worst settling "
+                f"{best['worst_settle']:.2f} s, TV(u) {best['tv']:.3g}, {best['evaluations']} gain sets")
         if self.bar is not None:
             self.bar.n = min(self.bar.total, round(best["elapsed_s"]))
             self.bar.set_postfix_str(text, refresh=True)
         elif best["elapsed_s"] - self.last >= 30.0:
             self.last = best["elapsed_s"]
-            print(f"  [{best['elapsed_s']:5.0f} s] best so far: {text}", file=sys.stderr, flush=True)
+            print(f"  [{best['elapsed_s']:5.0f} s] {text}", file=sys.stderr, flush=True)
 
     def close(self) -> None:
         """Remove the bar."""

@@ -22,6 +22,7 @@ from ibismc_sym.core.outputs import write_atomic
 from ibismc_sym.core.templating import render
 from ibismc_sym.reports import plots
 from ibismc_sym.reports.synthesis_report import roles_sentences
+from ibismc_sym.reports.gains_report import gains_dict, pole_text
 from ibismc_sym.simulation import metrics
 
 if TYPE_CHECKING:
@@ -178,6 +179,7 @@ def simulation_markdown(synthesis: Synthesis, runs: ClosedLoopRuns, pngs: list[s
                             for re, im in lqr["closed_loop_poles"]) if lqr else "",
         roles_text=" ".join(roles_sentences(m, derivation=False)) or "as the file names them",
         channels={"unactuated": m.unactuated.name, "actuated": m.actuated.name, "matched": "matched (U)"},
+        gains_info=gains_dict(synthesis), pole=lambda d: pole_text(complex(d["re"], d["im"])),
         pngs=pngs)
 
 
