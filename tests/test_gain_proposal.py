@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 import scipy.optimize
+from synth_models import CART, variant
 
 from ibismc_sym.core.errors import ModelError
 from ibismc_sym.core.symbols import GAIN_NAMES
@@ -20,7 +21,6 @@ from ibismc_sym.model.types import LQRSettings
 from ibismc_sym.synthesis.gain_placement import choose_six, exact_solutions, structured_polynomial
 from ibismc_sym.synthesis.gain_proposal import PLACED_TOLERANCE
 from ibismc_sym.synthesis.lqr import lqr_design, lqr_weights, plant_linearization
-from synth_models import CART, variant
 
 ROOT = Path(__file__).resolve().parents[1]
 FLAGSHIP = (ROOT / "examples" / "cart_pendulum.yaml").read_text()

@@ -21,8 +21,8 @@ from ibismc_sym.core.escaping import markdown_text
 from ibismc_sym.core.outputs import write_atomic
 from ibismc_sym.core.templating import render
 from ibismc_sym.reports import plots
-from ibismc_sym.reports.synthesis_report import roles_sentences
 from ibismc_sym.reports.gains_report import gains_dict, pole_text
+from ibismc_sym.reports.synthesis_report import roles_sentences
 from ibismc_sym.simulation import metrics
 
 if TYPE_CHECKING:
