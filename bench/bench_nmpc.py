@@ -1,4 +1,4 @@
-"""The IBISMC beside a nonlinear MPC (converged IPOPT and real-time iteration) and the LQR: the README's table.
+"""The IBISMC beside a nonlinear MPC (converged IPOPT and real-time iteration) and the LQR: docs/results.md's table.
 
     .venv/bin/python bench/bench_nmpc.py [EXAMPLE ...] [--jobs 2] [--roa-stride 10 7] [--draws 10]
 

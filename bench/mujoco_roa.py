@@ -1,4 +1,4 @@
-"""The imported cart-pole's IBISMC beside LQR in MuJoCo: the README's region-of-attraction figure.
+"""The imported cart-pole's IBISMC beside LQR in MuJoCo: docs/workflows.md's region-of-attraction figure.
 
     .venv/bin/python bench/mujoco_roa.py [MODEL.yaml] [MODEL.xml] [--n N] [--duration S] [-o PNG]
 

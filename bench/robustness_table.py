@@ -1,4 +1,4 @@
-"""Robustness of every bundled example's shipped gains beside LQR: the README's table.
+"""Robustness of every bundled example's shipped gains beside LQR: docs/results.md's table.
 
     .venv/bin/python bench/robustness_table.py [--quick] [EXAMPLE ...]
 

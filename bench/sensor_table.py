@@ -1,4 +1,4 @@
-"""Cart-pendulum points read by encoders one sample late, each estimator beside LQR: the README table.
+"""Cart-pendulum points read by encoders one sample late, each estimator beside LQR: docs/results.md's table.
 
     .venv/bin/python bench/sensor_table.py [--quick] [EXAMPLE ...]
 

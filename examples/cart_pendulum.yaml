@@ -18,7 +18,7 @@ design:
   lqr: {Q: {x: 10, dx: 1, theta: 100, dtheta: 1}, R: 0.01}   # the weights of every LQR comparison (docs/model-file.md)
   # The paper-speed point: gains from a seeded search on the paper's start alone (the tool's
   # earlier single-start tuner, seed 0), which meet Table 1's settling (2.97 s / 1.95 s) but hold
-  # up less beyond that start; cart_pendulum_robust.yaml ships the robust point (README, "Robust
+  # up less beyond that start; cart_pendulum_robust.yaml ships the robust point (docs/results.md, "Robust
   # gains"). The paper's published kappa = (5.65, 2.65, 4.35, 2.09, 0.003) make the exact design
   # singular at 0.14 s.
   gains: {kappa1: 3.5923, kappa2: 0.032794, kappa3: 20.193, kappa4: 0.66151, kappa5: 7.5775e-05,

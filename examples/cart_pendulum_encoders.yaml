@@ -18,7 +18,7 @@ design:
   lqr: {Q: {x: 10, dx: 1, theta: 100, dtheta: 1}, R: 0.01}   # the weights of every LQR comparison (docs/model-file.md)
   # From `ibismc-synth tune examples/cart_pendulum_encoders.yaml --budget 600 --seed 0`, started from
   # the quiet gains (examples/cart_pendulum_quiet.yaml), on the `scenarios` below with every run read
-  # through the encoders one sample late and the Kalman filter (577 gain sets): README, "Read by
+  # through the encoders one sample late and the Kalman filter (577 gain sets): docs/results.md, "Read by
   # encoders".
   gains: {kappa1: 1.5495, kappa2: 0.021232, kappa3: 13.203, kappa4: 0.23799, kappa5: 0.0056173,
           eta1: 4.0416, eta2: 5.3808, eta3: 1.6337, eta4: 0.20314}

@@ -21,7 +21,7 @@ design:
   # gain from sensor noise to u (through the law's velocity gains) is no higher than LQR's.  Beside
   # LQR (`ibismc-synth robustness`): region of attraction 82.6 % (79.6 %), 94 % of +-20 % parameter
   # draws (100 %), RMS u under the noisy sensor 7.26 N (7.87 N), down to 50 Hz.  They trade integral
-  # speed (slowest mode 6.8 s, the robust gains 2.5 s) for it: README, "The cart-pendulum: three
+  # speed (slowest mode 6.8 s, the robust gains 2.5 s) for it: docs/results.md, "The cart-pendulum: three
   # points of the trade-off".
   gains: {kappa1: 0.71079, kappa2: 0.017475, kappa3: 17.055, kappa4: 0.37471, kappa5: 0.0053846,
           eta1: 3.7231, eta2: 1.6484, eta3: 1.7164, eta4: 0.31608}

@@ -22,7 +22,7 @@ design:
   # by the dwell rule (19 with the gains before).  Beside LQR (`ibismc-synth robustness`): region
   # of attraction 93.1 % (79.6 %), every +-20 % parameter draw (100 %), down to 50 Hz.  They trade
   # the paper's settling speed at its start (examples/cart_pendulum.yaml keeps that point) and the
-  # noise figure for region of attraction, parameter error, rate and integral action: README,
+  # noise figure for region of attraction, parameter error, rate and integral action: docs/results.md,
   # "The cart-pendulum: three points of the trade-off".
   gains: {kappa1: 1.3046, kappa2: 0.018202, kappa3: 44.789, kappa4: 0.33819, kappa5: 0.0053036,
           eta1: 4.0631, eta2: 2.0761, eta3: 13.378, eta4: 1.0752}

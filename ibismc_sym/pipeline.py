@@ -118,7 +118,8 @@ def _replace(staged: Path, target: Path) -> None:
 
 
 @contextmanager
-def staged_output(outdir: str | os.PathLike, name: str, keep_existing: bool = False) -> Iterator[Path]:
+def staged_output(outdir: str | os.PathLike, name: str, keep_existing: bool = False,
+                  model_path: str | os.PathLike | None = None) -> Iterator[Path]:
     """A fresh folder to write OUTDIR/<name> into; moved into place when the block succeeds.
 
     Parameters
@@ -129,6 +130,10 @@ def staged_output(outdir: str | os.PathLike, name: str, keep_existing: bool = Fa
         The model's name.
     keep_existing : bool, optional
         Start from a copy of the existing OUTDIR/<name> (a command that adds files to a result).
+    model_path : path, optional
+        The model file the run reads. Where it lies inside OUTDIR/<name> (a tuned.yaml or an
+        identified.yaml run again), it is carried into the new folder: replacing the folder never
+        deletes the run's own input.
 
     Yields
     ------
@@ -149,11 +154,25 @@ def staged_output(outdir: str | os.PathLike, name: str, keep_existing: bool = Fa
             yield staged
             if received:  # interrupted, and the exception was swallowed on the way
                 raise received[0]()
+            _carry_model(model_path, target, staged)
             if target.is_dir():
                 _keep_timestamps(staged, target)
             _replace(staged, target)
     finally:
         shutil.rmtree(root, ignore_errors=True)
+
+
+def _carry_model(model_path: str | os.PathLike | None, target: Path, staged: Path) -> None:
+    """Copy the run's model file into the staged folder where it lies inside the folder replaced."""
+    if model_path is None or not target.is_dir():
+        return
+    model = Path(model_path).resolve()
+    if not model.is_file() or not model.is_relative_to(target.resolve()):
+        return
+    kept = staged / model.relative_to(target.resolve())
+    if not kept.exists():
+        kept.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(model, kept)
 
 
 def simulate_and_report(synthesis: Synthesis, folder: str | os.PathLike, backend: str = "python",
@@ -224,7 +243,7 @@ def run_pipeline(model_path: str | os.PathLike, outdir: str | os.PathLike = "gen
     synthesis = synthesize_file(str(model_path), progress=progress)
     model = synthesis.model
     metrics = None
-    with staged_output(outdir, model.name) as folder:
+    with staged_output(outdir, model.name, model_path=model.path) as folder:
         stage("writing synthesis")
         write_synthesis(synthesis, folder.parent)
         stage("generating code")

@@ -1,6 +1,6 @@
 """Batch runs on a real dask cluster give exactly the local result.
 
-The test starts what the README says to start: a `dask scheduler` and a `dask worker` with two
+The test starts what docs/results.md says to start: a `dask scheduler` and a `dask worker` with two
 worker processes (nanny-supervised, daemonic: a worker may not start children), then runs the
 engine, `ibismc-synth robustness --scheduler` and `ibismc-synth tune --scheduler` against them.
 """

@@ -151,4 +151,4 @@ def test_proposed_gains_settle_the_flagship_from_its_start(proposed):
     from ibismc_sym.simulation.metrics import run_metrics
     res = simulate(proposed, make_controller(proposed, "c"))
     m = run_metrics(res)
-    assert res.status == "ok" and m["stable"], m  # within 2 % of the start's error over the last dwell
+    assert res.status == "ok" and m["settled"], m  # within 2 % of the start's error over the last dwell

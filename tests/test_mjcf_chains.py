@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 
 from ibismc_sym.cli import main
-from ibismc_sym.core.budget import BudgetExceeded
 from ibismc_sym.core.errors import UsageError
 from ibismc_sym.model.loading import load_model_text
 
@@ -321,11 +320,10 @@ def test_gymnasium_inverted_pendulum_synthesizes():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="the regular form of the QUBE-Servo 2's Furuta (motor, damping, the pendulum's own "
-                   "inertia) takes about 60 s of CPU, beyond the symbolic budget; the symbolic core that scales "
-                   "(issue 28, deliverable 2, branch `scale`) is to bring it within 5 s",
-                   raises=BudgetExceeded, strict=False)
 def test_furuta_synthesizes():
+    """The QUBE-Servo 2's Furuta imported from its MJCF (motor, damping, the pendulum's own inertia)
+    synthesizes within a 15 s symbolic budget, its gains proposed (it took about 60 s of CPU before
+    the bounded simplification and the exact zero tests)."""
     pytest.importorskip("mujoco")
     from ibismc_sym.core.budget import symbolic_budget
     from ibismc_sym.model.importers.mjcf import import_mjcf
@@ -334,3 +332,4 @@ def test_furuta_synthesizes():
     with symbolic_budget(15.0):
         synthesis = synthesize(model)
     assert all(a.status != "fail" for a in synthesis.assumptions) and synthesis.certificate
+    assert all(c.holds for c in synthesis.certificate) and synthesis.model.gains_source == "proposed"

@@ -503,16 +503,17 @@ def test_every_section_reports_its_own_problem_at_its_place():
 
 
 def test_problems_at_one_place_keep_the_order_they_were_found():
-    # Both are reported at the `design` node: the schema's missing key first, then the
+    # Both are reported at the `design` node: the gains' reader's (case I has no proposal), then the
     # switching reader's, which runs after it.
     text = edit("  gains: {kappa1: 5.65, kappa2: 2.65, kappa3: 4.35, kappa4: 2.09, kappa5: 0.003,\n"
                 "          eta1: 0.05, eta2: 0.05, eta3: 0.05, eta4: 5.0}\n", "")
     text = edit("switching: sign", "switching: tanh", text)
+    text = edit("case: II", "case: I", text)
     design = line_of(text, "design:")
-    assert [(p.line, p.column, p.message) for p in problems_of(text)] == [
-        (design + 1, 3, "missing required key 'gains'"),
-        (design + 1, 3, "missing required key 'boundary_layer' (needed with switching tanh)"),
-    ]
+    at_design = [(p.line, p.column, p.message) for p in problems_of(text) if p.where.startswith("design")]
+    assert [(line, column) for line, column, _ in at_design] == [(design + 1, 3)] * 2
+    assert at_design[0][2].startswith("case I needs its gains")
+    assert at_design[1][2] == "missing required key 'boundary_layer' (needed with switching tanh)"
 
 
 def test_a_forward_use_in_definitions_is_named_as_such_and_later_ones_still_load():
@@ -528,7 +529,7 @@ def test_a_forward_use_in_definitions_is_named_as_such_and_later_ones_still_load
 def test_module_lists_its_public_names():
     import ibismc_sym.model.loading as module
     assert set(module.__all__) == {"Coordinate", "GAIN_NAMES", "MAX_FILE_SIZE", "Model", "RESERVED_NAMES",
-                                   "Simulation", "load_model", "load_model_text"}
+                                   "Simulation", "load_model", "load_model_text", "model_text"}
     for name in module.__all__:
         assert hasattr(module, name), name
 

@@ -1,4 +1,4 @@
-"""The README's sequence from an MJCF to a settled pendulum, with MuJoCo as the plant: import,
+"""docs/workflows.md's sequence from an MJCF to a settled pendulum, with MuJoCo as the plant: import,
 tune, synthesize, then the generated controller runs against MuJoCo's own RK4 integration at
 1 kHz (not the tool's plant), beside the LQR baseline."""
 

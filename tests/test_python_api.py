@@ -48,16 +48,17 @@ def test_a_dict_keeps_its_strings_and_its_problems_their_line():
     data = YAML(typ="safe").load(EXAMPLE.read_text())
     data["description"] = "on"  # YAML 1.1 reads a bare `on` as true: a dict's string stays a string
     assert load_model(data).description == "on"
-    data["dynamics"]["M11"] = "-m*g*cos(thetaa)"
+    data["dynamics"]["x"]["drift"] = "-m*g*cos(thetaa)"
     with pytest.raises(ModelError) as e:
         load_model(data)
     (problem,) = e.value.problems
-    assert problem.file == "<dict>" and problem.where == "dynamics.M11" and "did you mean 'theta'" in problem.message
+    assert problem.file == "<dict>" and problem.where == "dynamics.x.drift"
+    assert "did you mean 'theta'" in problem.message
     assert "thetaa" in model_text(data).splitlines()[problem.line - 1]  # the line of the text the dict became
-    data["dynamics"]["M11"] = object()
+    data["dynamics"]["x"]["drift"] = object()
     with pytest.raises(ModelError, match="a object cannot be a model file's value") as e:
         load_model(data)
-    assert e.value.problems[0].where == "dynamics.M11"
+    assert e.value.problems[0].where == "dynamics.x.drift"
 
 
 def test_the_generated_module_names_its_status_flags_and_requires_dt(cart_py):

@@ -1,6 +1,6 @@
 """examples/cart_pendulum_quiet.yaml (from `ibismc-synth tune --low-noise`): gains as quiet as LQR
 under the noisy sensor (issue 9's noise aim) that still settle at 100 Hz and 50 Hz; their region
-of attraction and parameter error are measured by `ibismc-synth robustness` (README)."""
+of attraction and parameter error are measured by `ibismc-synth robustness` (docs/results.md)."""
 
 from __future__ import annotations
 

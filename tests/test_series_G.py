@@ -21,7 +21,8 @@ from ibismc_sym.synthesis.zero_test import PRIME, zero_test
 ROOT = Path(__file__).resolve().parents[1]
 BASE = (ROOT / "examples" / "cart_pendulum.yaml").read_text()
 # G' = -4 l exp(sin(theta)/5)/(3 cos(theta)): no antiderivative in sympy's tables
-SERIES_CART = BASE.replace("  M12: 4/(3*Xi)", "  M12: 4*exp(sin(theta)/5)/(3*Xi)", 1)
+SERIES_CART = BASE.replace("gain: 4/(3*Xi)}", "gain: 4*exp(sin(theta)/5)/(3*Xi)}", 1)
+assert SERIES_CART != BASE
 x, y = sympy.symbols("x y", real=True)
 
 
@@ -116,7 +117,9 @@ def test_every_backend_evaluates_the_series_alike(series_cart, tmp_path):
 
 def test_a_massless_pendulum_is_named_not_an_internal_error():
     text = (ROOT / "examples" / "cart_pendulum_dc_motor.yaml").read_text()
-    model = load_model_text(text.replace(" m: 0.230,", " m: 0,", 1), "massless.yaml")
+    massless = text.replace(" m: 0.230,", " m: 0,", 1)
+    assert massless != text
+    model = load_model_text(massless, "massless.yaml")
     with pytest.raises(RegularFormError) as info:
         synthesize(model)
     message = str(info.value)

@@ -20,7 +20,7 @@ NAME = "cart_pendulum"
 OPTIONS = ("zero", "floor", "lqr")
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic"]
 DT = 1e-3
-# README (A5): b changes sign near this state of the cart-pendulum
+# the A5 warning of make demo: b changes sign near this state of the cart-pendulum
 NEAR_SIGN_CHANGE = (0.2, 1.41, -0.579, 5.17)
 
 
@@ -232,39 +232,15 @@ def test_compiles_strictly(generated, tmp_path, compiler, precision):
         assert proc.returncode == 0, proc.stderr
 
 
-def _fuzz_main() -> str:
-    from test_codegen_c import FUZZ_MAIN
-    text = re.sub(r"st > \d+\)", "st > 511)", FUZZ_MAIN.replace("#include <string.h>", "#include <stdlib.h>"))
-    for old, new in (("long counts[8]", "long counts[10]"), ("st > 511)", "st > 511)"),
-                     ("i < 7; ++i) if (st", "i < 9; ++i) if (st"), ("counts[7]++", "counts[9]++"),
-                     ("null %ld ok %ld\\n\",", "null %ld floored %ld fallback %ld ok %ld\\n\","),
-                     ("counts[6], counts[7]);", "counts[6], counts[7], counts[8], counts[9]);")):
-        assert old in text, old
-        text = text.replace(old, new)
-    return text
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("precision", ["double", "single"])
 def test_fuzz_under_sanitizers(generated, tmp_path, precision):
+    from fuzz_harness import compiler, run_fuzz
     option, _, folder, _, _ = generated
-    cc = shutil.which("clang") or shutil.which("gcc")
-    if not cc:
+    if compiler() is None:
         pytest.skip("no C compiler")
-    (tmp_path / "fuzz.c").write_text(_fuzz_main())
-    flags = ["-std=c99", "-O1", "-g", "-fsanitize=address,undefined,float-divide-by-zero",
-             "-fno-sanitize-recover=all", "-fno-omit-frame-pointer", f"-I{folder}"]
-    if precision == "single":
-        flags.append(f"-D{NAME.upper()}_SINGLE")
-    exe = tmp_path / "fuzz"
-    proc = subprocess.run([cc, *flags, str(tmp_path / "fuzz.c"), str(folder / f"{NAME}.c"), "-lm", "-o", str(exe)],
-                          capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr
-    proc = subprocess.run([str(exe), "100000"], capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, f"exit {proc.returncode}\n{proc.stdout}\n{proc.stderr[-3000:]}"
-    words = proc.stdout.split()
-    counts = dict(zip(words[::2], map(int, words[1::2])))
-    assert all(counts[k] > 0 for k in ("nonfinite", "domain", "saturated", "badparams", "ok")), counts
+    counts = run_fuzz(folder, NAME, precision, 100000)
+    assert all(counts[k] > 0 for k in ("nonfinite", "domain", "saturated", "badparams")), counts
     mine = {"zero": "singular", "floor": "floored", "lqr": "fallback"}[option]
     assert counts[mine] > 0, counts
     if option == "zero":

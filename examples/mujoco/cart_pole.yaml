@@ -6,9 +6,9 @@ description: Imported from the MuJoCo model cart_pole.xml by ibismc-synth import
 # energies as MuJoCo's kinematics give them; the tool derives M11..M22 from them (see
 # derivation.md), and they match MuJoCo's accelerations (mj_forward) on the domain.  Contacts
 # and joint limits are not part of the model: the domain below is the joints' ranges.
-coordinates:
-  unactuated: {name: x, velocity: dx}   # MJCF slide joint x
-  actuated: {name: theta, velocity: dtheta}     # MJCF hinge joint theta
+coordinates:                 # each with its velocity, in the regular form's order (p1, p2)
+  x: dx   # MJCF slide joint x
+  theta: dtheta   # MJCF hinge joint theta
 parameters:
   m_cart: 2.5   # mass, kg
   m_pole: 0.23   # mass, kg
@@ -27,11 +27,10 @@ input:
   limit: 50.0                  # the actuator's ctrlrange
 domain: {x: [-2.0, 2.0]}   # the joints' ranges
 design:
-  case: II                  # track the unactuated coordinate
-  lqr: {Q: {x: 10, dx: 1, theta: 100, dtheta: 1}, R: 0.01}   # the weights of every LQR comparison (docs/model-file.md)
-  # A starting point, not tuned for this plant (examples/cart_pendulum_robust.yaml's gains):
-  # ibismc-synth tune cart_pole.yaml searches this plant's own
-  gains: {kappa1: 0.61416, kappa2: 0.010252, kappa3: 65.339, kappa4: 0.75492, kappa5: 0.025316, eta1: 3.0, eta2: 0.73442, eta3: 9.7936, eta4: 2.381}
+  case: II                  # regulate x, balance theta
+  lqr: {Q: {x: 10, dx: 1, theta: 100, dtheta: 1}, R: 0.01}   # the examples' weights
+  # No gains: the synthesis proposes them (the linearized loop's poles at those of the LQR
+  # above, with integral states); ibismc-synth tune cart_pole.yaml searches from there
   switching: sign
 reference: {x: 0}
 simulation:

@@ -6,9 +6,9 @@ description: Imported from the MuJoCo model furuta.xml by ibismc-synth import
 # energies as MuJoCo's kinematics give them; the tool derives M11..M22 from them (see
 # derivation.md), and they match MuJoCo's accelerations (mj_forward) on the domain.  Contacts
 # and joint limits are not part of the model: the domain below is the joints' ranges.
-coordinates:
-  unactuated: {name: theta, velocity: dtheta}   # MJCF hinge joint theta
-  actuated: {name: alpha, velocity: dalpha}     # MJCF hinge joint alpha
+coordinates:                 # each with its velocity, in the regular form's order (p1, p2)
+  theta: dtheta   # MJCF hinge joint theta
+  alpha: dalpha   # MJCF hinge joint alpha
 parameters:
   m_hub: 0.0106   # mass, kg
   J_hub: 6e-07   # inertia about the hinge axis through the centre of mass, kg m^2
@@ -33,10 +33,10 @@ input:
   physical: u              # MuJoCo's ctrl
   limit: 10.0                  # the actuator's ctrlrange
 design:
-  case: II                  # track the unactuated coordinate
-  # A starting point, not tuned for this plant (examples/cart_pendulum_robust.yaml's gains):
-  # ibismc-synth tune furuta.yaml searches this plant's own
-  gains: {kappa1: 0.61416, kappa2: 0.010252, kappa3: 65.339, kappa4: 0.75492, kappa5: 0.025316, eta1: 3.0, eta2: 0.73442, eta3: 9.7936, eta4: 2.381}
+  case: II                  # regulate theta, balance alpha
+  lqr: {Q: {theta: 10, dtheta: 1, alpha: 100, dalpha: 1}, R: 0.01}   # the examples' weights
+  # No gains: the synthesis proposes them (the linearized loop's poles at those of the LQR
+  # above, with integral states); ibismc-synth tune furuta.yaml searches from there
   switching: sign
 reference: {theta: 0}
 simulation:

@@ -177,7 +177,7 @@ def run(args: argparse.Namespace, simulate_only: bool = False) -> int:
             report.info(f"warning: {lin['warning']}")
     if result.metrics is not None:
         for name, m in result.metrics["controllers"].items():
-            report.info(f"  {name}: {outcome_line(m)}")
+            report.info(f"  {name}: {outcome_line(m, result.metrics['settings'].get('names'))}")
         rb = result.metrics["ibismc"]["robustness"]
         if rb.get("advice"):
             report.info(f"warning: IBISMC: the robustness condition kappa4 kappa5 >= sup |Delta db| does not hold "
@@ -216,14 +216,14 @@ def run_firmware(args: argparse.Namespace) -> int:
     options = vars(args)
     for t in targets.TARGETS.values():
         t.check(synthesis, options)
-    with staged_output(args.outdir, synthesis.model.name) as folder:
+    with staged_output(args.outdir, synthesis.model.name, model_path=args.model) as folder:
         write_synthesis(synthesis, folder.parent)
         write_code(synthesis, folder)
         for t in targets.TARGETS.values():
             report(t.progress)
             outcome = t.build(synthesis, folder, options)
             for text in outcome.warnings:
-                print(f"warning: {text}", file=sys.stderr)
+                report.info(f"warning: {text}")  # -q: errors only
             for line in outcome.summary:
                 report.info(line)
     report.info(f"wrote {Path(args.outdir) / synthesis.model.name}")
@@ -273,7 +273,7 @@ def run_tune(args: argparse.Namespace) -> int:
                 f"{result.wall_s:.0f} s)")
     report.info(f"  {result.message}")
     for text in result.warnings:
-        print(f"warning: {text}", file=sys.stderr)
+        report.info(f"warning: {text}")  # -q: errors only
     report.info(f"wrote {Path(args.outdir) / synthesis.model.name / 'tuned.yaml'}")
     return 0
 

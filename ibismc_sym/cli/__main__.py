@@ -4,4 +4,7 @@ import sys
 
 from ibismc_sym.cli import main
 
-sys.exit(main())
+__all__: list[str] = []
+
+if __name__ == "__main__":  # not when a tool imports the module (pytest's doctest collection)
+    sys.exit(main())

@@ -32,7 +32,13 @@ IDENTIFY_WRITES = ("identified.yaml (the model file with the fitted values and s
 
 
 def identify_options(p: argparse.ArgumentParser) -> None:
-    """The options of `ibismc-synth identify`."""
+    """Add the options of `ibismc-synth identify` to its parser.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The command's parser (`ibismc_sym.cli.COMMANDS`).
+    """
     p.add_argument("runs", nargs="*", metavar="RUN.csv", help="logged runs, fitted jointly")
     p.add_argument("--free", type=_names, default=(), metavar="LIST",
                    help="the parameters to fit, comma separated (e.g. Dr,Dp,km); the others keep their values")

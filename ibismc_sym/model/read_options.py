@@ -23,6 +23,17 @@ def _read_domain(rd: Reading, draft: Draft) -> None:
     draft.domain = {key: pair for key, pair in entries.items() if valid(pair)}
 
 
+def _case_of_reference(rd: Reading, draft: Draft) -> str | None:
+    """The case a file without `design.case` means: II (regulate p1, balance p2) unless its reference
+    names the coordinate in the p2 role; None where the roles are not known (a problem told already)."""
+    p1, p2 = draft.coordinates["unactuated"][0], draft.coordinates["actuated"][0]
+    if p1 is None or p2 is None:
+        return None
+    section = rd.doc.reference
+    named = next(iter(section)) if "reference" in rd.doc.model_fields_set and valid(section) and section else None
+    return "I" if named == p2 else "II"
+
+
 def _read_design(rd: Reading, draft: Draft) -> None:
     """`design`: the case, the gains the case requires (absent or `auto`: proposed by the synthesis),
     the LQR weights, the switching function and its boundary layer."""
@@ -30,6 +41,8 @@ def _read_design(rd: Reading, draft: Draft) -> None:
     if not valid(section):
         return
     draft.case = section.case if valid(section.case) else None
+    if "case" not in section.model_fields_set:
+        draft.case = _case_of_reference(rd, draft)
     gains = section.gains
     draft.gains_auto = gains is None
     if gains is None and draft.case == "I":

@@ -22,9 +22,10 @@ __all__ = ["STEPS"]
 
 
 def _reference(rd: Reading) -> tuple[str | None, str | None]:
-    """The design's case and the coordinate the reference names (None where not given or invalid)."""
+    """The design's case and the coordinate the reference names (None where not given or invalid: a
+    file without a case takes its case from the order found, `read_options`)."""
     design = rd.doc.design
-    case = design.case if valid(design) and valid(design.case) else None
+    case = design.case if valid(design) and valid(design.case) and "case" in design.model_fields_set else None
     section = rd.doc.reference
     if "reference" not in rd.doc.model_fields_set or not valid(section) or len(section) != 1:
         return case, None

@@ -236,8 +236,10 @@ class Design(Section):
 
     Parameters
     ----------
-    case : {"I", "II"}
-        Which coordinate the reference acts on (paper section 3).
+    case : {"I", "II"}, optional
+        Which coordinate the reference acts on (paper section 3); absent: case II where the
+        reference names the coordinate in the p1 role, or names none, case I where it names p2's
+        (the loader, once the roles are known).
     gains : Gains, optional
         None (absent, or ``auto``): the synthesis proposes them.
     lqr : LQRSection, optional
@@ -249,7 +251,7 @@ class Design(Section):
         The law where |b| < b_min (one of ibismc_sym.core.interface.SINGULAR_LAWS).
     """
 
-    case: Case
+    case: Case = None  # None: from the reference (`ibismc_sym.model.read_options`)
     gains: _section(Gains, WrapValidator(gains_or_auto)) = None  # absent or `auto`: proposed
     lqr: _section(LQRSection) = LQRSection()
     switching: Switching = "sign"
@@ -432,7 +434,7 @@ class ModelFile(Section):
     input : Input
     domain : dict of str to [float, float], optional
         Where the design must hold, per coordinate or velocity.
-    design : Design
+    design : Design, optional
     reference : dict of str to str, optional
         One coordinate's reference, an expression of t (None: 0 on the case's coordinate).
     simulation : SimulationSection, optional
@@ -449,7 +451,7 @@ class ModelFile(Section):
     mechanics: _section(Mechanics) = None
     input: _section(Input)
     domain: _section(dict[str, Interval]) = {}
-    design: _section(Design)
+    design: _section(Design) = Design()  # absent: case from the reference, gains proposed, sign switching
     reference: _section(dict[str, Expression], _shape(_one_key)) = None  # None: 0, on the case's coordinate
     simulation: _section(SimulationSection) = SimulationSection()
     scenarios: _section(ScenariosSection) = None  # None: every default

@@ -189,7 +189,20 @@ def _section(annotation: Any, *checks: Any) -> Any:
 
 def gains_or_auto(value: Any, handler: Callable[[Any], Any]) -> Any:
     """`design.gains`: ``auto`` is None (the synthesis proposes them, as when the key is absent);
-    any other text is refused; a mapping is the gains' own section."""
+    any other text is refused; a mapping is the gains' own section.
+
+    Parameters
+    ----------
+    value : object
+        What the file gives.
+    handler : callable
+        pydantic's validation of the gains' section.
+
+    Returns
+    -------
+    object
+        None for ``auto``, else the validated section.
+    """
     if isinstance(value, str):
         if value.strip() == "auto":
             return None

@@ -179,7 +179,7 @@ class Model:
     # None where it gives `dynamics`
     mechanics: MechanicsDerivation | None = None
     roles: Roles | None = None
-    origins: Mapping[str, Origin] = field(default_factory=dict)
+    origins: Mapping[str, Origin] = field(default_factory=dict, compare=False)  # where, not what
     words: Mapping[str, str] = field(default_factory=dict)
     units: Mapping[str, str] = field(default_factory=dict)
     source: str = field(default="", compare=False, repr=False)

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import sys
 import time
-from typing import Any
+from typing import Any, Mapping
 
 from tqdm import tqdm
 
@@ -52,20 +52,23 @@ class Progress:
             print(text, file=sys.stderr, flush=True)
 
 
-def _settling_summary(m: dict[str, Any]) -> str:
+def _settling_summary(m: dict[str, Any], names: Mapping[str, str]) -> str:
     def num(v) -> str:
         return "-" if v is None else f"{v:.3g}"
-    return (f", settling {num(m['p1']['settling_time'])} s (p1) / {num(m['p2']['settling_time'])} s (p2), "
-            f"peak |u| {num(m['u']['max_abs'])}")
+    return (f", settling {num(m['p1']['settling_time'])} s ({names.get('p1', 'p1')}) / "
+            f"{num(m['p2']['settling_time'])} s ({names.get('p2', 'p2')}), peak |{names.get('u', 'u')}| "
+            f"{num(m['u']['max_abs'])}")
 
 
-def outcome_line(m: dict[str, Any]) -> str:
+def outcome_line(m: dict[str, Any], names: Mapping[str, str] | None = None) -> str:
     """One controller's run in a line: ok only when it settled (or tracked), else what happened.
 
     Parameters
     ----------
     m : dict
         The controller's metrics (ibismc_sym.simulation.metrics.run_metrics).
+    names : mapping, optional
+        p1, p2 and u -> the model's names for them (metrics.json's settings.names).
 
     Returns
     -------
@@ -76,7 +79,7 @@ def outcome_line(m: dict[str, Any]) -> str:
         return (f"completed, tracking: RMS error {tr['rms_error']:.3g}, largest {tr['max_error']:.3g} "
                 f"after {tr['after_s']:g} s")
     if m["settled"]:
-        return "ok" + _settling_summary(m)
+        return "ok" + _settling_summary(m, names or {})
     return unsettled_text(m) or m["status"]
 
 

@@ -67,7 +67,12 @@ def write_tuned_yaml(model_path: str, gains: dict[str, float], path: Path) -> di
     with open(model_path, encoding="utf-8") as f:
         data = yaml.load(f)
     written = {n: rounded(gains[n]) for n in GAIN_NAMES}
-    design = data["design"]
+    design = data.get("design")
+    if not isinstance(design, dict):  # a file without `design`: the section, where the loader's order puts it
+        design = CommentedMap()
+        keys = list(data)
+        after = max((keys.index(k) for k in ("input", "domain") if k in data), default=len(keys) - 1)
+        data.insert(after + 1, "design", design)
     target = design.get("gains")
     if not isinstance(target, dict):  # absent or `auto`: the gains the search started from were proposed
         target = CommentedMap()

@@ -17,7 +17,7 @@ from ibismc_sym.core.symbols import T
 if TYPE_CHECKING:
     from ibismc_sym.model.scenarios import Scenarios
     from ibismc_sym.model.types import Model
-    from ibismc_sym.synthesis.stages import Synthesis
+    from ibismc_sym.synthesis.derived import Derived
 
 __all__ = ["Reference", "reference_chain", "reference_from_chain", "reference_function", "initial_state",
            "model_initial_state", "settle_bands", "domain_checker"]
@@ -25,12 +25,12 @@ __all__ = ["Reference", "reference_chain", "reference_from_chain", "reference_fu
 Reference = Callable[[float], tuple[float, ...]]
 
 
-def reference_chain(synthesis: Synthesis) -> tuple[sympy.Expr, ...]:
+def reference_chain(synthesis: Derived) -> tuple[sympy.Expr, ...]:
     """(r0..r4) as expressions of t with the model's parameter values (they pickle).
 
     Parameters
     ----------
-    synthesis : Synthesis
+    synthesis : Synthesis (or any Derived)
 
     Returns
     -------
@@ -67,12 +67,12 @@ def reference_from_chain(chain: Sequence[sympy.Expr]) -> Reference:
     return varying
 
 
-def reference_function(synthesis: Synthesis) -> Reference:
+def reference_function(synthesis: Derived) -> Reference:
     """t -> (r0..r4) with the model's parameter values.
 
     Parameters
     ----------
-    synthesis : Synthesis
+    synthesis : Synthesis (or any Derived)
 
     Returns
     -------
@@ -82,13 +82,13 @@ def reference_function(synthesis: Synthesis) -> Reference:
     return reference_from_chain(reference_chain(synthesis))
 
 
-def initial_state(synthesis: Synthesis,
+def initial_state(synthesis: Derived,
                   initial: Mapping[str, float] | None = None) -> tuple[float, float, float, float]:
     """q at t = 0: the model's `simulation.initial`, with the entries of `initial` replaced.
 
     Parameters
     ----------
-    synthesis : Synthesis
+    synthesis : Synthesis (or any Derived)
     initial : mapping, optional
         Values by coordinate or velocity name.
 
@@ -146,12 +146,12 @@ def settle_bands(model: Model, scenarios: Scenarios | None = None) -> tuple[floa
 
 
 def domain_checker(
-        synthesis: Synthesis) -> tuple[Callable[[Sequence[float]], str | None], dict[str, tuple[float, float]]]:
+        synthesis: Derived) -> tuple[Callable[[Sequence[float]], str | None], dict[str, tuple[float, float]]]:
     """A function q -> None inside the validity domain, else the name of the first limit left.
 
     Parameters
     ----------
-    synthesis : Synthesis
+    synthesis : Synthesis (or any Derived)
 
     Returns
     -------

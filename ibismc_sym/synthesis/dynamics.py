@@ -20,8 +20,8 @@ from ibismc_sym.core.symbols import T, X
 
 if TYPE_CHECKING:
     from ibismc_sym.model.types import Model
+    from ibismc_sym.synthesis.derived import Derived
     from ibismc_sym.synthesis.regular_form import RegularForm
-    from ibismc_sym.synthesis.stages import Synthesis
 
 __all__ = ["EXTRA_NAMES", "extra_symbols", "parameter_values", "input_maps", "plant_accelerations",
            "model_accelerations"]
@@ -41,12 +41,12 @@ def extra_symbols() -> tuple[sympy.Symbol, ...]:
     return tuple(sympy.Symbol(f"_{n}", real=True) for n in EXTRA_NAMES)
 
 
-def parameter_values(synthesis: Synthesis, params: Mapping[str, float] | None = None) -> dict[str, float]:
+def parameter_values(synthesis: Derived, params: Mapping[str, float] | None = None) -> dict[str, float]:
     """The model parameters' values, with those named in `params` replaced.
 
     Parameters
     ----------
-    synthesis : Synthesis
+    synthesis : Synthesis (or any Derived)
         The synthesis whose model supplies the defaults.
     params : mapping, optional
         Replacement values; names that are not model parameters are ignored.
@@ -60,12 +60,12 @@ def parameter_values(synthesis: Synthesis, params: Mapping[str, float] | None = 
     return values
 
 
-def input_maps(synthesis: Synthesis) -> tuple[sympy.Expr, sympy.Expr, sympy.Symbol, sympy.Symbol]:
+def input_maps(synthesis: Derived) -> tuple[sympy.Expr, sympy.Expr, sympy.Symbol, sympy.Symbol]:
     """The physical and transformed input in terms of each other.
 
     Parameters
     ----------
-    synthesis : Synthesis
+    synthesis : Synthesis (or any Derived)
 
     Returns
     -------
@@ -80,13 +80,13 @@ def input_maps(synthesis: Synthesis) -> tuple[sympy.Expr, sympy.Expr, sympy.Symb
     return u_of_U, synthesis.regular_form.transformed_input, U, u
 
 
-def plant_accelerations(synthesis: Synthesis, with_disturbance: bool = True,
+def plant_accelerations(synthesis: Derived, with_disturbance: bool = True,
                         extra: bool = False) -> tuple[sympy.Expr, sympy.Expr]:
     """(p1'', p2'') in the physical state, the held physical input u, t and the parameters.
 
     Parameters
     ----------
-    synthesis : Synthesis
+    synthesis : Synthesis (or any Derived)
     with_disturbance : bool, optional
         Add the model's `simulation.disturbance` terms.
     extra : bool, optional

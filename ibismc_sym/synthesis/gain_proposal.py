@@ -124,6 +124,10 @@ class _Candidate:
     switching: str
 
 
+# How far (a factor either way) the refinement may move a gain from the structured solution.
+REFINE_SPAN = 30.0
+
+
 def _matched(achieved: np.ndarray, targets: np.ndarray) -> tuple[np.ndarray, float]:
     """The achieved poles in the order of their targets, and the largest relative distance."""
     if not np.all(np.isfinite(achieved)):
@@ -304,7 +308,11 @@ def _refined(problem: _Problem, block_gains: np.ndarray, targets: np.ndarray, si
         return (np.real(np.poly(np.linalg.eigvals(A))) - wanted)[1:] / scale
     x0 = np.log(block_gains)
     if np.max(np.abs(residual(x0))) > EXACT:
-        sol = scipy.optimize.least_squares(residual, x0, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15)
+        # within REFINE_SPAN of the structured solution: unbounded, the least-squares walk can trade a
+        # smaller residual for a gain driven to 0 and another to 1e9 (gymnasium's InvertedPendulum did)
+        span = math.log(REFINE_SPAN)
+        sol = scipy.optimize.least_squares(residual, x0, method="trf", bounds=(x0 - span, x0 + span),
+                                           xtol=1e-15, ftol=1e-15, gtol=1e-15)
         if np.max(np.abs(sol.fun)) < np.max(np.abs(residual(x0))):
             x0 = sol.x
     gains, switching = _sliding_gains(problem, np.exp(x0), sigma_pole, z_pole)  # kappa5 with the refined block

@@ -37,8 +37,8 @@ from ibismc_sym.synthesis.dynamics import model_accelerations
 
 if TYPE_CHECKING:
     from ibismc_sym.model.types import Model
+    from ibismc_sym.synthesis.derived import Derived
     from ibismc_sym.synthesis.regular_form import RegularForm
-    from ibismc_sym.synthesis.stages import Synthesis
 
 __all__ = ["GAIN_DIGITS", "DEFAULT_INPUT_SCALE", "LQRError", "LQRWeights", "LQRDesign", "lqr_weights",
            "plant_linearization", "linearize_plant", "lqr_design", "lqr_gain_or_none", "significant",
@@ -136,13 +136,13 @@ class LQRDesign:
     weights: LQRWeights
 
 
-def plant_linearization(synthesis: Synthesis, params: Mapping[str, float] | None = None,
+def plant_linearization(synthesis: Derived, params: Mapping[str, float] | None = None,
                         q_eq: Sequence[float] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(A, B) of q' = f(q, u) of the nominal plant at q_eq (default 0) and u = 0.
 
     Parameters
     ----------
-    synthesis : Synthesis
+    synthesis : Synthesis (or any Derived)
         Supplies the model's accelerations (without disturbance) in the physical input u.
     params : mapping, optional
         Model parameter values replacing the model's.
@@ -205,7 +205,7 @@ def _solve(A: np.ndarray, B: np.ndarray, weights: LQRWeights) -> tuple[np.ndarra
     return K, poles[np.lexsort((poles.imag, poles.real))]
 
 
-def _design(synthesis: Synthesis, weights: LQRWeights | None = None,
+def _design(synthesis: Derived, weights: LQRWeights | None = None,
             params: Mapping[str, float] | None = None) -> LQRDesign:
     weights = weights or lqr_weights(synthesis.model)
     A, B = plant_linearization(synthesis, params)
@@ -216,13 +216,13 @@ def _design(synthesis: Synthesis, weights: LQRWeights | None = None,
 _default_design = per_synthesis(_design)
 
 
-def lqr_design(synthesis: Synthesis, weights: LQRWeights | None = None,
+def lqr_design(synthesis: Derived, weights: LQRWeights | None = None,
                params: Mapping[str, float] | None = None) -> LQRDesign:
     """The LQR of the linearization at rest (computed once per synthesis for the defaults).
 
     Parameters
     ----------
-    synthesis : Synthesis
+    synthesis : Synthesis (or any Derived)
     weights : LQRWeights, optional
         Default the model's (`lqr_weights`).
     params : mapping, optional
@@ -242,12 +242,12 @@ def lqr_design(synthesis: Synthesis, weights: LQRWeights | None = None,
     return _design(synthesis, weights, params)
 
 
-def lqr_gain_or_none(synthesis: Synthesis) -> tuple[float, ...] | None:
+def lqr_gain_or_none(synthesis: Derived) -> tuple[float, ...] | None:
     """K of the default LQR, or None where the linearization has none.
 
     Parameters
     ----------
-    synthesis : Synthesis
+    synthesis : Synthesis (or any Derived)
 
     Returns
     -------
@@ -260,7 +260,7 @@ def lqr_gain_or_none(synthesis: Synthesis) -> tuple[float, ...] | None:
     return K if all(math.isfinite(k) for k in K) else None
 
 
-def riccati_cost(synthesis: Synthesis, weights: LQRWeights | None = None,
+def riccati_cost(synthesis: Derived, weights: LQRWeights | None = None,
                  params: Mapping[str, float] | None = None) -> np.ndarray:
     """P of the LQR: the cost to go (q - q_ref)' P (q - q_ref) of the linearization at rest.
 
@@ -270,7 +270,7 @@ def riccati_cost(synthesis: Synthesis, weights: LQRWeights | None = None,
 
     Parameters
     ----------
-    synthesis : Synthesis
+    synthesis : Synthesis (or any Derived)
     weights : LQRWeights, optional
         Default the model's (`lqr_weights`).
     params : mapping, optional

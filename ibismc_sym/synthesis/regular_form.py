@@ -123,6 +123,8 @@ def g_prime_of(model: Model) -> sympy.Expr:
         raise RegularFormError(
             f"dynamics.M12, dynamics.M22: no regular form: M12/M22 = {plain(ratio)} depends on {names}, "
             f"it may depend on the actuated coordinate '{p2}' alone (docs/method.md, section 2)")
+    # a parameter value that makes M22 vanish everywhere is named as such, before the equilibrium's check
+    check_finite({"G' = M12/M22": ratio}, model, "dynamics.M12, dynamics.M22: no regular form")
     at_rest = ratio.xreplace({p2: 0, **model.parameter_values()})
     if at_rest.has(sympy.zoo, sympy.nan, sympy.oo, -sympy.oo):
         raise RegularFormError(

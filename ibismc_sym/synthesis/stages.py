@@ -110,7 +110,7 @@ _HINTS = {
                     "`mechanics`, drop a negligible term of the energies, e.g. a small inertia about a "
                     "rod's axis), or raise the budget",
     "assumptions": "narrow `domain` (the actuated coordinate's interval), or simplify M21 and M22",
-    "design": "simplify the unactuated dynamics M11, M12 (H1 is differentiated three times): drop a "
+    "design": "simplify M11 and M12 (H1 is differentiated three times): drop a "
               "negligible term (a small damping or inertia), or raise the budget",
     "gains": "give design.gains: proposing them linearizes the designed law at rest",
     "certificate": "simplify the model: the identities could not be checked in time; or raise the budget",

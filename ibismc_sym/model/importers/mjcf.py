@@ -38,11 +38,8 @@ from ibismc_sym.model.importers.mujoco_compiled import (
 )
 from ibismc_sym.model.loading import load_model_text
 
-__all__ = ["EXTRA", "MjcfChain", "STARTING_GAINS", "import_mjcf", "mujoco_module", "read_chain", "roles"]
+__all__ = ["EXTRA", "MjcfChain", "import_mjcf", "mujoco_module", "read_chain", "roles"]
 
-# the model file's gains before `tune`: examples/cart_pendulum_robust.yaml's
-STARTING_GAINS = ("kappa1: 0.61416, kappa2: 0.010252, kappa3: 65.339, kappa4: 0.75492, kappa5: 0.025316, "
-                  "eta1: 3.0, eta2: 0.73442, eta3: 9.7936, eta4: 2.381")
 _INSIDE = 0.98  # a domain stops this far inside the first point where the input no longer reaches p2
 
 
@@ -234,10 +231,9 @@ def _model_name(compiled: CompiledChain, path: str | Path, name: str | None) -> 
     return identifier(name or compiled.model_name or Path(path).stem, set(), "imported")[:40]
 
 
-def _coordinate_line(role: str, jt: Joint) -> str:
+def _coordinate_line(jt: Joint) -> str:
     origin = f"; {jt.coordinate} = its qpos - ({_number(jt.offset)})" if jt.offset else ""
-    gap = " " * (3 if role == "unactuated" else 5)
-    return f"  {role}: {{name: {jt.coordinate}, velocity: {jt.velocity}}}{gap}# MJCF {jt.kind} joint {jt.name}{origin}"
+    return f"  {jt.coordinate}: {jt.velocity}   # MJCF {jt.kind} joint {jt.name}{origin}"
 
 
 def import_mjcf(path: str | Path, unactuated: str | None = None, actuated: str | None = None,
@@ -291,7 +287,8 @@ def import_mjcf(path: str | Path, unactuated: str | None = None, actuated: str |
         lines.append("# The coordinates are measured from the equilibrium of gravity and the springs nearest "
                      "MuJoCo's qpos = 0.")
     lines += [f"# Left out: {note}." for note in compiled.notes]
-    lines += ["coordinates:", _coordinate_line("unactuated", j1), _coordinate_line("actuated", j2), "parameters:"]
+    lines += ["coordinates:                 # each with its velocity, in the regular form's order (p1, p2)",
+              _coordinate_line(j1), _coordinate_line(j2), "parameters:"]
     for pname, value in chain.parameters.items():
         what = chain.descriptions.get(pname, "")
         lines.append(f"  {pname}: {_number(value)}" + (f"   # {what}" if what else ""))
@@ -326,10 +323,11 @@ def import_mjcf(path: str | Path, unactuated: str | None = None, actuated: str |
             half = min(half, share * min(abs(domain[jt.coordinate][0]), abs(domain[jt.coordinate][1])))
         box[jt.coordinate] = half
     lines += ["design:",
-              "  case: II                  # track the unactuated coordinate",
-              "  # A starting point, not tuned for this plant (examples/cart_pendulum_robust.yaml's gains):",
-              f"  # ibismc-synth tune {model_name}.yaml searches this plant's own",
-              f"  gains: {{{STARTING_GAINS}}}",
+              f"  case: II                  # regulate {j1.coordinate}, balance {j2.coordinate}",
+              f"  lqr: {{Q: {{{j1.coordinate}: 10, {j1.velocity}: 1, {j2.coordinate}: 100, {j2.velocity}: 1}}, "
+              "R: 0.01}   # the examples' weights",
+              "  # No gains: the synthesis proposes them (the linearized loop's poles at those of the LQR",
+              f"  # above, with integral states); ibismc-synth tune {model_name}.yaml searches from there",
               "  switching: sign",
               f"reference: {{{j1.coordinate}: 0}}",
               "simulation:",

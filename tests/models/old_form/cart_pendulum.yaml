@@ -19,6 +19,7 @@ input:
 domain: {theta: [-1.2, 1.2]}        # where the controller must be valid
 design:
   case: II
+  lqr: {Q: {x: 10, dx: 1, theta: 100, dtheta: 1}, R: 0.01}   # the weights of every LQR comparison (docs/model-file.md)
   # The paper-speed point: gains from a seeded search on the paper's start alone (the tool's
   # earlier single-start tuner, seed 0), which meet Table 1's settling (2.97 s / 1.95 s) but hold
   # up less beyond that start; cart_pendulum_robust.yaml ships the robust point (README, "Robust
