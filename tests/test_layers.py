@@ -147,6 +147,7 @@ LAZY_IMPORTS = {
     ("ibismc_sym/reports/plots.py", "plot_outcome_maps"): {"matplotlib.colors"},
     # dask.distributed's import costs about 1 s: only a run with --scheduler pays for it
     ("ibismc_sym/simulation/distributed.py", "_client"): {"dask.distributed"},
+    ("ibismc_sym/simulation/distributed.py", "run_shards"): {"dask.distributed"},
     # mujoco is an optional extra (ibismc-sym[mujoco]): only `ibismc-synth import` and the MuJoCo closed
     # loop need it, and without it they exit 5 naming the extra
     ("ibismc_sym/model/importers/mujoco_compiled.py", "mujoco_module"): {"mujoco"},

@@ -172,6 +172,18 @@ class BatchEngine:
             self._estimator = estimator_module(spec.sensing)
         self.backend = chosen
 
+    # what `run` returns, and what a stored result is read back as (ibismc_sym.simulation.sweep_cache)
+    result_type: type[EngineResult] = EngineResult
+
+    def identity(self) -> str:
+        """What decides a run's result beside the run itself: the spec's digest, the path and the controller.
+
+        Returns
+        -------
+        str
+        """
+        return f"{self.spec.digest}:{self.backend}:{self.controller}"
+
     def _plant_defaults(self) -> list[float]:
         names = self.param_names
         return [self._default_params[names.index(n)] if n in names else np.nan for n in self.plant_param_names]

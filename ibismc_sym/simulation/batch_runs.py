@@ -13,8 +13,9 @@ use this one rule, for every controller.
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass, fields
-from typing import Any, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -77,6 +78,21 @@ class Runs:
 
     def __len__(self) -> int:
         return int(self.period.shape[0])
+
+    def digest(self) -> str:
+        """A hash of every field's dtype, shape and values: equal digests, equal runs.
+
+        Returns
+        -------
+        str
+            sha256, hexadecimal.
+        """
+        h = hashlib.sha256()
+        for f in fields(self):
+            a = np.ascontiguousarray(getattr(self, f.name))
+            h.update(f"{f.name}:{a.dtype.str}:{a.shape};".encode())
+            h.update(a.tobytes())
+        return h.hexdigest()
 
     def take(self, index: Any) -> "Runs":
         """The runs at `index` (an index array, a mask or a slice).
@@ -267,6 +283,34 @@ class EngineResult:
         arrays = {name: np.concatenate([getattr(p, name) for p in parts]) for name in _ARRAY_FIELDS}
         return EngineResult(**arrays, backend=parts[0].backend if parts else "",
                             wall_s=float(sum(p.wall_s for p in parts)))
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """Every array of the result by field name, and `backend`: what `from_arrays` reads back.
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+        """
+        return {**{name: np.asarray(getattr(self, name)) for name in _ARRAY_FIELDS},
+                "backend": np.asarray(self.backend)}
+
+    @classmethod
+    def from_arrays(cls, arrays: Mapping[str, np.ndarray]) -> "EngineResult":
+        """The result `to_arrays` gave (wall_s 0: nothing ran); a KeyError or ValueError if one is missing or
+        its rows differ.
+
+        Parameters
+        ----------
+        arrays : mapping of str to numpy.ndarray
+
+        Returns
+        -------
+        EngineResult
+        """
+        got = {name: np.asarray(arrays[name]) for name in _ARRAY_FIELDS}
+        if len({a.shape[0] if a.ndim else -1 for a in got.values()}) != 1:
+            raise ValueError("the result's arrays have different numbers of rows")
+        return EngineResult(**got, backend=str(arrays["backend"]))
 
     def describe(self, i: int) -> str:
         """One line on run i: its outcome, end time and, for a fault, the status bits.

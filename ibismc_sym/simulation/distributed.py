@@ -2,12 +2,22 @@
 
 The client sends the workers what they run, not what to derive it from: the `EngineSpec` of
 the controller (ibismc_sym.simulation.engine_spec: its generated C and numpy code, the plant's
-equations, the reference, the domain), scattered to every worker once per cluster.  A worker
-builds the batch engine from it (once per spec and path, then cached) and runs its shards;
-it never reads the model file, synthesizes, proves the certificate, starts a process or
-uses a signal, none of which a nanny's daemonic worker thread may do.  The shards' results
-are put back in row order, and a worker runs the same path (C or numpy) as the client's
-engine, so a cluster gives exactly the local result.
+equations, the reference, the domain), once per cluster.  A worker builds the batch engine
+from it (once per spec and path, then cached) and runs its shards; it never reads the model
+file, synthesizes, proves the certificate, starts a process or uses a signal, none of which a
+nanny's daemonic worker thread may do.  The shards' results are put back in row order, and a
+worker runs the same path (C or numpy) as the client's engine, so a cluster gives exactly the
+local result.
+
+A worker process may die in the middle of a sweep (killed, out of memory, its machine gone):
+the scheduler then runs its tasks again on the workers left, or on the one its nanny starts.
+For that to lose and duplicate nothing, every task is pure and keyed by what it computes (the
+spec's digest, the path, the bands and the shard's runs, `Runs.digest`), a result is put in
+the row range of its shard whichever worker gave it and however often, and a worker holds no
+state a new worker lacks: the spec is the result of a keyed task whose arguments the
+scheduler keeps (not scattered data, which dies with the last worker holding it), and a
+worker's engine cache is rebuilt from the spec.  A task that raises is retried `RETRIES`
+times.
 
 Start a scheduler and workers, then point `ibismc-synth tune --scheduler` at it::
 
@@ -17,8 +27,9 @@ Start a scheduler and workers, then point `ibismc-synth tune --scheduler` at it:
 
 from __future__ import annotations
 
+import hashlib
 import threading
-from typing import Any
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -26,9 +37,10 @@ from ibismc_sym.simulation.batch import BatchEngine
 from ibismc_sym.simulation.batch_runs import EngineResult, Runs
 from ibismc_sym.simulation.engine_spec import EngineSpec
 
-__all__ = ["run_batch", "run_on_cluster", "close_clients", "SHARD_RUNS"]
+__all__ = ["run_batch", "run_on_cluster", "run_shards", "close_clients", "SHARD_RUNS", "RETRIES"]
 
 SHARD_RUNS = 256  # runs per task
+RETRIES = 2  # a task that raised runs again this often (a lost worker's tasks are rescheduled anyway)
 
 # On a worker: the engines built from the specs it received, by (digest, path).
 _ENGINES: dict[tuple[str, str], BatchEngine] = {}
@@ -48,9 +60,14 @@ def _shard(spec: EngineSpec, backend: str, runs: Runs, bands: np.ndarray) -> Eng
     return _worker_engine(spec, backend).run(runs, settle_band=bands)
 
 
-# On the client: one Client per scheduler address, and the spec futures already scattered.
+def _the_spec(spec: EngineSpec) -> EngineSpec:
+    """The spec as a task's result: a worker that lost it gets it back by running this again."""
+    return spec
+
+
+# On the client: one Client per scheduler address, and the spec futures already submitted.
 _CLIENTS: dict[str, Any] = {}
-_SCATTERED: dict[tuple[str, str], Any] = {}
+_SPECS: dict[tuple[str, str], Any] = {}
 
 
 def _client(address: str):
@@ -87,7 +104,7 @@ def close_clients() -> None:
     for client in list(_CLIENTS.values()):
         client.close()
     _CLIENTS.clear()
-    _SCATTERED.clear()
+    _SPECS.clear()
 
 
 def run_on_cluster(address: str, engine: BatchEngine, runs: Runs, bands) -> EngineResult:
@@ -107,16 +124,61 @@ def run_on_cluster(address: str, engine: BatchEngine, runs: Runs, bands) -> Engi
     -------
     EngineResult
     """
-    client = _client(address)
-    key = (address, engine.spec.digest)
-    if key not in _SCATTERED:
-        _SCATTERED[key] = client.scatter(engine.spec, broadcast=True, hash=False)
-    spec = _SCATTERED[key]
     n = len(runs)
     shards = [runs.take(slice(i, min(n, i + SHARD_RUNS))) for i in range(0, n, SHARD_RUNS)]
-    futures = client.map(_shard, [spec] * len(shards), [engine.backend] * len(shards), shards,
-                         [np.asarray(bands, dtype=float)] * len(shards), pure=False)
-    parts = client.gather(futures)
+    parts = run_shards(address, engine, shards, bands)
     result = EngineResult.concat(parts)
     result.backend = f"dask {address} ({parts[0].backend if parts else engine.backend})"
     return result
+
+
+def run_shards(address: str, engine: BatchEngine, shards: Sequence[Runs], bands,
+               on_done: Callable[[int, EngineResult], None] | None = None) -> list[EngineResult]:
+    """Run each shard as one task on the cluster at `address`; their results, in the shards' order.
+
+    Parameters
+    ----------
+    address : str
+        The scheduler.
+    engine : BatchEngine
+        Its spec and path (``engine.backend``) are what the workers run.
+    shards : sequence of Runs
+    bands : sequence of 4 floats
+        Absolute settling bands.
+    on_done : callable, optional
+        Called as ``on_done(i, result)`` as shard i's result arrives (in the order they finish,
+        once per shard), e.g. to store it before the others are done.
+
+    Returns
+    -------
+    list of EngineResult
+        Row i is shard i's result.
+    """
+    client = _client(address)
+    spec_key = (address, engine.spec.digest)
+    if spec_key not in _SPECS:
+        _SPECS[spec_key] = client.submit(_the_spec, engine.spec, key=f"ibismc-spec-{engine.spec.digest}",
+                                         pure=False, retries=RETRIES)
+    spec = _SPECS[spec_key]
+    b = np.asarray(bands, dtype=float)
+    common = hashlib.sha256(f"{engine.spec.digest}:{engine.backend}:{b.tobytes().hex()}".encode()).hexdigest()
+    futures: dict[str, Any] = {}
+    rows: dict[str, list[int]] = {}
+    for i, shard in enumerate(shards):  # equal shards are one task, their rows filled from it
+        key = f"ibismc-shard-{hashlib.sha256((common + shard.digest()).encode()).hexdigest()}"
+        if key not in futures:
+            futures[key] = client.submit(_shard, spec, engine.backend, shard, b, key=key, pure=False,
+                                         retries=RETRIES)
+        rows.setdefault(key, []).append(i)
+    # dask.distributed loads only on this path (see _client)
+    from dask.distributed import as_completed
+    out: list[EngineResult | None] = [None] * len(shards)
+    for future in as_completed(list(futures.values())):
+        part = future.result()
+        for i in rows[future.key]:
+            out[i] = part
+            if on_done is not None:
+                on_done(i, part)
+    missing = [i for i, r in enumerate(out) if r is None]
+    assert not missing, f"shards {missing} had no result"  # as_completed yields every future once
+    return [r for r in out if r is not None]

@@ -16,8 +16,9 @@ shifted previous plan applied), the late ones (longer than the period) and the w
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field, fields
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import numpy as np
 
@@ -113,6 +114,56 @@ class NmpcResult(EngineResult):
         super().__init__(**{f.name: getattr(result, f.name) for f in fields(result)})
         self.solves, self.options = solves, options
 
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """`EngineResult.to_arrays`, the solves' record and the options.
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+        """
+        s = self.solves
+        return {**super().to_arrays(), **{f"solves.{n}": np.asarray(getattr(s, n)) for n in _SOLVE_ARRAYS},
+                "solves.messages": np.asarray(json.dumps(s.messages, sort_keys=True)),
+                "options": np.asarray(self.options)}
+
+    @classmethod
+    def from_arrays(cls, arrays: Mapping[str, np.ndarray]) -> "NmpcResult":
+        """The result `to_arrays` gave.
+
+        Parameters
+        ----------
+        arrays : mapping of str to numpy.ndarray
+
+        Returns
+        -------
+        NmpcResult
+        """
+        messages = json.loads(str(arrays["solves.messages"]))
+        if not isinstance(messages, dict):
+            raise ValueError("the solves' messages are not a table")
+        solves = SolveStats(**{n: np.asarray(arrays[f"solves.{n}"]) for n in _SOLVE_ARRAYS},
+                            messages={str(k): int(v) for k, v in messages.items()})
+        return NmpcResult(EngineResult.from_arrays(arrays), solves, str(arrays["options"]))
+
+    @staticmethod
+    def concat(parts: Sequence[EngineResult]) -> "NmpcResult":
+        """The results of `parts` (NmpcResults), one after the other, their solves' records too.
+
+        Parameters
+        ----------
+        parts : sequence of NmpcResult
+
+        Returns
+        -------
+        NmpcResult
+        """
+        nmpc = [p for p in parts if isinstance(p, NmpcResult)]
+        assert len(nmpc) == len(parts) and nmpc, "NmpcResult.concat joins NMPC results"
+        return NmpcResult(EngineResult.concat(parts), SolveStats.concat(nmpc), nmpc[0].options)
+
+
+_SOLVE_ARRAYS = ("n_solves", "n_failed", "n_late", "median_s", "max_s", "iterations", "times")
+
 
 class NmpcEngine(BatchEngine):
     """The batch engine with the NMPC as its controller (see the module docstring).
@@ -134,6 +185,17 @@ class NmpcEngine(BatchEngine):
         self.options = self.problem.options
         self.controller = self.options.variant
         self._law = NmpcArrayLaw(self.problem, self.param_names)  # type: ignore[assignment]
+
+    result_type = NmpcResult
+
+    def identity(self) -> str:
+        """`BatchEngine.identity` and the NMPC's options (its horizon, rate, solver, weights).
+
+        Returns
+        -------
+        str
+        """
+        return f"{super().identity()}:{self.options!r}"
 
     def runs(self, n: int | None = None, **values: Any) -> Runs:
         """`BatchEngine.runs` with the NMPC's own period where none is given.
