@@ -8,7 +8,10 @@ Both controllers run through the same batch engine and the same settling rule
 of attraction, parameter errors, controller rates and sensor noise (the scenarios of
 ibismc_sym.analysis.robustness); then each estimator on the model's sensor and, on request, an
 NMPC variant on a subgrid.  `ibismc_sym.reports.robustness_report` writes robustness.md,
-robustness.json and the region-of-attraction map from the result.
+robustness.json and the region-of-attraction map from the result.  Every sweep runs through
+`ibismc_sym.simulation.sweep_cache.run_sweep`: inside a `sweep_cache` context (what the
+robustness command opens unless --no-cache) its finished chunks are kept, and an interrupted
+run resumes from them (the NMPC's one run at a time).
 """
 
 from __future__ import annotations
@@ -31,10 +34,10 @@ from ibismc_sym.analysis.robustness import (
 from ibismc_sym.controllers.nmpc import NmpcOptions
 from ibismc_sym.core.outputs import json_ready
 from ibismc_sym.simulation.batch import BatchEngine
-from ibismc_sym.simulation.distributed import run_batch
 from ibismc_sym.simulation.metrics import settle_dwell
 from ibismc_sym.simulation.nmpc_engine import NmpcEngine
 from ibismc_sym.simulation.scenario_runs import settle_bands
+from ibismc_sym.simulation.sweep_cache import run_sweep
 from ibismc_sym.synthesis import conditions
 
 if TYPE_CHECKING:
@@ -131,9 +134,11 @@ def estimator_rows(synthesis: Synthesis, starts: np.ndarray, draws: np.ndarray, 
             engine = BatchEngine(synthesis, controller=c, sensing=sensing)
             read = {"sensed": False} if sensing is None else {
                 "sensed": True, "noise_std": np.array(sensing.noise, dtype=float), "seed": 1}
-            roa, mc, start = (run_batch(engine, engine.runs(q0=q, **read, **extra),  # type: ignore[arg-type]  # noqa: E501  # their keywords
-                                        bands, scheduler)
-                              for q, extra in ((starts, {}), (q0, {"plant_params": draws}), (q0, {})))
+            roa, mc, start = (run_sweep(engine, engine.runs(q0=q, **read, **extra),  # type: ignore[arg-type]  # noqa: E501  # their keywords
+                                        bands, scheduler, label=f"{what}, {kind}, {c}")
+                              for what, q, extra in (("region of attraction", starts, {}),
+                                                     ("parameter draws", q0, {"plant_params": draws}),
+                                                     ("start", q0, {})))
             row[c] = {"roa_settled_share": float(np.mean(roa.settled)), "mc_settled_share": float(np.mean(mc.settled)),
                       "settled": bool(start.settled[0]), "u_rms": float(start.u_rms[0])}
         rows.append(row)
@@ -181,13 +186,14 @@ def robustness_tests(synthesis: Synthesis, *, scheduler: str | None = None, quic
     q0 = np.array(conditions.initial_state(synthesis), dtype=float)
     tests: dict[str, dict] = {}
 
-    def both(runs):
+    def both(runs, what: str):
         """The IBISMC and the LQR on the same runs, through the same engine and settling rule."""
-        return run_batch(engine, runs, bands, scheduler), run_batch(lqr, lqr.own(runs), bands, scheduler)
+        return (run_sweep(engine, runs, bands, scheduler, label=f"{what}, IBISMC"),
+                run_sweep(lqr, lqr.own(runs), bands, scheduler, label=f"{what}, LQR"))
 
     # 1. region of attraction
     g1, g2, starts = roa_starts(synthesis, quick)
-    ib, lq = both(engine.runs(q0=starts))
+    ib, lq = both(engine.runs(q0=starts), "region of attraction")
     c_ib = classify(ib.outcome, ib.status, ib.settled)
     c_lq = classify(lq.outcome, lq.status, lq.settled)
 
@@ -210,7 +216,7 @@ def robustness_tests(synthesis: Synthesis, *, scheduler: str | None = None, quic
     # 2. Monte Carlo of parameter errors
     n_draws = 40 if quick else 200
     draws, rel = parameter_draws(engine, n_draws)
-    ib, lq = both(engine.runs(q0=q0, plant_params=draws))
+    ib, lq = both(engine.runs(q0=q0, plant_params=draws), "parameter draws")
     mc_ib, mc_lq = ib.settled, lq.settled
     tests["parameter_error"] = {"draws": n_draws, "relative": 0.2,
                                 "parameters": [n for n, r in zip(engine.plant_param_names, rel) if r > 0],
@@ -219,14 +225,14 @@ def robustness_tests(synthesis: Synthesis, *, scheduler: str | None = None, quic
     # 3. controller rates
     rates = sorted({1000.0, 500.0, 250.0, 200.0, 125.0, 100.0, 50.0, 1.0 / m.simulation.controller_period},
                    reverse=True)
-    ib, lq = both(engine.runs(q0=q0, period=1.0 / np.array(rates)))
+    ib, lq = both(engine.runs(q0=q0, period=1.0 / np.array(rates)), "rates")
     tests["rates"] = {"rates_hz": rates, "ibismc_settled": [bool(v) for v in ib.settled],
                       "lqr_settled": [bool(v) for v in lq.settled],
                       "ibismc_outcome": [ib.describe(i) for i in range(len(rates))]}
     # 4. noise through the sensor model and the estimator
     noise = noise_sensor(synthesis)
     std = engine.sensing.noise_for(noise)
-    ib, lq = both(engine.runs(q0=q0, noise_std=std, seed=1, sensed=True))
+    ib, lq = both(engine.runs(q0=q0, noise_std=std, seed=1, sensed=True), "noise")
     tests["noise"] = {"std": dict(zip(engine.sensing.names, std.tolist())),
                       "estimator": "; ".join(engine.sensing.design.notes),
                       "rms_after_s": float(0.5 * m.simulation.duration),
@@ -259,10 +265,12 @@ def _nmpc_tests(synthesis: Synthesis, variants, bands, starts, n1: int, n2: int,
                    float(np.mean(mc_lq[:k]))}}
     for v in variants:
         eng = NmpcEngine(synthesis, NmpcOptions(variant=v))
-        roa = eng.run(eng.runs(q0=starts[sub]), settle_band=bands, progress=progress)
-        mc = eng.run(eng.runs(q0=q0, plant_params=draws[:k]), settle_band=bands, progress=progress)
-        nz = eng.run(eng.runs(q0=q0, noise_std=std, seed=1, sensed=True), settle_band=bands)
-        solves = [r.solves for r in (roa, mc, nz)]
+        # one run a chunk: an NMPC run is long, and an interrupted sweep resumes from the last one finished
+        roa, mc, nz = (run_sweep(eng, runs, bands, label=f"{what}, {v}", progress=progress, chunk_runs=1)
+                       for what, runs in (("region of attraction", eng.runs(q0=starts[sub])),
+                                          ("parameter draws", eng.runs(q0=q0, plant_params=draws[:k])),
+                                          ("noise", eng.runs(q0=q0, noise_std=std, seed=1, sensed=True))))
+        solves = [r.solves for r in (roa, mc, nz)]  # type: ignore[attr-defined]  # NmpcEngine's results
         total = {key: sum(x.summary()[key] for x in solves) for key in ("solves", "failed", "late")}
         times = np.concatenate([x.times for x in solves])
         out[v] = {"options": eng.options.describe(), "roa_settled_share": float(np.mean(roa.settled)),

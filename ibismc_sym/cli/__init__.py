@@ -41,6 +41,7 @@ from ibismc_sym.reports.console import Progress, TuneProgress, outcome_line, tun
 from ibismc_sym.reports.robustness_report import robustness_summary, write_robustness_report
 from ibismc_sym.reports.synthesis_report import write_synthesis
 from ibismc_sym.reports.tune_report import write_tune_outputs
+from ibismc_sym.simulation.sweep_cache import CACHE_ENV, sweep_cache
 from ibismc_sym.synthesis.stages import synthesize_file
 
 __all__ = ["main", "run", "run_firmware", "run_import", "run_tune", "run_robustness", "run_identify", "Command",
@@ -284,6 +285,9 @@ def _robustness_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--compare", type=_nmpc_list, default=(), metavar="LIST",
                    help="NMPC variants beside the IBISMC and the LQR, from nmpc,nmpc-rti (default none: an NMPC "
                         "solves an NLP every sample; it runs on a subgrid and ten parameter draws)")
+    p.add_argument("--no-cache", action="store_true",
+                   help=f"run every sweep afresh, without reading or storing finished runs (the cache: "
+                        f"${CACHE_ENV}, default ~/.cache/ibismc-sym/sweeps; an interrupted run resumes from it)")
 
 
 def _nmpc_list(text: str) -> tuple[str, ...]:
@@ -310,10 +314,13 @@ def run_robustness(args: argparse.Namespace) -> int:
     report = Progress(args.quiet)
     synthesis = _synthesize(args, report)
     report("simulating the robustness scenarios")
-    with staged_output(args.outdir, synthesis.model.name, keep_existing=True) as folder:
+    with staged_output(args.outdir, synthesis.model.name, keep_existing=True) as folder, \
+            sweep_cache(enabled=not args.no_cache, report=report.info) as cache:
         result = robustness_tests(synthesis, scheduler=args.scheduler, quick=args.quick, progress=not args.quiet,
                                   nmpc=args.compare)
         write_robustness_report(synthesis, result, folder)
+    if cache is not None:
+        report.info(f"  reused {cache.stats.reused} of {cache.stats.total} runs from the cache ({cache.folder})")
     for line in robustness_summary(result):
         report.info(f"  {line}")
     report.info(f"wrote {Path(args.outdir) / synthesis.model.name / 'robustness.md'}")

@@ -307,7 +307,7 @@ class EngineResult:
         -------
         EngineResult
         """
-        got = {name: np.asarray(arrays[name]) for name in _ARRAY_FIELDS}
+        got: dict[str, Any] = {name: np.asarray(arrays[name]) for name in _ARRAY_FIELDS}
         if len({a.shape[0] if a.ndim else -1 for a in got.values()}) != 1:
             raise ValueError("the result's arrays have different numbers of rows")
         return EngineResult(**got, backend=str(arrays["backend"]))

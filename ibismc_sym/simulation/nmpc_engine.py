@@ -159,7 +159,7 @@ class NmpcResult(EngineResult):
         """
         nmpc = [p for p in parts if isinstance(p, NmpcResult)]
         assert len(nmpc) == len(parts) and nmpc, "NmpcResult.concat joins NMPC results"
-        return NmpcResult(EngineResult.concat(parts), SolveStats.concat(nmpc), nmpc[0].options)
+        return NmpcResult(EngineResult.concat(parts), SolveStats.concat([p.solves for p in nmpc]), nmpc[0].options)
 
 
 _SOLVE_ARRAYS = ("n_solves", "n_failed", "n_late", "median_s", "max_s", "iterations", "times")

@@ -1,8 +1,9 @@
 """Sweeps that resume: the finished chunks of a batch kept on disk, reused when it runs again.
 
-    with sweep_cache(report=print):                  # the default folder, or sweep_cache(folder)
+    with sweep_cache(report=print) as cache:         # the default folder, or sweep_cache(folder)
         res = run_sweep(engine, runs, bands, label="region of attraction")
-    # "region of attraction: reused 120 of 609 runs from the cache"
+    # resumed: "region of attraction: reused 120 of 609 runs from the cache"
+    cache.stats.reused, cache.stats.total                # over every sweep of the context
 
 `run_sweep` runs a batch (`BatchEngine`, `NmpcEngine`, locally or on a dask scheduler) in
 chunks of `chunk_runs` consecutive runs, and, inside a `sweep_cache` context (or with a
@@ -41,7 +42,7 @@ import re
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Iterator, Mapping
+from typing import Any, Callable, Iterator, Mapping
 
 import numpy as np
 from tqdm import tqdm
@@ -108,7 +109,8 @@ class SweepCache:
     folder : path, optional
         Default `default_folder`.
     report : callable, optional
-        Called with one line per sweep that reused runs ("reused 120 of 609 runs from the cache").
+        Called with one line per sweep that reused some of its runs, not all (a resumed sweep:
+        "region of attraction, IBISMC: reused 120 of 609 runs from the cache").
 
     Attributes
     ----------
@@ -187,8 +189,9 @@ class SweepCache:
         path = self._path(engine, key)
         path.parent.mkdir(parents=True, exist_ok=True)
         arrays = result.to_arrays()
+        payload: dict[str, Any] = {**arrays, "key": np.asarray(key), "checksum": np.asarray(_checksum(arrays))}
         buf = io.BytesIO()
-        np.savez(buf, **arrays, key=np.asarray(key), checksum=np.asarray(_checksum(arrays)))
+        np.savez(buf, **payload)
         write_atomic(path, buf.getvalue())
 
 
@@ -226,7 +229,7 @@ def sweep_cache(folder: str | os.PathLike | None = None, *, enabled: bool = True
     enabled : bool, optional
         False: no cache inside (what ``--no-cache`` asks for), even where an outer context has one.
     report : callable, optional
-        Given a line per sweep that reused runs.
+        Given a line per sweep that reused some of its runs, not all (see `SweepCache`).
 
     Yields
     ------
@@ -304,7 +307,7 @@ def run_sweep(engine: BatchEngine, runs: Runs, bands, scheduler: str | None = No
         finally:
             cache.stats.reused += reused
             cache.stats.total += n
-            if reused and cache.report is not None:
+            if 0 < reused < n and cache.report is not None:  # a resumed sweep; whole ones are in the stats
                 cache.report(f"{label + ': ' if label else ''}reused {reused} of {n} runs from the cache")
     out = [p for p in parts if p is not None]
     return engine.result_type.concat(out) if out else engine.run(runs, settle_band=b)

@@ -16,8 +16,8 @@ from ibismc_sym.codegen.law import law_expressions
 from ibismc_sym.core.symbols import GAIN_NAMES
 from ibismc_sym.model.scenarios import Scenarios
 from ibismc_sym.simulation.batch import BatchEngine
-from ibismc_sym.simulation.distributed import run_batch
 from ibismc_sym.simulation.scenario_runs import ScenarioSet, scenario_runs, settle_bands
+from ibismc_sym.simulation.sweep_cache import run_sweep
 from ibismc_sym.synthesis.lqr import DEFAULT_INPUT_SCALE
 from ibismc_sym.synthesis.stages import Synthesis
 
@@ -98,7 +98,8 @@ class Evaluator:
         """
         gains = np.atleast_2d(np.asarray(gains, dtype=float))
         runs = self.set.runs.cross(self.params(gains))
-        result = run_batch(self.engine, runs, self.bands, self.scheduler)
+        # inside a sweep_cache context the evaluations are stored and reused (a resumed tune)
+        result = run_sweep(self.engine, runs, self.bands, self.scheduler)
         self.evaluations += gains.shape[0]
         return summarize(result, gains.shape[0], len(self.set.runs), self.bands, self.duration, self.objective,
                          self.u_scale, noisy=self.set.kind == "noise",
