@@ -2,7 +2,8 @@
 
 The test starts what docs/results.md says to start: a `dask scheduler` and a `dask worker` with two
 worker processes (nanny-supervised, daemonic: a worker may not start children), then runs the
-engine, `ibismc-synth robustness --scheduler` and `ibismc-synth tune --scheduler` against them.
+engine, `ibismc-synth robustness --scheduler` and `ibismc-synth tune --scheduler` against them,
+and last kills one worker process in the middle of a sweep.
 """
 
 from __future__ import annotations
@@ -114,3 +115,53 @@ def test_tune_on_the_cluster_succeeds(cluster, tmp_path):
     assert (tmp_path / "sim_linear" / "tuned.yaml").is_file()
     data = json.loads((tmp_path / "sim_linear" / "tune.json").read_text())
     assert data["evaluations"] > 0
+
+
+def test_a_worker_killed_mid_sweep_loses_and_duplicates_nothing(cluster, cart_synthesis, tmp_path):
+    """SIGKILL one of the two worker processes after the first shard's result: its task runs again on the other
+    (or on the worker its nanny starts, which has no engine yet), every shard's result arrives once, and the
+    sweep equals the local run.  Last in the file: the cluster's worker is a new one afterwards."""
+    import signal
+
+    from ibismc_sym.model.scenarios import Scenarios
+    from ibismc_sym.simulation import distributed as D
+    from ibismc_sym.simulation.batch import BatchEngine
+    from ibismc_sym.simulation.batch_runs import EngineResult
+    from ibismc_sym.simulation.scenario_runs import settle_bands
+    from ibismc_sym.simulation.sweep_cache import run_sweep, sweep_cache
+
+    address, client = cluster, D._client(cluster)  # the engine's own client: one client, one event loop
+    client.wait_for_workers(2, timeout=120)
+    engine = BatchEngine(cart_synthesis)
+    starts = np.array([[p, 0.0, a, 0.0] for p in (-0.6, 0.0, 0.6) for a in np.linspace(-1.2, 1.2, 16)])
+    runs = engine.runs(q0=starts)
+    bands = settle_bands(cart_synthesis, Scenarios())
+    local = engine.run(runs, settle_band=bands)
+    assert 0 < np.mean(local.settled) < 1
+    shards = [runs.take(slice(i, i + 4)) for i in range(0, len(runs), 4)]
+    pids = client.run(os.getpid)  # worker address -> its process
+    arrived: list[int] = []
+    killed: dict = {}
+
+    def kill_a_busy_worker(i: int, part: EngineResult) -> None:
+        arrived.append(i)
+        if not killed:
+            busy = [w for w, keys in client.processing().items() if keys and w in pids]
+            assert busy, "no worker is running a shard: the sweep ended before the kill"
+            killed["worker"], killed["after"] = busy[0], len(arrived)
+            os.kill(pids[busy[0]], signal.SIGKILL)
+        killed["rerun"] = max(killed.get("rerun", 0), client.run_on_scheduler(
+            lambda dask_scheduler: sum(ts.suspicious for k, ts in dask_scheduler.tasks.items()
+                                       if str(k).startswith("ibismc-shard-"))))
+    parts = D.run_shards(address, engine, shards, bands, on_done=kill_a_busy_worker)
+    assert killed["after"] < len(shards) and killed["rerun"] >= 1  # mid-sweep, and a task ran again
+    assert sorted(arrived) == list(range(len(shards)))  # each shard once
+    remote = EngineResult.concat(parts)
+    for name, value in local.to_arrays().items():
+        np.testing.assert_array_equal(getattr(remote, name), value, err_msg=name)
+    # the cached sweep on the same cluster, after the loss: the same result, every chunk stored
+    with sweep_cache(tmp_path) as cache:
+        cached = run_sweep(engine, runs, bands, address, chunk_runs=8)
+        assert cache is not None and cache.stats.reused == 0 and len(list(tmp_path.rglob("*.npz"))) == 6
+    np.testing.assert_array_equal(cached.settled, local.settled)
+    np.testing.assert_array_equal(cached.settling_time, local.settling_time)

@@ -2,7 +2,7 @@
 
 The client sends the workers what they run, not what to derive it from: the `EngineSpec` of
 the controller (ibismc_sym.simulation.engine_spec: its generated C and numpy code, the plant's
-equations, the reference, the domain), once per cluster.  A worker builds the batch engine
+equations, the reference, the domain), with every task.  A worker builds the batch engine
 from it (once per spec and path, then cached) and runs its shards; it never reads the model
 file, synthesizes, proves the certificate, starts a process or uses a signal, none of which a
 nanny's daemonic worker thread may do.  The shards' results are put back in row order, and a
@@ -13,11 +13,11 @@ A worker process may die in the middle of a sweep (killed, out of memory, its ma
 the scheduler then runs its tasks again on the workers left, or on the one its nanny starts.
 For that to lose and duplicate nothing, every task is pure and keyed by what it computes (the
 spec's digest, the path, the bands and the shard's runs, `Runs.digest`), a result is put in
-the row range of its shard whichever worker gave it and however often, and a worker holds no
-state a new worker lacks: the spec is the result of a keyed task whose arguments the
-scheduler keeps (not scattered data, which dies with the last worker holding it), and a
-worker's engine cache is rebuilt from the spec.  A task that raises is retried `RETRIES`
-times.
+the row range of its shard whichever worker gave it and however often, and a task depends on
+nothing a worker holds: it carries the spec itself (its pickle, some 100 kB, unpickled once a
+worker), not a reference to data on another worker, which dies with the worker and stalls
+the others fetching it, and a worker's engine cache is rebuilt from that.  A task that
+raises is retried `RETRIES` times.
 
 Start a scheduler and workers, then point `ibismc-synth tune --scheduler` at it::
 
@@ -28,6 +28,7 @@ Start a scheduler and workers, then point `ibismc-synth tune --scheduler` at it:
 from __future__ import annotations
 
 import hashlib
+import pickle
 import threading
 from typing import Any, Callable, Sequence
 
@@ -35,7 +36,6 @@ import numpy as np
 
 from ibismc_sym.simulation.batch import BatchEngine
 from ibismc_sym.simulation.batch_runs import EngineResult, Runs
-from ibismc_sym.simulation.engine_spec import EngineSpec
 
 __all__ = ["run_batch", "run_on_cluster", "run_shards", "close_clients", "SHARD_RUNS", "RETRIES"]
 
@@ -47,27 +47,23 @@ _ENGINES: dict[tuple[str, str], BatchEngine] = {}
 _ENGINES_LOCK = threading.Lock()
 
 
-def _worker_engine(spec: EngineSpec, backend: str) -> BatchEngine:
-    key = (spec.digest, backend)
+def _worker_engine(spec_bytes: bytes, digest: str, backend: str) -> BatchEngine:
+    key = (digest, backend)
     with _ENGINES_LOCK:
         if key not in _ENGINES:
+            spec = pickle.loads(spec_bytes)  # the client's own pickle of its EngineSpec (see run_shards)
             # one thread: the worker's own processes and threads are the cluster's parallelism
             _ENGINES[key] = BatchEngine(spec, backend, threads=1)
         return _ENGINES[key]
 
 
-def _shard(spec: EngineSpec, backend: str, runs: Runs, bands: np.ndarray) -> EngineResult:
-    return _worker_engine(spec, backend).run(runs, settle_band=bands)
+def _shard(spec_bytes: bytes, digest: str, backend: str, runs: Runs, bands: np.ndarray) -> EngineResult:
+    return _worker_engine(spec_bytes, digest, backend).run(runs, settle_band=bands)
 
 
-def _the_spec(spec: EngineSpec) -> EngineSpec:
-    """The spec as a task's result: a worker that lost it gets it back by running this again."""
-    return spec
-
-
-# On the client: one Client per scheduler address, and the spec futures already submitted.
+# On the client: one Client per scheduler address, and each spec's pickle (some 100 kB).
 _CLIENTS: dict[str, Any] = {}
-_SPECS: dict[tuple[str, str], Any] = {}
+_SPECS: dict[str, bytes] = {}
 
 
 def _client(address: str):
@@ -155,19 +151,18 @@ def run_shards(address: str, engine: BatchEngine, shards: Sequence[Runs], bands,
         Row i is shard i's result.
     """
     client = _client(address)
-    spec_key = (address, engine.spec.digest)
-    if spec_key not in _SPECS:
-        _SPECS[spec_key] = client.submit(_the_spec, engine.spec, key=f"ibismc-spec-{engine.spec.digest}",
-                                         pure=False, retries=RETRIES)
-    spec = _SPECS[spec_key]
+    digest = engine.spec.digest
+    if digest not in _SPECS:
+        _SPECS[digest] = pickle.dumps(engine.spec)
+    spec = _SPECS[digest]
     b = np.asarray(bands, dtype=float)
-    common = hashlib.sha256(f"{engine.spec.digest}:{engine.backend}:{b.tobytes().hex()}".encode()).hexdigest()
+    common = hashlib.sha256(f"{digest}:{engine.backend}:{b.tobytes().hex()}".encode()).hexdigest()
     futures: dict[str, Any] = {}
     rows: dict[str, list[int]] = {}
     for i, shard in enumerate(shards):  # equal shards are one task, their rows filled from it
         key = f"ibismc-shard-{hashlib.sha256((common + shard.digest()).encode()).hexdigest()}"
         if key not in futures:
-            futures[key] = client.submit(_shard, spec, engine.backend, shard, b, key=key, pure=False,
+            futures[key] = client.submit(_shard, spec, digest, engine.backend, shard, b, key=key, pure=False,
                                          retries=RETRIES)
         rows.setdefault(key, []).append(i)
     # dask.distributed loads only on this path (see _client)
