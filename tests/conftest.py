@@ -17,6 +17,21 @@ def pytest_addoption(parser):
                      help="rewrite the golden files (tests/golden/) instead of comparing with them")
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _sweep_cache_of_the_session(tmp_path_factory):
+    """The sweep cache of the commands the tests run (in process and as subprocesses): a folder of this
+    session, never the user's."""
+    import os
+    folder = tmp_path_factory.mktemp("sweep-cache")
+    before = os.environ.get("IBISMC_SWEEP_CACHE")
+    os.environ["IBISMC_SWEEP_CACHE"] = str(folder)
+    yield folder
+    if before is None:
+        os.environ.pop("IBISMC_SWEEP_CACHE", None)
+    else:
+        os.environ["IBISMC_SWEEP_CACHE"] = before
+
+
 @pytest.fixture(scope="session")
 def update_golden(request) -> bool:
     return bool(request.config.getoption("--update-golden"))
