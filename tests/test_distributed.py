@@ -98,9 +98,11 @@ def _synth(*args: str) -> subprocess.CompletedProcess:
 
 def test_robustness_on_the_cluster_writes_the_local_report(cluster, tmp_path):
     model = str(MODELS / "sim_linear.yaml")
-    local = _synth("robustness", model, "-o", str(tmp_path / "local"), "--quick", "-q")
+    # --no-cache: the remote run computes on the cluster, it does not read back the local run's chunks
+    local = _synth("robustness", model, "-o", str(tmp_path / "local"), "--quick", "-q", "--no-cache")
     assert local.returncode == 0, local.stderr
-    remote = _synth("robustness", model, "-o", str(tmp_path / "remote"), "--quick", "-q", "--scheduler", cluster)
+    remote = _synth("robustness", model, "-o", str(tmp_path / "remote"), "--quick", "-q", "--no-cache",
+                    "--scheduler", cluster)
     assert remote.returncode == 0, remote.stderr
     a = json.loads((tmp_path / "local" / "sim_linear" / "robustness.json").read_text())
     b = json.loads((tmp_path / "remote" / "sim_linear" / "robustness.json").read_text())
