@@ -120,6 +120,18 @@ def test_a_changed_gain_model_or_setting_misses(cart_synthesis, engine, grid, tm
         assert cache.stats.reused == len(grid)
 
 
+def test_a_killed_writers_temporary_file_is_removed_once_stale(engine, grid, tmp_path):
+    folder = tmp_path / engine.name
+    folder.mkdir()
+    old, young = folder / ".abc.npz.x1.tmp", folder / ".abc.npz.x2.tmp"
+    for f in (old, young):
+        f.write_bytes(b"half a chunk")
+    os.utime(old, (time.time() - 2 * 3600,) * 2)
+    with sweep_cache(tmp_path):
+        run_sweep(engine, grid.take(slice(0, 2)), BANDS, chunk_runs=CHUNK)
+    assert not old.exists() and young.exists()
+
+
 def test_no_cache_reads_and_writes_nothing(engine, grid, clean, tmp_path):
     with sweep_cache(tmp_path):
         with sweep_cache(tmp_path, enabled=False) as none:

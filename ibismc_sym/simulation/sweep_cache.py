@@ -26,7 +26,8 @@ Where the chunks live: `default_folder`, $IBISMC_SWEEP_CACHE if set, else ``swee
 the user's cache folder of the platform (~/.cache/ibismc-sym/sweeps on Linux), one folder a
 model.  Each chunk is one ``.npz`` file written atomically (ibismc_sym.core.outputs.write_atomic)
 that carries its key and a sha256 of its arrays: a file that does not load, names another
-key or fails its checksum (truncated, corrupted, hand-edited) is ignored and recomputed.
+key or fails its checksum (truncated, corrupted, hand-edited) is ignored and recomputed;
+the temporary file of a writer killed before its rename is removed once it is an hour old.
 Deleting the folder clears the cache.
 """
 
@@ -39,6 +40,7 @@ import hashlib
 import io
 import os
 import re
+import time
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -61,6 +63,7 @@ __all__ = ["CACHE_ENV", "CHUNK_RUNS", "SweepCache", "SweepStats", "default_folde
 CACHE_ENV = "IBISMC_SWEEP_CACHE"
 CHUNK_RUNS = 32  # runs a chunk: what an interruption loses at most per thread, and a file's size (~10 kB)
 _FORMAT = "ibismc-sweep-chunk-1"
+_STALE_S = 3600.0  # a temporary chunk file this old is a killed writer's
 # The modules whose code decides a run's metrics beside the spec: a new engine never reads an old one's results.
 _ENGINE_MODULES = (batch, batch_c, batch_numpy, batch_runs, metrics, plant, sensing)
 
@@ -122,6 +125,7 @@ class SweepCache:
         self.folder = Path(folder) if folder is not None else default_folder()
         self.report = report
         self.stats = SweepStats()
+        self._swept: set[Path] = set()
 
     def key(self, engine: BatchEngine, bands: np.ndarray, runs: Runs) -> str:
         """The key a chunk of `runs` is stored under: a hash of what its result depends on.
@@ -144,7 +148,11 @@ class SweepCache:
 
     def _path(self, engine: BatchEngine, key: str) -> Path:
         model = re.sub(r"[^A-Za-z0-9_.-]", "_", engine.name)[:64] or "model"
-        return self.folder / model / f"{key}.npz"
+        folder = self.folder / model
+        if folder not in self._swept:  # a killed writer's temporary files, once a folder and process
+            self._swept.add(folder)
+            _remove_stale_temporaries(folder)
+        return folder / f"{key}.npz"
 
     def load(self, engine: BatchEngine, key: str, n_runs: int) -> EngineResult | None:
         """The stored result of the chunk `key`, or None when there is none or it is not to be trusted.
@@ -193,6 +201,16 @@ class SweepCache:
         buf = io.BytesIO()
         np.savez(buf, **payload)
         write_atomic(path, buf.getvalue())
+
+
+def _remove_stale_temporaries(folder: Path) -> None:
+    """Remove write_atomic's temporary files older than `_STALE_S`: a writer killed before its rename
+    left them (a younger one may be another process's write in progress)."""
+    now = time.time()
+    for tmp in folder.glob(".*.npz.*.tmp"):
+        with contextlib.suppress(OSError):
+            if now - tmp.stat().st_mtime > _STALE_S:
+                tmp.unlink()
 
 
 def _checksum(arrays: Mapping[str, np.ndarray]) -> str:
