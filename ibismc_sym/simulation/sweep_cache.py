@@ -291,7 +291,14 @@ def run_sweep(engine: BatchEngine, runs: Runs, bands, scheduler: str | None = No
     -------
     EngineResult
         Of ``engine.result_type``; equal, array by array, to ``engine.run(runs, settle_band=bands)``.
+
+    Raises
+    ------
+    ValueError
+        `chunk_runs` below 1.
     """
+    if chunk_runs < 1:
+        raise ValueError(f"chunk_runs must be at least 1, not {chunk_runs}")
     cache = cache if cache is not None else active_cache()
     b = np.asarray(bands, dtype=float)
     if cache is None:
