@@ -206,3 +206,23 @@ def test_robustness_stopped_by_sigterm_resumes_with_the_clean_report(tmp_path):
     a = json.loads((tmp_path / "a" / "sim_linear" / "robustness.json").read_text())
     b = json.loads((tmp_path / "b" / "sim_linear" / "robustness.json").read_text())
     assert a == b
+
+
+def test_tune_evaluations_inside_a_context_are_stored_and_reused(cart_synthesis, tmp_path):
+    """tune's Evaluator runs through run_sweep: inside a sweep_cache context a gain set judged again is read back."""
+    from ibismc_sym.analysis.tuning import Evaluator
+    from ibismc_sym.core.symbols import GAIN_NAMES
+    from ibismc_sym.model.scenarios import Scenarios
+
+    ev = Evaluator(cart_synthesis, Scenarios(count=1, draws=0, duration=2.0))
+    g = np.array([[cart_synthesis.model.gains[n] * f for n in GAIN_NAMES] for f in (1.0, 0.5)])
+    plain = ev(g)
+    with sweep_cache(tmp_path) as cache:
+        assert cache is not None
+        first = ev(g)
+        assert cache.stats.reused == 0 and cache.stats.total > 0
+        again = ev(g)
+        assert cache.stats.reused == cache.stats.total // 2
+    for e in (first, again):
+        np.testing.assert_array_equal(e.J, plain.J)
+        np.testing.assert_array_equal(e.settled, plain.settled)
