@@ -57,7 +57,8 @@ for i, text in enumerate(["", "just a string", "- a\n- list\n", "{", "name: [unc
                           "\x00\x01\x02", BASE.replace("coordinates:", "coordinates:\n  - oops", 1),
                           "x:\n" + "  " * 1 + "[" * 50 + "]" * 50 + "\n"]):
     case("yaml", f"structure-{i}", text, 2)
-for key in ("name:", "coordinates:", "parameters:", "dynamics:", "input:", "design:"):
+# (`design` may be left out: the case from the reference, the gains proposed; tests/test_readme_walkthrough.py)
+for key in ("name:", "coordinates:", "parameters:", "dynamics:", "input:"):
     case("yaml", f"missing-{key[:-1]}", re.sub(rf"^{key}.*(\n  .*)*", "", BASE, count=1, flags=re.M), 2)
 case("yaml", "huge-file", BASE + "#" * (1 << 21), 2)
 

@@ -150,14 +150,11 @@ LAZY_IMPORTS = {
     # mujoco is an optional extra (ibismc-sym[mujoco]): only `ibismc-synth import` and the MuJoCo closed
     # loop need it, and without it they exit 5 naming the extra
     ("ibismc_sym/model/importers/mujoco_compiled.py", "mujoco_module"): {"mujoco"},
-    # pint builds its unit registry in about 0.5 s: only `ibismc-synth identify` reading a log's units
-    # pays for it, not every command the command line starts
-    ("ibismc_sym/analysis/identification/logs.py", "_registry"): {"pint"},
     # python-control is an optional extra (ibismc-sym[control]): only its adapters (StateSpace,
     # NonlinearIOSystem) need it, and without it they raise a ToolError naming the extra
     ("ibismc_sym/analysis/control_systems.py", "_control"): {"control"},
-    # pint and its unit registry cost about a second: only a model file that writes a unit (`20 deg`) pays it
-    ("ibismc_sym/model/units.py", "_registry"): {"pint"},
+    # pint and its unit registry cost about a second: only a model file or a log that writes a unit pays it
+    ("ibismc_sym/model/units.py", "unit_registry"): {"pint"},
     # scipy.signal's import costs 1-1.5 s, more than sympy's: only a model with a Luenberger observer
     # pays for it, not every `ibismc-synth FILE` (bench/plant_suite.py, the import stage)
     ("ibismc_sym/estimators/luenberger.py", "_gain"): {"scipy.signal"},

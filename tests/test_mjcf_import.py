@@ -170,7 +170,10 @@ def test_cli_import_writes_the_file_and_exit_3_outside_the_class(tmp_path, capsy
     assert load_model_text(out.read_text()).unactuated.name == "shoulder"
     assert main(["import", str(xml), "--actuated", "shoulder", "-o", str(tmp_path / "p2.yaml"), "-q"]) == 3
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "mechanics.kinetic: not in the method's class" in err[0], err
+    # the forced order's reason first, then why the other order does not hold either
+    assert len(err) == 2, err
+    assert "mechanics.kinetic: with elbow in the p1 role and shoulder in the p2 role: the input reaches" in err[0]
+    assert "with shoulder in the p1 role and elbow in the p2 role: the reference names elbow" in err[1]
     assert not (tmp_path / "p2.yaml").exists()
     assert main(["import", str(xml), "--actuated", "wrist", "-q"]) == 2
     assert "no joint 'wrist'" in capsys.readouterr().err

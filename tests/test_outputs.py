@@ -63,6 +63,9 @@ OPENERS = {"open": 1, "io.open": 1, "os.fdopen": 1, "gzip.open": 1, "bz2.open": 
 # (file, function) -> the writes it may make other than through write_atomic / write_json; each
 # entry says why above it.
 OTHER_WRITERS = {
+    # the run's own model file (a tuned.yaml run again) copied into the staging folder, which is
+    # renamed into place whole: the staging is the atomic step
+    ("ibismc_sym/pipeline.py", "_carry_model"): {"shutil.copy2"},
     # the atomic writer itself: a temporary file beside the output, renamed into place
     ("ibismc_sym/core/outputs.py", "write_atomic"): {"tempfile.mkstemp", "os.fdopen", "os.replace"},
     # the content-addressed cache of compiled code (not an output): sources in a scratch folder,

@@ -22,7 +22,8 @@ from typing import Any
 from ibismc_sym.model.expressions import ExpressionError, parse_number
 from ibismc_sym.model.names import closest
 
-__all__ = ["COMMON_UNITS", "Quantity", "ANGLE", "dimension_text", "plain", "quantity", "si_text", "split"]
+__all__ = ["COMMON_UNITS", "Quantity", "ANGLE", "dimension_text", "plain", "quantity", "si_text", "split",
+           "unit_registry"]
 
 MAX_UNIT_LENGTH = 40
 _UNIT_TEXT = re.compile(r"([A-Za-z_°µΩ%]|1\s*/)[A-Za-z0-9_ */^().°µΩ%-]*\Z")
@@ -148,8 +149,14 @@ def split(text: Any) -> tuple[str, str, int] | None:
 
 
 @functools.lru_cache(maxsize=1)
-def _registry() -> Any:
-    """pint's unit registry, built once (about a second: only a file that writes a unit pays it)."""
+def unit_registry() -> Any:
+    """pint's unit registry, built once: the one the model files' units and the logs' units share.
+
+    Returns
+    -------
+    pint.UnitRegistry
+        Built on first use (about a second: only a file or a log that writes a unit pays it).
+    """
     import pint  # a file with units only: pint's import and registry cost about a second
     return pint.UnitRegistry()
 
@@ -179,7 +186,7 @@ def quantity(text: str) -> Quantity:
     number = parse_number(number_text)
     if len(unit_text) > MAX_UNIT_LENGTH or _BIG_EXPONENT.search(unit_text):
         raise ExpressionError(f"the unit {unit_text!r} is too long or has too large an exponent", offset)
-    ureg = _registry()
+    ureg = unit_registry()
     try:
         base = ureg.Quantity(number, ureg.parse_units(unit_text)).to_base_units()
         value = float(base.magnitude)

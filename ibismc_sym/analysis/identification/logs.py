@@ -27,7 +27,7 @@ import os
 import re
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Any, Mapping, Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 import sympy
@@ -35,6 +35,7 @@ import sympy
 from ibismc_sym.core.errors import ModelError, Problem
 from ibismc_sym.model.names import closest
 from ibismc_sym.model.types import Model
+from ibismc_sym.model.units import unit_registry
 
 __all__ = ["LogError", "Run", "MAX_LOG_BYTES", "MAX_PROBLEMS", "TIME_NAMES", "coordinate_kinds", "measured_names",
            "read_run"]
@@ -88,12 +89,6 @@ class Run:
 
 
 @lru_cache(maxsize=1)
-def _registry() -> Any:
-    import pint  # listed in tests/test_layers.py: only a log's units need it
-
-    return pint.UnitRegistry(cache_folder=None)
-
-
 def coordinate_kinds(model: Model, accelerations: Sequence[sympy.Expr] = ()) -> dict[str, str | None]:
     """Each coordinate's kind: "angle" where the dynamics take a trigonometric function of it, else None
     (an angle or a length: the model file does not say).
@@ -150,7 +145,7 @@ def _unit_factor(unit: str, role: str, kind: str | None, name: str, step: float 
             return 1.0, (f"'{unit}' needs the quantization step of {name} in the model's sensors section "
                          "(sensors.measured.<name>.counts_per_rev or per_count)")
         return step, None
-    ureg = _registry()
+    ureg = unit_registry()
     try:
         q = ureg.Quantity(1.0, unit)
     except Exception:  # noqa: BLE001 - pint raises several kinds for text it cannot read
