@@ -89,6 +89,26 @@ def compare(new: dict, old: dict, points: int, seed: int = 0) -> tuple[float, in
     return worst, used
 
 
+def _baseline_model(path: Path, model: Path, baseline: Path, work: Path) -> Path:
+    """The model file the old core reads: its own checkout's copy of an example, where it has one
+    (the model-file form moved on: the old core cannot read the new one), its own import of an MJCF;
+    else the same file."""
+    try:
+        rel = path.resolve().relative_to(ROOT)
+    except ValueError:
+        return model
+    own = baseline / rel
+    if not own.exists():
+        return model
+    if own.suffix != ".xml":
+        return own
+    target = work / "old_imports" / f"{own.stem}.yaml"
+    target.parent.mkdir(parents=True, exist_ok=True)
+    subprocess.run([sys.executable, "-m", "ibismc_sym.cli", "import", str(own), "-o", str(target), "-q"],
+                   check=True, cwd=baseline, env={**os.environ, "PYTHONPATH": str(baseline)})
+    return target
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--baseline", type=Path, help="the old core's checkout")
@@ -113,7 +133,8 @@ def main() -> None:
         for name, path in chosen.items():
             model = (imported(path, work) if path.suffix == ".xml" else path).resolve()
             new = _write(ROOT, model, work / "new" / name)
-            old = _write(args.baseline.resolve(), model, work / "old" / name, args.baseline_budget)
+            old_model = _baseline_model(path, model, args.baseline.resolve(), work)
+            old = _write(args.baseline.resolve(), old_model, work / "old" / name, args.baseline_budget)
             if "error" in new or "error" in old:
                 print(f"{name:36s} new: {new.get('error', 'ok')[:60]} | old: {old.get('error', 'ok')[:60]}")
                 continue

@@ -80,7 +80,7 @@ def outcome_line(m: dict[str, Any], names: Mapping[str, str] | None = None) -> s
                 f"after {tr['after_s']:g} s")
     if m["settled"]:
         return "ok" + _settling_summary(m, names or {})
-    return unsettled_text(m) or m["status"]
+    return unsettled_text(m, names=names) or m["status"]
 
 
 class TuneProgress:

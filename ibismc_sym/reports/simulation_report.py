@@ -72,9 +72,9 @@ def write_simulation_report(synthesis: Synthesis, runs: ClosedLoopRuns, folder: 
     return out
 
 
-def _outcome_text(c: dict) -> str:
+def _outcome_text(c: dict, names: dict[str, str]) -> str:
     """The run's message, with "not settled" and the residual error where it completed unsettled."""
-    return metrics.unsettled_text(c, _f) or c["message"]
+    return metrics.unsettled_text(c, _f, names) or c["message"]
 
 
 def _f(v, digits: int = 4) -> str:
@@ -127,7 +127,7 @@ def simulation_markdown(synthesis: Synthesis, runs: ClosedLoopRuns, pngs: list[s
     order = list(ctrls)
     titles = {n: CONTROLLER_TITLES.get(n, n) for n in order}
     rows = [{"title": titles[n], "settled": ctrls[n]["settled"], "status": ctrls[n]["status"],
-             "text": _outcome_text(ctrls[n]), "end_time": ctrls[n]["end_time"]} for n in order]
+             "text": _outcome_text(ctrls[n], st["names"]), "end_time": ctrls[n]["end_time"]} for n in order]
     if published is not None:
         p = out["published_gains"]
         rows.append({"title": "IBISMC, published gains", "settled": p["settled"], "status": p["status"],

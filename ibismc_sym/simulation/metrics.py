@@ -32,7 +32,7 @@ what the linearization says of the eigenvalues.
 from __future__ import annotations
 
 import math
-from typing import Any, Callable, Protocol
+from typing import Any, Callable, Mapping, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -401,7 +401,8 @@ def run_metrics(result: SimResult, p1_ref: float = 0.0, p2_ref: float = 0.0, p2_
     return out
 
 
-def unsettled_text(m: dict[str, Any], number: Callable[[Any], str] = lambda v: f"{v:.3g}") -> str | None:
+def unsettled_text(m: dict[str, Any], number: Callable[[Any], str] = lambda v: f"{v:.3g}",
+                   names: Mapping[str, str] | None = None) -> str | None:
     """"completed, not settled" with the error at the end, for a run that completed unsettled.
 
     Parameters
@@ -410,6 +411,8 @@ def unsettled_text(m: dict[str, Any], number: Callable[[Any], str] = lambda v: f
         A controller's metrics (`run_metrics`).
     number : callable, optional
         How a number is shown.
+    names : mapping, optional
+        p1 and p2 -> the model's names for them (metrics.json's settings.names).
 
     Returns
     -------
@@ -419,6 +422,6 @@ def unsettled_text(m: dict[str, Any], number: Callable[[Any], str] = lambda v: f
     if m["status"] != "ok" or m["settled"]:
         return None
     units = m.get("final_error_unit", {})
-    errors = ", ".join(f"{k} {number(v)}{' ' + units[k] if units.get(k) else ''}"
+    errors = ", ".join(f"{(names or {}).get(k, k)} {number(v)}{' ' + units[k] if units.get(k) else ''}"
                        for k, v in m.get("final_error", {}).items())
     return "completed, not settled" + (f" (error at the end: {errors})" if errors else "")
