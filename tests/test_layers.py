@@ -162,6 +162,14 @@ LAZY_IMPORTS = {
     ("ibismc_sym/analysis/tuning/search.py", "tune"): {"scipy.optimize"},
     ("ibismc_sym/analysis/linearization/equilibria.py", "_newton"): {"scipy.optimize"},
     ("ibismc_sym/synthesis/singularities.py", "_roots"): {"scipy.optimize"},
+    # and the MJCF importer's equilibrium, only `ibismc-synth import`
+    ("ibismc_sym/model/importers/mujoco_compiled.py", "_equilibrium"): {"scipy.optimize"},
+    # and the gains' proposal, only where a file gives no gains
+    ("ibismc_sym/synthesis/gain_proposal.py", "_matched"): {"scipy.optimize"},
+    ("ibismc_sym/synthesis/gain_proposal.py", "_refined"): {"scipy.optimize"},
+    # scipy.signal again: only `identify` (its excitation signals, the smoothed first guess) pays for it
+    ("ibismc_sym/analysis/identification/excitation.py", "excitation"): {"scipy"},
+    ("ibismc_sym/analysis/identification/shooting.py", "initial_nodes"): {"scipy.signal"},
 }
 
 

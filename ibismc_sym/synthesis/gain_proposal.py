@@ -32,7 +32,6 @@ from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
-import scipy.optimize
 import sympy
 
 from ibismc_sym.core.errors import AssumptionError
@@ -133,6 +132,8 @@ def _matched(achieved: np.ndarray, targets: np.ndarray) -> tuple[np.ndarray, flo
     if not np.all(np.isfinite(achieved)):
         return achieved, math.inf
     cost = np.abs(achieved[:, None] - targets[None, :]) / np.abs(targets)[None, :]
+    import scipy.optimize  # 0.5-1 s to import: only a proposal pays it (tests/test_layers.py)
+
     rows, cols = scipy.optimize.linear_sum_assignment(cost)
     ordered = np.empty_like(targets)
     ordered[cols] = achieved[rows]
@@ -311,6 +312,8 @@ def _refined(problem: _Problem, block_gains: np.ndarray, targets: np.ndarray, si
         # within REFINE_SPAN of the structured solution: unbounded, the least-squares walk can trade a
         # smaller residual for a gain driven to 0 and another to 1e9 (gymnasium's InvertedPendulum did)
         span = math.log(REFINE_SPAN)
+        import scipy.optimize  # see _matched
+
         sol = scipy.optimize.least_squares(residual, x0, method="trf", bounds=(x0 - span, x0 + span),
                                            xtol=1e-15, ftol=1e-15, gtol=1e-15)
         if np.max(np.abs(sol.fun)) < np.max(np.abs(residual(x0))):

@@ -22,7 +22,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import signal
 
 from ibismc_sym.core.errors import UsageError
 
@@ -72,6 +71,8 @@ def excitation(kind: str, duration: float, rate: float, amplitude: float, f0: fl
     n = int(round(duration * rate)) + 1
     if n > 50_000_000:
         raise UsageError("--excite: more than 50 million samples: shorten the run or lower the rate")
+    from scipy import signal  # 1-1.5 s to import: only --excite pays it (tests/test_layers.py)
+
     t = np.arange(n) / rate
     if kind == "chirp":
         u = signal.chirp(t, f0=f0, t1=duration, f1=f1, method="logarithmic", phi=0)

@@ -23,7 +23,6 @@ from typing import Any, Sequence
 
 import casadi as ca
 import numpy as np
-from scipy.signal import savgol_filter
 
 from ibismc_sym.analysis.identification.blocks import hessian_pattern, interval_functions, jacobian_pattern
 from ibismc_sym.analysis.identification.plant import Plant
@@ -198,6 +197,8 @@ def initial_nodes(segment: Segment, stride: int) -> np.ndarray:
     -------
     numpy.ndarray
     """
+    from scipy.signal import savgol_filter  # 1-1.5 s to import: only a fit pays it (tests/test_layers.py)
+
     n = segment.samples
     intervals, _, _ = _padded(segment, stride)
     full = np.zeros((n, 4))

@@ -26,7 +26,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from ibismc_sym.core.errors import ToolError, UsageError
 from ibismc_sym.model.names import name_problem
@@ -349,6 +348,8 @@ def _equilibrium(mujoco: Any, model: Any, kinds: list[str], ranges: list[tuple[f
     scale = max(float(np.max(np.abs(p))) for p in probes)
     if scale == 0 or float(np.max(np.abs(probes[0]))) <= _EQUILIBRIUM_TOL * scale:
         return zero
+    from scipy.optimize import least_squares  # 0.5-1 s to import: only `import` pays it (tests/test_layers.py)
+
     solution = least_squares(forces, zero, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=2000)
     q = np.where(np.abs(solution.x) < 1e-13, 0.0, solution.x)
     if float(np.max(np.abs(forces(q)))) > _EQUILIBRIUM_TOL * scale:
