@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
-import functools
 import hashlib
 import io
 import os
@@ -51,6 +50,7 @@ from tqdm import tqdm
 
 from ibismc_sym.core.cbuild import cache_dir
 from ibismc_sym.core.outputs import write_atomic
+from ibismc_sym.core.templating import environment
 from ibismc_sym.core.version import __version__
 from ibismc_sym.simulation import batch, batch_c, batch_numpy, batch_runs, metrics, plant, sensing
 from ibismc_sym.simulation.batch import BatchEngine
@@ -66,6 +66,7 @@ _FORMAT = "ibismc-sweep-chunk-1"
 _STALE_S = 3600.0  # a temporary chunk file this old is a killed writer's
 # The modules whose code decides a run's metrics beside the spec: a new engine never reads an old one's results.
 _ENGINE_MODULES = (batch, batch_c, batch_numpy, batch_runs, metrics, plant, sensing)
+_ENGINE_TEMPLATES = ("batch_loop.c.j2",)  # the loop around the spec's code (the spec holds the rest)
 
 
 def default_folder() -> Path:
@@ -79,12 +80,19 @@ def default_folder() -> Path:
     return Path(env).expanduser() if env else cache_dir() / "sweeps"
 
 
-@functools.lru_cache(maxsize=1)
-def _engine_source() -> str:
+def _source_digest() -> str:
     h = hashlib.sha256(__version__.encode())
     for m in _ENGINE_MODULES:
         h.update(Path(m.__file__ or "").read_bytes())
+    env = environment()
+    assert env.loader is not None  # the package's templates
+    for name in _ENGINE_TEMPLATES:
+        h.update(env.loader.get_source(env, name)[0].encode())
     return h.hexdigest()
+
+
+# read when the engine's modules are imported, not at the first sweep: an edit in between is not the running code
+_ENGINE_SOURCE = _source_digest()
 
 
 @dataclass
@@ -143,7 +151,7 @@ class SweepCache:
         str
             sha256, hexadecimal.
         """
-        text = f"{_FORMAT}:{_engine_source()}:{engine.identity()}:{np.asarray(bands, float).tobytes().hex()}"
+        text = f"{_FORMAT}:{_ENGINE_SOURCE}:{engine.identity()}:{np.asarray(bands, float).tobytes().hex()}"
         return hashlib.sha256(f"{text}:{runs.digest()}".encode()).hexdigest()
 
     def _path(self, engine: BatchEngine, key: str) -> Path:
