@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 from ibismc_sym import controllers
 from ibismc_sym.analysis.linearization import LinearizationError, disturbance_steady_states
-from ibismc_sym.analysis.linearization.summary import linearization_dict
+from ibismc_sym.analysis.linearization.summary import linearization_dict, sampled_dict
 from ibismc_sym.analysis.robustness import robustness_check
 from ibismc_sym.controllers.base import resolve_backend
 from ibismc_sym.controllers.ibismc import make_controller
@@ -200,6 +200,7 @@ def closed_loop_runs(synthesis: Synthesis, folder: Path, backend: str = "python"
     if published is not None:
         out["published_gains"] = {"gains": dict(paper.PUBLISHED_GAINS), **mets(published)}
     out["linearization"] = linearization_dict(synthesis)
+    out["sampled"] = sampled_dict(synthesis)
     out["disturbance_steady_state"] = _steady_states(synthesis)
     return ClosedLoopRuns(runs=runs, metrics=json_ready(out), published=published, benchmark=benchmark,
                           p1_is_angle=p1_angle, p2_is_angle=p2_angle, tracking=tracking, reference=r0,

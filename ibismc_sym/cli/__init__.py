@@ -24,7 +24,7 @@ from typing import Callable, NoReturn, Sequence
 import numpy as np
 
 from ibismc_sym import controllers, targets
-from ibismc_sym.analysis.linearization.summary import linearization_dict
+from ibismc_sym.analysis.linearization.summary import linearization_dict, sampled_dict
 from ibismc_sym.analysis.robustness_tests import robustness_tests
 from ibismc_sym.analysis.tuning import tune
 from ibismc_sym.cli.identify_command import IDENTIFY_DESCRIPTION, IDENTIFY_WRITES, identify_options, run_identify
@@ -175,6 +175,12 @@ def run(args: argparse.Namespace, simulate_only: bool = False) -> int:
                     f"{lin['smallest_damping_ratio']:.3g}")
         if lin.get("warning"):
             report.info(f"warning: {lin['warning']}")
+    sampled = sampled_dict(synthesis)
+    if "error" not in sampled and sampled["ibismc"]["largest_stable_period_s"] is not None:
+        report.info(f"  sampled loop at rest: stable down to a period of {sampled['ibismc']['largest_stable_period_s']:.4g} s "
+                    f"(the model's is {sampled['model_period_s']:g} s)")
+    if sampled.get("warning"):
+        report.info(f"warning: {sampled['warning']}")
     if result.metrics is not None:
         for name, m in result.metrics["controllers"].items():
             report.info(f"  {name}: {outcome_line(m, result.metrics['settings'].get('names'))}")

@@ -172,7 +172,7 @@ def simulation_markdown(synthesis: Synthesis, runs: ClosedLoopRuns, pngs: list[s
         dwell_text=f"max({metrics.SETTLE_DWELL_S:g} s, {100 * metrics.SETTLE_DWELL_FRACTION:g} %)",
         published=out.get("published_gains") if published is not None else None,
         rb=out["ibismc"]["robustness"], sosmc=bl.get("sosmc"), lqr=lqr,
-        nmpc=[bl[k] for k in runs.nmpc], lin=out["linearization"],
+        nmpc=[bl[k] for k in runs.nmpc], lin=out["linearization"], sampled=out.get("sampled", {}),
         steady=out["disturbance_steady_state"],
         lqr_Q=str(tuple(lqr["Q"])) if lqr else "",
         lqr_poles=", ".join(f"{_f(re)}{'+' if im >= 0 else '-'}{_f(abs(im))}j"

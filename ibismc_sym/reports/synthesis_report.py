@@ -19,7 +19,7 @@ from typing import Any
 
 import sympy
 
-from ibismc_sym.analysis.linearization.summary import linearization_dict
+from ibismc_sym.analysis.linearization.summary import linearization_dict, sampled_dict
 from ibismc_sym.core import paper
 from ibismc_sym.core.cache import per_synthesis
 from ibismc_sym.core.escaping import markdown_text
@@ -220,6 +220,7 @@ def synthesis_dict(s: Synthesis) -> dict[str, Any]:
                          "max_residual": residual_bound(c.max_residual)} for c in s.certificate],
         "operation_counts": {"U": s.operation_count_U(), "U_without_cse": int(sympy.count_ops(d.U))},
         "linearization": linearization_dict(s),
+        "sampled": sampled_dict(s),
         "gains": gains_dict(s),
         "friction": _friction(s),
     }

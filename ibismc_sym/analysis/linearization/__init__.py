@@ -42,7 +42,9 @@ One job per module, each importing only those before it:
 | `linearize` | `closed_loop_linearization`, `lqr_linearization` |
 | `steady_state` | the steady states under a constant disturbance, `structural_floor` |
 | `response` | the simulated response to a constant disturbance (`disturbance_response`) |
-| `summary` | both loops' linearizations as the reports hold them (`linearization_dict`) |
+| `sampled` | the sampled loop at rest (zero-order hold, Euler integrators), `largest_stable_period` |
+| `sampled_decrease` | the certificate's V on the sampled nonlinear loop over a grid near rest |
+| `summary` | both loops' linearizations as the reports hold them (`linearization_dict`), the sampled-data statement (`sampled_dict`) |
 """
 
 from ibismc_sym.analysis.linearization.linearize import closed_loop_linearization, lqr_linearization
@@ -55,11 +57,12 @@ from ibismc_sym.analysis.linearization.steady_state import (
     disturbance_steady_states,
     structural_floor,
 )
-from ibismc_sym.analysis.linearization.summary import linearization_dict
+from ibismc_sym.analysis.linearization.sampled import largest_stable_period
+from ibismc_sym.analysis.linearization.summary import linearization_dict, sampled_dict
 from ibismc_sym.analysis.linearization.sympy_check import sympy_jacobian
 from ibismc_sym.model.scenarios import CHANNELS
 
 __all__ = ["CHANNELS", "CONTROLLERS", "Linearization", "LinearizationError", "SteadyState", "DisturbanceResponse",
            "closed_loop_linearization", "lqr_linearization", "sympy_jacobian", "slowest_mode_warning",
            "disturbance_steady_state", "disturbance_steady_states", "structural_floor",
-           "disturbance_response", "linearization_dict"]
+           "disturbance_response", "linearization_dict", "sampled_dict", "largest_stable_period"]

@@ -1,17 +1,28 @@
-"""The IBISMC's and the LQR's linearizations as the reports hold them (synthesis.json, metrics.json)."""
+"""The IBISMC's and the LQR's linearizations as the reports hold them (synthesis.json, metrics.json),
+and the sample rate down to which the continuous-time certificate carries to the sampled loop."""
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from ibismc_sym.analysis.linearization.linearize import closed_loop_linearization, lqr_linearization
 from ibismc_sym.analysis.linearization.loop import LinearizationError
 from ibismc_sym.analysis.linearization.modes import slowest_mode_warning
+from ibismc_sym.analysis.linearization.sampled import (
+    ibismc_sampled_loop,
+    largest_stable_period,
+    lqr_sampled_loop,
+    spectral_radius,
+)
+from ibismc_sym.analysis.linearization.sampled_decrease import sampled_decrease
 from ibismc_sym.core.cache import per_synthesis
 from ibismc_sym.core.outputs import json_ready
 from ibismc_sym.synthesis.stages import Synthesis
 
-__all__ = ["linearization_dict"]
+__all__ = ["linearization_dict", "sampled_dict", "sampled_period_warning", "CHECKED_RATES_HZ"]
+
+CHECKED_RATES_HZ = (1000.0, 100.0)  # the rates issue 29 names, checked beside the model's own
 
 
 @per_synthesis
@@ -45,3 +56,74 @@ def linearization_dict(s: Synthesis) -> dict[str, Any]:
         entry["warning"] = slowest_mode_warning(lin, s.model.simulation.duration)
         out[name] = entry
     return out
+
+
+def sampled_period_warning(model_period: float, largest: float | None) -> str:
+    """The warning when the model's controller period is not below the largest stable one.
+
+    Parameters
+    ----------
+    model_period : float
+        simulation.controller_period, s.
+    largest : float or None
+        The IBISMC's largest stable period at rest, s (None: not computed).
+
+    Returns
+    -------
+    str
+        The warning, or "" where the period is shorter.
+    """
+    if largest is None or model_period < largest:
+        return ""
+    return (f"the controller period {model_period:g} s is not shorter than {largest:.4g} s, the longest for "
+            "which the sampled loop linearized at rest is stable: the continuous-time certificate does not "
+            "carry to this sampled loop; shorten simulation.controller_period (or raise the rate of the rig's "
+            "controller), or lower the fastest gains")
+
+
+def _one(loop, periods) -> dict[str, Any]:
+    largest = largest_stable_period(lambda T: spectral_radius(loop, T))
+    return {"largest_stable_period_s": largest if math.isfinite(largest) else None,
+            "rate_hz": (1.0 / largest) if 0 < largest < math.inf else None,
+            "margin": {f"{1.0 / T:g} Hz": 1.0 - spectral_radius(loop, T) for T in periods}}
+
+
+@per_synthesis
+def sampled_dict(s: Synthesis) -> dict[str, Any]:
+    """The sampled-data statement: the longest controller period for which the sampled loop at rest
+    is stable, IBISMC and LQR, and the certificate's V checked on the sampled loop.
+
+    The loop is the plant with a zero-order hold over the period and the generated law with its
+    integrators advanced by forward Euler, as the generated step does (ibismc_sym.analysis.linearization.sampled).
+    The spectral radii are at the model's period and at CHECKED_RATES_HZ; V's decrease is checked on
+    the nonlinear sampled loop at the model's period and at 100 Hz (`sampled_decrease`).
+
+    Parameters
+    ----------
+    s : Synthesis
+
+    Returns
+    -------
+    dict
+        ``model_period_s``, ``ibismc`` and ``lqr`` (``largest_stable_period_s``, ``rate_hz``,
+        ``margin`` by rate: 1 - the spectral radius, > 0 where stable), ``lyapunov_decrease`` (one entry a period), ``method`` and
+        ``warning`` ("" when the model's period is shorter than the IBISMC's longest); or
+        ``{"error": text}``.
+    """
+    h = float(s.model.simulation.controller_period)
+    periods = sorted({h, *(1.0 / r for r in CHECKED_RATES_HZ)})
+    try:
+        out: dict[str, Any] = {"model_period_s": h, "ibismc": _one(ibismc_sampled_loop(s), periods)}
+        try:
+            out["lqr"] = _one(lqr_sampled_loop(s), periods)
+        except (LinearizationError, ValueError, ArithmeticError) as err:
+            out["lqr"] = {"error": str(err)}
+        out["lyapunov_decrease"] = [sampled_decrease(s, T) for T in sorted({h, 0.01})]
+    except (LinearizationError, ValueError, ArithmeticError, RuntimeError) as err:
+        return {"error": str(err)}
+    out["method"] = ("the plant linearized at rest with a zero-order hold over the period (scipy.linalg.expm), "
+                     "the generated law linearized with its integrators advanced by forward Euler as the "
+                     "generated step advances them; largest period by a geometric scan then bisection "
+                     "(relative 1e-4) on the spectral radius")
+    out["warning"] = sampled_period_warning(h, out["ibismc"]["largest_stable_period_s"])
+    return json_ready(out, digits=6)
