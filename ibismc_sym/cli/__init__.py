@@ -177,7 +177,8 @@ def run(args: argparse.Namespace, simulate_only: bool = False) -> int:
             report.info(f"warning: {lin['warning']}")
     sampled = sampled_dict(synthesis)
     if "error" not in sampled and sampled["ibismc"]["largest_stable_period_s"] is not None:
-        report.info(f"  sampled loop at rest: stable down to a period of {sampled['ibismc']['largest_stable_period_s']:.4g} s "
+        longest = sampled["ibismc"]["largest_stable_period_s"]
+        report.info(f"  sampled loop at rest: stable at every period below {longest:.4g} s "
                     f"(the model's is {sampled['model_period_s']:g} s)")
     if sampled.get("warning"):
         report.info(f"warning: {sampled['warning']}")

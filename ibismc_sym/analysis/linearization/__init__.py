@@ -44,20 +44,20 @@ One job per module, each importing only those before it:
 | `response` | the simulated response to a constant disturbance (`disturbance_response`) |
 | `sampled` | the sampled loop at rest (zero-order hold, Euler integrators), `largest_stable_period` |
 | `sampled_decrease` | the certificate's V on the sampled nonlinear loop over a grid near rest |
-| `summary` | both loops' linearizations as the reports hold them (`linearization_dict`), the sampled-data statement (`sampled_dict`) |
+| `summary` | the reports' linearizations (`linearization_dict`), the sampled-data statement (`sampled_dict`) |
 """
 
 from ibismc_sym.analysis.linearization.linearize import closed_loop_linearization, lqr_linearization
 from ibismc_sym.analysis.linearization.loop import CONTROLLERS, LinearizationError
 from ibismc_sym.analysis.linearization.modes import Linearization, slowest_mode_warning
 from ibismc_sym.analysis.linearization.response import DisturbanceResponse, disturbance_response
+from ibismc_sym.analysis.linearization.sampled import largest_stable_period
 from ibismc_sym.analysis.linearization.steady_state import (
     SteadyState,
     disturbance_steady_state,
     disturbance_steady_states,
     structural_floor,
 )
-from ibismc_sym.analysis.linearization.sampled import largest_stable_period
 from ibismc_sym.analysis.linearization.summary import linearization_dict, sampled_dict
 from ibismc_sym.analysis.linearization.sympy_check import sympy_jacobian
 from ibismc_sym.model.scenarios import CHANNELS

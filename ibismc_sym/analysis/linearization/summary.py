@@ -106,7 +106,8 @@ def sampled_dict(s: Synthesis) -> dict[str, Any]:
     -------
     dict
         ``model_period_s``, ``ibismc`` and ``lqr`` (``largest_stable_period_s``, ``rate_hz``,
-        ``margin`` by rate: 1 - the spectral radius, > 0 where stable), ``lyapunov_decrease`` (one entry a period), ``method`` and
+        ``margin`` by rate: 1 - the spectral radius, > 0 where stable), ``lyapunov_decrease`` (one entry
+        a period), ``method`` and
         ``warning`` ("" when the model's period is shorter than the IBISMC's longest); or
         ``{"error": text}``.
     """
