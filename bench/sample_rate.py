@@ -7,8 +7,9 @@ controller period for which the sampled loop at rest is stable, the IBISMC's and
 model file's weights (ibismc_sym.analysis.linearization.sampled_dict); 1 - the spectral radius at
 1 kHz and at 100 Hz; the share of the grid near rest where the certificate's V, decreasing in
 continuous time, also decreases over one sampled step at 1 kHz and at 100 Hz; and, unless
---no-nonlinear, the nonlinear sampled loop (the batch engine, numpy path) from a small tilt at
-0.9 and 1.1 times the IBISMC's period: "decays / grows" where it behaves as the bisection says;
+--no-nonlinear, the nonlinear sampled loop (the batch engine, numpy path, nominal plant, full
+state) from a small tilt at 0.9 and 1.1 times each controller's longest period: "decays / grows"
+where it behaves as the bisection says;
 "bounded (chatter)" where the coordinates come back within the start and the velocities stay in a
 band (sign switching's chattering, which the linearization leaves out).
 Prints a Markdown table.
@@ -32,15 +33,20 @@ from ibismc_sym.simulation.batch import BatchEngine  # noqa: E402
 from ibismc_sym.synthesis.stages import synthesize  # noqa: E402
 
 START = 1e-3  # the tilt of p2 (in its unit) the nonlinear check starts from
+MAX_STEPS = 20000  # longer nonlinear checks (an LQR that needs tens of kHz) are left out
 
 
-def _nonlinear(s, T: float) -> str:
-    """'decays / grows' of the nonlinear sampled loop at 0.9 T and 1.1 T from a small tilt."""
-    engine = BatchEngine(s, "numpy")
+def _nonlinear(s, T: float, controller: str) -> str:
+    """'decays / grows' of the nonlinear sampled loop at 0.9 T and 1.1 T from a small tilt (nominal plant,
+    full state: no disturbance, no sensor)."""
+    duration = float(s.model.simulation.duration)
+    if duration / T > MAX_STEPS:
+        return f"— (over {MAX_STEPS} steps)"
+    engine = BatchEngine(s, "numpy", controller=controller, with_disturbance=False)
     q0 = np.zeros((2, 4))
     q0[:, 2] = START
-    got = engine.run(engine.runs(q0=q0, period=[0.9 * T, 1.1 * T], duration=float(s.model.simulation.duration)),
-                     settle_band=np.ones(4), rms_after=0.5 * float(s.model.simulation.duration))
+    got = engine.run(engine.runs(q0=q0, period=[0.9 * T, 1.1 * T], duration=duration, sensed=False),
+                     settle_band=np.ones(4), rms_after=0.5 * duration)
     end = np.abs(got.q_final[0])
     if got.outcome[0] != 0 or np.max(end) > 10 * START:
         below = "grows"
@@ -59,8 +65,8 @@ def _row(path: Path, nonlinear: bool) -> str:
         return f"| {path.relative_to(ROOT)} | {d['error']} |"
     ib, lq = d["ibismc"], d["lqr"]
     share = [sampled_decrease(s, T)["sampled_share"] for T in (1e-3, 1e-2)]
-    T = ib["largest_stable_period_s"]
-    check = _nonlinear(s, T) if nonlinear and T else ""
+    checks = [_nonlinear(s, x["largest_stable_period_s"], c) if nonlinear and x.get("largest_stable_period_s") else ""
+              for x, c in ((ib, "ibismc"), (lq, "lqr"))]
 
     def period(x):
         return "—" if not x.get("largest_stable_period_s") else \
@@ -69,7 +75,7 @@ def _row(path: Path, nonlinear: bool) -> str:
                          for k in ("1000 Hz", "100 Hz"))
     shares = " | ".join("—" if v is None else f"{100 * v:.0f} %" for v in share)
     return (f"| {path.relative_to(ROOT)} | {d['model_period_s']:g} s | {period(ib)} | {period(lq)} | {margins} | "
-            f"{shares} | {check} |")
+            f"{shares} | {' | '.join(checks)} |")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -92,8 +98,8 @@ def main(argv: list[str] | None = None) -> int:
     models = args.models or sorted((ROOT / "examples").glob("*.yaml")) + [ROOT / "examples/mujoco/cart_pole.yaml"]
     print("| model | model's period | IBISMC: longest stable period | LQR: longest stable period "
           "| 1 - radius at 1 kHz (IBISMC / LQR) | at 100 Hz | V decreases at 1 kHz | at 100 Hz "
-          "| nonlinear at 0.9 / 1.1 x |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          "| IBISMC nonlinear at 0.9 / 1.1 x | LQR nonlinear at 0.9 / 1.1 x |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for path in models:
         print(_row(path.resolve(), not args.no_nonlinear), flush=True)
     return 0

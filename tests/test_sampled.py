@@ -3,6 +3,7 @@ forms, scipy's own discretization and the nonlinear sampled loop; the warning on
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -21,10 +22,9 @@ from ibismc_sym.analysis.linearization.sampled import (
 )
 from ibismc_sym.analysis.linearization.sampled_decrease import sampled_decrease
 from ibismc_sym.analysis.linearization.summary import sampled_dict, sampled_period_warning
-from ibismc_sym.model.loading import load_model
+from ibismc_sym.cli import main
 from ibismc_sym.reports.synthesis_report import synthesis_dict
 from ibismc_sym.simulation.batch import BatchEngine
-from ibismc_sym.synthesis.stages import synthesize
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -65,10 +65,10 @@ def test_the_sampled_loops_tend_to_the_continuous_linearizations(cart_synthesis)
 def test_the_bisection_agrees_with_the_nonlinear_sampled_loop(cart_synthesis):
     T = largest_stable_period(lambda h: spectral_radius(ibismc_sampled_loop(cart_synthesis), h))
     assert 1e-3 < T < 1.0
-    engine = BatchEngine(cart_synthesis, "numpy")
+    engine = BatchEngine(cart_synthesis, "numpy", with_disturbance=False)  # the nominal plant, as linearized
     start = 1e-3  # rad: small, the loop stays near its linearization
     q0 = np.array([[0.0, 0.0, start, 0.0]] * 2)
-    got = engine.run(engine.runs(q0=q0, period=[0.9 * T, 1.1 * T], duration=10.0),
+    got = engine.run(engine.runs(q0=q0, period=[0.9 * T, 1.1 * T], duration=10.0, sensed=False),
                      settle_band=np.ones(4), rms_after=5.0)
     assert np.max(np.abs(got.q_final[0])) < 0.05 * start  # 0.9 T*: decays
     assert got.peak_error[1, 2] > 10.0 * start  # 1.1 T*: grows (until the input limit holds it)
@@ -94,14 +94,17 @@ def test_the_summary_states_the_rate_and_warns_only_when_the_period_is_too_long(
     assert str(round(1.2 * T, 4)) in sampled_period_warning(round(1.2 * T, 4), T)
 
 
-def test_a_model_whose_period_is_too_long_is_warned(tmp_path, cart_synthesis):
+def test_a_model_whose_period_is_too_long_is_warned(tmp_path, cart_synthesis, capsys):
     T = sampled_dict(cart_synthesis)["ibismc"]["largest_stable_period_s"]
     text = (ROOT / "examples" / "cart_pendulum.yaml").read_text()
     period = math.ceil(1.2 * T * 1000) / 1000
     assert "controller_period: 0.001" in text
     path = tmp_path / "slow_cart.yaml"
     path.write_text(text.replace("controller_period: 0.001", f"controller_period: {period}"))
-    d = sampled_dict(synthesize(load_model(str(path))))
+    assert main([str(path), "-o", str(tmp_path / "out"), "--no-simulate"]) == 0
+    said = capsys.readouterr()
+    d = json.loads((tmp_path / "out" / "cart_pendulum" / "synthesis.json").read_text())["sampled"]
     assert d["model_period_s"] == period
     assert "not shorter than" in d["warning"] and f"{period:g} s" in d["warning"]
     assert d["ibismc"]["margin"][f"{1.0 / period:g} Hz"] < 0
+    assert f"warning: {d['warning']}" in said.out + said.err
