@@ -28,8 +28,10 @@ sys.path.insert(0, str(ROOT))
 
 from ibismc_sym.analysis.linearization.sampled_decrease import sampled_decrease  # noqa: E402
 from ibismc_sym.analysis.linearization.summary import sampled_dict  # noqa: E402
+from ibismc_sym.controllers import make_controller  # noqa: E402
 from ibismc_sym.model.loading import load_model  # noqa: E402
 from ibismc_sym.simulation.batch import BatchEngine  # noqa: E402
+from ibismc_sym.simulation.mujoco import MujocoPlant, run_in_mujoco  # noqa: E402
 from ibismc_sym.synthesis.stages import synthesize  # noqa: E402
 
 START = 1e-3  # the tilt of p2 (in its unit) the nonlinear check starts from
@@ -58,6 +60,21 @@ def _nonlinear(s, T: float, controller: str) -> str:
     return f"{below} / {above}"
 
 
+def _mujoco(s, mjcf: Path, T: float, controller: str) -> str:
+    """The same check in MuJoCo's own integration of the MJCF (its timestep the period, RK4)."""
+    m = s.model
+    words = []
+    for factor in (0.9, 1.1):
+        plant = MujocoPlant(mjcf, m.unactuated.name, m.actuated.name, None, factor * T)
+        ctrl = make_controller(s, "python", kind=controller) if controller != "ibismc" else make_controller(s, "python")
+        run = run_in_mujoco(plant, ctrl, (0.0, 0.0, START, 0.0), float(m.simulation.duration))
+        end = max(abs(v) for v in run.final)
+        stopped = run.steps < int(round(float(m.simulation.duration) / (factor * T)))  # left: |p2| > 10, not finite
+        words.append("grows" if stopped or end > 10 * START
+                     else "decays" if end < 0.1 * START else "bounded (chatter)")
+    return " / ".join(words)
+
+
 def _row(path: Path, nonlinear: bool) -> str:
     s = synthesize(load_model(str(path)))
     d = sampled_dict(s)
@@ -67,6 +84,10 @@ def _row(path: Path, nonlinear: bool) -> str:
     share = [sampled_decrease(s, T)["sampled_share"] for T in (1e-3, 1e-2)]
     checks = [_nonlinear(s, x["largest_stable_period_s"], c) if nonlinear and x.get("largest_stable_period_s") else ""
               for x, c in ((ib, "ibismc"), (lq, "lqr"))]
+    mjcf = path.with_suffix(".xml")
+    if nonlinear and mjcf.exists():  # an import: the check in MuJoCo's own integration as well
+        checks = [f"{c}; in MuJoCo: {_mujoco(s, mjcf, x['largest_stable_period_s'], k)}" if c else c
+                  for c, x, k in zip(checks, (ib, lq), ("ibismc", "lqr"))]
 
     def period(x):
         return "—" if not x.get("largest_stable_period_s") else \
