@@ -7,7 +7,7 @@ controller period for which the sampled loop at rest is stable, the IBISMC's and
 model file's weights (ibismc_sym.analysis.linearization.sampled_dict); 1 - the spectral radius at
 1 kHz and at 100 Hz; the share of the grid near rest where the certificate's V, decreasing in
 continuous time, also decreases over one sampled step at 1 kHz and at 100 Hz; and, unless
---no-nonlinear, the nonlinear sampled loop (the batch engine, numpy path, nominal plant, full
+--no-nonlinear, the nonlinear sampled loop (the batch engine, C where a compiler works; nominal plant, full
 state) from a small tilt at 0.9 and 1.1 times each controller's longest period: "decays / grows"
 where it behaves as the bisection says;
 "bounded (chatter)" where the coordinates come back within the start and the velocities stay in a
@@ -35,7 +35,7 @@ from ibismc_sym.simulation.mujoco import MujocoPlant, run_in_mujoco  # noqa: E40
 from ibismc_sym.synthesis.stages import synthesize  # noqa: E402
 
 START = 1e-3  # the tilt of p2 (in its unit) the nonlinear check starts from
-MAX_STEPS = 20000  # longer nonlinear checks (an LQR that needs tens of kHz) are left out
+MAX_STEPS = 1_000_000  # longer nonlinear checks are left out
 
 
 def _nonlinear(s, T: float, controller: str) -> str:
@@ -44,7 +44,7 @@ def _nonlinear(s, T: float, controller: str) -> str:
     duration = float(s.model.simulation.duration)
     if duration / T > MAX_STEPS:
         return f"— (over {MAX_STEPS} steps)"
-    engine = BatchEngine(s, "numpy", controller=controller, with_disturbance=False)
+    engine = BatchEngine(s, "auto", controller=controller, with_disturbance=False)
     q0 = np.zeros((2, 4))
     q0[:, 2] = START
     got = engine.run(engine.runs(q0=q0, period=[0.9 * T, 1.1 * T], duration=duration, sensed=False),

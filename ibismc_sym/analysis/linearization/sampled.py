@@ -39,7 +39,7 @@ __all__ = ["SampledLoop", "sampled_matrix", "spectral_radius", "largest_stable_p
 
 SCAN_START_S = 1e-5  # the shortest period tried: below it, a loop unstable in continuous time stays so
 SCAN_STOP_S = 10.0  # no controller period of interest is longer
-SCAN_FACTOR = 1.25
+SCAN_FACTOR = 2.0
 RTOL = 1e-4  # the bisection's relative tolerance on the period
 
 

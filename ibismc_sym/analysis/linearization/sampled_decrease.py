@@ -8,8 +8,8 @@ compared:
 * the continuous-time rate V' = dV/dw . f(w) along the closed loop (what the certificate's
   identities speak of), and
 * the sampled step's change V(w_{k+1}) - V(w_k) over one period T: u held (zero-order hold),
-  the nominal plant integrated by CasADi's CVODES, the integrators advanced by forward Euler as
-  the generated step advances them.
+  the nominal plant integrated by CasADi's fixed-step RK4 (RK4_STEPS a period), the
+  integrators advanced by forward Euler as the generated step advances them.
 
 Where V' < 0 the continuous-time claim holds at that point; the sampled loop keeps it there
 where its step decreases V too.  Where V' >= 0 (the cross terms e2 delta2 and H12' e3 e4 not
@@ -34,6 +34,7 @@ __all__ = ["NEAR_REST_FRACTION", "GRID_POINTS", "sampled_decrease"]
 NEAR_REST_FRACTION = 0.1  # the grid spans this share of each state's half-range in the domain, about rest
 GRID_POINTS = 5  # per physical state: 5^4 starts
 UNBOUNDED_HALF_RANGE = 1.0  # the checks' box for a state the domain does not bound
+RK4_STEPS = 20  # CasADi's fixed-step RK4 over the period: a 1e-4 relative step error at 100 Hz is 1e-16
 
 
 @per_synthesis
@@ -100,7 +101,7 @@ def sampled_decrease(synthesis: Synthesis, period: float, params: dict[str, floa
     W[7] = -e4  # z = -e4: sigma = 0, as <name>_init starts
     Vm = Vf.map(n)
     V0, Vdot, u, rates = (np.asarray(v, dtype=float) for v in Vm(W, P, ref))
-    step = ca.integrator("held", "cvodes", ode, 0.0, float(period), {"abstol": 1e-13, "reltol": 1e-12})
+    step = ca.integrator("held", "rk", ode, 0.0, float(period), {"number_of_finite_elements": RK4_STEPS})
     pw = np.vstack([u.reshape(1, n), np.tile(P.reshape(-1, 1), (1, n))])
     q1 = np.asarray(step.map(n)(x0=W[:4], p=pw)["xf"], dtype=float)
     W1 = np.vstack([q1, W[4:] + period * rates.reshape(4, n)])
