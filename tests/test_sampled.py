@@ -87,7 +87,7 @@ def test_the_summary_states_the_rate_and_warns_only_when_the_period_is_too_long(
     d = sampled_dict(cart_synthesis)
     T = d["ibismc"]["largest_stable_period_s"]
     assert d["model_period_s"] == 1e-3 and d["warning"] == ""
-    assert d["ibismc"]["rate_hz"] == pytest.approx(1.0 / T, rel=1e-5)
+    assert d["ibismc"]["rate_hz"] == pytest.approx(1.0 / T, rel=1e-3)
     assert d["ibismc"]["margin"]["1000 Hz"] > 0 and d["lqr"]["largest_stable_period_s"] > 0
     assert synthesis_dict(cart_synthesis)["sampled"] == d
     assert sampled_period_warning(0.5 * T, T) == ""

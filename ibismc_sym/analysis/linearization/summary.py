@@ -83,8 +83,10 @@ def sampled_period_warning(model_period: float, largest: float | None) -> str:
 
 def _one(loop, periods) -> dict[str, Any]:
     largest = largest_stable_period(lambda T: spectral_radius(loop, T))
+    if 0 < largest < math.inf:
+        largest = float(f"{largest:.4g}")  # the bisection's tolerance is 1e-4 relative: its digits, no more
     return {"largest_stable_period_s": largest if math.isfinite(largest) else None,
-            "rate_hz": (1.0 / largest) if 0 < largest < math.inf else None,
+            "rate_hz": float(f"{1.0 / largest:.4g}") if 0 < largest < math.inf else None,
             "margin": {f"{1.0 / T:g} Hz": 1.0 - spectral_radius(loop, T) for T in periods}}
 
 
