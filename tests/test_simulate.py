@@ -211,7 +211,7 @@ def test_simulate_and_report_writes_deterministic_outputs(cart, tmp_path):
     assert "stepinfo" in report and "SOSMC" in report
     assert "issue" not in report.lower()
     assert '| "peak overshoot": largest value (m, deg) | 0.6159 | 0.5477 |' in report
-    assert "## Sample rate" in report and "carries to the sampled loop down to a period of" in report
+    assert "## Sample rate" in report and "carries to the sampled loop for every period up to" in report
     assert "the model's period is 0.001 s" in report and "| IBISMC |" in report.split("## Sample rate")[1]
 
 
