@@ -92,6 +92,7 @@ def test_the_summary_states_the_rate_and_warns_only_when_the_period_is_too_long(
     assert synthesis_dict(cart_synthesis)["sampled"] == d
     assert sampled_period_warning(0.5 * T, T) == ""
     assert str(round(1.2 * T, 4)) in sampled_period_warning(round(1.2 * T, 4), T)
+    assert "not stable at any period" in sampled_period_warning(1e-3, 0.0)
 
 
 def test_a_model_whose_period_is_too_long_is_warned(tmp_path, cart_synthesis, capsys):

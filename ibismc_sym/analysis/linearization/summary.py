@@ -10,6 +10,7 @@ from ibismc_sym.analysis.linearization.linearize import closed_loop_linearizatio
 from ibismc_sym.analysis.linearization.loop import LinearizationError
 from ibismc_sym.analysis.linearization.modes import slowest_mode_warning
 from ibismc_sym.analysis.linearization.sampled import (
+    SCAN_START_S,
     ibismc_sampled_loop,
     largest_stable_period,
     lqr_sampled_loop,
@@ -75,6 +76,10 @@ def sampled_period_warning(model_period: float, largest: float | None) -> str:
     """
     if largest is None or model_period < largest:
         return ""
+    if largest == 0:
+        return ("the sampled loop linearized at rest is not stable at any period tried (from "
+                f"{SCAN_START_S:g} s): the continuous-time loop at rest is not stable, so the certificate's claim "
+                "carries to no sampled loop; see the linearization's eigenvalues")
     return (f"the controller period {model_period:g} s is not shorter than {largest:.4g} s, the longest for "
             "which the sampled loop linearized at rest is stable: the continuous-time certificate does not "
             "carry to this sampled loop; shorten simulation.controller_period (or raise the rate of the rig's "
