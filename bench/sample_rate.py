@@ -2,7 +2,7 @@
 
     .venv/bin/python bench/sample_rate.py [MODEL.yaml ...] [--no-nonlinear]
 
-For each model (default: examples/*.yaml and examples/mujoco/cart_pole.yaml): the longest
+For each model (default: examples/*.yaml and the MuJoCo imports, examples/mujoco/*.yaml): the longest
 controller period for which the sampled loop at rest is stable, the IBISMC's and the LQR's with the
 model file's weights (ibismc_sym.analysis.linearization.sampled_dict); 1 - the spectral radius at
 1 kHz and at 100 Hz; the share of the grid near rest where the certificate's V, decreasing in
@@ -116,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("models", nargs="*", type=Path)
     ap.add_argument("--no-nonlinear", action="store_true")
     args = ap.parse_args(argv)
-    models = args.models or sorted((ROOT / "examples").glob("*.yaml")) + [ROOT / "examples/mujoco/cart_pole.yaml"]
+    models = args.models or sorted((ROOT / "examples").glob("*.yaml")) + sorted((ROOT / "examples/mujoco").glob("*.yaml"))
     print("| model | model's period | IBISMC: longest stable period | LQR: longest stable period "
           "| 1 - radius at 1 kHz (IBISMC / LQR) | at 100 Hz | V decreases at 1 kHz | at 100 Hz "
           "| IBISMC nonlinear at 0.9 / 1.1 x | LQR nonlinear at 0.9 / 1.1 x |")
