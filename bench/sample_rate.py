@@ -116,7 +116,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("models", nargs="*", type=Path)
     ap.add_argument("--no-nonlinear", action="store_true")
     args = ap.parse_args(argv)
-    models = args.models or sorted((ROOT / "examples").glob("*.yaml")) + sorted((ROOT / "examples/mujoco").glob("*.yaml"))
+    models = args.models or [*sorted((ROOT / "examples").glob("*.yaml")),
+                             *sorted((ROOT / "examples" / "mujoco").glob("*.yaml"))]
     print("| model | model's period | IBISMC: longest stable period | LQR: longest stable period "
           "| 1 - radius at 1 kHz (IBISMC / LQR) | at 100 Hz | V decreases at 1 kHz | at 100 Hz "
           "| IBISMC nonlinear at 0.9 / 1.1 x | LQR nonlinear at 0.9 / 1.1 x |")
