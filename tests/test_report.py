@@ -92,7 +92,8 @@ def test_case_II_product_path_derivation(cart_synthesis, monkeypatch):
                   "erratum 6"):
         assert piece in design, piece
     assert "acceleration-level" not in design
-    assert text.endswith("(docs/method.md, section 3).\n") and not text.endswith("\n\n")
+    assert "(docs/method.md, section 3).\n\nWhere the certificate holds (docs/method.md, section 10)" in text
+    assert text.endswith("the model's period is 0.001 s.\n") and not text.endswith("\n\n")
     # one table row per assumption and per identity, in order
     rows = [line.split(" | ")[0].lstrip("| ") for line in _sections(text)["3"].splitlines()
             if line.startswith("| A")]
@@ -117,7 +118,7 @@ def test_acceleration_path_derivation(iwp_synthesis):
     assert "path: acceleration)" in text
     assert "On the acceleration-level path x3* is implicit: $H_{1d}(x_1, x_2, x_3^*) = v$." in design
     assert "$$v = " in design and "\\zeta^* = \\frac" not in design and "(25, 41)" not in design
-    assert text.endswith("\n\n$\\delta_2 = 0$.\n")
+    assert "\n\n$\\delta_2 = 0$.\n\nWhere the certificate holds" in text and not text.endswith("\n\n")
 
 
 @pytest.mark.slow

@@ -109,3 +109,5 @@ def test_a_model_whose_period_is_too_long_is_warned(tmp_path, cart_synthesis, ca
     assert "not shorter than" in d["warning"] and f"{period:g} s" in d["warning"]
     assert d["ibismc"]["margin"][f"{1.0 / period:g} Hz"] < 0
     assert f"warning: {d['warning']}" in said.out + said.err
+    derivation = (tmp_path / "out" / "cart_pendulum" / "derivation.md").read_text()
+    assert f"> warning: {d['warning']}" in derivation and "the certificate claims nothing" in derivation

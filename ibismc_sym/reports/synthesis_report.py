@@ -296,7 +296,7 @@ def _derivation(s: Synthesis) -> tuple[str, str | None]:
         tex=tex, name_tex=lambda name: latex(s.model, name),
         description=markdown_text(s.model.description or ""),
         friction=_friction(s), mechanics=_mechanics_tex(s.model),
-        roles=[markdown_text(sentence) for sentence in roles_sentences(s.model)])
+        roles=[markdown_text(sentence) for sentence in roles_sentences(s.model)], sampled=sampled_dict(s))
     side = None
     if tex.side:
         side = (f"{s.model.name}: the expressions derivation.md shows by their size (more than "
