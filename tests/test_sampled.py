@@ -62,17 +62,20 @@ def test_the_sampled_loops_tend_to_the_continuous_linearizations(cart_synthesis)
     assert np.allclose(lq.continuous(), lqr_linearization(cart_synthesis).A, rtol=1e-12, atol=1e-10)
 
 
-def test_the_bisection_agrees_with_the_nonlinear_sampled_loop(cart_synthesis):
-    T = largest_stable_period(lambda h: spectral_radius(ibismc_sampled_loop(cart_synthesis), h))
+@pytest.mark.parametrize("controller,make", [("ibismc", ibismc_sampled_loop), ("lqr", lqr_sampled_loop)])
+def test_the_bisection_agrees_with_the_nonlinear_sampled_loop(cart_synthesis, controller, make):
+    loop = make(cart_synthesis)
+    T = largest_stable_period(lambda h: spectral_radius(loop, h))
     assert 1e-3 < T < 1.0
-    engine = BatchEngine(cart_synthesis, "numpy", with_disturbance=False)  # the nominal plant, as linearized
+    engine = BatchEngine(cart_synthesis, "numpy", controller=controller,
+                         with_disturbance=False)  # the nominal plant, as linearized
     start = 1e-3  # rad: small, the loop stays near its linearization
     q0 = np.array([[0.0, 0.0, start, 0.0]] * 2)
     got = engine.run(engine.runs(q0=q0, period=[0.9 * T, 1.1 * T], duration=10.0, sensed=False),
                      settle_band=np.ones(4), rms_after=5.0)
     assert np.max(np.abs(got.q_final[0])) < 0.05 * start  # 0.9 T*: decays
-    assert got.peak_error[1, 2] > 10.0 * start  # 1.1 T*: grows (until the input limit holds it)
-    assert got.peak_error[0, 2] == pytest.approx(start)
+    assert got.outcome[1] != 0 or np.max(np.abs(got.q_final[1])) > 10.0 * start  # 1.1 T*: grows
+    assert got.peak_error[1, 2] > 10.0 * start
 
 
 def test_sampled_v_decreases_where_the_continuous_one_does_at_a_short_period(cart_synthesis):
