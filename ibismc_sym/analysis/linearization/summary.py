@@ -133,5 +133,9 @@ def sampled_dict(s: Synthesis) -> dict[str, Any]:
                      "the generated law linearized with its integrators advanced by forward Euler as the "
                      "generated step advances them; largest period by a geometric scan then bisection "
                      "(relative 1e-4) on the spectral radius")
+    if s.model.switching == "sign":
+        out["method"] += ("; sign switching: its discontinuous term is left out, as in the linearization, so below "
+                          "the longest period the sampled loop may settle into a chattering band (kappa5 and the "
+                          "period set its width) rather than to rest")
     out["warning"] = sampled_period_warning(h, out["ibismc"]["largest_stable_period_s"])
     return json_ready(out, digits=6)
