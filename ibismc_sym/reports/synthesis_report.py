@@ -19,7 +19,7 @@ from typing import Any
 
 import sympy
 
-from ibismc_sym.analysis.linearization.summary import linearization_dict
+from ibismc_sym.analysis.linearization.summary import linearization_dict, sampled_dict
 from ibismc_sym.core import paper
 from ibismc_sym.core.cache import per_synthesis
 from ibismc_sym.core.escaping import markdown_text
@@ -220,6 +220,7 @@ def synthesis_dict(s: Synthesis) -> dict[str, Any]:
                          "max_residual": residual_bound(c.max_residual)} for c in s.certificate],
         "operation_counts": {"U": s.operation_count_U(), "U_without_cse": int(sympy.count_ops(d.U))},
         "linearization": linearization_dict(s),
+        "sampled": sampled_dict(s),
         "gains": gains_dict(s),
         "friction": _friction(s),
     }
@@ -295,7 +296,7 @@ def _derivation(s: Synthesis) -> tuple[str, str | None]:
         tex=tex, name_tex=lambda name: latex(s.model, name),
         description=markdown_text(s.model.description or ""),
         friction=_friction(s), mechanics=_mechanics_tex(s.model),
-        roles=[markdown_text(sentence) for sentence in roles_sentences(s.model)])
+        roles=[markdown_text(sentence) for sentence in roles_sentences(s.model)], sampled=sampled_dict(s))
     side = None
     if tex.side:
         side = (f"{s.model.name}: the expressions derivation.md shows by their size (more than "
