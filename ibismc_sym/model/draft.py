@@ -22,7 +22,7 @@ from ibismc_sym.model.roles import Roles
 from ibismc_sym.model.schema import ModelFile
 from ibismc_sym.model.sensors import Sensors
 from ibismc_sym.model.tree import Hole, Node, Problems
-from ibismc_sym.model.types import LQRSettings
+from ibismc_sym.model.types import LQRSettings, SwingUpSettings
 
 __all__ = ["Declared", "Draft", "Reading", "valid"]
 
@@ -223,6 +223,8 @@ class Draft:
     gains_auto : bool
         `design.gains` absent or ``auto``.
     lqr : LQRSettings
+    swing_up : SwingUpSettings
+        The `design.swing_up` section, None without one.
     switching : str
     boundary_layer : float
     singular : str
@@ -281,6 +283,7 @@ class Draft:
     gains: dict[str, float] = field(default_factory=dict)
     gains_auto: bool = False
     lqr: LQRSettings = field(default_factory=LQRSettings)
+    swing_up: SwingUpSettings | None = None
     switching: str = "sign"
     boundary_layer: float | None = None
     singular: str = DEFAULT_SINGULAR_LAW

@@ -219,6 +219,7 @@ def _assemble(rd: Reading, path: str, d: Draft, text: str) -> Model:
         gains=d.gains,
         gains_source="auto" if d.gains_auto else "file",
         lqr=d.lqr,
+        swing_up=d.swing_up,
         switching=d.switching,
         boundary_layer=d.boundary_layer,
         reference_coordinate=d.reference_coordinate,

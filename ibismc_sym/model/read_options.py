@@ -12,7 +12,7 @@ from ibismc_sym.core.symbols import GAIN_NAMES
 from ibismc_sym.model.draft import Draft, Reading, valid
 from ibismc_sym.model.names import closest
 from ibismc_sym.model.schema import CASE_REQUIRED_GAINS, SimulationSection
-from ibismc_sym.model.types import LQRSettings
+from ibismc_sym.model.types import LQRSettings, SwingUpSettings
 
 __all__ = ["DESIGN_STEPS", "SCENARIO_STEPS"]
 
@@ -73,6 +73,28 @@ def _read_design(rd: Reading, draft: Draft) -> None:
         draft.lqr = LQRSettings(Q={k: float(v) for k, v in weights.items() if valid(v)},
                                 R=lqr.R if valid(lqr.R) else None,
                                 integral_time=lqr.integral_time if valid(lqr.integral_time) else None)
+    _read_swing_up(rd, draft)
+
+
+def _read_swing_up(rd: Reading, draft: Draft) -> None:
+    """The optional `design.swing_up`: its law is built from the energies, so the plant must be given
+    in the `mechanics` form (an equations-form file is told what to add)."""
+    section = rd.doc.design.swing_up
+    if section is None or not valid(section):
+        return
+    if "mechanics" not in rd.doc.model_fields_set:
+        rd.add(rd.node("design", "swing_up", "[key]"), "design.swing_up",
+               "the swing-up is built from the plant's energies, and this file gives its equations "
+               "(`dynamics`): give the plant as `mechanics` instead (its kinetic and potential energy, "
+               "and the input's generalized force; docs/model-file.md), or remove `design.swing_up`")
+        return
+
+    def value(key: str) -> float | None:
+        v = getattr(section, key)
+        return float(v) if v is not None and valid(v) else None
+
+    draft.swing_up = SwingUpSettings(gain=value("gain"), energy=value("energy"), limit=value("limit"),
+                                     centering=value("centering"))
 
 
 def _read_reference(rd: Reading, draft: Draft) -> None:

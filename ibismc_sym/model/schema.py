@@ -63,7 +63,7 @@ __all__ = ["BadKey", "CASE_REQUIRED_GAINS", "CoordinateEntry", "CoordinateEquati
            "DisturbanceEntry",
            "Dynamics", "EstimatorSection", "Gains", "Input", "LQRSection", "MeasuredSignal", "Mechanics", "ModelFile",
            "ScenariosSection", "Section", "SensorsSection", "SimulationSection",
-           "SWITCHING", "validate"]
+           "SWITCHING", "SwingUpSection", "validate"]
 
 CASE_REQUIRED_GAINS = {"I": ("kappa3", "kappa4", "kappa5"),
                        "II": ("kappa1", "kappa2", "kappa3", "kappa4", "kappa5")}
@@ -231,6 +231,28 @@ class LQRSection(Section):
     integral_time: Positive = None
 
 
+class SwingUpSection(Section):
+    """`design.swing_up`: the energy-pumping swing-up and its hand-over to the balance law
+    (docs/swing-up.md); every key absent is proposed (ibismc_sym.synthesis.swing_up).
+
+    Parameters
+    ----------
+    gain : float, optional
+        k of u = sat(k (E0 - E) sgn(dE/du) - centering), in the input's unit per joule.
+    energy : float, optional
+        E0, the pendulum's energy to pump to, J, about the upright at rest (default 0).
+    limit : float, optional
+        The bound on |u| while swinging (default the input's limit).
+    centering : float, optional
+        The centering term's time constant, s: it pulls the driven coordinate back to 0.
+    """
+
+    gain: Positive = None
+    energy: Number = None
+    limit: Positive = None
+    centering: Positive = None
+
+
 class Design(Section):
     """`design`: the case, the gains, the switching function and the singular law.
 
@@ -249,6 +271,8 @@ class Design(Section):
         The layer width, with sat and tanh.
     singular : str, optional
         The law where |b| < b_min (one of ibismc_sym.core.interface.SINGULAR_LAWS).
+    swing_up : SwingUpSection, optional
+        The swing-up from hanging (None: none; mechanics-form models only, the loader checks).
     """
 
     case: Case = None  # None: from the reference (`ibismc_sym.model.read_options`)
@@ -257,6 +281,7 @@ class Design(Section):
     switching: Switching = "sign"
     boundary_layer: Positive = None  # with sat and tanh (the loader checks which)
     singular: Singular = DEFAULT_SINGULAR_LAW
+    swing_up: _section(SwingUpSection) = None  # None: no swing-up
 
 
 class SimulationSection(Section):

@@ -19,7 +19,7 @@ from ibismc_sym.model.roles import Roles
 from ibismc_sym.model.scenarios import Scenarios
 from ibismc_sym.model.sensors import Sensors
 
-__all__ = ["Coordinate", "LQRSettings", "Model", "Simulation", "GAINS_SOURCES"]
+__all__ = ["Coordinate", "LQRSettings", "Model", "Simulation", "SwingUpSettings", "GAINS_SOURCES"]
 
 # Where a Model's gains come from: the file's `design.gains`; "auto" (absent or `auto`: the
 # mapping is empty until the synthesis proposes them); "proposed" (the synthesis's proposal).
@@ -58,6 +58,29 @@ class LQRSettings:
     Q: Mapping[str, float] = field(default_factory=dict)
     R: float | None = None
     integral_time: float | None = None
+
+
+@dataclass(frozen=True)
+class SwingUpSettings:
+    """The `design.swing_up` section as written: what is None is proposed
+    (ibismc_sym.synthesis.swing_up.swing_up_design).
+
+    Parameters
+    ----------
+    gain : float or None
+        k of the energy-pumping law, in the input's unit per joule.
+    energy : float or None
+        E0, the energy to pump to, J (about the upright at rest).
+    limit : float or None
+        The bound on |u| while swinging.
+    centering : float or None
+        The centering term's time constant, s.
+    """
+
+    gain: float | None = None
+    energy: float | None = None
+    limit: float | None = None
+    centering: float | None = None
 
 
 @dataclass(frozen=True)
@@ -145,6 +168,8 @@ class Model:
         Where `gains` come from (`GAINS_SOURCES`).
     lqr : LQRSettings, optional
         The `design.lqr` section.
+    swing_up : SwingUpSettings, optional
+        The `design.swing_up` section (None: no swing-up).
     """
 
     path: str
@@ -199,6 +224,7 @@ class Model:
         return name in angle_coordinates((self.M11, self.M12, self.M21, self.M22), {name: self.symbol(name)})
     gains_source: str = "file"  # GAINS_SOURCES
     lqr: LQRSettings = field(default_factory=LQRSettings)  # design.lqr as written
+    swing_up: SwingUpSettings | None = None  # design.swing_up as written; None: no swing-up
 
     def symbol(self, name: str) -> sympy.Symbol:
         """The real Symbol of a declared name.

@@ -1,0 +1,254 @@
+"""The swing-up supervisor: the energy-pumping law, a balance controller, and the rule between them.
+
+    sup = Supervisor(law, region, balance, pendulum_index=2)
+    u = sup.step(q, ref, dt)     # sup.mode: SWING or BALANCE, sup.flags: what this sample did
+
+Each sample, with the pendulum's angle wrapped to (-pi, pi] (the plant is 2 pi periodic in it):
+swinging, the state entering the region's `enter` box hands over: the balance controller is reset
+at that state (the IBISMC's init: integral states 0, sigma = 0) and stepped; balancing, the state
+leaving the larger `leave` box, or the balance controller reporting a fault, falls back to swinging
+(hysteresis: between the two boxes the mode stays). `supervisor_step` is the rule as a pure
+function, the one the generated C and Python supervisors compute (templates/supervisor.c.j2).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+from ibismc_sym.controllers.base import Controller
+from ibismc_sym.core import interface
+
+__all__ = ["HandOverRegion", "Supervisor", "SwingLaw", "SWING", "BALANCE", "FLAG_BALANCE", "FLAG_HANDED_OVER",
+           "FLAG_FELL_BACK", "FLAG_SWING_SATURATED", "FLAG_NONFINITE", "supervisor_step", "swing_input", "wrap"]
+
+SWING, BALANCE = 0, 1
+# The supervisor's status bits (its own: the balance law's interface.Status is unchanged).
+FLAG_BALANCE = 1  # the balance controller ran this sample
+FLAG_HANDED_OVER = 2  # this sample entered the balance mode
+FLAG_FELL_BACK = 4  # this sample left the balance mode (left the leave box, or the balance law faulted)
+FLAG_SWING_SATURATED = 8  # the swing-up law was clamped to its bound
+FLAG_NONFINITE = 16  # q, ref, E or b not finite: u = 0, swinging
+
+
+def wrap(angle: float) -> float:
+    """The angle in (-pi, pi].
+
+    Parameters
+    ----------
+    angle : float
+
+    Returns
+    -------
+    float
+    """
+    w = math.fmod(angle + math.pi, 2.0 * math.pi)
+    if w <= 0.0:
+        w += 2.0 * math.pi
+    return w - math.pi
+
+
+@dataclass(frozen=True)
+class HandOverRegion:
+    """Two boxes about the upright, each a half-width per state (p1 - r, p1', p2, p2').
+
+    Parameters
+    ----------
+    enter : tuple of 4 floats
+        Swinging, a state inside this box hands over to the balance controller.
+    leave : tuple of 4 floats
+        Balancing, a state outside this box falls back to swinging (each >= enter's).
+    """
+
+    enter: tuple[float, float, float, float]
+    leave: tuple[float, float, float, float]
+
+    def inside(self, box: Sequence[float], d: Sequence[float]) -> bool:
+        """Whether the deviations d are inside a box (|d_i| <= box_i for each i).
+
+        Parameters
+        ----------
+        box : sequence of 4 floats
+        d : sequence of 4 floats
+
+        Returns
+        -------
+        bool
+        """
+        return all(abs(d[i]) <= box[i] for i in range(4))
+
+
+@dataclass(frozen=True)
+class SwingLaw:
+    """The numbers of the swing-up law u = sat_L(sat_{L/2}(k (E0 - E) sgn(b)) - m_d (p_d / tau^2 + 2 p_d' / tau)).
+
+    Parameters
+    ----------
+    gain, target, limit, centering, inertia : float
+        k, E0, L, tau, m_d (ibismc_sym.synthesis.swing_up.SwingUpLaw).
+    driven_index : int
+        The index of the driven coordinate in q (0 or 2); its velocity follows it.
+    """
+
+    gain: float
+    target: float
+    limit: float
+    centering: float
+    inertia: float
+    driven_index: int
+
+
+def swing_input(law: SwingLaw, q: Sequence[float], E: float, b: float) -> tuple[float, bool]:
+    """The swing-up law's u at the state q with the pendulum's energy E and b = d(dE/dt)/du.
+
+    Parameters
+    ----------
+    law : SwingLaw
+    q : sequence of 4 floats
+    E, b : float
+
+    Returns
+    -------
+    (float, bool)
+        u, and whether it (or its pumping term) was clamped to its bound.
+    """
+    direction = 1.0 if b >= 0.0 else -1.0  # sgn(0) = +1: the hanging rest gets its first push
+    half = 0.5 * law.limit
+    pump = min(max(law.gain * (law.target - E) * direction, -half), half)
+    tau = law.centering
+    j = law.driven_index
+    raw = pump - law.inertia * (q[j] / (tau * tau) + 2.0 * q[j + 1] / tau)
+    if raw > law.limit:
+        return law.limit, True
+    if raw < -law.limit:
+        return -law.limit, True
+    return raw, abs(pump) >= half
+
+
+def supervisor_step(mode: int, d: Sequence[float], region: HandOverRegion, balance_fault: bool) -> tuple[int, int]:
+    """The mode rule: the next mode and the flags of the transition.
+
+    Parameters
+    ----------
+    mode : int
+        SWING or BALANCE before this sample.
+    d : sequence of 4 floats
+        The deviations (p1 - r, p1', wrapped p2, p2') at this sample.
+    region : HandOverRegion
+    balance_fault : bool
+        The balance controller faulted at its last step.
+
+    Returns
+    -------
+    (int, int)
+        The mode for this sample and the flags FLAG_HANDED_OVER / FLAG_FELL_BACK.
+    """
+    if mode == SWING:
+        return (BALANCE, FLAG_HANDED_OVER) if region.inside(region.enter, d) else (SWING, 0)
+    if balance_fault or not region.inside(region.leave, d):
+        return SWING, FLAG_FELL_BACK
+    return BALANCE, 0
+
+
+class Supervisor:
+    """A Controller (ibismc_sym.controllers.base): swing-up, hand-over, balance, fall-back.
+
+    Parameters
+    ----------
+    law : SwingLaw
+    energy : callable
+        (p1, p1', p2, p2') -> (E, b): the pendulum's energy and d(dE/dt)/du.
+    region : HandOverRegion
+    balance : Controller
+        The balance controller (the IBISMC's backend, or a baseline).
+    pendulum_index : int
+        The pendulum's coordinate's index in q (0 or 2).
+
+    Attributes
+    ----------
+    mode : int
+        SWING or BALANCE at the last step.
+    flags : int
+        The supervisor's status bits of the last step (FLAG_*).
+    energy_value : float
+        E at the last step.
+    """
+
+    def __init__(self, law: SwingLaw, energy: Callable[..., tuple[float, float]], region: HandOverRegion,
+                 balance: Controller, pendulum_index: int):
+        self.law, self._energy, self.region, self.balance = law, energy, region, balance
+        self.pendulum_index = pendulum_index
+        self.mode, self.flags, self.energy_value = SWING, 0, float("nan")
+        self.u, self.U, self.sigma = 0.0, 0.0, 0.0
+        self.e: Sequence[float] = (0.0, 0.0, 0.0, 0.0)
+        self.x: Sequence[float] = (0.0, 0.0, 0.0, 0.0)
+        self._balance_status = 0
+
+    @property
+    def status(self) -> int:
+        """The balance controller's interface.Status bits while balancing, 0 while swinging."""
+        return self._balance_status if self.mode == BALANCE else 0
+
+    def _wrapped(self, q: Sequence[float]) -> list[float]:
+        w = [float(v) for v in q]
+        w[self.pendulum_index] = wrap(w[self.pendulum_index])
+        return w
+
+    def reset(self, q: Sequence[float], ref: Sequence[float] | None = None) -> int:
+        """Start swinging (the mode rule hands over at the first step where the state is in `enter`).
+
+        Parameters
+        ----------
+        q : sequence of 4 floats
+        ref : sequence of floats, optional
+
+        Returns
+        -------
+        int
+            0.
+        """
+        self.mode, self.flags, self._balance_status = SWING, 0, 0
+        return 0
+
+    def step(self, q: Sequence[float], ref: Sequence[float] | None, dt: float) -> float:
+        """One sample: the mode rule, then the law of the mode.
+
+        Parameters
+        ----------
+        q : sequence of 4 floats
+        ref : sequence of floats or None
+            The reference chain r0..r4 (None: 0).
+        dt : float
+            The time to the next sample.
+
+        Returns
+        -------
+        float
+            u.
+        """
+        w = self._wrapped(q)
+        r = 0.0 if ref is None else float(ref[0])
+        E, b = self._energy(*w)
+        self.energy_value = float(E)
+        if not all(math.isfinite(v) for v in (*w, r, E, b)):
+            self.mode, self.flags, self.u = SWING, FLAG_NONFINITE, 0.0
+            return 0.0
+        d = (w[0] - r, w[1], w[2], w[3])
+        fault = bool(int(self._balance_status) & ~int(interface.INFORMATIONAL_STATUS))
+        self.mode, self.flags = supervisor_step(self.mode, d, self.region, fault and self.mode == BALANCE)
+        if self.flags & FLAG_HANDED_OVER:
+            self.balance.reset(w, ref)
+        if self.mode == BALANCE:
+            self.u = float(self.balance.step(w, ref, dt))
+            self._balance_status = int(self.balance.status)
+            self.U, self.sigma = float(self.balance.U), float(self.balance.sigma)
+            self.e, self.x = self.balance.e, self.balance.x
+            self.flags |= FLAG_BALANCE
+            return self.u
+        self._balance_status = 0
+        self.u, clamped = swing_input(self.law, w, float(E), float(b))
+        self.U, self.sigma = 0.0, 0.0
+        if clamped:
+            self.flags |= FLAG_SWING_SATURATED
+        return self.u

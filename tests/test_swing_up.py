@@ -1,0 +1,145 @@
+"""design.swing_up: the section, the pendulum's energy, the pumping law, the hand-over rule and region."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import sympy
+
+from ibismc_sym.analysis.handover import build_supervisor, handover_region
+from ibismc_sym.controllers.supervisor import (
+    BALANCE,
+    FLAG_FELL_BACK,
+    FLAG_HANDED_OVER,
+    SWING,
+    HandOverRegion,
+    Supervisor,
+    SwingLaw,
+    supervisor_step,
+    swing_input,
+    wrap,
+)
+from ibismc_sym.core.errors import ModelError
+from ibismc_sym.model.loading import load_model
+from ibismc_sym.simulation.swing_up_run import swing_up_run
+from ibismc_sym.synthesis.stages import synthesize
+from ibismc_sym.synthesis.swing_up import swing_up_law
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = ROOT / "examples" / "cart_pendulum_swing_up.yaml"
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load_model(str(EXAMPLE))
+
+
+@pytest.fixture(scope="module")
+def synthesis(model):
+    return synthesize(model)
+
+
+def test_energy_is_the_hand_derivation(model):
+    """A rod of mass m, half-length l on a cart: E = (1/2)(4/3 m l^2) dtheta^2 + m g l (cos theta - 1)."""
+    law = swing_up_law(model)
+    p = model.parameters
+    th, dth = model.symbol("theta"), model.symbol("dtheta")
+    hand = sympy.Rational(1, 2) * (sympy.Rational(4, 3) * p["m"] * p["l"] ** 2) * dth ** 2 \
+        + p["m"] * p["g"] * p["l"] * (sympy.cos(th) - 1)
+    assert law.pendulum == "theta" and law.driven == "x"
+    rng = np.random.default_rng(1)
+    E = sympy.lambdify(model.state_symbols, law.energy)
+    H = sympy.lambdify((th, dth), hand)
+    for q in rng.uniform(-4, 4, size=(20, 4)):
+        assert E(*q) == pytest.approx(H(q[2], q[3]), rel=1e-12, abs=1e-12)
+    assert law.hanging_energy == pytest.approx(-2 * p["m"] * p["g"] * p["l"], rel=1e-12)
+
+
+def test_the_law_pumps_energy(model, synthesis):
+    """dE/dt, from the model's own equations by finite differences along the plant, has the sign of
+    E0 - E where the law is not centering (the cart at rest at 0): the energy goes toward E0."""
+    from ibismc_sym.simulation.plant import Plant
+    law = swing_up_law(model)
+    E, b = law.functions(model)
+    numbers = SwingLaw(law.gain, law.target, law.limit, law.centering, law.inertia, 0)
+    plant = Plant(synthesis, with_disturbance=False)
+    rng = np.random.default_rng(2)
+    checked = 0
+    for _ in range(40):
+        q = [0.0, 0.0, rng.uniform(-3, 3), rng.uniform(-4, 4)]
+        if abs(q[3] * math.cos(q[2])) < 0.2:
+            continue
+        u, _ = swing_input(numbers, q, E(*q), b(*q))
+        h = 1e-5
+        E_next = E(*plant.period(q, u, 0.0, h))
+        E_free = E(*plant.period(q, 0.0, 0.0, h))
+        # the input's share of dE/dt (friction's removed): toward E0
+        assert (E_next - E_free) * (law.target - E(*q)) > 0
+        checked += 1
+    assert checked > 10
+
+
+def test_equations_form_is_refused(tmp_path):
+    text = (ROOT / "examples" / "cart_pendulum.yaml").read_text()
+    assert "mechanics:" not in text
+    text = text.replace("  switching: sign", "  switching: sign\n  swing_up: {}", 1)
+    assert "swing_up" in text
+    path = tmp_path / "cart.yaml"
+    path.write_text(text)
+    with pytest.raises(ModelError) as err:
+        load_model(str(path))
+    message = str(err.value)
+    assert "design.swing_up" in message and "mechanics" in message
+    line = next(i for i, s in enumerate(text.splitlines(), 1) if "swing_up" in s)
+    assert f"cart.yaml:{line}:" in message
+
+
+def test_the_mode_rule_has_hysteresis():
+    region = HandOverRegion(enter=(1, 1, 0.1, 1), leave=(2, 2, 0.3, 2))
+    assert supervisor_step(SWING, (0, 0, 0.2, 0), region, False) == (SWING, 0)  # between: stays swinging
+    assert supervisor_step(SWING, (0, 0, 0.05, 0), region, False) == (BALANCE, FLAG_HANDED_OVER)
+    assert supervisor_step(BALANCE, (0, 0, 0.2, 0), region, False) == (BALANCE, 0)  # between: stays
+    assert supervisor_step(BALANCE, (0, 0, 0.4, 0), region, False) == (SWING, FLAG_FELL_BACK)
+    assert supervisor_step(BALANCE, (0, 0, 0.0, 0), region, True) == (SWING, FLAG_FELL_BACK)
+    assert wrap(2 * math.pi + 0.1) == pytest.approx(0.1) and wrap(-math.pi) == pytest.approx(math.pi)
+
+
+class _Recording:
+    """A balance controller that records its resets."""
+
+    def __init__(self):
+        self.resets, self.u, self.U, self.sigma, self.e, self.x, self.status = [], 0.0, 0.0, 0.0, (0,) * 4, (0,) * 4, 0
+
+    def reset(self, q, ref=None):
+        self.resets.append(list(q))
+        return 0
+
+    def step(self, q, ref, dt):
+        return 0.0
+
+
+def test_hand_over_resets_the_balance_law_inside_the_enter_box_only(synthesis):
+    law = swing_up_law(synthesis.model)
+    E, b = law.functions(synthesis.model)
+    region = HandOverRegion(enter=(0.3, 0.6, 0.2, 1.0), leave=(0.6, 1.2, 0.4, 2.0))
+    balance = _Recording()
+    sup = Supervisor(SwingLaw(law.gain, law.target, law.limit, law.centering, law.inertia, 0),
+                     lambda *q: (E(*q), b(*q)), region, balance, 2)
+    run = swing_up_run(synthesis, sup, duration=12.0)
+    for k in run.hand_overs:
+        d = run.q[k]
+        assert region.inside(region.enter, d)
+    assert len(balance.resets) == len(run.hand_overs)
+    assert np.all(np.abs(run.u) <= law.limit + 1e-12)
+    # the swing brings the energy from the hanging rest's to near E0
+    assert run.energy[0] == pytest.approx(law.hanging_energy)
+    assert np.max(run.energy) > 0.1 * law.hanging_energy
+
+
+def test_region_is_measured_and_leave_contains_enter(synthesis):
+    region, evidence = handover_region(synthesis, "lqr")
+    assert evidence.attempts[-1][1] == evidence.starts == 81
+    assert all(lv >= en for en, lv in zip(region.enter, region.leave))
+    sup = build_supervisor(synthesis, region, "lqr", "python")
+    assert sup.mode == SWING and sup.pendulum_index == 2
