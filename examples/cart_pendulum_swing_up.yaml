@@ -32,7 +32,9 @@ design:
   gains: {kappa1: 1.3131, kappa2: 0.4797, kappa3: 8.928, kappa4: 0.39203, kappa5: 0.016925,
           eta1: 5.2076, eta2: 8.3267, eta3: 1.7631, eta4: 0.48145}
   switching: sign
-  swing_up: {}   # every key proposed (docs/swing-up.md): gain, energy, limit, centering
+  # gain and energy set (docs/swing-up.md): the proposed ones (k = 52, E0 = 0) bring the pendulum to 0.4 rad
+  # of the upright and no nearer, outside the hand-over box; limit and centering proposed (8.5 N, 1.39 s)
+  swing_up: {gain: 300, energy: 0.02}
 reference: {x: 0}
 simulation:
   initial: {x: 0.2, dx: 0, theta: pi/4, dtheta: 0}

@@ -143,3 +143,18 @@ def test_region_is_measured_and_leave_contains_enter(synthesis):
     assert all(lv >= en for en, lv in zip(region.enter, region.leave))
     sup = build_supervisor(synthesis, region, "lqr", "python")
     assert sup.mode == SWING and sup.pendulum_index == 2
+
+
+@pytest.mark.slow
+def test_from_hanging_it_swings_up_and_settles_with_lqr_balancing(synthesis):
+    """The example's swing-up with the LQR as balance controller: one hand-over, inside the measured
+    box, no fall-back, settled by the one settling rule, the cart on its track, |u| within the limits."""
+    from ibismc_sym.simulation.swing_up_run import swing_up_metrics
+    region, _ = handover_region(synthesis, "lqr")
+    run = swing_up_run(synthesis, build_supervisor(synthesis, region, "lqr", "auto"), duration=20.0)
+    m = swing_up_metrics(synthesis, run, swing_up_law(synthesis.model).target)
+    assert m["status"] == "ok" and m["hand_overs"] == 1 and m["fall_backs"] == 0
+    assert m["settled_s"] is not None and m["settled_s"] < 20.0
+    assert all(region.inside(region.enter, run.q[k]) for k in run.hand_overs)
+    assert m["travel"] < 1.5 and m["peak_u"] <= 100.0
+    assert abs(run.q[-1, 2]) < 0.04 and run.mode[-1] == BALANCE

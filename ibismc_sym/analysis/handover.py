@@ -9,9 +9,12 @@ box (its corners, its faces' centres, its centre: 3^4 = 81 starts) are run by th
 with the balance controller reset at each (the IBISMC's init: integral states 0, sigma = 0) under
 the input limit, for `CHECK_DURATION` s, and judged by the one settling rule; the box is kept where
 every start settles and, where one does not, shrunk by `SHRINK` and measured again, at most
-`ATTEMPTS` times.  The leave box is `LEAVE_RATIO` times the enter box (within the domain): the
-hysteresis.  What the grid shows is what is claimed: the balance controller settles from those 81
-states; between them the region is not proven (no Lyapunov sublevel set is used).
+`ATTEMPTS` times.  The leave box, the hysteresis, is the larger of `LEAVE_RATIO` times the enter
+box and `PEAK_MARGIN` times the largest deviation the balance controller's runs from the grid
+reached (each within 95 % of the domain where it gives one): a catch the grid's runs show
+settling does not leave it on its way.  What the grid shows is what is claimed: the balance
+controller settles from those 81 states; between them the region is not proven (no Lyapunov
+sublevel set is used).
 """
 
 from __future__ import annotations
@@ -33,7 +36,7 @@ if TYPE_CHECKING:
     from ibismc_sym.synthesis.stages import Synthesis
 
 __all__ = ["RegionEvidence", "handover_region", "build_supervisor", "START_BOX", "GRID", "CHECK_DURATION",
-           "SHRINK", "ATTEMPTS", "LEAVE_RATIO"]
+           "SHRINK", "ATTEMPTS", "LEAVE_RATIO", "PEAK_MARGIN"]
 
 # The first box tried, as fractions of the pendulum's domain half-width (angle and its rate per
 # second) and of the driven coordinate's (position, velocity per second); absolute where no domain.
@@ -43,6 +46,7 @@ CHECK_DURATION = 15.0
 SHRINK = 0.7
 ATTEMPTS = 4
 LEAVE_RATIO = 2.0
+PEAK_MARGIN = 1.25
 
 
 @dataclass(frozen=True)
@@ -83,15 +87,16 @@ def _half_widths(synthesis: Synthesis) -> tuple[float, ...]:
     return tuple(out)
 
 
-def _settles(synthesis: Synthesis, engine: BatchEngine, box: tuple[float, ...]) -> int:
-    """How many of the grid's starts over the box the engine's controller settles from."""
+def _settles(synthesis: Synthesis, engine: BatchEngine, box: tuple[float, ...]) -> tuple[int, np.ndarray]:
+    """How many of the grid's starts over the box the engine's controller settles from, and the
+    largest |deviation| per state over all their runs."""
     r = conditions.reference_function(synthesis)(0.0)[0]
     axes = [np.linspace(-w, w, GRID) for w in box]
     starts = np.array([[a + (r if i == 0 else 0.0) for i, a in enumerate(p)] for p in itertools.product(*axes)])
     bands = conditions.settle_bands(synthesis.model)
     result = engine.run(engine.runs(q0=starts, duration=CHECK_DURATION, accel_p1=0.0, accel_p2=0.0),
                         settle_band=bands)
-    return int(np.count_nonzero(result.settled))
+    return int(np.count_nonzero(result.settled)), np.max(result.peak_error, axis=0)
 
 
 def handover_region(synthesis: Synthesis, balance: str = "ibismc",
@@ -121,11 +126,12 @@ def handover_region(synthesis: Synthesis, balance: str = "ibismc",
     n = GRID ** 4
     tried = []
     for _ in range(ATTEMPTS):
-        ok = _settles(synthesis, engine, box)
+        ok, peak = _settles(synthesis, engine, box)
         tried.append((tuple(float(v) for v in box), ok))
         if ok == n:
-            leave = tuple(min(LEAVE_RATIO * b, 0.95 * w) if m.state_names[i] in m.domain else LEAVE_RATIO * b
-                          for i, (b, w) in enumerate(zip(box, half)))
+            wide = [max(LEAVE_RATIO * b, PEAK_MARGIN * float(pk)) for b, pk in zip(box, peak)]
+            leave = tuple(min(v, 0.95 * w) if m.state_names[i] in m.domain else v
+                          for i, (v, w) in enumerate(zip(wide, half)))
             region = HandOverRegion(enter=tuple(float(v) for v in box),  # type: ignore[arg-type]
                                     leave=tuple(float(v) for v in leave))  # type: ignore[arg-type]
             return region, RegionEvidence(balance, n, tuple(tried), CHECK_DURATION, m.input_limit)  # type: ignore[arg-type]

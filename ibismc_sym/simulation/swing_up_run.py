@@ -169,7 +169,8 @@ def swing_up_metrics(synthesis: Synthesis, run: SwingUpRun, target: float = 0.0,
     """
     m = synthesis.model
     band = np.asarray(bands if bands is not None else conditions.settle_bands(m), dtype=float)
-    r = np.array([conditions.reference_function(synthesis)(float(t))[0] for t in run.t])
+    ref_fn = conditions.reference_function(synthesis)
+    r = np.array([ref_fn(float(t))[0] for t in run.t])
     dev = run.q - np.column_stack([r, np.zeros_like(r), np.zeros_like(r), np.zeros_like(r)])
     outside = np.flatnonzero(np.any(~(np.abs(dev) <= band), axis=1))
     settled = None

@@ -14,19 +14,20 @@ model's equations, with U = U(u) the input map the mechanics derivation gives,
 
 and the law (Astrom and Furuta 2000, the saturated sign form, with a centering term) is
 
-    u = sat_L( k (E0 - E) sgn(b) - m_d (p_d / tau^2 + 2 p_d' / tau) ),
+    u = sat_L( sat_{L/2}(k (E0 - E) sgn(b)) - m_d (p_d / tau^2 + 2 p_d' / tau) ),
 
 sgn(0) = +1 (so that a pendulum hanging at rest gets its first push), L the swing-up's bound on
 |u| (at most `input.limit`), m_d the driven coordinate's inertia at rest, tau the centering time
 constant.  Away from the centering term and the bound, (E - E0) dE/dt = -k |b| (E - E0)^2 + (E -
-E0) a <= (E - E0) a: the law pumps energy toward E0 at the rate the input allows, a being the
+E0) a: the law pumps energy toward E0 at the rate the input allows, a being the
 dissipation's share (the friction's).
 
-Proposals where the section leaves a key out (`SwingUpLaw.proposed` lists them): E0 = 0; L =
-`input.limit`; k = 10 L / |E_hanging - E0|, so that the law stays at its bound until the energy
-error is a tenth of the hanging one; tau = 2 T_p with T_p = 2 pi sqrt(m_pp / (-d2V/dp2 at 0))
-the pendulum's small-swing period about the hanging rest, so that the cart's centering is slower
-than the pumping.  sympy only: a synthesis stage, below the code that emits it.
+Proposals where the section leaves a key out (`SwingUpLaw.proposed` lists them, docs/swing-up.md):
+E0 = 0; L the smaller of `input.limit` and 2 m_d a with a (T_p/2)^2 half the driven coordinate's
+track half-width (its domain); k = PUMP_RATIO L / |E_hanging - E0|; tau = CENTERING_PERIODS T_p,
+T_p = 2 pi sqrt(m_pp / V'') the pendulum's small-swing period about the hanging rest.  The
+pumping term is clamped to L/2, the sum to L.  sympy only: a synthesis stage, below the code that
+emits it.
 """
 
 from __future__ import annotations
