@@ -70,6 +70,7 @@ class Deviation:
 
 _CONTROLLER = ("<name>.h", "<name>.c")
 _ESTIMATOR = ("<name>_estimator.h", "<name>_estimator.c")
+_SUPERVISOR = ("<name>_supervisor.h", "<name>_supervisor.c")
 # The firmware glue: the processor-in-the-loop image's C around the controller (ibismc_sym.targets.firmware).
 GLUE = ("firmware/startup.c", "firmware/pil_main.c", "firmware/size_main.c")
 
@@ -109,6 +110,18 @@ DEVIATIONS: tuple[Deviation, ...] = (
               "one source for both precisions with every constant a literal of the compiled precision; a "
               "cast of the double literal instead would round twice in single precision and could change "
               "a constant's last bit, and with it the outputs the tests compare to 1e-12"),
+    # the swing-up supervisor (ibismc_sym.codegen.supervisor): generated only with design.swing_up
+    Deviation("2.5", _SUPERVISOR,
+              "the supervisor header's modes and flags (<NAME>_SUP_*), and the libm selection macros of the "
+              "precision not compiled",
+              "as for the controller's headers: the interface's macros are for the caller's code"),
+    Deviation("8.7", _SUPERVISOR,
+              "the supervisor's interface (<name>_step_supervised, <name>_sup_init, <name>_sup_default_params)",
+              "they are called from the caller's translation unit, which is not part of the generated files"),
+    Deviation("20.10", ("<name>_supervisor.c",),
+              "<NAME>_SUP_R(v), which pastes the suffix f onto a constant under -D<NAME>_SINGLE",
+              "as for <NAME>_R in <name>.c: one source for both precisions, every constant a literal of the "
+              "compiled precision"),
 )
 
 

@@ -29,7 +29,7 @@ FLAG_BALANCE = 1  # the balance controller ran this sample
 FLAG_HANDED_OVER = 2  # this sample entered the balance mode
 FLAG_FELL_BACK = 4  # this sample left the balance mode (left the leave box, or the balance law faulted)
 FLAG_SWING_SATURATED = 8  # the swing-up law was clamped to its bound
-FLAG_NONFINITE = 16  # q, ref, E or b not finite: u = 0, swinging
+FLAG_NONFINITE = 16  # q, ref, dt, E, b or u not finite (or dt < 0): u = 0, swinging
 
 
 def wrap(angle: float) -> float:
@@ -230,10 +230,10 @@ class Supervisor:
         w = self._wrapped(q)
         r = 0.0 if ref is None else float(ref[0])
         E, b = self._energy(*w)
-        self.energy_value = float(E)
-        if not all(math.isfinite(v) for v in (*w, r, E, b)):
-            self.mode, self.flags, self.u = SWING, FLAG_NONFINITE, 0.0
+        if not (all(math.isfinite(v) for v in (*w, r, E, b, dt)) and dt >= 0.0):
+            self.mode, self.flags, self.u, self.energy_value, self._balance_status = SWING, FLAG_NONFINITE, 0.0, 0.0, 0
             return 0.0
+        self.energy_value = float(E)
         d = (w[0] - r, w[1], w[2], w[3])
         fault = bool(int(self._balance_status) & ~int(interface.INFORMATIONAL_STATUS))
         self.mode, self.flags = supervisor_step(self.mode, d, self.region, fault and self.mode == BALANCE)
@@ -247,7 +247,10 @@ class Supervisor:
             self.flags |= FLAG_BALANCE
             return self.u
         self._balance_status = 0
-        self.u, clamped = swing_input(self.law, w, float(E), float(b))
+        u, clamped = swing_input(self.law, w, float(E), float(b))
+        self.u = u if math.isfinite(u) else 0.0
+        if not math.isfinite(u):
+            self.flags |= FLAG_NONFINITE
         self.U, self.sigma = 0.0, 0.0
         if clamped:
             self.flags |= FLAG_SWING_SATURATED

@@ -1,0 +1,75 @@
+"""The swing-up supervisor as generated C: ``<name>_supervisor.h`` and ``<name>_supervisor.c``.
+
+    files = render_supervisor(synthesis, law, enter, leave)
+
+Rendered from their own templates (templates/supervisor.h.j2, supervisor.c.j2) beside the law's
+``<name>.c``, which stays as it is: ``<name>_step_supervised`` computes what
+ibismc_sym.controllers.supervisor.Supervisor computes (the swing-up law, the mode rule with
+hysteresis, the balance law ``<name>_init`` / ``<name>_step`` at and after the hand-over), in the
+same order of operations, so that the two agree to rounding. E and b are printed with the
+parameters' values of the model file substituted; one source builds in both precisions
+(``-D<NAME>_SINGLE``), no allocation, no recursion, no state outside the caller's structs.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Sequence
+
+from ibismc_sym.codegen.law import law_expressions
+from ibismc_sym.codegen.preamble import preamble
+from ibismc_sym.codegen.printers import CPrinter, float_literal
+from ibismc_sym.core import interface
+from ibismc_sym.core.templating import render
+from ibismc_sym.synthesis.swing_up import SwingUpLaw
+
+if TYPE_CHECKING:
+    from ibismc_sym.synthesis.stages import Synthesis
+
+__all__ = ["render_supervisor", "SUPERVISOR_FLAGS"]
+
+# name, value, meaning: the supervisor's status bits (ibismc_sym.controllers.supervisor's FLAG_*)
+SUPERVISOR_FLAGS = (
+    ("BALANCE_RAN", 1, "the balance law ran this sample"),
+    ("HANDED_OVER", 2, "this sample entered the balance mode"),
+    ("FELL_BACK", 4, "this sample left the balance mode (left the leave box, or the balance law faulted)"),
+    ("SWING_SATURATED", 8, "the swing-up law, or its pumping term, met its bound"),
+    ("NONFINITE", 16, "a NULL pointer, or q, ref, dt, E, b or u not finite: u = 0, swinging"),
+)
+
+
+def render_supervisor(synthesis: Synthesis, law: SwingUpLaw, enter: Sequence[float],
+                      leave: Sequence[float]) -> dict[str, str]:
+    """File name -> text of the supervisor's C.
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+        The certified synthesis whose ``<name>.c`` is the balance law.
+    law : SwingUpLaw
+        The swing-up law (ibismc_sym.synthesis.swing_up.swing_up_law).
+    enter, leave : sequence of 4 floats
+        The hand-over region's boxes (ibismc_sym.analysis.handover.handover_region).
+
+    Returns
+    -------
+    dict of str to str
+        ``<name>_supervisor.h`` and ``<name>_supervisor.c``.
+    """
+    le = law_expressions(synthesis)
+    m = synthesis.model
+    names = {s: f"w[{i}]" for i, s in enumerate(m.state_symbols)}
+    printer = CPrinter(f"{le.name}_sup", names)
+    energy_c, rate_c = printer.doprint(law.energy), printer.doprint(law.rate_gain)
+    functions = sorted(printer.used_functions | {"fabs", "fmod", "fmin", "fmax"})
+    ctx = {
+        "name": le.name, "NAME": le.name.upper(), "preamble_c": preamble(le, "c"),
+        "pendulum": m.state_names.index(law.pendulum), "driven": m.state_names.index(law.driven),
+        "flags": [{"name": n, "value": v, "doc": d} for n, v, d in SUPERVISOR_FLAGS],
+        "informational": int(interface.INFORMATIONAL_STATUS), "functions": functions,
+        "energy_c": energy_c, "rate_c": rate_c,
+        "gain": float_literal(law.gain), "energy": float_literal(law.target), "limit": float_literal(law.limit),
+        "centering": float_literal(law.centering), "inertia": float_literal(law.inertia),
+        "enter": [float_literal(v) for v in enter], "leave": [float_literal(v) for v in leave],
+    }
+    return {f"{le.name}_supervisor.h": render("supervisor.h.j2", **ctx),
+            f"{le.name}_supervisor.c": render("supervisor.c.j2", **ctx)}
