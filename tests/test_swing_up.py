@@ -158,3 +158,22 @@ def test_from_hanging_it_swings_up_and_settles_with_lqr_balancing(synthesis):
     assert all(region.inside(region.enter, run.q[k]) for k in run.hand_overs)
     assert m["travel"] < 1.5 and m["peak_u"] <= 100.0
     assert abs(run.q[-1, 2]) < 0.04 and run.mode[-1] == BALANCE
+
+
+@pytest.mark.slow
+def test_the_mujoco_cart_pole_swings_up_in_mujocos_own_integration():
+    """examples/mujoco/cart_pole.yaml (an import, with its energies) without a swing_up section: the
+    law from the settings given here, the IBISMC catching, MuJoCo integrating the MJCF."""
+    pytest.importorskip("mujoco")
+    from ibismc_sym.model.types import SwingUpSettings
+    from ibismc_sym.simulation.mujoco import MujocoPlant
+    from ibismc_sym.simulation.swing_up_run import swing_up_in_mujoco, swing_up_metrics
+    s = synthesize(load_model(str(ROOT / "examples" / "mujoco" / "cart_pole.yaml")))
+    law = swing_up_law(s.model, SwingUpSettings(gain=300.0, energy=0.02))
+    region, _ = handover_region(s, "ibismc")
+    plant = MujocoPlant(ROOT / "examples" / "mujoco" / "cart_pole.xml", "x", "theta")
+    run = swing_up_in_mujoco(s, build_supervisor(s, region, "ibismc", "auto", law), plant, duration=16.0)
+    m = swing_up_metrics(s, run, law.target)
+    assert m["status"] == "ok" and m["hand_overs"] == 1 and m["fall_backs"] == 0
+    assert m["settled_s"] is not None and m["travel"] < 2.0
+    assert all(region.inside(region.enter, run.q[k]) for k in run.hand_overs)

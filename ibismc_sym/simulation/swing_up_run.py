@@ -15,20 +15,21 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Sequence
 
 import numpy as np
 
 from ibismc_sym.controllers.supervisor import BALANCE, FLAG_HANDED_OVER, Supervisor, wrap
 from ibismc_sym.simulation.closed_loop import DIVERGENCE_BOUND, RUN_DIVERGED, RUN_LEFT_DOMAIN, RUN_OK
 from ibismc_sym.simulation.metrics import settle_dwell
+from ibismc_sym.simulation.mujoco import MujocoPlant
 from ibismc_sym.simulation.plant import Plant
 from ibismc_sym.synthesis import conditions
 
 if TYPE_CHECKING:
     from ibismc_sym.synthesis.stages import Synthesis
 
-__all__ = ["SwingUpRun", "swing_up_run", "swing_up_metrics", "hanging_state"]
+__all__ = ["SwingUpRun", "swing_up_run", "swing_up_in_mujoco", "swing_up_metrics", "hanging_state"]
 
 
 @dataclass
@@ -112,29 +113,74 @@ def swing_up_run(synthesis: Synthesis, supervisor: Supervisor, *, duration: floa
     m = synthesis.model
     h = float(m.simulation.controller_period if period is None else period)
     plant = plant or Plant(synthesis, with_disturbance=False)
+    pi = supervisor.pendulum_index
+    q0 = list(initial if initial is not None else hanging_state(synthesis, pi))
+    q0[pi] = wrap(q0[pi])
+
+    def advance(q: list[float], u: float, t: float) -> list[float]:
+        nxt = list(plant.period(q, u, t, h))
+        nxt[pi] = wrap(nxt[pi])  # the plant is 2 pi periodic in the pendulum's angle
+        return nxt
+
+    return _loop(synthesis, supervisor, q0, int(round(duration / h)), h, advance)
+
+
+def swing_up_in_mujoco(synthesis: Synthesis, supervisor: Supervisor, plant: MujocoPlant, *, duration: float = 10.0,
+                       initial: Sequence[float] | None = None) -> SwingUpRun:
+    """The supervised loop against MuJoCo's own integration (ibismc_sym.simulation.mujoco), one
+    controller step per MuJoCo step; the rest as `swing_up_run` (the record's pendulum angle wrapped,
+    MuJoCo's own state left as it integrates it).
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+    supervisor : Supervisor
+    plant : MujocoPlant
+    duration : float, optional
+        s.
+    initial : sequence of 4 floats, optional
+        Default `hanging_state`.
+
+    Returns
+    -------
+    SwingUpRun
+    """
+    q0 = list(initial if initial is not None else hanging_state(synthesis, supervisor.pendulum_index))
+    plant.reset(q0)
+
+    def advance(q: list[float], u: float, t: float) -> list[float]:
+        plant.step(u)
+        return list(plant.state())
+
+    return _loop(synthesis, supervisor, list(plant.state()), int(round(duration / plant.period)), plant.period,
+                 advance)
+
+
+def _loop(synthesis: Synthesis, supervisor: Supervisor, q: list[float], n_steps: int, h: float,
+          advance: Callable[[list[float], float, float], list[float]]) -> SwingUpRun:
+    """The sampled loop of the module's docstring, the plant's period by `advance`."""
+    m = synthesis.model
     ref_fn = conditions.reference_function(synthesis)
     pi = supervisor.pendulum_index
     j = supervisor.law.driven_index
-    q = list(initial if initial is not None else hanging_state(synthesis, pi))
-    q[pi] = wrap(q[pi])
     track = m.domain.get(m.state_names[j])
-    n_steps = int(round(duration / h))
     rows: dict[str, list[Any]] = {k: [] for k in ("t", "q", "u", "mode", "flags", "energy")}
     supervisor.reset(q, ref_fn(0.0))
     status, message, end = RUN_OK, "completed", n_steps * h
     for k in range(n_steps + 1):
         t = k * h
         u = supervisor.step(q, ref_fn(t), h)
-        for key, value in (("t", t), ("q", tuple(q)), ("u", u), ("mode", supervisor.mode),
+        shown = list(q)
+        shown[pi] = wrap(shown[pi])
+        for key, value in (("t", t), ("q", tuple(shown)), ("u", u), ("mode", supervisor.mode),
                            ("flags", supervisor.flags), ("energy", supervisor.energy_value)):
             rows[key].append(value)
         if k == n_steps:
             break
-        q = list(plant.period(q, u, t, h))
+        q = advance(q, u, t)
         if not all(math.isfinite(v) and abs(v) < DIVERGENCE_BOUND for v in q):
             status, end, message = RUN_DIVERGED, t + h, f"diverged at t = {t + h:.3f} s"
             break
-        q[pi] = wrap(q[pi])
         if track is not None and not track[0] <= q[j] <= track[1]:
             status, end = RUN_LEFT_DOMAIN, t + h
             message = f"{m.state_names[j]} = {q[j]:.4g} left its track [{track[0]:g}, {track[1]:g}] at t = {end:.3f} s"
