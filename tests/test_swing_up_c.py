@@ -117,3 +117,37 @@ def test_finite_under_hostile_inputs(synthesis, single_precision):
     assert c.raw_step(None, None, 1e-3) == 0.0 and c.flags & FLAG_NONFINITE
     c.raw_step([0, 0, 3, 0], None, 1e-3, null_state=True)
     assert c.flags & FLAG_NONFINITE
+
+
+def _module(text, name):
+    from ibismc_sym.codegen.pyloader import module_from_source
+    return module_from_source(text, name)
+
+
+@pytest.mark.slow
+def test_generated_python_agrees_with_the_c(synthesis):
+    """The generated <name>_supervisor.py with the generated <name>.py's Controller, and the C
+    supervisor, fed the states of one swing-up run: u to 1e-12, the same modes and flags."""
+    law = swing_up_law(synthesis.model)
+    name = synthesis.model.name
+    texts = render_supervisor(synthesis, law, REGION.enter, REGION.leave)
+    balance = _module(render_all(synthesis, casadi=False)[f"{name}.py"].decode(), name)
+    sup = _module(texts[f"{name}_supervisor.py"], f"{name}_supervisor").Supervisor(balance.Controller())
+    run = swing_up_run(synthesis, build_supervisor(synthesis, REGION, "ibismc", "c", law), duration=16.0)
+    c = CSupervisor(synthesis, law, REGION)
+    ref_fn = conditions.reference_function(synthesis)
+    h = synthesis.model.simulation.controller_period
+    worst = 0.0
+    for q, t in zip(run.q, run.t):
+        u_c, u_py = c.step(q, ref_fn(t), h), sup.step(q, ref_fn(t), h)
+        worst = max(worst, abs(u_c - u_py))
+        assert (c.mode, c.flags) == (sup.mode, sup.flags)
+    assert worst <= 1e-12 and sup.mode == BALANCE
+    # hostile inputs: the Python module gives the C's u, flags and mode
+    rng = np.random.default_rng(9)
+    for _ in range(500):
+        q = [float(rng.choice(HOSTILE)) if rng.random() < 0.4 else float(rng.normal(0, 2)) for _ in range(4)]
+        dt = float(rng.choice([1e-3, 0.0, -1e-3, math.nan, math.inf]))
+        u_c, u_py = c.raw_step(q, None, dt), sup.step(q, None, dt)
+        assert math.isfinite(u_py) and (c.flags, c.mode) == (sup.flags, sup.mode), (q, dt)
+        assert abs(u_c - u_py) <= 1e-12 * max(1.0, abs(u_c)), (q, dt)

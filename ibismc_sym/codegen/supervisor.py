@@ -1,4 +1,4 @@
-"""The swing-up supervisor as generated C: ``<name>_supervisor.h`` and ``<name>_supervisor.c``.
+"""The swing-up supervisor as generated code: ``<name>_supervisor.h``, ``.c`` and ``.py``.
 
     files = render_supervisor(synthesis, law, enter, leave)
 
@@ -8,7 +8,8 @@ ibismc_sym.controllers.supervisor.Supervisor computes (the swing-up law, the mod
 hysteresis, the balance law ``<name>_init`` / ``<name>_step`` at and after the hand-over), in the
 same order of operations, so that the two agree to rounding. E and b are printed with the
 parameters' values of the model file substituted; one source builds in both precisions
-(``-D<NAME>_SINGLE``), no allocation, no recursion, no state outside the caller's structs.
+(``-D<NAME>_SINGLE``), no allocation, no recursion, no state outside the caller's structs.  The
+Python module (templates/supervisor.py.j2) is the same computation in the same order.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from typing import TYPE_CHECKING, Sequence
 
 from ibismc_sym.codegen.law import law_expressions
 from ibismc_sym.codegen.preamble import preamble
-from ibismc_sym.codegen.printers import CPrinter, float_literal
+from ibismc_sym.codegen.printers import CPrinter, PyPrinter, float_literal
 from ibismc_sym.core import interface
 from ibismc_sym.core.templating import render
 from ibismc_sym.synthesis.swing_up import SwingUpLaw
@@ -53,7 +54,8 @@ def render_supervisor(synthesis: Synthesis, law: SwingUpLaw, enter: Sequence[flo
     Returns
     -------
     dict of str to str
-        ``<name>_supervisor.h`` and ``<name>_supervisor.c``.
+        ``<name>_supervisor.h``, ``<name>_supervisor.c`` and ``<name>_supervisor.py`` (the same as
+        plain Python, standard library only).
     """
     le = law_expressions(synthesis)
     m = synthesis.model
@@ -71,5 +73,8 @@ def render_supervisor(synthesis: Synthesis, law: SwingUpLaw, enter: Sequence[flo
         "centering": float_literal(law.centering), "inertia": float_literal(law.inertia),
         "enter": [float_literal(v) for v in enter], "leave": [float_literal(v) for v in leave],
     }
+    py = PyPrinter(names, numpy=False)
+    ctx.update(preamble_py=preamble(le, "#"), energy_py=py.doprint(law.energy), rate_py=py.doprint(law.rate_gain))
     return {f"{le.name}_supervisor.h": render("supervisor.h.j2", **ctx),
-            f"{le.name}_supervisor.c": render("supervisor.c.j2", **ctx)}
+            f"{le.name}_supervisor.c": render("supervisor.c.j2", **ctx),
+            f"{le.name}_supervisor.py": render("supervisor.py.j2", **ctx)}

@@ -42,7 +42,10 @@ def wrap(angle: float) -> float:
     Returns
     -------
     float
+        A non-finite angle as it is.
     """
+    if not math.isfinite(angle):
+        return angle
     w = math.fmod(angle + math.pi, 2.0 * math.pi)
     if w <= 0.0:
         w += 2.0 * math.pi
@@ -229,7 +232,10 @@ class Supervisor:
         """
         w = self._wrapped(q)
         r = 0.0 if ref is None else float(ref[0])
-        E, b = self._energy(*w)
+        try:
+            E, b = self._energy(*w)
+        except (ValueError, ZeroDivisionError, OverflowError):  # math raises where libm gives NaN
+            E, b = math.nan, math.nan
         if not (all(math.isfinite(v) for v in (*w, r, E, b, dt)) and dt >= 0.0):
             self.mode, self.flags, self.u, self.energy_value, self._balance_status = SWING, FLAG_NONFINITE, 0.0, 0.0, 0
             return 0.0
