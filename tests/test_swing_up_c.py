@@ -151,3 +151,80 @@ def test_generated_python_agrees_with_the_c(synthesis):
         u_c, u_py = c.raw_step(q, None, dt), sup.step(q, None, dt)
         assert math.isfinite(u_py) and (c.flags, c.mode) == (sup.flags, sup.mode), (q, dt)
         assert abs(u_c - u_py) <= 1e-12 * max(1.0, abs(u_c)), (q, dt)
+
+
+FUZZ_MAIN = r"""
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include "NAME_supervisor.h"
+typedef NAME_real real;
+static uint64_t rng = 88172645463325252ULL;
+static uint64_t next(void) { rng ^= rng << 13; rng ^= rng >> 7; rng ^= rng << 17; return rng; }
+static real pick(void)
+{
+    switch (next() % 10) {
+    case 0: return (real)NAN;
+    case 1: return (real)INFINITY;
+    case 2: return -(real)INFINITY;
+    case 3: return (real)1e30;
+    case 4: return (real)-1e30;
+    case 5: return (real)0;
+    case 6: return -(real)0;
+    default: return (real)((double)(next() % 20001) / 1000.0 - 10.0);
+    }
+}
+int main(void)
+{
+    NAME_params p;
+    NAME_sup_params nominal;
+    NAME_sup_state s;
+    long calls = 0;
+    NAME_default_params(&p);
+    NAME_sup_default_params(&nominal);
+    NAME_sup_init(&s);
+    for (calls = 0; calls < CALLS; calls++) {
+        NAME_sup_params sp = nominal;
+        NAME_sup_output out;
+        real q[4], ref[5];
+        real dt = (next() % 4 == 0) ? pick() : (real)1e-3;
+        int bad_params = 0, i, flags;
+        for (i = 0; i < 4; i++) { q[i] = (next() % 3 == 0) ? pick() : (real)((double)(next() % 2001) / 1000.0 - 1.0); }
+        for (i = 0; i < 5; i++) { ref[i] = (next() % 8 == 0) ? pick() : (real)0; }
+        if (next() % 10 == 0) {
+            real *member[5] = {&sp.gain, &sp.energy, &sp.limit, &sp.centering, &sp.inertia};
+            *member[next() % 5] = pick();
+            bad_params = 1;
+        }
+        flags = NAME_step_supervised((next() % 50 == 0) ? NULL : &s, &sp, &p, (next() % 50 == 0) ? NULL : q,
+                                     (next() % 5 == 0) ? NULL : ref, dt, &out);
+        if (flags != out.flags) { return 2; }
+        if (!isfinite(out.u) || !isfinite(out.energy)) { return 3; }
+        if (out.mode != UPPER_SUP_SWING && out.mode != UPPER_SUP_BALANCE) { return 4; }
+        if (!bad_params && !(fabs((double)out.u) <= 100.0 + 1e-6)) { return 5; }
+        if (s.mode != UPPER_SUP_SWING && s.mode != UPPER_SUP_BALANCE) { return 6; }
+    }
+    if (NAME_step_supervised(NULL, NULL, NULL, NULL, NULL, (real)0, NULL) != UPPER_SUP_NONFINITE) { return 7; }
+    printf("calls %ld\n", calls);
+    return 0;
+}
+"""
+
+
+@pytest.mark.parametrize("precision", ["double", "single"])
+def test_fuzzed_under_sanitizers(folder, synthesis, precision):
+    """ASan and UBSan (float division by zero included) around the supervisor and the law, 20000
+    calls with hostile q, ref, dt, NULL pointers and broken supervisor parameters: u and E finite,
+    the mode one of the two, |u| within the input limit where the parameters are the defaults."""
+    from cflags import SANITIZE
+    name = synthesis.model.name
+    cc = "clang" if subprocess.run(["which", "clang"], capture_output=True).returncode == 0 else "gcc"
+    (folder / "fuzz_sup.c").write_text(FUZZ_MAIN.replace("UPPER", name.upper()).replace("NAME", name).replace("CALLS", "20000"))
+    extra = [f"-D{name.upper()}_SINGLE"] if precision == "single" else []
+    exe = folder / f"fuzz_sup_{precision}"
+    build = subprocess.run([cc, *SANITIZE, *extra, "fuzz_sup.c", f"{name}_supervisor.c", f"{name}.c", "-o", str(exe),
+                            "-lm"], cwd=folder, capture_output=True, text=True)
+    assert build.returncode == 0, build.stderr
+    run = subprocess.run([str(exe)], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, (run.returncode, run.stdout, run.stderr[-2000:])
+    assert "calls 20000" in run.stdout
