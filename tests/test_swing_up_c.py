@@ -219,7 +219,8 @@ def test_fuzzed_under_sanitizers(folder, synthesis, precision):
     from cflags import SANITIZE
     name = synthesis.model.name
     cc = "clang" if subprocess.run(["which", "clang"], capture_output=True).returncode == 0 else "gcc"
-    (folder / "fuzz_sup.c").write_text(FUZZ_MAIN.replace("UPPER", name.upper()).replace("NAME", name).replace("CALLS", "20000"))
+    text = FUZZ_MAIN.replace("UPPER", name.upper()).replace("NAME", name).replace("CALLS", "20000")
+    (folder / "fuzz_sup.c").write_text(text)
     extra = [f"-D{name.upper()}_SINGLE"] if precision == "single" else []
     exe = folder / f"fuzz_sup_{precision}"
     build = subprocess.run([cc, *SANITIZE, *extra, "fuzz_sup.c", f"{name}_supervisor.c", f"{name}.c", "-o", str(exe),
