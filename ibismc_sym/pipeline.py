@@ -30,6 +30,7 @@ from ibismc_sym import controllers
 from ibismc_sym.analysis.closed_loop_runs import closed_loop_runs
 from ibismc_sym.codegen import write_code
 from ibismc_sym.reports.simulation_report import write_simulation_report
+from ibismc_sym.reports.swing_up_report import write_swing_up
 from ibismc_sym.reports.synthesis_report import write_synthesis
 from ibismc_sym.synthesis.stages import Synthesis, synthesize_file
 from ibismc_sym.targets.firmware import firmware
@@ -248,6 +249,9 @@ def run_pipeline(model_path: str | os.PathLike, outdir: str | os.PathLike = "gen
         write_synthesis(synthesis, folder.parent)
         stage("generating code")
         write_code(synthesis, folder)
+        if model.swing_up is not None:
+            stage("swing-up: measuring the hand-over region" + (", running from hanging" if simulate else ""))
+            write_swing_up(synthesis, folder, simulate=simulate, backend=backend)
         if simulate:
             stage(f"simulating ({backend} backend)")
             metrics = simulate_and_report(synthesis, folder, backend=backend, compare=compare, progress=show_bars)

@@ -37,6 +37,7 @@ EXPECTED = {
     "cart_pendulum_friction": FRICTION,
     "cart_pendulum_quiet": PROVED,
     "cart_pendulum_robust": PROVED,
+    "cart_pendulum_swing_up": FRICTION,
     "inertia_wheel_pendulum": PROVED,
     "inertia_wheel_pendulum_friction": PROVED,
     "tora": PROVED,

@@ -177,3 +177,20 @@ def test_the_mujoco_cart_pole_swings_up_in_mujocos_own_integration():
     assert m["status"] == "ok" and m["hand_overs"] == 1 and m["fall_backs"] == 0
     assert m["settled_s"] is not None and m["travel"] < 2.0
     assert all(region.inside(region.enter, run.q[k]) for k in run.hand_overs)
+
+
+def test_the_pipeline_writes_the_supervisor_only_with_the_section(tmp_path):
+    import json
+
+    from ibismc_sym.cli import main
+    assert main([str(EXAMPLE), "-o", str(tmp_path), "--no-simulate", "-q"]) == 0
+    out = tmp_path / "cart_pendulum_swing_up"
+    for suffix in ("_supervisor.h", "_supervisor.c", "_supervisor.py"):
+        assert (out / f"cart_pendulum_swing_up{suffix}").is_file()
+    data = json.loads((out / "swing_up.json").read_text())
+    assert data["pendulum"] == "theta" and data["law"]["gain"] == 300.0 and "from_hanging" not in data
+    assert data["region"]["attempts"][-1]["settled"] == 81
+    assert all(lv >= en for en, lv in zip(data["region"]["enter"], data["region"]["leave"]))
+    assert main([str(ROOT / "examples" / "cart_pendulum.yaml"), "-o", str(tmp_path), "--no-simulate", "-q"]) == 0
+    assert not list((tmp_path / "cart_pendulum").glob("*supervisor*"))
+    assert not (tmp_path / "cart_pendulum" / "swing_up.json").exists()
