@@ -179,6 +179,7 @@ def test_the_mujoco_cart_pole_swings_up_in_mujocos_own_integration():
     assert all(region.inside(region.enter, run.q[k]) for k in run.hand_overs)
 
 
+@pytest.mark.slow
 def test_the_pipeline_writes_the_supervisor_only_with_the_section(tmp_path):
     import json
 
