@@ -28,6 +28,7 @@ from typing import Callable, Iterator, Mapping, Sequence
 
 from ibismc_sym import controllers
 from ibismc_sym.analysis.closed_loop_runs import closed_loop_runs
+from ibismc_sym.analysis.swing_up_study import swing_up_study
 from ibismc_sym.codegen import write_code
 from ibismc_sym.reports.simulation_report import write_simulation_report
 from ibismc_sym.reports.swing_up_report import write_swing_up
@@ -251,7 +252,7 @@ def run_pipeline(model_path: str | os.PathLike, outdir: str | os.PathLike = "gen
         write_code(synthesis, folder)
         if model.swing_up is not None:
             stage("swing-up: measuring the hand-over region" + (", running from hanging" if simulate else ""))
-            write_swing_up(synthesis, folder, simulate=simulate, backend=backend)
+            write_swing_up(swing_up_study(synthesis, simulate=simulate, backend=backend), folder)
         if simulate:
             stage(f"simulating ({backend} backend)")
             metrics = simulate_and_report(synthesis, folder, backend=backend, compare=compare, progress=show_bars)

@@ -63,6 +63,8 @@ OPENERS = {"open": 1, "io.open": 1, "os.fdopen": 1, "gzip.open": 1, "bz2.open": 
 # (file, function) -> the writes it may make other than through write_atomic / write_json; each
 # entry says why above it.
 OTHER_WRITERS = {
+    # a sweep chunk's arrays serialized into memory; the bytes go to write_atomic
+    ("ibismc_sym/simulation/sweep_cache.py", "store"): {"numpy.savez"},
     # the run's own model file (a tuned.yaml run again) copied into the staging folder, which is
     # renamed into place whole: the staging is the atomic step
     ("ibismc_sym/pipeline.py", "_carry_model"): {"shutil.copy2"},

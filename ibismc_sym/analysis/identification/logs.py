@@ -26,7 +26,6 @@ import math
 import os
 import re
 from dataclasses import dataclass
-from functools import lru_cache
 from typing import Mapping, Sequence
 
 import numpy as np
@@ -88,7 +87,6 @@ class Run:
         return float(self.t[-1] - self.t[0])
 
 
-@lru_cache(maxsize=1)
 def coordinate_kinds(model: Model, accelerations: Sequence[sympy.Expr] = ()) -> dict[str, str | None]:
     """Each coordinate's kind: "angle" where the dynamics take a trigonometric function of it, else None
     (an angle or a length: the model file does not say).
