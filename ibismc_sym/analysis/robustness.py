@@ -23,7 +23,7 @@ if TYPE_CHECKING:
     from ibismc_sym.synthesis.stages import Synthesis
 
 __all__ = ["disturbance_in_sigma", "slowest_settling_rate", "robustness_check", "OUTCOME_CLASSES", "classify",
-           "roa_starts", "parameter_draws", "noise_sensor", "position_noise", "p2_is_angle",
+           "roa_starts", "roa_limits", "grid_starts", "parameter_draws", "noise_sensor", "position_noise", "p2_is_angle",
            "estimator_variants"]
 
 def disturbance_in_sigma(synthesis: Synthesis):
@@ -157,6 +157,45 @@ def _grid(synthesis: Synthesis, quick: bool) -> tuple[np.ndarray, np.ndarray]:
     return np.linspace(-p1, p1, n1), np.linspace(-p2, p2, n2)
 
 
+def roa_limits(synthesis: Synthesis) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The region-of-attraction map's (p1(0), p2(0)) box: five times the model's start in p1 within p1's
+    domain, p2's domain (98 % of it), else 1.5 times the start's p2 and at least 0.5.
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+
+    Returns
+    -------
+    tuple of (float, float)
+        (lo, hi) of p1 and of p2.
+    """
+    g1, g2 = _grid(synthesis, True)
+    return (float(g1[0]), float(g1[-1])), (float(g2[0]), float(g2[-1]))
+
+
+def grid_starts(p1: tuple[float, float], p2: tuple[float, float], n1: int,
+                n2: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """An n1 x n2 grid of starts at rest over a (p1(0), p2(0)) box, ends included.
+
+    Parameters
+    ----------
+    p1, p2 : (float, float)
+        The box's (lo, hi) in p1 and p2.
+    n1, n2 : int
+        Points in p1 and p2.
+
+    Returns
+    -------
+    g1, g2 : numpy.ndarray
+        The grid's p1(0) and p2(0) values.
+    starts : numpy.ndarray
+        (n1 * n2, 4) starts, p1 major, zero velocities.
+    """
+    g1, g2 = np.linspace(p1[0], p1[1], n1), np.linspace(p2[0], p2[1], n2)
+    return g1, g2, np.array([[a, 0.0, b, 0.0] for a in g1 for b in g2]).reshape(n1 * n2, 4)
+
+
 def slowest_settling_rate(rates: Sequence[float], settled: Sequence[bool]) -> float | None:
     """The slowest controller rate from which every faster one settles too (None: not the fastest).
 
@@ -196,7 +235,7 @@ def roa_starts(synthesis: Synthesis, quick: bool = False) -> tuple[np.ndarray, n
         (len(g1) * len(g2), 4) starts, p1 major, zero velocities.
     """
     g1, g2 = _grid(synthesis, quick)
-    return g1, g2, np.array([[a, 0.0, b, 0.0] for a in g1 for b in g2])
+    return grid_starts((g1[0], g1[-1]), (g2[0], g2[-1]), len(g1), len(g2))
 
 
 def parameter_draws(engine, n: int, relative: float = 0.2, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:

@@ -26,8 +26,8 @@ import numpy as np
 from ibismc_sym import controllers, targets
 from ibismc_sym.analysis.linearization.summary import linearization_dict
 from ibismc_sym.analysis.robustness_tests import robustness_tests
-from ibismc_sym.analysis.tuning import tune
 from ibismc_sym.cli.identify_command import IDENTIFY_DESCRIPTION, IDENTIFY_WRITES, identify_options, run_identify
+from ibismc_sym.cli.tune_command import TUNE_DESCRIPTION, run_tune, tune_options
 from ibismc_sym.codegen import write_code
 from ibismc_sym.controllers.base import BACKENDS as CONTROLLER_BACKENDS
 from ibismc_sym.controllers.nmpc import NMPC_VARIANTS
@@ -40,7 +40,6 @@ from ibismc_sym.pipeline import Terminated, run_pipeline, staged_output
 from ibismc_sym.reports.console import Progress, TuneProgress, outcome_line, tune_progress
 from ibismc_sym.reports.robustness_report import robustness_summary, write_robustness_report
 from ibismc_sym.reports.synthesis_report import write_synthesis
-from ibismc_sym.reports.tune_report import write_tune_outputs
 from ibismc_sym.synthesis.stages import synthesize_file
 
 __all__ = ["main", "run", "run_firmware", "run_import", "run_tune", "run_robustness", "run_identify", "Command",
@@ -230,54 +229,6 @@ def run_firmware(args: argparse.Namespace) -> int:
     return 0
 
 
-def _tune_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--budget", type=float, default=240.0, metavar="SECONDS",
-                   help="wall-time budget of the search (default 240 s), kept within 10%%")
-    p.add_argument("--seed", type=int, default=0, help="seed of the search (default 0)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="run on a dask.distributed scheduler (tcp://host:port)")
-    p.add_argument("--low-noise", action="store_true",
-                   help="rank first that the law amplifies sensor noise no more than the LQR baseline "
-                        "(its gains on the estimated velocities), then robustness as usual")
-
-
-def run_tune(args: argparse.Namespace) -> int:
-    """`ibismc-synth tune MODEL.yaml`: the robust gain search.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-
-    Returns
-    -------
-    int
-    """
-
-    if not args.budget > 0:
-        raise UsageError("--budget must be a positive number of seconds")
-    report = Progress(args.quiet)
-    synthesis = _synthesize(args, report)
-    report(f"tuning (budget {args.budget:g} s, seed {args.seed}{', low noise' if args.low_noise else ''})")
-    bar = tune_progress(args.budget, args.quiet)
-    try:
-        result = tune(synthesis, budget_s=args.budget, seed=args.seed, scheduler=args.scheduler,
-                      progress=bar.update if bar else None, low_noise=args.low_noise)
-    finally:
-        if bar:
-            bar.close()
-    with staged_output(args.outdir, synthesis.model.name, keep_existing=True) as folder:
-        write_tune_outputs(synthesis, result, folder, args)
-    a, b = result.before, result.after
-    report.info(f"  before: {100 * a['settled']:.0f} % settled, worst settling {a['worst_settle']:.2f} s; "
-                f"after: {100 * b['settled']:.0f} % settled, worst settling {b['worst_settle']:.2f} s, "
-                f"TV(u) {b['tv']:.3g} ({result.evaluations} gain sets on {result.n_scenarios} scenarios, "
-                f"{result.wall_s:.0f} s)")
-    report.info(f"  {result.message}")
-    for text in result.warnings:
-        report.info(f"warning: {text}")  # -q: errors only
-    report.info(f"wrote {Path(args.outdir) / synthesis.model.name / 'tuned.yaml'}")
-    return 0
-
-
 def _robustness_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on a dask.distributed scheduler (tcp://host:port)")
     p.add_argument("--quick", action="store_true", help="smaller grids (for a first look)")
@@ -373,11 +324,9 @@ COMMANDS: dict[str, Command] = {c.name: c for c in (
             "everything the first form writes, the simulation's metrics.json, report.md and plots included, into "
             "OUTDIR/<name>/.", lambda args: run(args, simulate_only=True), _simulation_options),
     Command("tune", "search the gains on the model's scenarios",
-            "Search the gains of the model's IBISMC on its scenarios (starts, parameter error, rates, disturbances, "
-            "noise: the model file's `scenarios` section or its defaults), ranked by the share that settle, worst "
-            "and median settling time, ITAE, the margin from the singular law and effort.",
+            TUNE_DESCRIPTION,
             "tuned.yaml (the model file with only the gains changed), tune.md with a before/after table and a "
-            "convergence plot, and tune.json into OUTDIR/<name>/.", run_tune, _tune_options),
+            "convergence plot, and tune.json into OUTDIR/<name>/.", run_tune, tune_options),
     Command("robustness", "judge the controller beside LQR: region of attraction, parameter errors, rates, noise",
             "Judge the model's IBISMC beside LQR: a region-of-attraction map over the (p1_0, p2_0) box, a Monte "
             "Carlo of parameter errors, a sweep of controller rates and measurement noise with a velocity estimator.",

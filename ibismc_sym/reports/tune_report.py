@@ -105,9 +105,14 @@ def write_tune_outputs(synthesis: Synthesis, result: TuneResult, folder: Path, a
     written = write_tuned_yaml(m.path, result.gains, folder / "tuned.yaml")
     png = plot_convergence(result.history, folder / "tune_convergence.png")
     low_noise = getattr(args, "low_noise", False)
+    objective = getattr(args, "objective", "scenarios")
     command = (f"ibismc-synth tune {Path(m.path).name} --budget {args.budget:g} --seed {args.seed}"
-               + (" --low-noise" if low_noise else ""))
+               + (" --low-noise" if low_noise else "")
+               + (f" --objective {objective}" if objective != "scenarios" else "")
+               + (f" --grid {args.grid}" if getattr(args, "grid", None) else "")
+               + (f" --grow-box {args.grow_box}" if getattr(args, "grow_box", None) else ""))
     data = {"model": m.name, "command": command, "budget_s": args.budget, "seed": args.seed, "low_noise": low_noise,
+            "objective": objective, "region": result.region,
             "wall_s": result.wall_s, "evaluations": result.evaluations, "scenarios": result.n_scenarios,
             "gains_before": {n: float(m.gains[n]) for n in GAIN_NAMES}, "gains_after": written,
             "start": "proposed" if m.gains_source == "proposed" else "file",
@@ -120,10 +125,12 @@ def write_tune_outputs(synthesis: Synthesis, result: TuneResult, folder: Path, a
             ("min \\|b\\| / b_min", "margin", 1.0), ("median TV(u)", "tv", 1.0), ("median peak \\|u\\|", "peak", 1.0),
             ("slowest integral time constant [s]", "tau_slow", 1.0),
             ("noise gain / LQR's", "noise_ratio", 1.0),
+            ("region grid's starts held [%]", "region", 100.0),
             ("objective", "J", 1.0)]
     rows = [r for r in rows if r[1] in result.before and r[1] in result.after]
+    names = m.state_names
     text = render("reports/tune.md.j2", name=m.name, description=markdown_text(m.description or ""),
-                  command=command, data=data, rows=rows, gains=GAIN_NAMES, png=png.name,
+                  command=command, data=data, rows=rows, gains=GAIN_NAMES, png=png.name, p1=names[0], p2=names[2],
                   noise_percent=100 * NOISE_RMS_FRACTION, e1_percent=100 * E1_BAND_FRACTION,
                   tau_cap_fraction=Objective().tau_cap_fraction,
                   dwell_rule=f"{SETTLE_DWELL_S:g} s or {100 * SETTLE_DWELL_FRACTION:g} %, whichever is longer,")

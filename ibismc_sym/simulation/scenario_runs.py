@@ -24,7 +24,7 @@ from ibismc_sym.synthesis.conditions import initial_state, reference_function
 if TYPE_CHECKING:
     from ibismc_sym.synthesis.stages import Synthesis
 
-__all__ = ["ScenarioSet", "settle_bands", "scenario_runs"]
+__all__ = ["ScenarioSet", "settle_bands", "scenario_box", "scenario_runs"]
 
 
 @dataclass
@@ -65,7 +65,22 @@ def settle_bands(synthesis: Synthesis, scenarios: Scenarios) -> np.ndarray:
     return np.array(conditions.settle_bands(synthesis.model, scenarios), dtype=float)
 
 
-def _box(synthesis: Synthesis, scenarios: Scenarios) -> list[tuple[float, float]]:
+def scenario_box(synthesis: Synthesis, scenarios: Scenarios) -> list[tuple[float, float]]:
+    """The box the scenarios' starts are drawn in, per coordinate (p1, p1', p2, p2').
+
+    The model file's `scenarios.box` where it names a coordinate, else 1.25 times the model's
+    start both ways (a point where the start is 0); within 90 % of the validity domain.
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+    scenarios : Scenarios
+
+    Returns
+    -------
+    list of (float, float)
+        (lo, hi) per coordinate.
+    """
     names = synthesis.model.state_names
     q0 = initial_state(synthesis)
     box = []
@@ -84,7 +99,7 @@ def _box(synthesis: Synthesis, scenarios: Scenarios) -> list[tuple[float, float]
 
 
 def _starts(synthesis: Synthesis, scenarios: Scenarios, rng: np.random.Generator) -> np.ndarray:
-    box = _box(synthesis, scenarios)
+    box = scenario_box(synthesis, scenarios)
     q0 = np.array(initial_state(synthesis), dtype=float)
     wide = [i for i, (lo, hi) in enumerate(box) if hi > lo]
     starts = [q0]

@@ -20,6 +20,10 @@ the law's gain from sensor noise to u at the equilibrium (`noise_gains`: sensor 
 u through the gains on the estimated velocities) at most the LQR baseline's.  The search then
 finds the most robust gains among those as quiet as the linear controller.
 
+With ``objective="roa"`` (``ibismc-synth tune --objective roa``) the candidates are ranked by the
+share of a grid of starts over the scenario box they hold instead, and with ``"mixed"`` by that
+share first, then as above (ibismc_sym.analysis.tuning.region).
+
 The order is enforced by weights that separate the terms by orders of magnitude
 (`Objective`).  The search is seeded: random candidates, half log-uniform within `BOUNDS`
 and half log-normal around the best so far, then scipy's differential evolution from the
@@ -33,6 +37,7 @@ One job per module, each importing only those before it:
 | `noise` | the law's noise gain at rest and the LQR baseline's (`noise_gains`, `lqr_noise_gain`), `TuningError` |
 | `integral` | the slowest integral time constant at rest (`integral_time_constants`) |
 | `objective` | what settles, the measures per candidate and their ranking (`Evaluation`, `Objective`) |
+| `region` | the region of attraction as the objective: the grid, the starts held, growing the box (`RegionGrid`) |
 | `evaluator` | every candidate on every scenario, locally or on dask (`Evaluator`) |
 | `search` | the random phase and the differential evolution (`tune`, `TuneResult`) |
 """
@@ -50,9 +55,11 @@ from ibismc_sym.analysis.tuning.objective import (
     scenario_settled,
     summarize,
 )
-from ibismc_sym.analysis.tuning.search import BOUNDS, LOCAL_SPREAD, WRITTEN_DIGITS, TuneResult, tune
+from ibismc_sym.analysis.tuning.region import GRID, OBJECTIVES, RegionGrid, held_starts, region_grid
+from ibismc_sym.analysis.tuning.search import BOUNDS, LOCAL_SPREAD, WRITTEN_DIGITS, TuneResult, objective_name, tune
 
 __all__ = ["BOUNDS", "MARGIN_AIM", "TuningError", "velocity_gains", "noise_gains", "lqr_noise_gain",
            "NOISE_RMS_FRACTION", "E1_BAND_FRACTION", "LOCAL_SPREAD", "WRITTEN_DIGITS", "integral_time_constants",
            "noise_limits",
-           "scenario_settled", "Objective", "Evaluation", "TuneResult", "Evaluator", "tune", "summarize"]
+           "scenario_settled", "Objective", "Evaluation", "TuneResult", "Evaluator", "tune", "summarize",
+           "GRID", "OBJECTIVES", "RegionGrid", "held_starts", "region_grid", "objective_name"]

@@ -1,5 +1,6 @@
 """Scoring gain sets on a scenario set: every candidate on every scenario through the batch engine
-(locally or on a dask cluster), summarized by the objective."""
+(locally or on a dask cluster), summarized by the objective; with the ``roa`` or ``mixed``
+objective, also on the region grid (ibismc_sym.analysis.tuning.region)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from ibismc_sym.analysis.robustness import position_noise
 from ibismc_sym.analysis.tuning.integral import integral_time_constants
 from ibismc_sym.analysis.tuning.noise import lqr_noise_gain, noise_gains
 from ibismc_sym.analysis.tuning.objective import Evaluation, Objective, noise_limits, summarize
+from ibismc_sym.analysis.tuning.region import GRID, OBJECTIVES, RegionGrid, held_starts, region_grid, region_objective
 from ibismc_sym.codegen.casadi_export import functions
 from ibismc_sym.codegen.law import law_expressions
 from ibismc_sym.core.symbols import GAIN_NAMES
@@ -18,7 +20,7 @@ from ibismc_sym.model.scenarios import Scenarios
 from ibismc_sym.simulation.batch import BatchEngine
 from ibismc_sym.simulation.distributed import run_batch
 from ibismc_sym.simulation.scenario_runs import ScenarioSet, scenario_runs, settle_bands
-from ibismc_sym.synthesis.lqr import DEFAULT_INPUT_SCALE
+from ibismc_sym.synthesis.lqr import DEFAULT_INPUT_SCALE, lqr_gain_or_none
 from ibismc_sym.synthesis.stages import Synthesis
 
 __all__ = ["Evaluator"]
@@ -39,6 +41,12 @@ class Evaluator:
     low_noise : bool, optional
         Rank first that the law's `noise_gains` is at most the LQR baseline's (for the robustness
         report's sensor noise: the model's own, or 1 mm and 0.1 deg).
+    kind : str, optional
+        What to rank by, one of `OBJECTIVES`: "scenarios" (the scenario set), "roa" (the region
+        grid's share; the grid's runs are then the scenario set) or "mixed" (the share, then the
+        scenario objective).
+    grid : (int, int), optional
+        The region grid's points in p1 and p2 (``roa`` and ``mixed``; default `GRID`).
 
     Raises
     ------
@@ -47,13 +55,29 @@ class Evaluator:
     """
 
     def __init__(self, synthesis: Synthesis, scenarios: Scenarios, backend: str = "auto", scheduler: str | None = None,
-                 objective: Objective | None = None, low_noise: bool = False):
+                 objective: Objective | None = None, low_noise: bool = False, kind: str = "scenarios",
+                 grid: tuple[int, int] | None = None):
+        if kind not in OBJECTIVES:
+            raise ValueError(f"unknown objective {kind!r}; known: {', '.join(OBJECTIVES)}")
         self.synthesis = synthesis
+        self.kind = kind
+        self.scenarios = scenarios
         self.engine = BatchEngine(synthesis, backend)
-        self.set: ScenarioSet = scenario_runs(self.engine, synthesis, scenarios)
-        self.bands = settle_bands(synthesis, scenarios)
         m = synthesis.model
         self.duration = float(m.simulation.duration if scenarios.duration is None else scenarios.duration)
+        self.region: RegionGrid | None = None
+        if kind != "scenarios":
+            self.region = region_grid(synthesis, scenarios, self.engine, grid or GRID)
+            self._region_runs = self.region.runs(self.engine, self.duration)
+        if kind == "roa":  # the grid's runs are what is measured
+            N = self.region.n_starts  # type: ignore[union-attr]  # set just above
+            self.set: ScenarioSet = ScenarioSet(
+                self._region_runs, [f"grid start {i}" for i in range(N)]
+                + [f"grid start {i}, draw {j}" for i in range(N) for j in range(self.region.draws)],  # type: ignore[union-attr]  # noqa: E501
+                np.array(["start"] * N + ["parameters"] * (len(self._region_runs) - N)))
+        else:
+            self.set = scenario_runs(self.engine, synthesis, scenarios)
+        self.bands = settle_bands(synthesis, scenarios)
         self.objective = objective or Objective()
         self.u_scale = float(m.input_limit) if m.input_limit else DEFAULT_INPUT_SCALE
         self.noise_limit = noise_limits(synthesis, self.set.runs, self.bands, self.u_scale, self.set.kind == "noise")
@@ -67,6 +91,7 @@ class Evaluator:
             self._du_dq = functions(law_expressions(synthesis))["du_dq"]
         self.scheduler = scheduler
         self._client = None
+        self._lqr: BatchEngine | None = None
         self.evaluations = 0
 
     def params(self, gains: np.ndarray) -> np.ndarray:
@@ -97,12 +122,58 @@ class Evaluator:
         Evaluation
         """
         gains = np.atleast_2d(np.asarray(gains, dtype=float))
-        runs = self.set.runs.cross(self.params(gains))
-        result = run_batch(self.engine, runs, self.bands, self.scheduler)
-        self.evaluations += gains.shape[0]
-        return summarize(result, gains.shape[0], len(self.set.runs), self.bands, self.duration, self.objective,
-                         self.u_scale, noisy=self.set.kind == "noise",
-                         tau_slow=integral_time_constants(self.synthesis, gains),
-                         disturbed=self.set.kind == "disturbance", noise_limit=self.noise_limit,
-                         noise_ratio=None if self.noise_std is None
-                         else noise_gains(self.synthesis, gains, self.noise_std, self._du_dq) / self.lqr_noise_gain)
+        G = gains.shape[0]
+        P = self.params(gains)
+        result = run_batch(self.engine, self.set.runs.cross(P), self.bands, self.scheduler)
+        self.evaluations += G
+        ev = summarize(result, G, len(self.set.runs), self.bands, self.duration, self.objective,
+                       self.u_scale, noisy=self.set.kind == "noise",
+                       tau_slow=integral_time_constants(self.synthesis, gains),
+                       disturbed=self.set.kind == "disturbance", noise_limit=self.noise_limit,
+                       noise_ratio=None if self.noise_std is None
+                       else noise_gains(self.synthesis, gains, self.noise_std, self._du_dq) / self.lqr_noise_gain)
+        if self.region is None:
+            return ev
+        on_grid = result if self.kind == "roa" else run_batch(self.engine, self._region_runs.cross(P), self.bands,
+                                                              self.scheduler)
+        ev.region = held_starts(on_grid, self.region, G).mean(axis=1)
+        ev.J = region_objective(self.kind, ev, self.region.n_starts, self.duration)
+        return ev
+
+    def region_share(self, gains: np.ndarray, grid: RegionGrid) -> np.ndarray:
+        """The share of `grid`'s starts each gain set holds (the objective's rule, another box).
+
+        Parameters
+        ----------
+        gains : numpy.ndarray
+            (G, 9) in GAIN_NAMES order.
+        grid : RegionGrid
+
+        Returns
+        -------
+        numpy.ndarray
+            (G,)
+        """
+        gains = np.atleast_2d(np.asarray(gains, dtype=float))
+        runs = grid.runs(self.engine, self.duration).cross(self.params(gains))
+        return held_starts(run_batch(self.engine, runs, self.bands, self.scheduler), grid, len(gains)).mean(axis=1)
+
+    def lqr_share(self, grid: RegionGrid) -> float | None:
+        """The share of `grid`'s starts the LQR baseline holds: the model file's design.lqr weights,
+        the same input limit, engine and settling rule.
+
+        Parameters
+        ----------
+        grid : RegionGrid
+
+        Returns
+        -------
+        float or None
+            None for a model without an LQR (its linearization not stabilizable).
+        """
+        if lqr_gain_or_none(self.synthesis) is None:
+            return None
+        if self._lqr is None:
+            self._lqr = BatchEngine(self.synthesis, self.engine.backend, controller="lqr")
+        result = run_batch(self._lqr, grid.runs(self._lqr, self.duration), self.bands, self.scheduler)
+        return float(held_starts(result, grid, 1).mean())

@@ -45,6 +45,9 @@ class Evaluation:
         (G,) the slowest time constant of the integral loops at the equilibrium, s.
     noise_ratio : numpy.ndarray, optional
         (G,) `noise_gains` over the LQR baseline's (only with ``low_noise``).
+    region : numpy.ndarray, optional
+        (G,) the share of the region grid's starts held (only with the ``roa`` and ``mixed``
+        objectives, ibismc_sym.analysis.tuning.region).
     """
 
     settled: np.ndarray
@@ -57,6 +60,7 @@ class Evaluation:
     J: np.ndarray
     tau_slow: np.ndarray | None = None
     noise_ratio: np.ndarray | None = None
+    region: np.ndarray | None = None
 
     def row(self, g: int) -> dict[str, float]:
         """Candidate g's measures as plain numbers.
@@ -70,7 +74,7 @@ class Evaluation:
         dict
         """
         keys = ("settled", "worst_settle", "median_settle", "itae", "margin", "tv", "peak", "J", "tau_slow",
-                "noise_ratio")
+                "noise_ratio", "region")
         return {k: float(getattr(self, k)[g]) for k in keys if getattr(self, k) is not None}
 
 

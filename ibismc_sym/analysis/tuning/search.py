@@ -7,6 +7,11 @@ same objective, and the search hands back a gain set only when it scores better 
 as written (rounded); else the start, saying so (`TuneResult.improved`, `TuneResult.message`).
 One evaluation's cost, measured on the first full step, times `SEARCH_EVALUATIONS` is the budget
 the search needs; a shorter one gets a warning with that budget (`TuneResult.warnings`).
+
+With the ``roa`` or ``mixed`` objective (ibismc_sym.analysis.tuning.region) the result also holds
+the region grid, the start's and the result's shares of it and the LQR baseline's on the same
+grid, and, on request, the largest box (grown by steps of `GROW_STEP`) whose share holds a
+threshold (`TuneResult.region`).
 """
 
 from __future__ import annotations
@@ -20,12 +25,14 @@ import numpy as np
 
 from ibismc_sym.analysis.tuning.evaluator import Evaluator
 from ibismc_sym.analysis.tuning.objective import Evaluation
+from ibismc_sym.analysis.tuning.region import box_limits, grow_box, region_grid
 from ibismc_sym.core.symbols import GAIN_NAMES
 from ibismc_sym.model.scenarios import Scenarios
 from ibismc_sym.synthesis.lqr import significant
 from ibismc_sym.synthesis.stages import Synthesis
 
-__all__ = ["BOUNDS", "LOCAL_SPREAD", "WRITTEN_DIGITS", "SEARCH_STEPS", "TuneResult", "tune", "suggested_budget"]
+__all__ = ["BOUNDS", "LOCAL_SPREAD", "WRITTEN_DIGITS", "SEARCH_STEPS", "TuneResult", "tune", "suggested_budget",
+           "objective_name"]
 
 # log-uniform search bounds per gain
 BOUNDS: dict[str, tuple[float, float]] = {
@@ -67,6 +74,10 @@ class TuneResult:
         The measured cost of one gain set on every scenario, s.
     suggested_budget_s : float, optional
         `suggested_budget` from that cost.
+    region : dict, optional
+        With the ``roa`` or ``mixed`` objective: ``objective``, ``grid`` (`RegionGrid.describe`),
+        ``share_before``, ``share_after``, ``lqr_share`` (None without an LQR) and, with a grow
+        threshold, ``grow`` (`grow_box`) with ``lqr_share`` on its largest box held.
     """
 
     gains: dict[str, float]
@@ -81,6 +92,7 @@ class TuneResult:
     warnings: list[str] = field(default_factory=list)
     evaluation_s: float = math.nan
     suggested_budget_s: float = math.nan
+    region: dict = field(default_factory=dict)
 
 
 def suggested_budget(evaluation_s: float, setup_s: float, population: int) -> float:
@@ -106,7 +118,8 @@ def tune(synthesis: Synthesis, scenarios: Scenarios | None = None, *, budget_s: 
          population: int = 32, backend: str = "auto", scheduler: str | None = None,
          bounds: Mapping[str, tuple[float, float]] | None = None,
          progress: Callable[[dict], None] | None = None, init: Sequence[Mapping[str, float]] = (),
-         max_evaluations: int | None = None, low_noise: bool = False) -> TuneResult:
+         max_evaluations: int | None = None, low_noise: bool = False, objective: str = "scenarios",
+         grid: tuple[int, int] | None = None, grow: float | None = None) -> TuneResult:
     """Search the gains of the model's design on its scenarios within a time budget.
 
     Parameters
@@ -137,6 +150,13 @@ def tune(synthesis: Synthesis, scenarios: Scenarios | None = None, *, budget_s: 
         machine's speed: reproducible for a given seed).
     low_noise : bool, optional
         Rank first a noise gain at most the LQR baseline's (`Evaluator`).
+    objective : str, optional
+        "scenarios" (the default ranking), "roa" or "mixed" (ibismc_sym.analysis.tuning.region).
+    grid : (int, int), optional
+        The region grid's points in p1 and p2 (``roa`` and ``mixed``).
+    grow : float, optional
+        After the search, grow the box while the tuned gains hold this share of it (``roa`` and
+        ``mixed``; `grow_box`).
 
     Returns
     -------
@@ -150,7 +170,8 @@ def tune(synthesis: Synthesis, scenarios: Scenarios | None = None, *, budget_s: 
     start = time.perf_counter()
     if scenarios is None:
         scenarios = synthesis.model.scenarios
-    ev = Evaluator(synthesis, scenarios, backend, scheduler, low_noise=low_noise)
+    region_kw = {} if objective == "scenarios" else {"kind": objective, "grid": grid}
+    ev = Evaluator(synthesis, scenarios, backend, scheduler, low_noise=low_noise, **region_kw)
     explicit = bounds is not None
     bounds = dict(BOUNDS if bounds is None else bounds)
     shipped = np.array([[synthesis.model.gains[n] for n in GAIN_NAMES]])
@@ -258,5 +279,42 @@ def tune(synthesis: Synthesis, scenarios: Scenarios | None = None, *, budget_s: 
             f"the budget of {budget_s:g} s is short for this plant: one gain set on the {len(ev.set.runs)} "
             f"scenarios takes {evaluation_s:.3g} s, and a search needs about {SEARCH_STEPS} steps of {population} "
             f"({SEARCH_STEPS * population} gain sets); give --budget {suggested:g} or more")
+    region = {} if objective == "scenarios" else _region(ev, synthesis, scenarios, written, before, after, grow)
     return TuneResult(gains, before, dict(after), history, n, time.perf_counter() - start, len(ev.set.runs),
-                      improved, message, warnings, evaluation_s, suggested)
+                      improved, message, warnings, evaluation_s, suggested, region)
+
+
+def _region(ev: Evaluator, synthesis: Synthesis, scenarios: Scenarios, gains: np.ndarray, before: dict, after: dict,
+            grow: float | None) -> dict:
+    """The region grid's shares for the report: the start's, the result's, LQR's, and the grown box."""
+    grid = ev.region
+    assert grid is not None
+    names = synthesis.model.state_names
+    out: dict = {"objective": objective_name(ev.kind), "grid": grid.describe(names),
+                 "share_before": before["region"], "share_after": after["region"], "lqr_share": ev.lqr_share(grid)}
+    if grow is not None:
+        def grid_at(box):
+            return region_grid(synthesis, scenarios, ev.engine, grid.shape, box)
+        grown = grow_box(lambda g: float(ev.region_share(gains[None], g)[0]), grid_at, grid, after["region"], grow,
+                         box_limits(synthesis))
+        largest = grown["largest_held"]
+        grown["lqr_share"] = None if largest is None else ev.lqr_share(grid_at(tuple(map(tuple, largest["box"]))))
+        out["grow"] = grown
+    return out
+
+
+def objective_name(kind: str) -> str:
+    """What an objective ranks by, in words.
+
+    Parameters
+    ----------
+    kind : str
+        One of ibismc_sym.analysis.tuning.region.OBJECTIVES.
+
+    Returns
+    -------
+    str
+    """
+    return {"scenarios": "the scenarios: settled share, settling, ITAE, margin, effort",
+            "roa": "the region of attraction: the share of the grid's starts held",
+            "mixed": "the region of attraction first, then the scenarios' settling, ITAE, margin and effort"}[kind]

@@ -1,0 +1,148 @@
+"""`ibismc-synth tune`: the options and the run of the gain search."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import re
+from pathlib import Path
+
+from ibismc_sym.analysis.tuning import GRID, OBJECTIVES, tune
+from ibismc_sym.core.errors import UsageError
+from ibismc_sym.pipeline import staged_output
+from ibismc_sym.reports.console import Progress, tune_progress
+from ibismc_sym.reports.tune_report import write_tune_outputs
+from ibismc_sym.synthesis.stages import synthesize_file
+
+__all__ = ["TUNE_DESCRIPTION", "tune_options", "run_tune", "parse_grid", "MAX_GRID_STARTS"]
+
+TUNE_DESCRIPTION = (
+    "Search the gains of the model's IBISMC on its scenarios (starts, parameter error, rates, disturbances, "
+    "noise: the model file's `scenarios` section or its defaults), ranked by the share that settle, worst "
+    "and median settling time, ITAE, the margin from the singular law and effort; with --objective roa, by the "
+    "share of a grid of starts over the scenario box that settle on the nominal plant and on each parameter "
+    "draw (the region of attraction, under the input limit), beside LQR's share of the same grid.")
+MAX_GRID_STARTS = 10_000  # a grid beyond this is a typing mistake, not a tune that ends
+
+
+def tune_options(p: argparse.ArgumentParser) -> None:
+    """Add the options of `ibismc-synth tune` to its parser.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The command's parser (`ibismc_sym.cli.COMMANDS`).
+    """
+    p.add_argument("--budget", type=float, default=240.0, metavar="SECONDS",
+                   help="wall-time budget of the search (default 240 s), kept within 10%%")
+    p.add_argument("--seed", type=int, default=0, help="seed of the search (default 0)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run on a dask.distributed scheduler (tcp://host:port)")
+    p.add_argument("--low-noise", action="store_true",
+                   help="rank first that the law amplifies sensor noise no more than the LQR baseline "
+                        "(its gains on the estimated velocities), then robustness as usual")
+    p.add_argument("--objective", default="scenarios", metavar="|".join(OBJECTIVES),
+                   help="what to rank by: scenarios (default: settled share, settling, ITAE, margin, effort on "
+                        "the scenarios), roa (the share of a grid of starts over the scenario box held, on the "
+                        "nominal plant and each parameter draw) or mixed (that share first, then the scenarios)")
+    p.add_argument("--grid", metavar="N1xN2",
+                   help=f"the roa grid's points in p1 and p2 (default {GRID[0]}x{GRID[1]}; the robustness map's "
+                        "is 9x11)")
+    p.add_argument("--grow-box", type=str, metavar="SHARE",
+                   help="after the search, grow the box by 10%% steps while the tuned gains hold SHARE (0 to 1) "
+                        "of its grid, and report the largest box held (with --objective roa or mixed)")
+
+
+def parse_grid(text: str) -> tuple[int, int]:
+    """``N1xN2`` as (n1, n2), each at least 2.
+
+    Parameters
+    ----------
+    text : str
+
+    Returns
+    -------
+    tuple of int
+
+    Raises
+    ------
+    UsageError
+        Not of that form, a side below 2, or more than `MAX_GRID_STARTS` starts.
+    """
+    match = re.fullmatch(r"\s*(\d+)\s*[xX*]\s*(\d+)\s*", text)
+    if not match:
+        raise UsageError(f"--grid {text!r}: give the points in p1 and p2 as N1xN2, e.g. --grid 9x11")
+    n1, n2 = int(match[1]), int(match[2])
+    if n1 < 2 or n2 < 2:
+        raise UsageError(f"--grid {text}: each side needs at least 2 points (the box's ends)")
+    if n1 * n2 > MAX_GRID_STARTS:
+        raise UsageError(f"--grid {text}: {n1 * n2} starts per gain set; at most {MAX_GRID_STARTS}")
+    return n1, n2
+
+
+def _grow_share(text: str) -> float:
+    try:
+        share = float(text)
+    except ValueError:
+        share = math.nan
+    if not 0.0 < share <= 1.0:
+        raise UsageError(f"--grow-box {text}: give the share the box must hold, a number in (0, 1], e.g. 0.9")
+    return share
+
+
+def run_tune(args: argparse.Namespace) -> int:
+    """`ibismc-synth tune MODEL.yaml`: the robust gain search.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+
+    Returns
+    -------
+    int
+    """
+    if not args.budget > 0:
+        raise UsageError("--budget must be a positive number of seconds")
+    objective = getattr(args, "objective", "scenarios")
+    if objective not in OBJECTIVES:
+        raise UsageError(f"--objective {objective}: choose one of {', '.join(OBJECTIVES)}")
+    grid_text, grow_text = getattr(args, "grid", None), getattr(args, "grow_box", None)
+    if objective == "scenarios" and (grid_text or grow_text):
+        raise UsageError(f"{'--grid' if grid_text else '--grow-box'} is for the region grid: give --objective roa "
+                         "or mixed")
+    grid = parse_grid(grid_text) if grid_text else None
+    grow = _grow_share(grow_text) if grow_text else None
+    report = Progress(args.quiet)
+    synthesis = synthesize_file(args.model, progress=report)
+    what = "" if objective == "scenarios" else f", objective {objective} on a {'x'.join(map(str, grid or GRID))} grid"
+    report(f"tuning (budget {args.budget:g} s, seed {args.seed}{', low noise' if args.low_noise else ''}{what})")
+    bar = tune_progress(args.budget, args.quiet)
+    try:
+        result = tune(synthesis, budget_s=args.budget, seed=args.seed, scheduler=args.scheduler,
+                      progress=bar.update if bar else None, low_noise=args.low_noise, objective=objective,
+                      grid=grid, grow=grow)
+    finally:
+        if bar:
+            bar.close()
+    with staged_output(args.outdir, synthesis.model.name, keep_existing=True) as folder:
+        write_tune_outputs(synthesis, result, folder, args)
+    a, b = result.before, result.after
+    report.info(f"  before: {100 * a['settled']:.0f} % settled, worst settling {a['worst_settle']:.2f} s; "
+                f"after: {100 * b['settled']:.0f} % settled, worst settling {b['worst_settle']:.2f} s, "
+                f"TV(u) {b['tv']:.3g} ({result.evaluations} gain sets on {result.n_scenarios} "
+                f"{'grid runs' if objective == 'roa' else 'scenarios'}, {result.wall_s:.0f} s)")
+    r = result.region
+    if r:
+        lqr = "no LQR" if r["lqr_share"] is None else f"LQR {100 * r['lqr_share']:.1f} %"
+        report.info(f"  region of attraction ({r['grid']['starts']} starts): {100 * r['share_before']:.1f} % before, "
+                    f"{100 * r['share_after']:.1f} % after; {lqr}")
+        grown = r.get("grow")
+        if grown:
+            held = grown["largest_held"]
+            report.info(f"  largest box holding {100 * grown['threshold']:g} %: "
+                        + ("none" if held is None else f"x{held['scale']:g} ({100 * held['share']:.1f} %)")
+                        + f"; {grown['stopped']}")
+    report.info(f"  {result.message}")
+    for text in result.warnings:
+        report.info(f"warning: {text}")  # -q: errors only
+    report.info(f"wrote {Path(args.outdir) / synthesis.model.name / 'tuned.yaml'}")
+    return 0
