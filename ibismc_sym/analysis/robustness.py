@@ -23,8 +23,8 @@ if TYPE_CHECKING:
     from ibismc_sym.synthesis.stages import Synthesis
 
 __all__ = ["disturbance_in_sigma", "slowest_settling_rate", "robustness_check", "OUTCOME_CLASSES", "classify",
-           "roa_starts", "roa_limits", "grid_starts", "parameter_draws", "noise_sensor", "position_noise", "p2_is_angle",
-           "estimator_variants"]
+           "roa_starts", "roa_limits", "grid_starts", "parameter_draws", "noise_sensor", "position_noise",
+           "p2_is_angle", "estimator_variants"]
 
 def disturbance_in_sigma(synthesis: Synthesis):
     """The term the disturbance adds to sigma' (Delta * db), as a function of q, chi, z, ref, params, gains.

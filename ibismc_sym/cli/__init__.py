@@ -31,7 +31,7 @@ from ibismc_sym.cli.tune_command import TUNE_DESCRIPTION, run_tune, tune_options
 from ibismc_sym.codegen import write_code
 from ibismc_sym.controllers.base import BACKENDS as CONTROLLER_BACKENDS
 from ibismc_sym.controllers.nmpc import NMPC_VARIANTS
-from ibismc_sym.core.errors import ExitStatus, IbismcError, ModelError, UsageError, exit_statuses_table
+from ibismc_sym.core.errors import ExitStatus, IbismcError, ModelError, exit_statuses_table
 from ibismc_sym.core.outputs import write_atomic
 from ibismc_sym.core.version import __version__
 from ibismc_sym.model.importers.mjcf import import_mjcf

@@ -12,7 +12,7 @@ from ibismc_sym.analysis.robustness import position_noise
 from ibismc_sym.analysis.tuning.integral import integral_time_constants
 from ibismc_sym.analysis.tuning.noise import lqr_noise_gain, noise_gains
 from ibismc_sym.analysis.tuning.objective import Evaluation, Objective, noise_limits, summarize
-from ibismc_sym.analysis.tuning.region import GRID, OBJECTIVES, RegionGrid, held_starts, region_grid, region_objective
+from ibismc_sym.analysis.tuning.region import GRID, OBJECTIVES, Box, RegionGrid, held_starts, region_grid, region_objective
 from ibismc_sym.codegen.casadi_export import functions
 from ibismc_sym.codegen.law import law_expressions
 from ibismc_sym.core.symbols import GAIN_NAMES
@@ -47,6 +47,8 @@ class Evaluator:
         scenario objective).
     grid : (int, int), optional
         The region grid's points in p1 and p2 (``roa`` and ``mixed``; default `GRID`).
+    box : ((float, float), (float, float)), optional
+        The region grid's (p1(0), p2(0)) box (default: the scenario box, `region_grid`).
 
     Raises
     ------
@@ -56,7 +58,7 @@ class Evaluator:
 
     def __init__(self, synthesis: Synthesis, scenarios: Scenarios, backend: str = "auto", scheduler: str | None = None,
                  objective: Objective | None = None, low_noise: bool = False, kind: str = "scenarios",
-                 grid: tuple[int, int] | None = None):
+                 grid: tuple[int, int] | None = None, box: Box | None = None):
         if kind not in OBJECTIVES:
             raise ValueError(f"unknown objective {kind!r}; known: {', '.join(OBJECTIVES)}")
         self.synthesis = synthesis
@@ -67,7 +69,7 @@ class Evaluator:
         self.duration = float(m.simulation.duration if scenarios.duration is None else scenarios.duration)
         self.region: RegionGrid | None = None
         if kind != "scenarios":
-            self.region = region_grid(synthesis, scenarios, self.engine, grid or GRID)
+            self.region = region_grid(synthesis, scenarios, self.engine, grid or GRID, box)
             self._region_runs = self.region.runs(self.engine, self.duration)
         if kind == "roa":  # the grid's runs are what is measured
             N = self.region.n_starts  # type: ignore[union-attr]  # set just above

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -31,7 +31,9 @@ from ibismc_sym.simulation.batch_runs import EngineResult, Runs
 from ibismc_sym.simulation.scenario_runs import scenario_box
 from ibismc_sym.synthesis.stages import Synthesis
 
-__all__ = ["OBJECTIVES", "GRID", "GROW_STEP", "GROW_STEPS", "MIXED_START_WEIGHT", "RegionGrid", "region_grid",
+Box = tuple[tuple[float, float], tuple[float, float]]  # (lo, hi) of p1(0) and of p2(0)
+
+__all__ = ["Box", "OBJECTIVES", "GRID", "GROW_STEP", "GROW_STEPS", "MIXED_START_WEIGHT", "RegionGrid", "region_grid",
            "held_starts", "region_objective", "grow_box", "scaled_box", "box_limits"]
 
 # what `tune` ranks by: the scenarios (the default), the region of attraction, or both
@@ -67,7 +69,7 @@ class RegionGrid:
     """
 
     shape: tuple[int, int]
-    box: tuple[tuple[float, float], tuple[float, float]]
+    box: Box
     starts: np.ndarray
     draws: int
     plant: np.ndarray
@@ -116,7 +118,7 @@ class RegionGrid:
                 "runs_per_gain_set": self.n_starts * (1 + self.draws)}
 
 
-def box_limits(synthesis: Synthesis) -> tuple[tuple[float, float], tuple[float, float]]:
+def box_limits(synthesis: Synthesis) -> Box:
     """How far a grid's box may grow: 98 % of the validity domain of p1 and p2 (the map's margin).
 
     Parameters
@@ -136,15 +138,16 @@ def box_limits(synthesis: Synthesis) -> tuple[tuple[float, float], tuple[float, 
     return out[0], out[1]
 
 
-def scaled_box(box: tuple[tuple[float, float], tuple[float, float]], scale: float,
-               limits: tuple[tuple[float, float], tuple[float, float]]) -> tuple[tuple[float, float], ...]:
+def scaled_box(box: Box, scale: float, limits: Box) -> Box:
     """`box` scaled about its centre by `scale`, within `limits`.
 
     Parameters
     ----------
-    box, limits : ((float, float), (float, float))
+    box : ((float, float), (float, float))
         (lo, hi) of p1 and of p2.
     scale : float
+    limits : ((float, float), (float, float))
+        How far it may reach (`box_limits`).
 
     Returns
     -------
@@ -153,12 +156,12 @@ def scaled_box(box: tuple[tuple[float, float], tuple[float, float]], scale: floa
     out = []
     for (lo, hi), (llo, lhi) in zip(box, limits):
         c, h = 0.5 * (lo + hi), 0.5 * (hi - lo) * scale
-        out.append((max(c - h, llo), min(c + h, lhi)))
-    return tuple(out)
+        out.append((float(max(c - h, llo)), float(min(c + h, lhi))))
+    return out[0], out[1]
 
 
 def region_grid(synthesis: Synthesis, scenarios: Scenarios, engine: BatchEngine, shape: tuple[int, int] = GRID,
-                box: tuple[tuple[float, float], tuple[float, float]] | None = None) -> RegionGrid:
+                box: Box | None = None) -> RegionGrid:
     """The grid of starts over the scenario box, each start with the scenarios' parameter draws.
 
     Parameters
@@ -181,8 +184,7 @@ def region_grid(synthesis: Synthesis, scenarios: Scenarios, engine: BatchEngine,
     if box is None:
         full = scenario_box(synthesis, scenarios)
         fallback = roa_limits(synthesis)
-        box = tuple(full[i] if full[i][1] > full[i][0] else fallback[k]  # type: ignore[assignment]  # two pairs
-                    for k, i in enumerate((0, 2)))
+        box = (full[0] if full[0][1] > full[0][0] else fallback[0], full[2] if full[2][1] > full[2][0] else fallback[1])
     n1, n2 = shape
     _, _, starts = grid_starts(box[0], box[1], n1, n2)
     m = synthesis.model
@@ -192,7 +194,7 @@ def region_grid(synthesis: Synthesis, scenarios: Scenarios, engine: BatchEngine,
     rng = np.random.default_rng(scenarios.seed)
     drawn = nominal * (1.0 + rel * rng.uniform(-1.0, 1.0, (len(starts) * draws, len(nominal))))
     plant = np.vstack([np.tile(nominal, (len(starts), 1)), drawn])
-    return RegionGrid((n1, n2), (tuple(box[0]), tuple(box[1])), starts, draws, plant)  # type: ignore[arg-type]
+    return RegionGrid((n1, n2), box, starts, draws, plant)
 
 
 def held_starts(result: EngineResult, grid: RegionGrid, n_candidates: int) -> np.ndarray:
@@ -248,8 +250,8 @@ def region_objective(kind: str, ev: Evaluation, n_starts: int, duration: float) 
     return NOISE_WEIGHT * w * loud + w * lost + ev.J
 
 
-def grow_box(share_of: Callable[[RegionGrid], float], grid_at: Callable[[tuple], RegionGrid], grid: RegionGrid,
-             share: float, threshold: float, limits: tuple[tuple[float, float], tuple[float, float]],
+def grow_box(share_of: Callable[[RegionGrid], float], grid_at: Callable[[Box], RegionGrid], grid: RegionGrid,
+             share: float, threshold: float, limits: Box,
              step: float = GROW_STEP, max_steps: int = GROW_STEPS) -> dict:
     """Grow the box by `step` of its size at a time while the share holds `threshold`; shrink it
     the same way when the box itself does not hold it.
@@ -278,7 +280,7 @@ def grow_box(share_of: Callable[[RegionGrid], float], grid_at: Callable[[tuple],
         ``largest_held`` (the largest box whose share holds `threshold`, None if none did) and
         ``stopped`` (why the growth ended).
     """
-    steps = [{"scale": 1.0, "box": [list(b) for b in grid.box], "share": share}]
+    steps: list[dict[str, Any]] = [{"scale": 1.0, "box": [list(b) for b in grid.box], "share": share}]
     grows = share >= threshold
     stopped = f"the share fell below {threshold:g}" if grows else ""
     last = grid.box

@@ -170,8 +170,9 @@ def tune(synthesis: Synthesis, scenarios: Scenarios | None = None, *, budget_s: 
     start = time.perf_counter()
     if scenarios is None:
         scenarios = synthesis.model.scenarios
-    region_kw = {} if objective == "scenarios" else {"kind": objective, "grid": grid}
-    ev = Evaluator(synthesis, scenarios, backend, scheduler, low_noise=low_noise, **region_kw)
+    # the default objective builds the Evaluator as it always has (a stand-in in the tests takes no more)
+    ev = (Evaluator(synthesis, scenarios, backend, scheduler, low_noise=low_noise) if objective == "scenarios" else
+          Evaluator(synthesis, scenarios, backend, scheduler, low_noise=low_noise, kind=objective, grid=grid))
     explicit = bounds is not None
     bounds = dict(BOUNDS if bounds is None else bounds)
     shipped = np.array([[synthesis.model.gains[n] for n in GAIN_NAMES]])
@@ -298,7 +299,8 @@ def _region(ev: Evaluator, synthesis: Synthesis, scenarios: Scenarios, gains: np
         grown = grow_box(lambda g: float(ev.region_share(gains[None], g)[0]), grid_at, grid, after["region"], grow,
                          box_limits(synthesis))
         largest = grown["largest_held"]
-        grown["lqr_share"] = None if largest is None else ev.lqr_share(grid_at(tuple(map(tuple, largest["box"]))))
+        grown["lqr_share"] = None if largest is None else ev.lqr_share(
+            grid_at(((largest["box"][0][0], largest["box"][0][1]), (largest["box"][1][0], largest["box"][1][1]))))
         out["grow"] = grown
     return out
 
