@@ -29,11 +29,17 @@ domain: {x: [-2.0, 2.0]}   # the joints' ranges
 design:
   case: II                  # track the unactuated coordinate
   lqr: {Q: {x: 10, dx: 1, theta: 100, dtheta: 1}, R: 0.01}   # the weights of every LQR comparison (docs/model-file.md)
-  # From `ibismc-synth tune examples/mujoco/cart_pole.yaml --budget 300 --seed 0` (this file is its
-  # tuned.yaml): 55 % of the 22 scenarios settle (18 % with the import's starting gains); the starts
-  # at the box's corners (0.5 m with 1 rad) do not, with the 50 N limit.  In MuJoCo
-  # (bench/mujoco_roa.py): 47 % of a 7 x 7 grid of starts over +-1 m, +-1.2 rad settle, LQR 71 %.
-  gains: {kappa1: 1.7613, kappa2: 0.25796, kappa3: 55.46, kappa4: 1.2758, kappa5: 0.02326, eta1: 2.7058, eta2: 12.043, eta3: 38.398, eta4: 0.44134}
+  # From `ibismc-synth tune examples/mujoco/cart_pole_tuned.yaml --budget 1200 --seed 0 --objective roa
+  # --grid 9x11 --grow-box 0.9` run on this file with the gains it had before (kappa1 1.7613, kappa2
+  # 0.25796, kappa3 55.46, kappa4 1.2758, kappa5 0.02326, eta1 2.7058, eta2 12.043, eta3 38.398,
+  # eta4 0.44134, from `ibismc-synth tune examples/mujoco/cart_pole.yaml --budget 300 --seed 0`); a
+  # search within a time budget fits more steps on a faster machine.  Of a 9 x 11 grid of starts at
+  # rest over the scenario box (+-0.5 m, +-1 rad), each on the nominal plant and on one parameter
+  # draw, 75.8 % settle under the 50 N limit (63.6 % with those gains, 43.4 % with the import's
+  # proposed ones; LQR 74.7 %); 55 % of the 22 scenarios, as before.  In MuJoCo
+  # (bench/mujoco_roa.py): 63 % of a 7 x 7 grid of starts over +-1 m, +-1.2 rad settle (47 % with
+  # the earlier gains), LQR 71 %.
+  gains: {kappa1: 1.419, kappa2: 0.4806, kappa3: 29.987, kappa4: 0.14641, kappa5: 0.11796, eta1: 0.0018732, eta2: 7.2233, eta3: 1.6698, eta4: 0.95453}
   switching: sign
 reference: {x: 0}
 simulation:
