@@ -111,6 +111,31 @@ def test_the_search_never_hands_back_a_smaller_share_than_its_start(linear):
     assert r.improved or r.gains == start
 
 
+# gains a short roa tune of sim_linear found: every start of its 3 x 4 grid held
+HOLDING = {"kappa1": 8.9181, "kappa2": 6.9138, "kappa3": 10.027, "kappa4": 25.362, "kappa5": 0.87005,
+           "eta1": 0.017834, "eta2": 0.005557, "eta3": 0.014137, "eta4": 7.3406}
+
+
+def test_grow_box_reports_the_largest_box_that_holds_and_the_next_does_not(linear):
+    r = tune(linear, budget_s=600.0, seed=0, population=6, max_evaluations=7, objective="roa", grid=(3, 4),
+             grow=0.75, init=[HOLDING])
+    grown = r.region["grow"]
+    held = grown["largest_held"]
+    assert r.region["share_after"] >= 0.75 and held is not None and held["scale"] >= 1.0
+    scen = linear.model.scenarios
+    ev = Evaluator(linear, scen, kind="roa", grid=(3, 4))
+    tuned = np.array([[r.gains[n] for n in GAIN_NAMES]])
+
+    def share(box):  # measured again, on a grid built here
+        return ev.region_share(tuned, region_grid(linear, scen, ev.engine, (3, 4), box))[0]
+    assert share(tuple(tuple(b) for b in held["box"])) == pytest.approx(held["share"])
+    if grown["stopped"] == "the share fell below 0.75":  # the next step's box does not hold
+        nxt = grown["steps"][-1]
+        assert nxt["scale"] == pytest.approx(held["scale"] + 0.1) and share(tuple(tuple(b) for b in nxt["box"])) < 0.75
+    assert ev.lqr_share(region_grid(linear, scen, ev.engine, (3, 4), tuple(tuple(b) for b in held["box"]))) == \
+        pytest.approx(grown["lqr_share"])
+
+
 @pytest.mark.slow
 def test_tune_roa_writes_the_grid_the_shares_and_lqrs_and_a_grown_box_that_holds(tmp_path, linear):
     assert main(["tune", str(MODEL), "-o", str(tmp_path), "--budget", "6", "--objective", "roa", "--grid", "3x4",
@@ -127,13 +152,24 @@ def test_tune_roa_writes_the_grid_the_shares_and_lqrs_and_a_grown_box_that_holds
     assert ev.lqr_share(ev.region) == pytest.approx(r["lqr_share"])
     grown = r["grow"]
     held = grown["largest_held"]
-    assert held is not None and held["share"] >= 0.75
-    box = tuple(tuple(b) for b in held["box"])
-    # the reported box holds the share, measured again on a grid built here
-    assert ev.region_share(tuned, region_grid(linear, scen, ev.engine, (3, 4), box))[0] >= 0.75
+    # the budget decides how far the search gets: a box held, measured again here, or none and every
+    # box tried below the threshold
+    if held is None:
+        assert all(step["share"] < 0.75 for step in grown["steps"])
+    else:
+        box = tuple(tuple(b) for b in held["box"])
+        assert ev.region_share(tuned, region_grid(linear, scen, ev.engine, (3, 4), box))[0] >= 0.75
     text = (folder / "tune.md").read_text()
     assert "## Region of attraction" in text and "LQR (design.lqr, the same limit)" in text
-    assert "The largest box held" in text
+    assert ("The largest box held" in text) == (held is not None)
+    # mixed, without --grow-box: the share ranks first, the scenarios' measures are still reported
+    assert main(["tune", str(MODEL), "-o", str(tmp_path), "--budget", "3", "--objective", "mixed", "--grid", "3x3",
+                 "-q"]) == 0
+    data = json.loads((folder / "tune.json").read_text())
+    assert data["objective"] == "mixed" and "grow" not in data["region"]
+    assert data["region"]["share_after"] >= data["region"]["share_before"]
+    assert data["scenarios"] == len(Evaluator(linear, scen).set.runs)  # the scenarios, not the grid's runs
+    assert "then by the scenarios as below" in (folder / "tune.md").read_text()
 
 
 @pytest.mark.slow

@@ -285,7 +285,7 @@ def grow_box(share_of: Callable[[RegionGrid], float], grid_at: Callable[[Box], R
     stopped = f"the share fell below {threshold:g}" if grows else ""
     last = grid.box
     for k in range(1, max_steps + 1):
-        scale = 1.0 + k * step if grows else 1.0 - k * step
+        scale = round(1.0 + k * step if grows else 1.0 - k * step, 12)  # 0.7, not 0.7000000000000001
         if scale <= 0.0:
             stopped = "the box shrank to nothing"
             break
