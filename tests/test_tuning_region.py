@@ -208,3 +208,24 @@ def test_docs_cli_names_every_tune_option():
     for o in options:
         assert o in usage.group(0), o
         assert o in text.replace(usage.group(0), ""), o  # described in the text, not only listed
+
+
+@pytest.mark.slow
+def test_the_roa_objective_on_a_dask_scheduler_is_the_local_one(linear):
+    distributed = pytest.importorskip("dask.distributed")
+    from ibismc_sym.simulation.distributed import close_clients
+    gains = np.vstack([_gains(linear), [[HOLDING[n] for n in GAIN_NAMES]]])
+    local = Evaluator(linear, linear.model.scenarios, kind="mixed", grid=(3, 4))
+    want, want_lqr = local(gains), local.lqr_share(local.region)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=":0") as cluster:
+        try:
+            remote = Evaluator(linear, linear.model.scenarios, kind="mixed", grid=(3, 4),
+                               scheduler=cluster.scheduler_address)
+            got = remote(gains)
+            assert remote.lqr_share(remote.region) == want_lqr
+        finally:
+            close_clients()
+    np.testing.assert_array_equal(got.region, want.region)
+    np.testing.assert_array_equal(got.J, want.J)
+    assert want.region[1] > want.region[0]  # two gain sets the share tells apart

@@ -12,7 +12,15 @@ from ibismc_sym.analysis.robustness import position_noise
 from ibismc_sym.analysis.tuning.integral import integral_time_constants
 from ibismc_sym.analysis.tuning.noise import lqr_noise_gain, noise_gains
 from ibismc_sym.analysis.tuning.objective import Evaluation, Objective, noise_limits, summarize
-from ibismc_sym.analysis.tuning.region import GRID, OBJECTIVES, Box, RegionGrid, held_starts, region_grid, region_objective
+from ibismc_sym.analysis.tuning.region import (
+    GRID,
+    OBJECTIVES,
+    Box,
+    RegionGrid,
+    held_starts,
+    region_grid,
+    region_objective,
+)
 from ibismc_sym.codegen.casadi_export import functions
 from ibismc_sym.codegen.law import law_expressions
 from ibismc_sym.core.symbols import GAIN_NAMES
