@@ -105,9 +105,11 @@ class TuneProgress:
         Parameters
         ----------
         best : dict
-            J, settled, worst_settle, tv, evaluations and elapsed_s of the best gain set so far.
+            J, settled, worst_settle, tv, evaluations and elapsed_s of the best gain set so far, and
+            region (the region grid's share held) with the ``roa`` and ``mixed`` objectives.
         """
-        text = (f"best so far: objective {best['J']:.5g}, settled {100 * best['settled']:.0f}%, worst settling "
+        held = f"grid held {100 * best['region']:.1f}%, " if "region" in best else ""
+        text = (f"best so far: objective {best['J']:.5g}, {held}settled {100 * best['settled']:.0f}%, worst settling "
                 f"{best['worst_settle']:.2f} s, TV(u) {best['tv']:.3g}, {best['evaluations']} gain sets")
         if self.bar is not None:
             self.bar.n = min(self.bar.total, round(best["elapsed_s"]))
