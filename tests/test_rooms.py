@@ -88,6 +88,7 @@ REGEX_USES = {
     "ibismc_sym/analysis/identification/logs.py": "a logged run's CSV header (a signal and its unit)",
     "ibismc_sym/reports/identify_report.py": "a run's name made a file name",
     "ibismc_sym/model/units.py": "a number and its unit as the model file writes them (`20 deg`)",
+    "ibismc_sym/cli/tune_command.py": "the --grid option's N1xN2",
     "ibismc_sym/simulation/sweep_cache.py": "a model's name made a folder name of the sweep cache",
     "ibismc_sym/model/located.py": "the keys of the synthesis's own messages (`dynamics.M12: ...`)",
 }
