@@ -121,6 +121,15 @@ def test_the_contract_names_every_layer_of_the_package():
     assert contract_layers()[0] == "ibismc_sym.cli" and contract_layers()[-1] == "ibismc_sym.core"
 
 
+def test_every_subpackage_is_in_the_wheel():
+    """pyproject.toml lists the packages a wheel holds: a subpackage missing there imports from a
+    checkout but not from `pip install .` (ibismc_sym.cli once did)."""
+    tomllib = pytest.importorskip("tomllib")  # Python 3.11+
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = {".".join(p.parent.relative_to(ROOT).parts) for p in PACKAGE.rglob("__init__.py")}
+    assert found - listed == set(), f"subpackages missing from pyproject.toml's packages: {sorted(found - listed)}"
+
+
 def test_the_layers_contract_holds():
     """`lint-imports` (import-linter) on the contract in pyproject.toml, as `make lint` runs it."""
     run = subprocess.run([sys.executable, "-c", "import sys; from importlinter.cli import lint_imports; "
