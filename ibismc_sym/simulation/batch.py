@@ -70,8 +70,8 @@ from ibismc_sym.simulation.plant import DEFAULT_SUBSTEPS
 from ibismc_sym.simulation.sensing import Sensing, estimator_module, estimator_params_at
 from ibismc_sym.synthesis.conditions import reference_from_chain
 
-__all__ = ["OUTCOMES", "ENGINE_PATHS", "DEFAULT_SETTLE_BAND", "BatchError", "Runs", "EngineResult", "BatchEngine",
-           "run_noise"]
+__all__ = ["runs_bar", "OUTCOMES", "ENGINE_PATHS", "DEFAULT_SETTLE_BAND", "BatchError", "Runs", "EngineResult",
+           "BatchEngine", "run_noise"]
 
 # The engine's two paths for the generated step: compiled C on threads, or numpy over arrays.
 ENGINE_PATHS = ("auto", "c", "numpy")
@@ -409,7 +409,7 @@ class BatchEngine:
             "est_params": np.ascontiguousarray(runs.est_params, dtype=float), "rms_after": after, "band": band,
             "has_lim": self._has_lim, "lo": self._lo, "hi": self._hi,
         }
-        with _bar(len(runs), progress) as bar:
+        with runs_bar(len(runs), progress) as bar:
             self._c.run(runs, inputs, out, self._chunks(len(runs), chunk_size, 256), self.threads, bar.update)
 
     def _run_numpy(self, runs: Runs, n_steps: np.ndarray, band: np.ndarray, after: np.ndarray,
@@ -424,7 +424,7 @@ class BatchEngine:
             size = chunk_size or 512
             jobs += [(key, idx[a:a + size]) for a in range(0, idx.size, size)]
         assert self._law is not None and self._acc is not None and self._estimator is not None
-        with _bar(len(runs), progress) as bar:
+        with runs_bar(len(runs), progress) as bar:
             for (h, n, sub), idx in jobs:
                 self._run_group(runs, idx, plant[idx], h, n, sub, band, after[idx], out)
                 bar.update(idx.size)
@@ -448,7 +448,20 @@ class _NullBar:
         pass
 
 
-def _bar(total: int, enabled: bool):
+def runs_bar(total: int, enabled: bool, label: str = "batch"):
+    """A tqdm bar over `total` runs, or one that shows nothing where progress is off.
+
+    Parameters
+    ----------
+    total : int
+    enabled : bool
+    label : str, optional
+        The bar's description.
+
+    Returns
+    -------
+    tqdm.tqdm or a bar of the same interface that draws nothing
+    """
     if not enabled:
         return _NullBar()
-    return tqdm(total=total, unit="run", desc="batch", leave=False, mininterval=0.2)
+    return tqdm(total=total, unit="run", desc=label, leave=False, mininterval=0.2)

@@ -46,14 +46,13 @@ from pathlib import Path
 from typing import Any, Callable, Iterator, Mapping
 
 import numpy as np
-from tqdm import tqdm
 
 from ibismc_sym.core.cbuild import cache_dir
 from ibismc_sym.core.outputs import write_atomic
 from ibismc_sym.core.templating import environment
 from ibismc_sym.core.version import __version__
 from ibismc_sym.simulation import batch, batch_c, batch_numpy, batch_runs, metrics, plant, sensing
-from ibismc_sym.simulation.batch import BatchEngine
+from ibismc_sym.simulation.batch import BatchEngine, runs_bar
 from ibismc_sym.simulation.batch_runs import EngineResult, Runs
 from ibismc_sym.simulation.distributed import run_batch, run_shards
 
@@ -320,7 +319,7 @@ def run_sweep(engine: BatchEngine, runs: Runs, bands, scheduler: str | None = No
     reused = sum(len(c) for c, p in zip(chunks, parts) if p is not None)
     todo = [i for i, p in enumerate(parts) if p is None]
     done = reused
-    with _bar(n, progress, label) as bar:
+    with runs_bar(n, progress, label or "sweep") as bar:
         bar.update(reused)
 
         def finished(i: int, result: EngineResult) -> None:
@@ -344,20 +343,3 @@ def run_sweep(engine: BatchEngine, runs: Runs, bands, scheduler: str | None = No
                 cache.report(f"{label + ': ' if label else ''}reused {reused} of {n} runs from the cache")
     out = [p for p in parts if p is not None]
     return engine.result_type.concat(out) if out else engine.run(runs, settle_band=b)
-
-
-class _NullBar:
-    def update(self, n: int) -> None:
-        pass
-
-    def __enter__(self) -> "_NullBar":
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        pass
-
-
-def _bar(total: int, enabled: bool, label: str):
-    if not enabled:
-        return _NullBar()
-    return tqdm(total=total, unit="run", desc=label or "sweep", leave=False, mininterval=0.2)
