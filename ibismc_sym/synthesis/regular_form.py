@@ -108,8 +108,10 @@ def g_prime_of(model: Model) -> sympy.Expr:
     Raises
     ------
     RegularFormError
-        Where M22 is identically 0, or M12/M22 depends on anything but the actuated
-        coordinate p2 and the parameters (docs/method.md, section 2).
+        Where M22 is identically 0, M12/M22 depends on anything but the actuated
+        coordinate p2 and the parameters (docs/method.md, section 2), is infinite or divides by a
+        factor the parameter values make 0 (`ibismc_sym.synthesis.degenerate.check_finite`), or
+        is not finite at rest.
     """
     p2 = model.symbol(model.actuated.name)
     if model.M22 == 0:
@@ -123,7 +125,8 @@ def g_prime_of(model: Model) -> sympy.Expr:
         raise RegularFormError(
             f"dynamics.M12, dynamics.M22: no regular form: M12/M22 = {plain(ratio)} depends on {names}, "
             f"it may depend on the actuated coordinate '{p2}' alone (docs/method.md, section 2)")
-    # a parameter value that makes M22 vanish everywhere is named as such, before the equilibrium's check
+    # a parameter value that makes M22 vanish everywhere is named as such, before the equilibrium's check;
+    # the M keys are told at the file's own keys (ibismc_sym.model.located), in either form
     check_finite({"G' = M12/M22": ratio}, model, "dynamics.M12, dynamics.M22: no regular form")
     at_rest = ratio.xreplace({p2: 0, **model.parameter_values()})
     if at_rest.has(sympy.zoo, sympy.nan, sympy.oo, -sympy.oo):
@@ -347,7 +350,7 @@ def derive_regular_form(model: Model) -> RegularForm:
         0/0 cannot be cancelled.
     """
     check_smooth(model)
-    plant = "mechanics" if getattr(model, "mechanics", None) is not None else "dynamics"
+    plant = "mechanics" if model.mechanics is not None else "dynamics"
     check_finite({key: getattr(model, key) for key in ("M11", "M12", "M21", "M22")}, model, plant)
     check_finite({"input.u": model.physical_input_expr}, model,
                  "mechanics.input" if plant == "mechanics" else "input.u")
@@ -355,9 +358,7 @@ def derive_regular_form(model: Model) -> RegularForm:
     p1, dp1, p2, dp2 = model.state_symbols
     U = model.symbol(model.transformed_input)
     U_of_u = invert_input_map(model, U)
-    g_prime = g_prime_of(model)
-    check_finite({"G' = M12/M22": g_prime}, model, f"{plant}: no regular form" if plant == "mechanics"
-                 else "dynamics.M12, dynamics.M22: no regular form")
+    g_prime = g_prime_of(model)  # checked finite there
     G, G_check, G_series = antiderivative(g_prime, p2, model, actuated_interval(g_prime, p2, model))
     notes = ("M12 = 0: the model is already in regular form (G = 0)",) if g_prime == 0 else ()
 
