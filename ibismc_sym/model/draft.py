@@ -24,7 +24,7 @@ from ibismc_sym.model.sensors import Sensors
 from ibismc_sym.model.tree import Hole, Node, Problems
 from ibismc_sym.model.types import LQRSettings, SwingUpSettings
 
-__all__ = ["Declared", "Draft", "Reading", "valid"]
+__all__ = ["Declared", "Draft", "Reading", "named_reference", "valid"]
 
 
 class Reading:
@@ -353,3 +353,20 @@ class Draft:
         dict of str to sympy.Expr
         """
         return {n: self.symbols[n] for n in names}
+
+
+def named_reference(rd: Reading) -> str | None:
+    """The coordinate the file's `reference` names (None where it gives none, or it has a problem).
+
+    Parameters
+    ----------
+    rd : Reading
+
+    Returns
+    -------
+    str or None
+    """
+    section = rd.doc.reference
+    if "reference" not in rd.doc.model_fields_set or not valid(section) or len(section) != 1:
+        return None
+    return next(iter(section))

@@ -9,7 +9,7 @@ from typing import Callable
 import sympy
 
 from ibismc_sym.core.symbols import GAIN_NAMES
-from ibismc_sym.model.draft import Draft, Reading, valid
+from ibismc_sym.model.draft import Draft, Reading, named_reference, valid
 from ibismc_sym.model.names import closest
 from ibismc_sym.model.schema import CASE_REQUIRED_GAINS, SimulationSection
 from ibismc_sym.model.types import LQRSettings, SwingUpSettings
@@ -29,9 +29,7 @@ def _case_of_reference(rd: Reading, draft: Draft) -> str | None:
     p1, p2 = draft.coordinates["unactuated"][0], draft.coordinates["actuated"][0]
     if p1 is None or p2 is None:
         return None
-    section = rd.doc.reference
-    named = next(iter(section)) if "reference" in rd.doc.model_fields_set and valid(section) and section else None
-    return "I" if named == p2 else "II"
+    return "I" if named_reference(rd) == p2 else "II"
 
 
 def _read_design(rd: Reading, draft: Draft) -> None:

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from typing import Callable
 
-from ibismc_sym.model.draft import Draft, Reading, valid
+from ibismc_sym.model.draft import Draft, Reading, named_reference, valid
 from ibismc_sym.model.read_plant import derive_mechanics, place_equations
 from ibismc_sym.model.roles import OLD_FORM_NOTE, Roles, order_problem, order_reason, reference_problem
 from ibismc_sym.model.tree import Node
@@ -26,10 +26,7 @@ def _reference(rd: Reading) -> tuple[str | None, str | None]:
     file without a case takes its case from the order found, `read_options`)."""
     design = rd.doc.design
     case = design.case if valid(design) and valid(design.case) and "case" in design.model_fields_set else None
-    section = rd.doc.reference
-    if "reference" not in rd.doc.model_fields_set or not valid(section) or len(section) != 1:
-        return case, None
-    return case, next(iter(section))
+    return case, named_reference(rd)
 
 
 def _check(rd: Reading, draft: Draft, order: tuple[str, str]) -> tuple[tuple[Node, str, str] | None, str]:
