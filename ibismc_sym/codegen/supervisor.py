@@ -28,14 +28,9 @@ if TYPE_CHECKING:
 
 __all__ = ["render_supervisor", "SUPERVISOR_FLAGS"]
 
-# name, value, meaning: the supervisor's status bits (ibismc_sym.controllers.supervisor's FLAG_*)
-SUPERVISOR_FLAGS = (
-    ("BALANCE_RAN", 1, "the balance law ran this sample"),
-    ("HANDED_OVER", 2, "this sample entered the balance mode"),
-    ("FELL_BACK", 4, "this sample left the balance mode (left the leave box, or the balance law faulted)"),
-    ("SWING_SATURATED", 8, "the swing-up law, or its pumping term, met its bound"),
-    ("NONFINITE", 16, "a NULL pointer, or q, ref, dt, E, b or u not finite: u = 0, swinging"),
-)
+# name, value, meaning: the supervisor's status bits, as ibismc_sym.core.interface defines them
+SUPERVISOR_FLAGS = tuple((str(f.name), int(f), interface.SUPERVISOR_FLAG_DOC[f])
+                         for f in interface.SupervisorFlag if f)
 
 
 def render_supervisor(synthesis: Synthesis, law: SwingUpLaw, enter: Sequence[float],
@@ -67,6 +62,8 @@ def render_supervisor(synthesis: Synthesis, law: SwingUpLaw, enter: Sequence[flo
         "name": le.name, "NAME": le.name.upper(), "preamble_c": preamble(le, "c"),
         "pendulum": m.state_names.index(law.pendulum), "driven": m.state_names.index(law.driven),
         "flags": [{"name": n, "value": v, "doc": d} for n, v, d in SUPERVISOR_FLAGS],
+        "sup_fields": interface.SUPERVISOR_PARAM_FIELDS, "SWING": interface.SUP_SWING,
+        "BALANCE": interface.SUP_BALANCE,
         "informational": int(interface.INFORMATIONAL_STATUS), "functions": functions,
         "energy_c": energy_c, "rate_c": rate_c,
         "gain": float_literal(law.gain), "energy": float_literal(law.target), "limit": float_literal(law.limit),

@@ -23,13 +23,14 @@ from ibismc_sym.core import interface
 __all__ = ["HandOverRegion", "Supervisor", "SwingLaw", "SWING", "BALANCE", "FLAG_BALANCE", "FLAG_HANDED_OVER",
            "FLAG_FELL_BACK", "FLAG_SWING_SATURATED", "FLAG_NONFINITE", "supervisor_step", "swing_input", "wrap"]
 
-SWING, BALANCE = 0, 1
-# The supervisor's status bits (its own: the balance law's interface.Status is unchanged).
-FLAG_BALANCE = 1  # the balance controller ran this sample
-FLAG_HANDED_OVER = 2  # this sample entered the balance mode
-FLAG_FELL_BACK = 4  # this sample left the balance mode (left the leave box, or the balance law faulted)
-FLAG_SWING_SATURATED = 8  # the swing-up law was clamped to its bound
-FLAG_NONFINITE = 16  # q, ref, dt, E, b or u not finite (or dt < 0): u = 0, swinging
+SWING, BALANCE = interface.SUP_SWING, interface.SUP_BALANCE
+# The supervisor's status bits (its own: the balance law's interface.Status is unchanged), defined in
+# ibismc_sym.core.interface.SupervisorFlag; these are their short names here.
+FLAG_BALANCE = int(interface.SupervisorFlag.BALANCE_RAN)
+FLAG_HANDED_OVER = int(interface.SupervisorFlag.HANDED_OVER)
+FLAG_FELL_BACK = int(interface.SupervisorFlag.FELL_BACK)
+FLAG_SWING_SATURATED = int(interface.SupervisorFlag.SWING_SATURATED)
+FLAG_NONFINITE = int(interface.SupervisorFlag.NONFINITE)
 
 
 def wrap(angle: float) -> float:

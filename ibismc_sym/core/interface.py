@@ -23,6 +23,8 @@ __all__ = [
     "describe_status", "is_fault",
     "SINGULAR_LAWS", "DEFAULT_SINGULAR_LAW", "param_fields", "flat_param_names", "N_Q", "N_REF", "N_CHI",
     "estimator_param_fields", "estimator_state_fields", "estimator_member_is_array", "param_assignments",
+    "SUP_SWING", "SUP_BALANCE", "SupervisorFlag", "SUPERVISOR_FLAG_DOC", "SUPERVISOR_PARAM_FIELDS",
+    "SUPERVISOR_OUTPUTS", "supervisor_flat_names",
 ]
 
 N_Q = 4  # q = (p1, p1', p2, p2')
@@ -330,3 +332,53 @@ def is_fault(status: int) -> bool:
     bool
     """
     return bool(int(status) & ~int(INFORMATIONAL_STATUS))
+
+
+# The swing-up supervisor (docs/swing-up.md): its modes, its own status bits (the balance law's
+# Status is unchanged beside them), its parameter set and its output record, for every backend.
+SUP_SWING, SUP_BALANCE = 0, 1
+
+
+class SupervisorFlag(enum.IntFlag):
+    """The supervisor's status bits of one sample (`<name>_step_supervised`'s return, `out->flags`)."""
+
+    NONE = 0
+    BALANCE_RAN = 1
+    HANDED_OVER = 2
+    FELL_BACK = 4
+    SWING_SATURATED = 8
+    NONFINITE = 16
+
+
+SUPERVISOR_FLAG_DOC: dict[SupervisorFlag, str] = {
+    SupervisorFlag.BALANCE_RAN: "the balance law ran this sample",
+    SupervisorFlag.HANDED_OVER: "this sample entered the balance mode",
+    SupervisorFlag.FELL_BACK: "this sample left the balance mode (left the leave box, or the balance law faulted)",
+    SupervisorFlag.SWING_SATURATED: "the swing-up law, or its pumping term, met its bound",
+    SupervisorFlag.NONFINITE: "a NULL pointer, or q, ref, dt, E, b or u not finite: u = 0, swinging",
+}
+# <name>_sup_params, in this order; also the CasADi supervisor's flat `sup` vector.
+SUPERVISOR_PARAM_FIELDS: tuple[Field, ...] = (
+    Field("gain", 1, "k, input unit per J"),
+    Field("energy", 1, "E0, J"),
+    Field("limit", 1, "L, the bound on |u| while swinging"),
+    Field("centering", 1, "tau, s"),
+    Field("inertia", 1, "m_d"),
+    Field("enter", 4, "half-widths of the hand-over box about (r, 0, 0, 0)"),
+    Field("leave", 4, "half-widths of the fall-back box"),
+)
+# <name>_sup_output's members in order (u and energy real, the others int): name, meaning.
+SUPERVISOR_OUTPUTS: tuple[tuple[str, str], ...] = (
+    ("u", "the physical input"), ("energy", "E at this sample"), ("mode", "the mode that ran (SWING 0, BALANCE 1)"),
+    ("flags", "a bit set of the supervisor's flags"), ("status", "the balance law's status (0 while swinging)"),
+)
+
+
+def supervisor_flat_names() -> tuple[str, ...]:
+    """The supervisor's flat parameter vector's names (``gain, ..., enter1..enter4, leave1..leave4``).
+
+    Returns
+    -------
+    tuple of str
+    """
+    return tuple(n for f in SUPERVISOR_PARAM_FIELDS for n in f.flat_names())

@@ -44,6 +44,10 @@ class FirmwareBuild:
         The closed-loop image whose controller reads its sensors (`<name>_step_measured`).
     fuzz_image : Path or None
         The image that times the step on hostile inputs (fuzz_main.c).
+    supervisor_obj : Path or None
+        The swing-up supervisor's object file in lib<name>.a, where the model has `design.swing_up`.
+    swing_up_image : Path or None
+        The image of the whole loop from hanging (pil_main.c with -DPIL_SWING_UP).
     """
 
     folder: Path
@@ -59,6 +63,8 @@ class FirmwareBuild:
     estimator_obj: Path | None = None
     measured_image: Path | None = None
     fuzz_image: Path | None = None
+    supervisor_obj: Path | None = None
+    swing_up_image: Path | None = None
 
 
 def build(folder: Path, name: str) -> FirmwareBuild:
@@ -100,6 +106,13 @@ def build(folder: Path, name: str) -> FirmwareBuild:
         _run([gcc, *common, *WARN_FLAGS, "-c", estimator, "-o", est_obj],
              f"compiling {name}_estimator.c for the Cortex-M4F", cwd=out)
         objects.append(est_obj)
+    supervisor = folder / f"{name}_supervisor.c"
+    sup_obj = None
+    if supervisor.is_file():  # design.swing_up: the supervisor goes into the library too
+        sup_obj = out / f"{name}_supervisor.o"
+        _run([gcc, *common, *WARN_FLAGS, "-c", supervisor, "-o", sup_obj],
+             f"compiling {name}_supervisor.c for the Cortex-M4F", cwd=out)
+        objects.append(sup_obj)
     lib = out / f"lib{name}.a"
     if lib.exists():
         lib.unlink()
@@ -114,6 +127,12 @@ def build(folder: Path, name: str) -> FirmwareBuild:
         _run([gcc, *common, "-DPIL_MEASURED", *link, project / "startup.c", project / "pil_main.c",
               project / "plant.c", f"-L{out}", f"-l{name}", "-lm", "-o", measured],
              "linking the measured processor-in-the-loop image", cwd=out)
+    swing_up = None
+    if sup_obj is not None:
+        swing_up = out / f"{name}_swing_up.elf"
+        _run([gcc, *common, "-DPIL_SWING_UP", *link, project / "startup.c", project / "pil_main.c",
+              project / "plant.c", f"-L{out}", f"-l{name}", "-lm", "-o", swing_up],
+             "linking the swing-up image", cwd=out)
     sizes = []
     for tag, extra in (("with", ["-DWITH_CONTROLLER"]), ("without", [])):
         elf = out / f"size_{tag}_controller.elf"
@@ -129,4 +148,4 @@ def build(folder: Path, name: str) -> FirmwareBuild:
     return FirmwareBuild(folder=folder, name=name, lib=lib, obj=obj, stack_usage=out / f"{name}.su",
                          callgraph=out / f"{name}.ci", image=image, size_images=(sizes[0], sizes[1]),
                          libm_image=libm, tools=tools, estimator_obj=est_obj, measured_image=measured,
-                         fuzz_image=fuzz)
+                         fuzz_image=fuzz, supervisor_obj=sup_obj, swing_up_image=swing_up)

@@ -5,6 +5,7 @@ toolchain file and project, from the templates in templates/firmware/."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import sympy
@@ -22,9 +23,14 @@ from ibismc_sym.core.version import __version__
 from ibismc_sym.simulation.plant import DEFAULT_SUBSTEPS
 from ibismc_sym.synthesis.conditions import domain_checker, initial_state
 from ibismc_sym.synthesis.stages import Synthesis
+from ibismc_sym.synthesis.swing_up import swing_up_law
 from ibismc_sym.targets.firmware.toolchain import CPU_FLAGS, OPT_FLAGS, FirmwareError
 
-__all__ = ["LIBM_GRID", "LIBM_DOMAINS", "FUZZ_STEPS", "write_project"]
+__all__ = ["LIBM_GRID", "LIBM_DOMAINS", "FUZZ_STEPS", "SWING_UP_DURATION", "write_project", "has_swing_up"]
+
+# The supervised loop's run from hanging at rest (pil_main.c -DPIL_SWING_UP), s: the bundled
+# example's hand-over comes at 12.9 s and its settling at 19.1 s (docs/swing-up.md).
+SWING_UP_DURATION = 20.0
 
 # Hostile-input calls of the step that the fuzz image times on the MCU (fuzz_main.c): the observed worst case.
 FUZZ_STEPS = 20000
@@ -105,6 +111,47 @@ def _estimator_context(synthesis: Synthesis, folder: Path) -> dict | None:
             "signals": [(i, float_literal(r) if r > 0 else None) for i, r in zip(design.measured, design.resolution)]}
 
 
+def has_swing_up(synthesis: Synthesis, folder: Path) -> bool:
+    """Whether the firmware runs the swing-up supervisor: the model has `design.swing_up` and the
+    folder holds its generated ``<name>_supervisor.c``.
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+    folder : Path
+        OUTDIR/<name>.
+
+    Returns
+    -------
+    bool
+
+    Raises
+    ------
+    FirmwareError
+        The model has the section but the folder has no supervisor (the code was written without it).
+    """
+    if synthesis.model.swing_up is None:
+        return False
+    name = synthesis.model.name
+    if not (Path(folder) / f"{name}_supervisor.c").is_file():
+        raise FirmwareError(f"{Path(folder) / (name + '_supervisor.c')} not found: the model has design.swing_up; "
+                            "write the generated code with its supervisor first (ibismc-synth MODEL.yaml)")
+    return True
+
+
+def _swing_up_context(synthesis: Synthesis) -> dict:
+    """The supervised loop's run: from hanging at rest, the pendulum's and the driven coordinate's
+    indices, the track (the driven coordinate's domain), the samples."""
+    m = synthesis.model
+    law = swing_up_law(m)
+    pendulum, driven = m.state_names.index(law.pendulum), m.state_names.index(law.driven)
+    q0 = [float_literal(math.pi if i == pendulum else 0.0) for i in range(4)]
+    track = m.domain.get(law.driven)
+    h = float(m.simulation.controller_period)
+    return {"n_steps": int(round(SWING_UP_DURATION / h)), "q0": q0, "pendulum": pendulum, "driven": driven,
+            "track": None if track is None else [float_literal(v) for v in track]}
+
+
 def write_project(synthesis: Synthesis, folder: Path) -> Path:
     """Write the firmware project into folder/firmware (folder holds the generated <name>.c/.h).
 
@@ -127,11 +174,12 @@ def write_project(synthesis: Synthesis, folder: Path) -> Path:
     project = folder / "firmware"
     project.mkdir(parents=True, exist_ok=True)
     plant = _plant_c(synthesis)
+    swing_up = _swing_up_context(synthesis) if has_swing_up(synthesis, folder) else None
     ctx = {"name": name, "NAME": name.upper(), "version": __version__, "cpu_flags": " ".join(CPU_FLAGS),
            "opt": " ".join(OPT_FLAGS), **plant, **_loop_context(synthesis), "n": LIBM_GRID,
            "libm_functions": [(fn, *LIBM_DOMAINS[fn]) for fn in libm_functions(synthesis)],
            "fault_mask": ~int(interface.INFORMATIONAL_STATUS), "estimator": _estimator_context(synthesis, folder),
-           "fuzz_steps": FUZZ_STEPS}
+           "fuzz_steps": FUZZ_STEPS, "swing_up": swing_up}
     files = {"startup.c": "startup.c.j2", "mps2_an386.ld": "mps2_an386.ld.j2", "plant.c": "plant.c.j2",
              "plant.h": "plant.h.j2", "pil_main.c": "pil_main.c.j2", "size_main.c": "size_main.c.j2",
              "fuzz_main.c": "fuzz_main.c.j2",

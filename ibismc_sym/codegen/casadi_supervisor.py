@@ -1,0 +1,177 @@
+"""The swing-up supervisor's step as a CasADi Function, beside the law's (codegen.casadi_export).
+
+    f = supervisor_function(synthesis, law)
+    mode, flags, u, energy, chi, z = f(mode, fault, q, chi, z, ref, dt, params, sup)
+
+One sample of ``<name>_step_supervised`` (templates/supervisor.c.j2) as one SX graph: the pendulum's
+angle wrapped to (-pi, pi], the finiteness checks, the mode rule with hysteresis (enter box while
+swinging, leave box or a fault of the balance law while balancing), the pumping law with its bounds
+and centering term, and the balance law's u (the `law` Function of ``<name>.casadi``) at the
+integral state it is stepped from: the caller's (chi, z), or at the hand-over the one its init gives
+(chi = 0, z = -e4 clamped to +-state_limit, so sigma = 0).  Inputs:
+
+    mode     the mode before this sample (interface.SUP_SWING 0, SUP_BALANCE 1)
+    fault    1 where the balance law's status at its last step had a fault bit (interface.is_fault)
+    q[4], chi[3], z, ref[5], dt, params[n]   as the law's (params in flat_param_names order)
+    sup[13]  the supervisor's parameters, interface.supervisor_flat_names() order
+
+Outputs (mode_out, flags, u, energy, chi_used, z_used): the mode that ran, its flags
+(interface.SupervisorFlag bits, as a real), u, E, and the (chi, z) the balance law's u was computed
+from.  What is not in the graph is what the law's own
+graph leaves out (codegen.casadi_export): the balance law's status logic and its integrators'
+advance, which the caller's balance controller does (ibismc_sym.controllers.supervisor_casadi).
+Every quantity is computed in the C's order of operations, so the two agree to rounding.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import casadi as ca
+
+from ibismc_sym.codegen.casadi_export import SympyToCasadi, functions
+from ibismc_sym.codegen.law import law_expressions
+from ibismc_sym.core import interface
+from ibismc_sym.synthesis.swing_up import SwingUpLaw
+
+if TYPE_CHECKING:
+    from ibismc_sym.synthesis.stages import Synthesis
+
+__all__ = ["SUPERVISOR_FUNCTION", "supervisor_function", "serialize_supervisor", "sup_vector"]
+
+SUPERVISOR_FUNCTION = "supervisor"
+_F = interface.SupervisorFlag
+
+
+def sup_vector(law: SwingUpLaw, enter: tuple[float, ...], leave: tuple[float, ...]) -> list[float]:
+    """The supervisor's flat parameter vector (interface.supervisor_flat_names order).
+
+    Parameters
+    ----------
+    law : SwingUpLaw
+    enter, leave : tuple of 4 floats
+        The hand-over region's boxes.
+
+    Returns
+    -------
+    list of float
+    """
+    values = {"gain": law.gain, "energy": law.target, "limit": law.limit, "centering": law.centering,
+              "inertia": law.inertia, **{f"enter{i + 1}": v for i, v in enumerate(enter)},
+              **{f"leave{i + 1}": v for i, v in enumerate(leave)}}
+    return [float(values[n]) for n in interface.supervisor_flat_names()]
+
+
+def _finite(v: Any) -> Any:
+    return ca.fabs(v) < ca.inf  # false for NaN and +-inf
+
+
+def _den(v: Any) -> Any:
+    """The C's SUP_DEN: an exact 0 becomes NaN (reported NONFINITE), no division by zero."""
+    return ca.if_else(v != 0, v, math.nan)
+
+
+def supervisor_function(synthesis: Synthesis, law: SwingUpLaw) -> Any:
+    """The CasADi Function of one supervised sample (the module's docstring).
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+        The certified synthesis whose law is the balance controller.
+    law : SwingUpLaw
+        The swing-up law (ibismc_sym.synthesis.swing_up.swing_up_law).
+
+    Returns
+    -------
+    casadi.Function
+        Named `SUPERVISOR_FUNCTION`.
+    """
+    le = law_expressions(synthesis)
+    m = synthesis.model
+    balance = functions(le)["law"]
+    names = le.flat_param_names
+    mode, fault, z, dt = (ca.SX.sym(n) for n in ("mode", "fault", "z", "dt"))
+    q, chi, ref = ca.SX.sym("q", 4), ca.SX.sym("chi", 3), ca.SX.sym("ref", 5)
+    params = ca.SX.sym("params", len(names))
+    sup = ca.SX.sym("sup", len(interface.supervisor_flat_names()))
+    s = dict(zip(interface.supervisor_flat_names(), ca.vertsplit(sup)))
+    pend, driven = m.state_names.index(law.pendulum), m.state_names.index(law.driven)
+    two_pi, pi = 6.283185307179586, 3.141592653589793
+    wr = ca.fmod(q[pend] + pi, two_pi)
+    wr = ca.if_else(wr <= 0, wr + two_pi, wr) - pi
+    wr = ca.if_else(_finite(q[pend]), wr, q[pend])
+    w = [wr if i == pend else q[i] for i in range(4)]
+    walk = SympyToCasadi({sym: w[i] for i, sym in enumerate(m.state_symbols)})
+    energy, b = walk(law.energy), walk(law.rate_gain)
+    r = ref[0]
+    finite = _finite(r) * _finite(energy) * _finite(b) * _finite(dt) * (dt >= 0)
+    for v in w:
+        finite = finite * _finite(v)
+    d = [w[0] - r, w[1], w[2], w[3]]
+    in_enter, in_leave = 1, 1
+    for i in range(4):
+        in_enter = in_enter * (ca.fabs(d[i]) <= s[f"enter{i + 1}"])
+        in_leave = in_leave * (ca.fabs(d[i]) <= s[f"leave{i + 1}"])
+    balancing = mode == interface.SUP_BALANCE
+    handed_over = (1 - balancing) * in_enter
+    fell_back = balancing * ca.logic_or(fault * balancing, 1 - in_leave)
+    balance_now = ca.if_else(balancing, 1 - fell_back, handed_over)
+    # the pumping law, in the order of <name>_sup_swing
+    direction = ca.if_else(b >= 0, 1.0, -1.0)
+    half = 0.5 * s["limit"]
+    tau = s["centering"]
+    pump = ca.fmin(ca.fmax((s["gain"] * (s["energy"] - energy)) * direction, -half), half)
+    raw = pump - (s["inertia"] * ((w[driven] / _den(tau * tau)) + ((2.0 * w[driven + 1]) / _den(tau))))
+    above, below = raw > s["limit"], raw < -s["limit"]
+    u_swing = ca.if_else(above, s["limit"], ca.if_else(below, -s["limit"], raw))
+    clamped = ca.logic_or(ca.logic_or(above, below), ca.fabs(pump) >= half)
+    swing_ok = _finite(u_swing)
+    # the balance law from its state: at the hand-over, its init's (chi = 0, z = -e4, clamped)
+    wq = ca.vertcat(*w)
+    zero3 = ca.SX.zeros(3)
+    e_init = balance(wq, zero3, 0, ref, params)[3]
+    limit = params[names.index("state_limit")]
+    z_init = ca.fmin(ca.fmax(-e_init[3], -limit), limit)
+    chi_b = ca.if_else(handed_over, zero3, chi)
+    z_b = ca.if_else(handed_over, z_init, z)
+    u_balance = balance(wq, chi_b, z_b, ref, params)[0]
+    flags = (handed_over * int(_F.HANDED_OVER) + fell_back * int(_F.FELL_BACK)
+             + balance_now * int(_F.BALANCE_RAN)
+             + (1 - balance_now) * (clamped * int(_F.SWING_SATURATED) + (1 - swing_ok) * int(_F.NONFINITE)))
+    u = ca.if_else(balance_now, u_balance, ca.if_else(swing_ok, u_swing, 0.0))
+    mode_out = ca.if_else(balance_now, interface.SUP_BALANCE, interface.SUP_SWING)
+    outputs = [ca.if_else(finite, mode_out, interface.SUP_SWING),
+               ca.if_else(finite, flags, int(_F.NONFINITE)), ca.if_else(finite, u, 0.0),
+               ca.if_else(finite, energy, 0.0), chi_b, z_b]
+    return ca.Function(SUPERVISOR_FUNCTION, [mode, fault, q, chi, z, ref, dt, params, sup], outputs,
+                       ["mode", "fault", "q", "chi", "z", "ref", "dt", "params", "sup"],
+                       ["mode_out", "flags", "u", "energy", "chi_used", "z_used"])
+
+
+def serialize_supervisor(synthesis: Synthesis, law: SwingUpLaw) -> bytes:
+    """The bytes of ``<name>_supervisor.casadi``: the Function list [supervisor].
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+    law : SwingUpLaw
+
+    Returns
+    -------
+    bytes
+        casadi.FileSerializer's output (ibismc_sym.codegen.casadi_export.load reads it by name).
+    """
+    f = supervisor_function(synthesis, law)
+    fd, tmp = tempfile.mkstemp(suffix=".casadi")
+    os.close(fd)
+    try:
+        ser = ca.FileSerializer(tmp)
+        ser.pack([f])
+        del ser  # flushes and closes the file
+        return Path(tmp).read_bytes()
+    finally:
+        os.unlink(tmp)

@@ -1,0 +1,97 @@
+"""The CasADi supervisor (codegen.casadi_supervisor): along a whole swing-up run it gives the Python
+and the C supervisors' u to 1e-12, and their modes and flags; and the graph's rule on single states."""
+
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip("casadi")
+
+from ibismc_sym.analysis.handover import build_supervisor  # noqa: E402
+from ibismc_sym.codegen.casadi_export import loads  # noqa: E402
+from ibismc_sym.codegen.casadi_supervisor import (  # noqa: E402
+    SUPERVISOR_FUNCTION,
+    serialize_supervisor,
+    sup_vector,
+    supervisor_function,
+)
+from ibismc_sym.codegen.law import law_expressions  # noqa: E402
+from ibismc_sym.controllers.supervisor import BALANCE, HandOverRegion  # noqa: E402
+from ibismc_sym.controllers.supervisor_c import CSupervisor  # noqa: E402
+from ibismc_sym.controllers.supervisor_casadi import CasadiSupervisor  # noqa: E402
+from ibismc_sym.core import interface  # noqa: E402
+from ibismc_sym.core.cbuild import compiler_available  # noqa: E402
+from ibismc_sym.simulation.swing_up_run import swing_up_run  # noqa: E402
+from ibismc_sym.synthesis import conditions  # noqa: E402
+from ibismc_sym.synthesis.swing_up import swing_up_law  # noqa: E402
+
+REGION = HandOverRegion(enter=(0.315, 0.63, 0.21, 1.05), leave=(1.2637827436081541, 4.9283341651483115,
+                                                                0.6405649365306756, 6.792573800133145))
+F = interface.SupervisorFlag
+
+
+@pytest.fixture(scope="module")
+def synthesis(examples):
+    return examples("cart_pendulum_swing_up")
+
+
+def _call(f, synthesis, law, mode, q, fault=0.0, dt=1e-3, sup=None, chi=(0, 0, 0), z=0.0):
+    params = [float(v) for v in law_expressions(synthesis).flat_param_defaults]
+    out = f(float(mode), fault, q, list(chi), z, [0.0] * 5, dt, params,
+            sup if sup is not None else sup_vector(law, REGION.enter, REGION.leave))
+    return int(float(out[0])), int(float(out[1])), float(out[2]), float(out[3])
+
+
+def test_the_graph_rule_on_single_states(synthesis):
+    law = swing_up_law(synthesis.model)
+    f = supervisor_function(synthesis, law)
+    # hanging at rest: swinging, the first push (sgn 0 = +1), the pumping term at its bound
+    mode, flags, u, energy = _call(f, synthesis, law, 0, [0.0, 0.0, math.pi, 0.0])
+    assert mode == interface.SUP_SWING and flags == F.SWING_SATURATED
+    assert u == pytest.approx(0.5 * law.limit) and energy == pytest.approx(law.hanging_energy, rel=1e-12)
+    # near the upright: the hand-over, the balance law ran
+    mode, flags, u, _ = _call(f, synthesis, law, 0, [0.0, 0.0, 0.05, 0.0])
+    assert mode == interface.SUP_BALANCE and flags == F.HANDED_OVER | F.BALANCE_RAN and math.isfinite(u)
+    # between the boxes the mode stays; outside the leave box, or on a fault, it falls back
+    assert _call(f, synthesis, law, 1, [0.0, 0.0, 0.4, 0.0])[:2] == (BALANCE, F.BALANCE_RAN)
+    assert _call(f, synthesis, law, 0, [0.0, 0.0, 0.4, 0.0])[0] == interface.SUP_SWING
+    assert _call(f, synthesis, law, 1, [0.0, 0.0, 0.7, 0.0])[:2] == (0, F.FELL_BACK | F.SWING_SATURATED)
+    assert _call(f, synthesis, law, 1, [0.0, 0.0, 0.0, 0.0], fault=1.0)[1] & F.FELL_BACK
+    # non-finite input or a negative dt: u = 0, swinging, NONFINITE; an angle of 2 pi + 0.05 is wrapped
+    for q, dt in (([math.nan, 0, 3, 0], 1e-3), ([0, 0, math.inf, 0], 1e-3), ([0, 0, 3, 0], -1e-3)):
+        assert _call(f, synthesis, law, 1, q, dt=dt) == (0, F.NONFINITE, 0.0, 0.0)
+    assert _call(f, synthesis, law, 0, [0.0, 0.0, 2 * math.pi + 0.05, 0.0])[0] == BALANCE
+    # a broken centering time (0) is a NONFINITE swing, as the C's denominator guard has it
+    sup = sup_vector(law, REGION.enter, REGION.leave)
+    sup[interface.supervisor_flat_names().index("centering")] = 0.0
+    flags, u = _call(f, synthesis, law, 0, [0.1, 0.0, 3.0, 0.0], sup=sup)[1:3]
+    assert flags & F.NONFINITE and u == 0.0
+
+
+def test_serialized_function_loads_by_name(synthesis):
+    law = swing_up_law(synthesis.model)
+    f = loads(serialize_supervisor(synthesis, law))[SUPERVISOR_FUNCTION]
+    assert _call(f, synthesis, law, 0, [0.0, 0.0, math.pi, 0.0])[2] == pytest.approx(0.5 * law.limit)
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not compiler_available(), reason="no C compiler")
+def test_casadi_agrees_with_python_and_c_along_a_swing_up(synthesis):
+    """The Python supervisor (balance law in C) swings up and catches; the CasADi and the C
+    supervisors, fed its states, give its u to 1e-12 and its modes and flags at every sample."""
+    law = swing_up_law(synthesis.model)
+    run = swing_up_run(synthesis, build_supervisor(synthesis, REGION, "ibismc", "c", law), duration=16.0)
+    assert run.mode[-1] == BALANCE and len(run.hand_overs) == 1
+    ref_fn = conditions.reference_function(synthesis)
+    h = synthesis.model.simulation.controller_period
+    cas, c = CasadiSupervisor(synthesis, law, REGION), CSupervisor(synthesis, law, REGION)
+    rows = []
+    for q, t in zip(run.q, run.t):
+        rows.append((cas.step(q, ref_fn(t), h), cas.mode, cas.flags, cas.energy_value,
+                     c.step(q, ref_fn(t), h), c.mode, c.flags))
+    u_cas, m_cas, f_cas, e_cas, u_c, m_c, f_c = (np.array(col) for col in zip(*rows))
+    assert np.max(np.abs(u_cas - run.u)) <= 1e-12 and np.max(np.abs(u_cas - u_c)) <= 1e-12
+    assert m_cas.tolist() == run.mode.tolist() == m_c.tolist()
+    assert f_cas.tolist() == run.flags.tolist() == f_c.tolist()
+    assert np.max(np.abs(e_cas - run.energy)) <= 1e-12
