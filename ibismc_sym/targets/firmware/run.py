@@ -18,6 +18,7 @@ from ibismc_sym.targets.firmware.measurements import (
 )
 from ibismc_sym.targets.firmware.project import libm_functions, write_project
 from ibismc_sym.targets.firmware.runs import ICOUNT_SHIFT, PilRun, libm_agreement, run_host, run_qemu
+from ibismc_sym.targets.firmware.swing_up import measure_swing_up, run_swing_up_host, run_swing_up_qemu
 from ibismc_sym.targets.firmware.toolchain import CPU_FLAGS, OPT_FLAGS, check_tools
 
 __all__ = ["FirmwareResult", "RUN_STATUS", "run_firmware"]
@@ -40,7 +41,8 @@ class FirmwareResult:
     figures : dict
         The measurements (instructions, cycles, memory, agreement) by name; where the model
         declares its sensors, ``measured`` holds those of the loop that reads them
-        (`measure_measured`), else it is None.
+        (`measure_measured`), else it is None; where the model has `design.swing_up`,
+        ``swing_up`` holds those of the whole loop from hanging (`measure_swing_up`), else None.
     report : Path or None
         folder/firmware.md, once written (`ibismc_sym.pipeline.firmware`,
         `ibismc_sym.reports.firmware_report.write_firmware_report`); None before.
@@ -115,7 +117,12 @@ def run_firmware(synthesis: Synthesis, folder: Path) -> FirmwareResult:
     mcu = run_qemu(fb.image, qemu=tools["qemu-system-arm"])
     host = run_host(folder, name)
     figures = {**measure(fb, mcu), **_agreement(synthesis, folder, mcu, host), "code": mcu.code,
-               "libm": libm_agreement(fb, libm_functions(synthesis)), "measured": None}
+               "libm": libm_agreement(fb, libm_functions(synthesis)), "measured": None, "swing_up": None}
+    if fb.swing_up_image is not None:  # design.swing_up: the supervisor, from hanging to upright
+        su = run_swing_up_qemu(fb, qemu=tools["qemu-system-arm"])
+        figures["swing_up"] = measure_swing_up(fb, su, run_swing_up_host(folder, name),
+                                               run_swing_up_host(folder, name, replay=su),
+                                               float(synthesis.model.simulation.controller_period))
     measured_mcu = measured_host = None
     sensors = synthesis.model.sensors
     if fb.measured_image is not None and sensors is not None:  # the model's sensors: estimator and law together

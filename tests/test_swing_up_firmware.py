@@ -1,0 +1,71 @@
+"""The whole loop from hanging on the emulated Cortex-M4F: the firmware of a model with
+design.swing_up links the supervisor, swings up and catches on QEMU, and its u is the host C's."""
+
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+import pytest
+
+from ibismc_sym.codegen import render_all
+from ibismc_sym.codegen.supervisor import render_supervisor
+from ibismc_sym.controllers.supervisor import HandOverRegion
+from ibismc_sym.core import interface
+from ibismc_sym.synthesis.swing_up import swing_up_law
+from ibismc_sym.targets.firmware import build, write_project
+from ibismc_sym.targets.firmware.project import SWING_UP_DURATION, has_swing_up
+from ibismc_sym.targets.firmware.swing_up import measure_swing_up, run_swing_up_host, run_swing_up_qemu
+from ibismc_sym.targets.firmware.toolchain import FirmwareError
+
+MISSING = [t for t in ("arm-none-eabi-gcc", "qemu-system-arm", "cc") if shutil.which(t) is None]
+REGION = HandOverRegion(enter=(0.315, 0.63, 0.21, 1.05), leave=(1.2637827436081541, 4.9283341651483115,
+                                                                0.6405649365306756, 6.792573800133145))
+
+
+@pytest.fixture(scope="module")
+def synthesis(examples):
+    return examples("cart_pendulum_swing_up")
+
+
+def _write_code(synthesis, folder, supervisor=True):
+    folder.mkdir(parents=True, exist_ok=True)
+    for k, v in render_all(synthesis, casadi=False).items():
+        (folder / k).write_bytes(v)
+    if supervisor:
+        for k, v in render_supervisor(synthesis, swing_up_law(synthesis.model), REGION.enter, REGION.leave).items():
+            (folder / k).write_text(v)
+    return folder
+
+
+def test_a_swing_up_model_without_its_supervisor_is_refused(synthesis, cart_synthesis, tmp_path):
+    with pytest.raises(FirmwareError, match="supervisor"):
+        has_swing_up(synthesis, _write_code(synthesis, tmp_path / "a", supervisor=False))
+    assert not has_swing_up(cart_synthesis, tmp_path)  # no design.swing_up: no supervisor wanted
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(bool(MISSING), reason=f"{', '.join(MISSING)} not installed")
+def test_firmware_swings_up_and_its_u_is_the_host_c(synthesis, tmp_path):
+    name = synthesis.model.name
+    folder = _write_code(synthesis, tmp_path / name)
+    project = write_project(synthesis, folder)
+    assert "PIL_SWING_UP" in (project / "pil_main.c").read_text()
+    assert f"../{name}_supervisor.c" in (project / "CMakeLists.txt").read_text()
+    fb = build(folder, name)
+    mcu = run_swing_up_qemu(fb)
+    f = measure_swing_up(fb, mcu, run_swing_up_host(folder, name), run_swing_up_host(folder, name, replay=mcu),
+                         synthesis.model.simulation.controller_period)
+    # the whole loop on the MCU: from hanging (mode swing, |q_p| = pi) to balancing at the upright
+    assert f["code"] == 0 and f["samples"] == round(SWING_UP_DURATION / 1e-3) + 1
+    assert mcu.mode[0] == interface.SUP_SWING and abs(abs(mcu.q[0, 2]) - np.pi) < 1e-6
+    assert f["hand_overs"] == 1 and f["fall_backs"] == 0 and mcu.mode[-1] == interface.SUP_BALANCE
+    assert 11.0 < f["upright_s"] < 15.0 and abs(mcu.q[-1, 2]) < 0.05  # double's hand-over: 12.93 s
+    # the host's C supervisor fed the MCU's states gives the MCU's u, mode and flags: the same binary32
+    # arithmetic, but for newlib's and glibc's sinf/cosf, an ulp apart at some arguments
+    assert f["modes_equal"] and f["flags_equal"]
+    assert f["replay_max_rel_du"] <= 1e-5 and f["replay_u_bit_identical"] >= 0.95 * f["samples"]
+    # and the host's own loop: bit for bit until the first such ulp, the same catch after it
+    assert f["u_bit_identical"] >= 100 and f["host_samples"] == f["samples"]
+    assert f["supervisor_data"] == f["supervisor_bss"] == 0 and 0 < f["supervisor_text"] <= 2048
+    assert 0 < f["instr_swing"]["max"] < f["instr_balance"]["max"] <= 4000
