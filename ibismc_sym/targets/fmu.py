@@ -18,6 +18,12 @@ model's coordinates) and the reference; the generated estimator runs inside it
 (`<name>_init_measured` at the first doStep, `<name>_step_measured` at every later one, its
 outputs those of the call), and the estimator's parameters are tunable too, named
 ``est_<name>`` (`est_tau`, `est_L1`, `est_M1` ...).
+
+Where the model has `design.swing_up` the (state-input) FMU runs the whole loop from hanging:
+its step is `<name>_step_supervised` (`<name>_supervisor.c`, written beside the law), its outputs
+u, energy, mode, sup_flags and status (the balance law's; no U and sigma, which the supervisor's
+output record does not carry), and the supervisor's parameters (interface.SUPERVISOR_PARAM_FIELDS)
+are tunable too, named ``sup_<name>`` (`sup_gain`, `sup_enter1`, ...).
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ import io
 import json
 import math
 import os
+import re
 import shutil
 import subprocess
 import tempfile
@@ -55,11 +62,15 @@ if TYPE_CHECKING:
     from ibismc_sym.synthesis.stages import Synthesis
 
 __all__ = ["TARGET", "FmuError", "fmi_headers", "variables", "build_fmu", "VR_Q", "VR_REF", "VR_U", "VR_UT",
-           "VR_SIGMA", "VR_STATUS", "VR_PARAM", "VR_EST_PARAM", "EST_PREFIX"]
+           "VR_SIGMA", "VR_STATUS", "VR_PARAM", "VR_EST_PARAM", "EST_PREFIX", "VR_MODE", "VR_FLAGS", "VR_ENERGY",
+           "VR_SUP_PARAM", "SUP_PREFIX", "supervised"]
 
 # value references, as in fmu.c.j2 (the measured FMU's inputs y take those of q: VR_Q + r)
 VR_Q, VR_REF, VR_U, VR_UT, VR_SIGMA, VR_STATUS, VR_PARAM, VR_EST_PARAM = 0, 4, 10, 11, 12, 13, 100, 500
 EST_PREFIX = "est_"  # the measured FMU's names of the estimator's parameters
+# the supervised FMU's (design.swing_up) own outputs and its supervisor's parameters
+VR_MODE, VR_FLAGS, VR_ENERGY, VR_SUP_PARAM = 14, 15, 16, 700
+SUP_PREFIX = "sup_"
 FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 _ZIP_TIME = (2020, 1, 1, 0, 0, 0)  # fixed member times: the same model gives the same archive
 
@@ -111,6 +122,50 @@ def _check_written(folder: Path, name: str, contract: dict) -> None:
                        "write the generated code again")
 
 
+def supervised(synthesis: Synthesis, folder: Path, measured: bool = False) -> bool:
+    """Whether the FMU runs the swing-up supervisor: the model has `design.swing_up` (and the FMU
+    is not the measured one, whose inputs are the sensors').
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+    folder : Path
+        OUTDIR/<name>.
+    measured : bool, optional
+
+    Returns
+    -------
+    bool
+
+    Raises
+    ------
+    FmuError
+        The model has the section but the folder has no ``<name>_supervisor.c``.
+    """
+    if measured or synthesis.model.swing_up is None:
+        return False
+    path = Path(folder) / f"{synthesis.model.name}_supervisor.c"
+    if not path.is_file():
+        raise FmuError(f"{path} not found: the model has design.swing_up; write the generated code with its "
+                       "supervisor first (ibismc-synth MODEL.yaml)")
+    return True
+
+
+def _supervisor_defaults(folder: Path, name: str) -> list[str]:
+    """The supervisor's default parameters as the generated C sets them (`<name>_sup_default_params`),
+    as printed literals in interface.supervisor_flat_names() order."""
+    text = (Path(folder) / f"{name}_supervisor.c").read_text()
+    out = []
+    for f in interface.SUPERVISOR_PARAM_FIELDS:
+        for i in range(f.length):
+            member = f"{f.name}[{i}]" if f.length > 1 else f.name
+            m = re.search(rf"sp->{re.escape(member)} = {name.upper()}_SUP_R\(([^)]*)\);", text)
+            if m is None:
+                raise FmuError(f"{folder / (name + '_supervisor.c')}: no default for {member}: write the code again")
+            out.append(m.group(1))
+    return out
+
+
 def variables(synthesis: Synthesis, folder: Path, measured: bool = False) -> tuple[list[dict], list[int], list[str]]:
     """The FMU's scalar variables, the 1-based indices of its outputs, and the C members of the parameters.
 
@@ -134,7 +189,8 @@ def variables(synthesis: Synthesis, folder: Path, measured: bool = False) -> tup
     members = _members(interface.param_fields(list(m.parameters)), lambda f: f.length > 1)
     defaults = load_c_controller(folder, name).params  # the values <name>_default_params sets
     coords = list(m.state_names)
-    fixed = {"u", "U", "sigma", "status", *(f"r{i}" for i in range(5))}
+    sup = supervised(synthesis, folder, measured)
+    fixed = {"u", "U", "sigma", "status", "energy", "mode", "sup_flags", *(f"r{i}" for i in range(5))}
     if len(set(coords)) < 4 or fixed & set(coords) or {p for p, _ in members} & (set(coords) | fixed):
         coords = [f"q{i}" for i in range(4)]  # a clash with a fixed name: neutral names
     q0, ref0 = initial_state(synthesis), reference_function(synthesis)(0.0)
@@ -151,16 +207,32 @@ def variables(synthesis: Synthesis, folder: Path, measured: bool = False) -> tup
              for i, (c, label) in enumerate(zip(coords, labels))]
     v += [dict(name=f"r{i}", vr=VR_REF + i, description=f"reference, derivative {i}", causality="input",
                variability="continuous", initial=None, type="Real", start=float_literal(ref0[i])) for i in range(5)]
+    outs = ((("u", VR_U, "physical input, saturated, held", "Real"), ("U", VR_UT, "transformed input", "Real"),
+             ("sigma", VR_SIGMA, "sliding variable", "Real"),
+             ("status", VR_STATUS, "0 ok, else a bit set of the controller's status", "Integer"))
+            if not sup else
+            (("u", VR_U, "physical input of the mode that ran, held", "Real"),
+             ("energy", VR_ENERGY, "the pendulum's energy about the upright, J", "Real"),
+             ("mode", VR_MODE, f"the mode that ran ({interface.SUP_SWING} swinging, {interface.SUP_BALANCE} "
+              "balancing)", "Integer"),
+             ("sup_flags", VR_FLAGS, "the supervisor's status bits", "Integer"),
+             ("status", VR_STATUS, "the balance law's status (0 while swinging)", "Integer")))
     v += [dict(name=n, vr=vr, description=d, causality="output", variability="discrete", initial="calculated",
-               type=t, start=None) for n, vr, d, t in
-          (("u", VR_U, "physical input, saturated, held", "Real"), ("U", VR_UT, "transformed input", "Real"),
-           ("sigma", VR_SIGMA, "sliding variable", "Real"),
-           ("status", VR_STATUS, "0 ok, else a bit set of the controller's status", "Integer"))]
+               type=t, start=None) for n, vr, d, t in outs]
     outputs = [i + 1 for i, x in enumerate(v) if x["causality"] == "output"]
     v += [dict(name=p, vr=VR_PARAM + i, description="gain or model parameter", causality="parameter",
                variability="tunable", initial="exact", type="Real", start=float_literal(defaults[p]))
           for i, (p, _) in enumerate(members)]
     c_members = [f"p.{c}" for _, c in members]
+    if sup:
+        sup_members = _members(interface.SUPERVISOR_PARAM_FIELDS, lambda f: f.length > 1)
+        taken = {x["name"] for x in v}
+        if any(SUP_PREFIX + p in taken for p, _ in sup_members):
+            raise FmuError(f"a model parameter's name clashes with a supervisor parameter's ({SUP_PREFIX}...)")
+        v += [dict(name=SUP_PREFIX + p, vr=VR_SUP_PARAM + j, description="swing-up supervisor parameter",
+                   causality="parameter", variability="tunable", initial="exact", type="Real", start=val)
+              for j, ((p, _), val) in enumerate(zip(sup_members, _supervisor_defaults(folder, name)))]
+        c_members += [f"sp.{c}" for _, c in sup_members]
     if measured:
         assert design is not None
         kind = estimators.kind(design.kind)
@@ -227,7 +299,9 @@ def build_fmu(synthesis: Synthesis, folder: Path, cc: str | None = None, measure
     if measured and declared_estimator(synthesis) is None:
         raise FmuError(f"{name}: the measured FMU needs the model's sensors (a `sensors` section)")
     variables_, outputs, members = variables(synthesis, folder, measured)
+    sup = supervised(synthesis, folder, measured)
     sources = [f"{name}.c", f"{name}.h"] + ([f"{name}_estimator.c", f"{name}_estimator.h"] if measured else [])
+    sources += [f"{name}_supervisor.c", f"{name}_supervisor.h"] if sup else []
     blobs = {f: (folder / f).read_bytes() for f in sources}
     digest = hashlib.sha256(b"".join(blobs.values()) + repr(variables_).encode() + __version__.encode()).hexdigest()
     guid = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"ibismc-sym:{name}:{digest}")) + "}"
@@ -236,6 +310,7 @@ def build_fmu(synthesis: Synthesis, folder: Path, cc: str | None = None, measure
                            "variables": variables_,
            "outputs": outputs, "duration": float_literal(m.simulation.duration),
            "period": float_literal(m.simulation.controller_period), "measured": measured, "n_in": n_in,
+           "supervised": sup,
            "params": list(zip((x["vr"] for x in variables_ if x["causality"] == "parameter"), members)),
            "start_q": [x["start"] for x in variables_[:n_in]],
            "start_ref": [x["start"] for x in variables_[n_in:n_in + 5]]}
