@@ -28,7 +28,7 @@ from typing import Callable, Iterator, Mapping, Sequence
 
 from ibismc_sym import controllers
 from ibismc_sym.analysis.closed_loop_runs import closed_loop_runs
-from ibismc_sym.analysis.swing_up_study import swing_up_study
+from ibismc_sym.analysis.swing_up_study import SwingUpStudy, swing_up_study
 from ibismc_sym.codegen import write_code
 from ibismc_sym.reports.simulation_report import write_simulation_report
 from ibismc_sym.reports.swing_up_report import write_swing_up
@@ -179,7 +179,8 @@ def _carry_model(model_path: str | os.PathLike | None, target: Path, staged: Pat
 
 def simulate_and_report(synthesis: Synthesis, folder: str | os.PathLike, backend: str = "python",
                         compare: Sequence[str] = controllers.DEFAULT_COMPARE,
-                        gains_override: Mapping[str, float] | None = None, progress: bool = True) -> dict:
+                        gains_override: Mapping[str, float] | None = None, progress: bool = True,
+                        swing_up: SwingUpStudy | None = None) -> dict:
     """Run IBISMC (and the baselines), write metrics.json, report.md and PNG plots into folder.
 
     Parameters
@@ -195,6 +196,8 @@ def simulate_and_report(synthesis: Synthesis, folder: str | os.PathLike, backend
         Gains (and other parameters) that replace the model file's.
     progress : bool, optional
         tqdm bars for long runs.
+    swing_up : SwingUpStudy, optional
+        The swing-up's study (a model with `design.swing_up`): report.md shows it.
 
     Returns
     -------
@@ -203,7 +206,7 @@ def simulate_and_report(synthesis: Synthesis, folder: str | os.PathLike, backend
     """
     runs = closed_loop_runs(synthesis, Path(folder), backend=backend, compare=compare,
                             gains_override=gains_override, progress=progress)
-    return write_simulation_report(synthesis, runs, Path(folder))
+    return write_simulation_report(synthesis, runs, Path(folder), swing_up=swing_up)
 
 
 def run_pipeline(model_path: str | os.PathLike, outdir: str | os.PathLike = "generated", *,
@@ -250,11 +253,14 @@ def run_pipeline(model_path: str | os.PathLike, outdir: str | os.PathLike = "gen
         write_synthesis(synthesis, folder.parent)
         stage("generating code")
         write_code(synthesis, folder)
+        study = None
         if model.swing_up is not None:
             stage("swing-up: measuring the hand-over region" + (", running from hanging" if simulate else ""))
-            write_swing_up(swing_up_study(synthesis, simulate=simulate, backend=backend), folder)
+            study = swing_up_study(synthesis, simulate=simulate, backend=backend)
+            write_swing_up(study, folder)
         if simulate:
             stage(f"simulating ({backend} backend)")
-            metrics = simulate_and_report(synthesis, folder, backend=backend, compare=compare, progress=show_bars)
+            metrics = simulate_and_report(synthesis, folder, backend=backend, compare=compare, progress=show_bars,
+                                          swing_up=study)
         files = sorted(p.relative_to(folder) for p in folder.rglob("*") if p.is_file())
     return PipelineResult(synthesis, Path(outdir) / model.name, metrics, files)

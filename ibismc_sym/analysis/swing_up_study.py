@@ -4,7 +4,8 @@ from hanging at rest.
     study = swing_up_study(synthesis, simulate=True)
 
 The hand-over region is measured for the IBISMC (ibismc_sym.analysis.handover), the supervisor's
-generated files are rendered beside the law's (``<name>_supervisor.h``, ``.c``, ``.py``), and the
+generated files are rendered beside the law's (``<name>_supervisor.h``, ``.c``, ``.py``, and the
+CasADi step ``<name>_supervisor.casadi``), and the
 study's data say the law's numbers and how each was proposed, the region and how it was measured,
 and, with `simulate`, what a run from hanging at rest measured with the IBISMC and with the LQR
 catching (docs/swing-up.md).  `ibismc_sym.reports.swing_up_report` writes them.
@@ -12,7 +13,7 @@ catching (docs/swing-up.md).  `ibismc_sym.reports.swing_up_report` writes them.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from ibismc_sym.analysis.handover import (
@@ -24,6 +25,7 @@ from ibismc_sym.analysis.handover import (
     build_supervisor,
     handover_region,
 )
+from ibismc_sym.codegen.casadi_supervisor import serialize_supervisor
 from ibismc_sym.codegen.supervisor import render_supervisor
 from ibismc_sym.simulation.swing_up_run import swing_up_metrics, swing_up_run
 from ibismc_sym.synthesis.swing_up import swing_up_law
@@ -42,14 +44,18 @@ class SwingUpStudy:
 
     Parameters
     ----------
-    files : dict of str to str
-        File name -> text of the supervisor's generated code.
+    files : dict of str to str or bytes
+        File name -> content of the supervisor's generated code (``<name>_supervisor.casadi``,
+        the CasADi step, in bytes).
     data : dict
         swing_up.json.
+    runs : dict, optional
+        The runs from hanging by balance controller's kind (SwingUpRun), for the report's plot.
     """
 
-    files: dict[str, str]
+    files: dict[str, str | bytes]
     data: dict[str, Any]
+    runs: dict[str, Any] = field(default_factory=dict)
 
 
 def swing_up_study(synthesis: Synthesis, simulate: bool = True, backend: str = "auto") -> SwingUpStudy | None:
@@ -72,7 +78,8 @@ def swing_up_study(synthesis: Synthesis, simulate: bool = True, backend: str = "
         return None
     law = swing_up_law(m)
     region, evidence = handover_region(synthesis, "ibismc")
-    files = dict(render_supervisor(synthesis, law, region.enter, region.leave))
+    files: dict[str, str | bytes] = dict(render_supervisor(synthesis, law, region.enter, region.leave))
+    files[f"{m.name}_supervisor.casadi"] = serialize_supervisor(synthesis, law)
     data: dict[str, Any] = {
         "pendulum": law.pendulum, "driven": law.driven, "law": law.settings(), "proposed": list(law.proposed),
         "hanging_energy": law.hanging_energy,
@@ -86,13 +93,15 @@ def swing_up_study(synthesis: Synthesis, simulate: bool = True, backend: str = "
                    "max_attempts": ATTEMPTS},
     }
     if simulate:
-        runs = {}
+        runs, records = {}, {}
         for kind in ("ibismc", "lqr"):
             kind_region = region if kind == "ibismc" else handover_region(synthesis, kind)[0]
             chosen = backend if backend in ("python", "c", "auto") else "auto"  # the baselines have no CasADi
             run = swing_up_run(synthesis, build_supervisor(synthesis, kind_region, kind, chosen, law),
                                duration=RUN_DURATION)
+            records[kind] = run
             runs[kind] = {**swing_up_metrics(synthesis, run, law.target), "enter": list(kind_region.enter),
                           "leave": list(kind_region.leave)}
         data["from_hanging"] = {"duration_s": RUN_DURATION, "runs": runs}
+        return SwingUpStudy(files, data, records)
     return SwingUpStudy(files, data)

@@ -112,7 +112,8 @@ def supervisor_function(synthesis: Synthesis, law: SwingUpLaw) -> Any:
     for v in w:
         finite = finite * _finite(v)
     d = [w[0] - r, w[1], w[2], w[3]]
-    in_enter, in_leave = 1, 1
+    in_enter: Any = 1
+    in_leave: Any = 1
     for i in range(4):
         in_enter = in_enter * (ca.fabs(d[i]) <= s[f"enter{i + 1}"])
         in_leave = in_leave * (ca.fabs(d[i]) <= s[f"leave{i + 1}"])

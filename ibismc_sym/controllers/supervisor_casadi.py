@@ -15,7 +15,7 @@ graph's (the same to rounding: both evaluate the CasADi law).
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 
@@ -102,10 +102,10 @@ class CasadiSupervisor:
         """
         r = [0.0] * 5 if ref is None else [float(v) for v in list(ref)[:5]]
         fault = 1.0 if self.mode == interface.SUP_BALANCE and interface.is_fault(self._balance_status) else 0.0
-        chi = np.asarray(self.balance.chi, dtype=float)
-        mode, flags, u, energy, _, _ = self._f(float(self.mode), fault, np.asarray(q, dtype=float), chi,
-                                               float(self.balance.z), np.asarray(r), float(dt), self._params,
-                                               self._sup)
+        balance: Any = self.balance  # the generated module's Controller: its integral state chi, z
+        chi = np.array([float(v) for v in balance.chi])
+        mode, flags, u, energy, _, _ = self._f(float(self.mode), fault, np.array([float(v) for v in q]), chi,
+                                               float(balance.z), np.array(r), float(dt), self._params, self._sup)
         self.mode, self.flags = int(float(mode)), int(float(flags))
         self.energy_value, self.u = float(energy), float(u)
         self.status = 0

@@ -5,7 +5,7 @@ from __future__ import annotations
 import io
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import numpy as np
 
@@ -16,7 +16,7 @@ if TYPE_CHECKING:
     from ibismc_sym.simulation.closed_loop import SimResult
 
 __all__ = ["STYLES", "LABELS", "plot_outputs", "plot_errors", "angle_scale", "plot_outputs_single", "plot_convergence",
-           "plot_outcome_maps", "OUTCOME_COLORS"]
+           "plot_outcome_maps", "OUTCOME_COLORS", "plot_swing_up"]
 
 # Each controller kind's line style and legend label (ibismc_sym.controllers), and the published gains' run.
 STYLES = {**{n: dict(k.style) for n, k in controllers.KINDS.items()},
@@ -122,6 +122,43 @@ def plot_outputs(runs: Mapping[str, SimResult], folder: Path, names: Mapping[str
     az.set_title("first second")
     paths.append(_save(fig, folder / "control_input.png"))
     return paths
+
+
+def plot_swing_up(runs: Mapping[str, Any], folder: Path, coords: Sequence[tuple[int, str, float]],
+                  u_label: str, fname: str = "swing_up.png") -> Path:
+    """The runs from hanging (ibismc_sym.simulation.swing_up_run.SwingUpRun), one per balance
+    controller: the pendulum, the driven coordinate and u over time, each hand-over dotted.
+
+    Parameters
+    ----------
+    runs : mapping of str to SwingUpRun
+        By balance controller's kind (its style and label from `STYLES` and `LABELS`).
+    folder : pathlib.Path
+    coords : sequence of (int, str, float)
+        Each drawn coordinate: its index in q, its axis label, its factor to display units.
+    u_label : str
+    fname : str, optional
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    plt = _pyplot()
+    fig, axes = plt.subplots(len(coords) + 1, 1, figsize=(9, 2.4 * (len(coords) + 1)), sharex=True)
+    for name, run in runs.items():
+        style = {**_style(name), "lw": 1.0}
+        for ax, (col, label, scale) in zip(axes, coords):
+            ax.plot(run.t, run.q[:, col] * scale, label=LABELS.get(name, name), **style)
+            ax.set_ylabel(label)
+        axes[-1].plot(run.t, run.u, label=LABELS.get(name, name), **style)
+        for k in run.hand_overs:
+            for ax in axes:
+                ax.axvline(run.t[k], color=style.get("color", "k"), lw=0.8, ls=":")
+    axes[-1].set_ylabel(u_label)
+    axes[-1].set_xlabel("time t [s]")
+    axes[0].set_title("from hanging at rest: swing-up, hand-over (dotted), balance")
+    axes[0].legend(loc="best", fontsize=9)
+    return _save(fig, folder / fname)
 
 
 def plot_errors(res: SimResult, folder: Path, fname: str = "sliding_and_errors.png",

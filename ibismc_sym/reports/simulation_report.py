@@ -26,6 +26,7 @@ from ibismc_sym.reports.synthesis_report import roles_sentences
 from ibismc_sym.simulation import metrics
 
 if TYPE_CHECKING:
+    from ibismc_sym.analysis.swing_up_study import SwingUpStudy
     from ibismc_sym.synthesis.stages import Synthesis
 
 __all__ = ["PAPER_PARAMETERS", "PUBLISHED_GAINS", "PAPER_TABLE1", "TABLE1_NAMES",
@@ -39,7 +40,8 @@ PAPER_TABLE1 = paper.TABLE1
 TABLE1_NAMES = paper.TABLE1_NAMES
 
 
-def write_simulation_report(synthesis: Synthesis, runs: ClosedLoopRuns, folder: Path) -> dict:
+def write_simulation_report(synthesis: Synthesis, runs: ClosedLoopRuns, folder: Path,
+                            swing_up: SwingUpStudy | None = None) -> dict:
     """metrics.json, the PNG plots and report.md in `folder`, from the runs.
 
     Parameters
@@ -50,6 +52,9 @@ def write_simulation_report(synthesis: Synthesis, runs: ClosedLoopRuns, folder: 
         What `ibismc_sym.analysis.closed_loop_runs.closed_loop_runs` ran and measured.
     folder : path
         OUTDIR/<name> (created when missing).
+    swing_up : SwingUpStudy, optional
+        A model with `design.swing_up`: its study (ibismc_sym.analysis.swing_up_study), which
+        report.md shows with swing_up.png.
 
     Returns
     -------
@@ -68,7 +73,17 @@ def write_simulation_report(synthesis: Synthesis, runs: ClosedLoopRuns, folder: 
     pngs.append(plots.plot_errors(ibismc, folder))
     if runs.published is not None:
         pngs.append(plots.plot_outputs_single(runs.published, ibismc, folder, st["names"], st["units"], scales))
-    write_atomic(folder / "report.md", simulation_markdown(synthesis, runs, [p.name for p in pngs]))
+    if swing_up is not None and swing_up.runs:
+        key = {0: "p1", 2: "p2"}
+        angle = {0: runs.p1_is_angle, 2: runs.p2_is_angle}
+        names = synthesis.model.state_names
+        coords = [(i, plots._label(st["names"][key[i]], "°" if angle[i] else st["units"][key[i]]),
+                   plots.angle_scale(angle[i]))
+                  for i in (names.index(swing_up.data["pendulum"]), names.index(swing_up.data["driven"]))]
+        u_label = plots._label(st["names"]["u"], st["units"]["u"])
+        pngs.append(plots.plot_swing_up(swing_up.runs, folder, coords, u_label))
+    write_atomic(folder / "report.md", simulation_markdown(synthesis, runs, [p.name for p in pngs],
+                                                           swing_up.data if swing_up is not None else None))
     return out
 
 
@@ -106,7 +121,8 @@ TABLE1_METRICS = {"rise_time": "rise_time", "settling_time": "settling_time", "p
 CONTROLLER_TITLES = {n: k.title for n, k in controllers.KINDS.items()}  # each kind's, for the tables
 
 
-def simulation_markdown(synthesis: Synthesis, runs: ClosedLoopRuns, pngs: list[str]) -> str:
+def simulation_markdown(synthesis: Synthesis, runs: ClosedLoopRuns, pngs: list[str],
+                        swing_up: dict | None = None) -> str:
     """report.md, rendered from templates/reports/simulation.md.j2.
 
     Parameters
@@ -115,6 +131,8 @@ def simulation_markdown(synthesis: Synthesis, runs: ClosedLoopRuns, pngs: list[s
     runs : ClosedLoopRuns
     pngs : list of str
         The plots' file names, in the order the report shows them.
+    swing_up : dict, optional
+        swing_up.json's data (a model with `design.swing_up`): the section "From hanging to upright".
 
     Returns
     -------
@@ -180,7 +198,24 @@ def simulation_markdown(synthesis: Synthesis, runs: ClosedLoopRuns, pngs: list[s
         roles_text=" ".join(roles_sentences(m, derivation=False)) or "as the file names them",
         channels={"unactuated": m.unactuated.name, "actuated": m.actuated.name, "matched": "matched (U)"},
         gains_info=gains_dict(synthesis), pole=lambda d: pole_text(complex(d["re"], d["im"])),
-        pngs=pngs)
+        pngs=pngs, swing_up=_swing_up_rows(synthesis, swing_up))
+
+
+def _swing_up_rows(synthesis: Synthesis, data: dict | None) -> dict | None:
+    """The report's swing-up section: one row per balance controller's run from hanging, the region."""
+    if data is None:
+        return None
+    m = synthesis.model
+    unit = {n: m.units.get(n, "") for n in m.state_names}
+    region = data["region"]
+    boxes = {k: ", ".join(f"|{n}| <= {_f(v)}" + (f" {unit[n]}" if unit[n] else "")
+                          for n, v in zip(region["state_names"], region[k])) for k in ("enter", "leave")}
+    runs = data.get("from_hanging", {}).get("runs", {})
+    rows = [{"title": CONTROLLER_TITLES.get(k, k), **r} for k, r in runs.items()]
+    return {"rows": rows, "boxes": boxes, "region": data["region"], "law": data["law"],
+            "proposed": data["proposed"], "duration": data.get("from_hanging", {}).get("duration_s"),
+            "pendulum": data["pendulum"], "driven": data["driven"], "u_unit": m.units.get(m.physical_input, ""),
+            "driven_unit": unit.get(data["driven"], "")}
 
 
 def _le(v, bound) -> bool:

@@ -23,6 +23,7 @@ One job per module, each importing only those before it:
 | `building` | lib<name>.a and the images (`build`) |
 | `runs` | the images on QEMU and the loop on the host, read back (`run_qemu`, `run_host`, `libm_agreement`) |
 | `measurements` | flash, RAM, stack, instructions, the float controller's agreement (`measure`) |
+| `swing_up` | with `design.swing_up`: the whole loop from hanging on QEMU and the host, a replay (`measure_swing_up`) |
 | `run` | all of it, the `FirmwareResult` (`run_firmware`) |
 """
 
