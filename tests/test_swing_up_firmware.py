@@ -16,7 +16,6 @@ from ibismc_sym.synthesis.swing_up import swing_up_law
 from ibismc_sym.targets.firmware import build, write_project
 from ibismc_sym.targets.firmware.project import SWING_UP_DURATION, has_swing_up
 from ibismc_sym.targets.firmware.swing_up import measure_swing_up, run_swing_up_host, run_swing_up_qemu
-from ibismc_sym.targets.firmware.toolchain import FirmwareError
 
 MISSING = [t for t in ("arm-none-eabi-gcc", "qemu-system-arm", "cc") if shutil.which(t) is None]
 REGION = HandOverRegion(enter=(0.315, 0.63, 0.21, 1.05), leave=(1.2637827436081541, 4.9283341651483115,
@@ -38,10 +37,13 @@ def _write_code(synthesis, folder, supervisor=True):
     return folder
 
 
-def test_a_swing_up_model_without_its_supervisor_is_refused(synthesis, cart_synthesis, tmp_path):
-    with pytest.raises(FirmwareError, match="supervisor"):
-        has_swing_up(synthesis, _write_code(synthesis, tmp_path / "a", supervisor=False))
-    assert not has_swing_up(cart_synthesis, tmp_path)  # no design.swing_up: no supervisor wanted
+def test_the_supervisor_goes_in_only_with_the_section_and_its_code(synthesis, cart_synthesis, tmp_path):
+    bare = _write_code(synthesis, tmp_path / "a", supervisor=False)
+    assert not has_swing_up(synthesis, bare)  # the law's code alone (as the MISRA gate writes it)
+    assert "PIL_SWING_UP" not in (write_project(synthesis, bare) / "pil_main.c").read_text()
+    assert has_swing_up(synthesis, _write_code(synthesis, tmp_path / "b"))
+    _write_code(synthesis, tmp_path / "c")
+    assert not has_swing_up(cart_synthesis, tmp_path / "c")  # no design.swing_up: no supervisor wanted
 
 
 @pytest.mark.slow

@@ -113,7 +113,9 @@ def _estimator_context(synthesis: Synthesis, folder: Path) -> dict | None:
 
 def has_swing_up(synthesis: Synthesis, folder: Path) -> bool:
     """Whether the firmware runs the swing-up supervisor: the model has `design.swing_up` and the
-    folder holds its generated ``<name>_supervisor.c``.
+    folder holds its generated ``<name>_supervisor.c`` (the pipeline writes it with the code; a
+    folder of the law's code alone, as the MISRA gate writes, gets the firmware of the law alone,
+    and the firmware target's summary says so).
 
     Parameters
     ----------
@@ -124,19 +126,9 @@ def has_swing_up(synthesis: Synthesis, folder: Path) -> bool:
     Returns
     -------
     bool
-
-    Raises
-    ------
-    FirmwareError
-        The model has the section but the folder has no supervisor (the code was written without it).
     """
-    if synthesis.model.swing_up is None:
-        return False
     name = synthesis.model.name
-    if not (Path(folder) / f"{name}_supervisor.c").is_file():
-        raise FirmwareError(f"{Path(folder) / (name + '_supervisor.c')} not found: the model has design.swing_up; "
-                            "write the generated code with its supervisor first (ibismc-synth MODEL.yaml)")
-    return True
+    return synthesis.model.swing_up is not None and (Path(folder) / f"{name}_supervisor.c").is_file()
 
 
 def _swing_up_context(synthesis: Synthesis) -> dict:

@@ -61,6 +61,15 @@ def _summary(synthesis: Synthesis, f: Mapping[str, Any]) -> tuple[str, ...]:
         lines.append(f"  with the {e['kind']} estimator: {e['instr_mean']:.0f} instructions per "
                      f"{synthesis.model.name}_step_measured (max {e['instr_max']:.0f}); u within "
                      f"{e['replay_u_rel_diff']:.1e} of the host build on the same measurements")
+    w = f.get("swing_up")
+    if w:
+        upright = "no hand-over" if w["upright_s"] is None else f"upright at {w['upright_s']:.2f} s"
+        lines.append(f"  from hanging: {upright}, {w['hand_overs']} hand-over(s), {w['fall_backs']} fall-back(s); "
+                     f"{w['instr_balance'].get('max', 0):.0f} instructions per supervised step (max); u within "
+                     f"{w['replay_max_rel_du']:.1e} of the host build on the MCU's states")
+    elif synthesis.model.swing_up is not None:
+        lines.append(f"  no {synthesis.model.name}_supervisor.c beside the code: the firmware of the law alone, "
+                     "not the loop from hanging (write the code with ibismc-synth MODEL.yaml)")
     return tuple(lines)
 
 
