@@ -26,6 +26,7 @@ import numpy as np
 from ibismc_sym import controllers, targets
 from ibismc_sym.analysis.linearization.summary import linearization_dict, sampled_dict
 from ibismc_sym.analysis.robustness_tests import robustness_tests
+from ibismc_sym.analysis.swing_up_study import swing_up_study
 from ibismc_sym.cli.identify_command import IDENTIFY_DESCRIPTION, IDENTIFY_WRITES, identify_options, run_identify
 from ibismc_sym.cli.tune_command import TUNE_DESCRIPTION, run_tune, tune_options
 from ibismc_sym.codegen import write_code
@@ -39,6 +40,7 @@ from ibismc_sym.model.names import closest
 from ibismc_sym.pipeline import Terminated, run_pipeline, staged_output
 from ibismc_sym.reports.console import Progress, TuneProgress, outcome_line, tune_progress
 from ibismc_sym.reports.robustness_report import robustness_summary, write_robustness_report
+from ibismc_sym.reports.swing_up_report import write_swing_up
 from ibismc_sym.reports.synthesis_report import write_synthesis
 from ibismc_sym.simulation.sweep_cache import CACHE_ENV, sweep_cache
 from ibismc_sym.synthesis.stages import synthesize_file
@@ -226,6 +228,9 @@ def run_firmware(args: argparse.Namespace) -> int:
     with staged_output(args.outdir, synthesis.model.name, model_path=args.model) as folder:
         write_synthesis(synthesis, folder.parent)
         write_code(synthesis, folder)
+        if synthesis.model.swing_up is not None:  # the targets run the supervisor: its code beside the law's
+            report("swing-up: measuring the hand-over region")
+            write_swing_up(swing_up_study(synthesis, simulate=False), folder)
         for t in targets.TARGETS.values():
             report(t.progress)
             outcome = t.build(synthesis, folder, options)
