@@ -22,7 +22,7 @@ import numpy as np
 from ibismc_sym.codegen.casadi_supervisor import sup_vector, supervisor_function
 from ibismc_sym.codegen.law import law_expressions
 from ibismc_sym.controllers.ibismc import make_controller
-from ibismc_sym.controllers.supervisor import SWING, HandOverRegion, wrap
+from ibismc_sym.controllers.supervisor import SWING, HandOverRegion, SwingLaw, wrap
 from ibismc_sym.core import interface
 from ibismc_sym.synthesis.swing_up import SwingUpLaw
 
@@ -54,6 +54,8 @@ class CasadiSupervisor:
         E at the last step (0 where it was not finite).
     u : float
     pendulum_index : int
+    law : SwingLaw
+        The swing-up law's numbers (as `ibismc_sym.controllers.supervisor.Supervisor` holds them).
     """
 
     def __init__(self, synthesis: Synthesis, law: SwingUpLaw, region: HandOverRegion):
@@ -63,7 +65,10 @@ class CasadiSupervisor:
         self._params = np.array([float(v) for v in law_expressions(synthesis).flat_param_defaults])
         self.balance = make_controller(synthesis, "casadi")
         self.pendulum_index = m.state_names.index(law.pendulum)
-        self.law, self.region = law, region
+        # the law's numbers as the Python supervisor holds them (simulation.swing_up_run reads driven_index)
+        self.law = SwingLaw(gain=law.gain, target=law.target, limit=law.limit, centering=law.centering,
+                            inertia=law.inertia, driven_index=m.state_names.index(law.driven))
+        self.region = region
         self.mode, self.flags, self.status, self.energy_value, self.u = SWING, 0, 0, 0.0, 0.0
         self._balance_status = 0
 
