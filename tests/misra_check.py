@@ -10,8 +10,9 @@ the firmware project into a scratch folder, then:
    controller's and the estimator's C in each precision, each configuration pinned: double with
    ``-D<NAME>_OWN_ATANH=1`` on a 64-bit host platform, single with ``-D<NAME>_SINGLE
    -D<NAME>_OWN_ATANH=0`` on a 32-bit one (the Cortex-M4F's), and the other atanh of each where
-   the law has one; and over the firmware glue (startup.c, pil_main.c with and without
-   PIL_MEASURED, size_main.c with and without WITH_CONTROLLER) in single precision;
+   the law has one, and the swing-up supervisor's of a model with design.swing_up; and over the
+   firmware glue (startup.c, pil_main.c with and without PIL_MEASURED, and with PIL_SWING_UP where
+   the model has the section, size_main.c with and without WITH_CONTROLLER) in single precision;
 2. fails on any cppcheck finding, on any finding of a Mandatory or Required rule (the categories
    of ibismc_sym.codegen.misra_rules; an unknown rule counts as Required), and on any Advisory
    finding that the deviation record (ibismc_sym.codegen.misra.DEVIATIONS) does not name for that
@@ -138,6 +139,9 @@ def configurations(folder: Path, name: str, fw: bool) -> list[tuple[Path, list[s
     sources = [folder / f"{name}.c"]
     if (folder / f"{name}_estimator.c").is_file():
         sources.append(folder / f"{name}_estimator.c")
+    supervised = (folder / f"{name}_supervisor.c").is_file()
+    if supervised:
+        sources.append(folder / f"{name}_supervisor.c")
     atanh = f"{upper}_OWN_ATANH" in (folder / f"{name}.c").read_text()
     for src in sources:
         jobs.append((src, [f"-D{upper}_OWN_ATANH=1"], "unix64"))
@@ -149,8 +153,10 @@ def configurations(folder: Path, name: str, fw: bool) -> list[tuple[Path, list[s
         single = [f"-D{upper}_SINGLE"]
         jobs.append((folder / "firmware" / "startup.c", ["-DPIL_MCU"], "unix32"))
         jobs.append((folder / "firmware" / "pil_main.c", single, "unix32"))
-        if len(sources) > 1:
+        if (folder / f"{name}_estimator.c").is_file():
             jobs.append((folder / "firmware" / "pil_main.c", [*single, "-DPIL_MEASURED"], "unix32"))
+        if supervised:
+            jobs.append((folder / "firmware" / "pil_main.c", [*single, "-DPIL_SWING_UP"], "unix32"))
         jobs.append((folder / "firmware" / "size_main.c", single, "unix32"))
         jobs.append((folder / "firmware" / "size_main.c", [*single, "-DWITH_CONTROLLER"], "unix32"))
     return jobs
@@ -266,6 +272,14 @@ def _generate(model: Path, folder: Path) -> str:
     folder.mkdir(parents=True, exist_ok=True)
     for fname, data in render_all(synthesis, casadi=False).items():
         (folder / fname).write_bytes(data)
+    if synthesis.model.swing_up is not None:  # the supervisor, and the firmware's loop from hanging
+        from ibismc_sym.analysis.handover import handover_region
+        from ibismc_sym.codegen.supervisor import render_supervisor
+        from ibismc_sym.synthesis.swing_up import swing_up_law
+        region, _ = handover_region(synthesis, "ibismc")
+        for fname, text in render_supervisor(synthesis, swing_up_law(synthesis.model), region.enter,
+                                             region.leave).items():
+            (folder / fname).write_text(text)
     write_project(synthesis, folder)
     return synthesis.model.name
 
