@@ -95,3 +95,33 @@ def test_casadi_agrees_with_python_and_c_along_a_swing_up(synthesis):
     assert m_cas.tolist() == run.mode.tolist() == m_c.tolist()
     assert f_cas.tolist() == run.flags.tolist() == f_c.tolist()
     assert np.max(np.abs(e_cas - run.energy)) <= 1e-12
+
+
+HOSTILE = [math.nan, math.inf, -math.inf, 1e308, -1e308, 0.0, -0.0, 5e-324, 1e30, 3.0]
+
+
+def test_finite_under_hostile_inputs(synthesis):
+    """Any q, ref, dt, mode and integral state: u and E finite, the mode one of the two, NONFINITE
+    with u = 0 where an input is not finite (the C supervisor's contract, on the graph)."""
+    law = swing_up_law(synthesis.model)
+    f = supervisor_function(synthesis, law)
+    params = [float(v) for v in law_expressions(synthesis).flat_param_defaults]
+    sup = sup_vector(law, REGION.enter, REGION.leave)
+    rng = np.random.default_rng(7)
+    balanced = 0
+    for _ in range(400):
+        spread = 2.0 if rng.random() < 0.5 else 0.05  # half of them near the upright: the balance law runs
+        q = [float(rng.choice(HOSTILE)) if rng.random() < 0.2 else float(rng.normal(0, spread)) for _ in range(4)]
+        ref = [float(rng.choice(HOSTILE)) if rng.random() < 0.1 else 0.0 for _ in range(5)]
+        dt = float(rng.choice([1e-3, 0.0, -1e-3, math.nan, math.inf, 1e9]))
+        mode = float(rng.integers(0, 2))
+        chi = [float(rng.choice(HOSTILE)) if rng.random() < 0.3 else 0.0 for _ in range(3)]
+        m, flags, u, energy, _, _ = (np.asarray(v, dtype=float).ravel() for v in
+                                     f(mode, float(rng.integers(0, 2)), q, chi, 0.0, ref, dt, params, sup))
+        balanced += m[0] == interface.SUP_BALANCE
+        assert math.isfinite(u[0]) and math.isfinite(energy[0]) and m[0] in (0.0, 1.0), (q, ref, dt)
+        if not all(math.isfinite(v) for v in (*q, ref[0], dt)) or dt < 0:
+            assert int(flags[0]) == F.NONFINITE and u[0] == 0.0
+        elif m[0] == interface.SUP_SWING:
+            assert abs(u[0]) <= law.limit
+    assert balanced > 50  # the balance branch was exercised

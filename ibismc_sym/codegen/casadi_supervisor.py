@@ -8,7 +8,7 @@ angle wrapped to (-pi, pi], the finiteness checks, the mode rule with hysteresis
 swinging, leave box or a fault of the balance law while balancing), the pumping law with its bounds
 and centering term, and the balance law's u (the `law` Function of ``<name>.casadi``) at the
 integral state it is stepped from: the caller's (chi, z), or at the hand-over the one its init gives
-(chi = 0, z = -e4 clamped to +-state_limit, so sigma = 0).  Inputs:
+(chi = 0, z = -e4 clamped to +-state_limit, so sigma = 0), 0 where it is not finite.  Inputs:
 
     mode     the mode before this sample (interface.SUP_SWING 0, SUP_BALANCE 1)
     fault    1 where the balance law's status at its last step had a fault bit (interface.is_fault)
@@ -140,6 +140,7 @@ def supervisor_function(synthesis: Synthesis, law: SwingUpLaw) -> Any:
     chi_b = ca.if_else(handed_over, zero3, chi)
     z_b = ca.if_else(handed_over, z_init, z)
     u_balance = balance(wq, chi_b, z_b, ref, params)[0]
+    u_balance = ca.if_else(_finite(u_balance), u_balance, 0.0)  # as the C step's u where the law is not finite
     flags = (handed_over * int(_F.HANDED_OVER) + fell_back * int(_F.FELL_BACK)
              + balance_now * int(_F.BALANCE_RAN)
              + (1 - balance_now) * (clamped * int(_F.SWING_SATURATED) + (1 - swing_ok) * int(_F.NONFINITE)))
