@@ -27,6 +27,8 @@ from ibismc_sym.analysis.handover import (
 )
 from ibismc_sym.codegen.casadi_supervisor import serialize_supervisor
 from ibismc_sym.codegen.supervisor import render_supervisor
+from ibismc_sym.controllers.supervisor import SupervisorLike
+from ibismc_sym.controllers.supervisor_casadi import CasadiSupervisor
 from ibismc_sym.simulation.swing_up_run import swing_up_metrics, swing_up_run
 from ibismc_sym.synthesis.swing_up import swing_up_law
 
@@ -67,7 +69,8 @@ def swing_up_study(synthesis: Synthesis, simulate: bool = True, backend: str = "
     simulate : bool, optional
         Run from hanging with each balance controller.
     backend : str, optional
-        The balance controllers' backend in those runs.
+        The balance controllers' backend in those runs; "casadi": the IBISMC's run is the CasADi
+        supervisor's (ibismc_sym.controllers.supervisor_casadi), the LQR's the default one's.
 
     Returns
     -------
@@ -97,11 +100,14 @@ def swing_up_study(synthesis: Synthesis, simulate: bool = True, backend: str = "
         for kind in ("ibismc", "lqr"):
             kind_region = region if kind == "ibismc" else handover_region(synthesis, kind)[0]
             chosen = backend if backend in ("python", "c", "auto") else "auto"  # the baselines have no CasADi
-            run = swing_up_run(synthesis, build_supervisor(synthesis, kind_region, kind, chosen, law),
-                               duration=RUN_DURATION)
+            supervisor: SupervisorLike = (CasadiSupervisor(synthesis, law, kind_region)
+                                          if backend == "casadi" and kind == "ibismc" else
+                                          build_supervisor(synthesis, kind_region, kind, chosen, law))
+            run = swing_up_run(synthesis, supervisor, duration=RUN_DURATION)
             records[kind] = run
             runs[kind] = {**swing_up_metrics(synthesis, run, law.target), "enter": list(kind_region.enter),
-                          "leave": list(kind_region.leave)}
+                          "leave": list(kind_region.leave),
+                          "backend": "casadi" if isinstance(supervisor, CasadiSupervisor) else chosen}
         data["from_hanging"] = {"duration_s": RUN_DURATION, "runs": runs}
         return SwingUpStudy(files, data, records)
     return SwingUpStudy(files, data)

@@ -15,13 +15,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Callable, Protocol, Sequence
 
 from ibismc_sym.controllers.base import Controller
 from ibismc_sym.core import interface
 
-__all__ = ["HandOverRegion", "Supervisor", "SwingLaw", "SWING", "BALANCE", "FLAG_BALANCE", "FLAG_HANDED_OVER",
-           "FLAG_FELL_BACK", "FLAG_SWING_SATURATED", "FLAG_NONFINITE", "supervisor_step", "swing_input", "wrap"]
+__all__ = ["HandOverRegion", "Supervisor", "SupervisorLike", "SwingLaw", "SWING", "BALANCE", "FLAG_BALANCE",
+           "FLAG_HANDED_OVER", "FLAG_FELL_BACK", "FLAG_SWING_SATURATED", "FLAG_NONFINITE", "supervisor_step",
+           "swing_input", "wrap"]
 
 SWING, BALANCE = interface.SUP_SWING, interface.SUP_BALANCE
 # The supervisor's status bits (its own: the balance law's interface.Status is unchanged), defined in
@@ -101,6 +102,53 @@ class SwingLaw:
     centering: float
     inertia: float
     driven_index: int
+
+
+class SupervisorLike(Protocol):
+    """What a supervised loop (ibismc_sym.simulation.swing_up_run) steps: `Supervisor`, or a
+    backend's (ibismc_sym.controllers.supervisor_casadi.CasadiSupervisor).
+
+    Attributes
+    ----------
+    law : SwingLaw
+    pendulum_index : int
+    mode, flags : int
+    energy_value : float
+    """
+
+    law: SwingLaw
+    pendulum_index: int
+    mode: int
+    flags: int
+    energy_value: float
+
+    def reset(self, q: Sequence[float], ref: Sequence[float] | None = None) -> int:
+        """Start swinging.
+
+        Parameters
+        ----------
+        q : sequence of floats
+        ref : sequence of floats, optional
+
+        Returns
+        -------
+        int
+        """
+
+    def step(self, q: Sequence[float], ref: Sequence[float] | None, dt: float) -> float:
+        """One sample.
+
+        Parameters
+        ----------
+        q : sequence of 4 floats
+        ref : sequence of floats or None
+        dt : float
+
+        Returns
+        -------
+        float
+            u.
+        """
 
 
 def swing_input(law: SwingLaw, q: Sequence[float], E: float, b: float) -> tuple[float, bool]:

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any, Callable, Sequence
 
 import numpy as np
 
-from ibismc_sym.controllers.supervisor import BALANCE, FLAG_HANDED_OVER, Supervisor, wrap
+from ibismc_sym.controllers.supervisor import BALANCE, FLAG_HANDED_OVER, SupervisorLike, wrap
 from ibismc_sym.simulation.closed_loop import DIVERGENCE_BOUND, RUN_DIVERGED, RUN_LEFT_DOMAIN, RUN_OK
 from ibismc_sym.simulation.metrics import settle_dwell
 from ibismc_sym.simulation.mujoco import MujocoPlant
@@ -88,7 +88,7 @@ def hanging_state(synthesis: Synthesis, pendulum_index: int) -> tuple[float, flo
     return tuple(q)  # type: ignore[return-value]
 
 
-def swing_up_run(synthesis: Synthesis, supervisor: Supervisor, *, duration: float = 10.0,
+def swing_up_run(synthesis: Synthesis, supervisor: SupervisorLike, *, duration: float = 10.0,
                  period: float | None = None, initial: Sequence[float] | None = None,
                  plant: Plant | None = None) -> SwingUpRun:
     """Run the supervised loop (the module's docstring) from `initial` (default hanging at rest).
@@ -96,7 +96,8 @@ def swing_up_run(synthesis: Synthesis, supervisor: Supervisor, *, duration: floa
     Parameters
     ----------
     synthesis : Synthesis
-    supervisor : Supervisor
+    supervisor : SupervisorLike
+        `Supervisor`, or a backend's (`CasadiSupervisor`).
     duration : float, optional
         s.
     period : float, optional
@@ -125,7 +126,7 @@ def swing_up_run(synthesis: Synthesis, supervisor: Supervisor, *, duration: floa
     return _loop(synthesis, supervisor, q0, int(round(duration / h)), h, advance)
 
 
-def swing_up_in_mujoco(synthesis: Synthesis, supervisor: Supervisor, plant: MujocoPlant, *, duration: float = 10.0,
+def swing_up_in_mujoco(synthesis: Synthesis, supervisor: SupervisorLike, plant: MujocoPlant, *, duration: float = 10.0,
                        initial: Sequence[float] | None = None) -> SwingUpRun:
     """The supervised loop against MuJoCo's own integration (ibismc_sym.simulation.mujoco), one
     controller step per MuJoCo step; the rest as `swing_up_run` (the record's pendulum angle wrapped,
@@ -134,7 +135,8 @@ def swing_up_in_mujoco(synthesis: Synthesis, supervisor: Supervisor, plant: Mujo
     Parameters
     ----------
     synthesis : Synthesis
-    supervisor : Supervisor
+    supervisor : SupervisorLike
+        `Supervisor`, or a backend's (`CasadiSupervisor`).
     plant : MujocoPlant
     duration : float, optional
         s.
@@ -156,7 +158,7 @@ def swing_up_in_mujoco(synthesis: Synthesis, supervisor: Supervisor, plant: Mujo
                  advance)
 
 
-def _loop(synthesis: Synthesis, supervisor: Supervisor, q: list[float], n_steps: int, h: float,
+def _loop(synthesis: Synthesis, supervisor: SupervisorLike, q: list[float], n_steps: int, h: float,
           advance: Callable[[list[float], float, float], list[float]]) -> SwingUpRun:
     """The sampled loop of the module's docstring, the plant's period by `advance`."""
     m = synthesis.model
