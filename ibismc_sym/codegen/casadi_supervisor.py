@@ -35,6 +35,7 @@ import casadi as ca
 
 from ibismc_sym.codegen.casadi_export import SympyToCasadi, functions
 from ibismc_sym.codegen.law import law_expressions
+from ibismc_sym.codegen.supervisor import sup_vector
 from ibismc_sym.core import interface
 from ibismc_sym.synthesis.swing_up import SwingUpLaw
 
@@ -45,25 +46,6 @@ __all__ = ["SUPERVISOR_FUNCTION", "supervisor_function", "serialize_supervisor",
 
 SUPERVISOR_FUNCTION = "supervisor"
 _F = interface.SupervisorFlag
-
-
-def sup_vector(law: SwingUpLaw, enter: tuple[float, ...], leave: tuple[float, ...]) -> list[float]:
-    """The supervisor's flat parameter vector (interface.supervisor_flat_names order).
-
-    Parameters
-    ----------
-    law : SwingUpLaw
-    enter, leave : tuple of 4 floats
-        The hand-over region's boxes.
-
-    Returns
-    -------
-    list of float
-    """
-    values = {"gain": law.gain, "energy": law.target, "limit": law.limit, "centering": law.centering,
-              "inertia": law.inertia, **{f"enter{i + 1}": v for i, v in enumerate(enter)},
-              **{f"leave{i + 1}": v for i, v in enumerate(leave)}}
-    return [float(values[n]) for n in interface.supervisor_flat_names()]
 
 
 def _finite(v: Any) -> Any:

@@ -26,11 +26,31 @@ from ibismc_sym.synthesis.swing_up import SwingUpLaw
 if TYPE_CHECKING:
     from ibismc_sym.synthesis.stages import Synthesis
 
-__all__ = ["render_supervisor", "SUPERVISOR_FLAGS"]
+__all__ = ["render_supervisor", "SUPERVISOR_FLAGS", "sup_vector"]
 
 # name, value, meaning: the supervisor's status bits, as ibismc_sym.core.interface defines them
 SUPERVISOR_FLAGS = tuple((str(f.name), int(f), interface.SUPERVISOR_FLAG_DOC[f])
                          for f in interface.SupervisorFlag if f)
+
+
+def sup_vector(law: SwingUpLaw, enter: Sequence[float], leave: Sequence[float]) -> list[float]:
+    """The supervisor's flat parameter vector (interface.supervisor_flat_names order): the law's
+    numbers and the region's boxes, what ``<name>_sup_default_params`` sets.
+
+    Parameters
+    ----------
+    law : SwingUpLaw
+    enter, leave : sequence of 4 floats
+        The hand-over region's boxes.
+
+    Returns
+    -------
+    list of float
+    """
+    values = {"gain": law.gain, "energy": law.target, "limit": law.limit, "centering": law.centering,
+              "inertia": law.inertia, **{f"enter{i + 1}": v for i, v in enumerate(enter)},
+              **{f"leave{i + 1}": v for i, v in enumerate(leave)}}
+    return [float(values[n]) for n in interface.supervisor_flat_names()]
 
 
 def render_supervisor(synthesis: Synthesis, law: SwingUpLaw, enter: Sequence[float],
@@ -69,7 +89,17 @@ def render_supervisor(synthesis: Synthesis, law: SwingUpLaw, enter: Sequence[flo
         "gain": float_literal(law.gain), "energy": float_literal(law.target), "limit": float_literal(law.limit),
         "centering": float_literal(law.centering), "inertia": float_literal(law.inertia),
         "enter": [float_literal(v) for v in enter], "leave": [float_literal(v) for v in leave],
+        "outputs": [{"name": n, "real": r, "doc": d} for n, r, d in interface.SUPERVISOR_OUTPUTS],
     }
+    flat = [float_literal(v) for v in sup_vector(law, enter, leave)]
+    assignments = interface.param_assignments(interface.SUPERVISOR_PARAM_FIELDS)
+    ctx["sup_defaults"] = [(member, flat[i]) for member, i in assignments]
+    k = 0
+    sup_py = []
+    for f in interface.SUPERVISOR_PARAM_FIELDS:  # the Python module's PARAMS: a box as a tuple
+        sup_py.append({"name": f.name, "value": flat[k] if f.length == 1 else f"({', '.join(flat[k:k + f.length])})"})
+        k += f.length
+    ctx["sup_py"] = sup_py
     py = PyPrinter(names, numpy=False)
     ctx.update(preamble_py=preamble(le, "#"), energy_py=py.doprint(law.energy), rate_py=py.doprint(law.rate_gain))
     return {f"{le.name}_supervisor.h": render("supervisor.h.j2", **ctx),

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Sequence
 from ibismc_sym.codegen import render_all
 from ibismc_sym.codegen.supervisor import render_supervisor
 from ibismc_sym.controllers.supervisor import SWING, HandOverRegion
+from ibismc_sym.core import interface
 from ibismc_sym.core.cbuild import BASE_FLAGS, build_shared
 from ibismc_sym.synthesis.swing_up import SwingUpLaw
 
@@ -63,9 +64,8 @@ class CSupervisor:
         real = ctypes.c_float if single else ctypes.c_double
         self._real = real
 
-        class Output(ctypes.Structure):
-            _fields_ = [("u", real), ("energy", real), ("mode", ctypes.c_int), ("flags", ctypes.c_int),
-                        ("status", ctypes.c_int)]
+        class Output(ctypes.Structure):  # <name>_sup_output, as core.interface lays it out
+            _fields_ = [(n, real if is_real else ctypes.c_int) for n, is_real, _ in interface.SUPERVISOR_OUTPUTS]
 
         self._Output = Output
         self._out = Output()

@@ -367,10 +367,11 @@ SUPERVISOR_PARAM_FIELDS: tuple[Field, ...] = (
     Field("enter", 4, "half-widths of the hand-over box about (r, 0, 0, 0)"),
     Field("leave", 4, "half-widths of the fall-back box"),
 )
-# <name>_sup_output's members in order (u and energy real, the others int): name, meaning.
-SUPERVISOR_OUTPUTS: tuple[tuple[str, str], ...] = (
-    ("u", "the physical input"), ("energy", "E at this sample"), ("mode", "the mode that ran (SWING 0, BALANCE 1)"),
-    ("flags", "a bit set of the supervisor's flags"), ("status", "the balance law's status (0 while swinging)"),
+# <name>_sup_output's members in order: name, whether it is a real (else an int), meaning.
+SUPERVISOR_OUTPUTS: tuple[tuple[str, bool, str], ...] = (
+    ("u", True, "the physical input"), ("energy", True, "E at this sample"),
+    ("mode", False, "the mode that ran"), ("flags", False, "a bit set of the supervisor's flags"),
+    ("status", False, "the balance law's status (0 while swinging)"),
 )
 
 

@@ -28,12 +28,12 @@ are tunable too, named ``sup_<name>`` (`sup_gain`, `sup_enter1`, ...).
 
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import io
 import json
 import math
 import os
-import re
 import shutil
 import subprocess
 import tempfile
@@ -50,6 +50,7 @@ from ibismc_sym.codegen.cloader import load_c_controller
 from ibismc_sym.codegen.estimator import estimator_parameters
 from ibismc_sym.codegen.printers import float_literal
 from ibismc_sym.core import interface
+from ibismc_sym.core.cbuild import CompileError, build_shared
 from ibismc_sym.core.errors import ExitStatus, IbismcError, UsageError
 from ibismc_sym.core.interface import Field
 from ibismc_sym.core.outputs import write_atomic
@@ -152,18 +153,19 @@ def supervised(synthesis: Synthesis, folder: Path, measured: bool = False) -> bo
 
 
 def _supervisor_defaults(folder: Path, name: str) -> list[str]:
-    """The supervisor's default parameters as the generated C sets them (`<name>_sup_default_params`),
-    as printed literals in interface.supervisor_flat_names() order."""
-    text = (Path(folder) / f"{name}_supervisor.c").read_text()
-    out = []
-    for f in interface.SUPERVISOR_PARAM_FIELDS:
-        for i in range(f.length):
-            member = f"{f.name}[{i}]" if f.length > 1 else f.name
-            m = re.search(rf"sp->{re.escape(member)} = {name.upper()}_SUP_R\(([^)]*)\);", text)
-            if m is None:
-                raise FmuError(f"{folder / (name + '_supervisor.c')}: no default for {member}: write the code again")
-            out.append(m.group(1))
-    return out
+    """The supervisor's default parameters as the folder's C sets them (`<name>_sup_default_params`,
+    called through ctypes: the values, never the text), as literals in interface.supervisor_flat_names()
+    order."""
+    files = {f: (Path(folder) / f).read_bytes()
+             for f in (f"{name}.c", f"{name}.h", f"{name}_supervisor.c", f"{name}_supervisor.h")}
+    try:
+        lib = ctypes.CDLL(str(build_shared(files, [f"{name}.c", f"{name}_supervisor.c"], f"libsupdefaults{name}")))
+    except (CompileError, OSError) as err:
+        raise FmuError(f"{folder}: the supervisor's C does not build: {err}") from None
+    # <name>_sup_params holds reals only (interface.SUPERVISOR_PARAM_FIELDS): an array of doubles
+    values = (ctypes.c_double * len(interface.supervisor_flat_names()))()
+    getattr(lib, f"{name}_sup_default_params")(values)
+    return [float_literal(float(v)) for v in values]
 
 
 def variables(synthesis: Synthesis, folder: Path, measured: bool = False) -> tuple[list[dict], list[int], list[str]]:
