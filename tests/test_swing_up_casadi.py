@@ -125,3 +125,30 @@ def test_finite_under_hostile_inputs(synthesis):
         elif m[0] == interface.SUP_SWING:
             assert abs(u[0]) <= law.limit
     assert balanced > 50  # the balance branch was exercised
+
+
+def test_every_backend_reads_the_one_contract(synthesis):
+    """The modes, flags, parameters and output record of core.interface, in the C header, the
+    generated Python module, the Python supervisor and the CasADi graph's parameter vector."""
+    from ibismc_sym.codegen.pyloader import module_from_source
+    from ibismc_sym.codegen.supervisor import render_supervisor
+    from ibismc_sym.controllers import supervisor as py
+    law = swing_up_law(synthesis.model)
+    name, upper = synthesis.model.name, synthesis.model.name.upper()
+    files = render_supervisor(synthesis, law, REGION.enter, REGION.leave)
+    header = files[f"{name}_supervisor.h"]
+    module = module_from_source(files[f"{name}_supervisor.py"], f"{name}_supervisor_contract")
+    for flag in interface.SupervisorFlag:
+        if flag:
+            assert f"#define {upper}_SUP_{flag.name} {int(flag)} " in header
+            assert getattr(module, str(flag.name)) == int(flag)
+    assert (py.FLAG_BALANCE, py.FLAG_HANDED_OVER, py.FLAG_FELL_BACK, py.FLAG_SWING_SATURATED, py.FLAG_NONFINITE) == (
+        F.BALANCE_RAN, F.HANDED_OVER, F.FELL_BACK, F.SWING_SATURATED, F.NONFINITE)
+    assert (module.SWING, module.BALANCE, py.SWING, py.BALANCE) == (interface.SUP_SWING, interface.SUP_BALANCE) * 2
+    body = header[header.index("} " + name + "_sup_state;"):header.index(f"}} {name}_sup_output;")]
+    assert [line.split()[1].rstrip(";") for line in body.splitlines()[3:]] == [
+        n for n, _, _ in interface.SUPERVISOR_OUTPUTS]
+    assert list(module.PARAMS) == [f.name for f in interface.SUPERVISOR_PARAM_FIELDS]
+    flat = sup_vector(law, REGION.enter, REGION.leave)
+    assert len(flat) == supervisor_function(synthesis, law).size1_in(8) == len(interface.supervisor_flat_names())
+    assert flat[:5] == [law.gain, law.target, law.limit, law.centering, law.inertia] and flat[5:9] == list(REGION.enter)
