@@ -124,8 +124,8 @@ def plot_outputs(runs: Mapping[str, SimResult], folder: Path, names: Mapping[str
     return paths
 
 
-def plot_swing_up(runs: Mapping[str, Any], folder: Path, coords: Sequence[tuple[int, str, float]],
-                  u_label: str, fname: str = "swing_up.png") -> Path:
+def plot_swing_up(runs: Mapping[str, Any], folder: Path, coords: Sequence[tuple[int, str, str, float]],
+                  u_name: tuple[str, str], fname: str = "swing_up.png") -> Path:
     """The runs from hanging (ibismc_sym.simulation.swing_up_run.SwingUpRun), one per balance
     controller: the pendulum, the driven coordinate and u over time, each hand-over dotted.
 
@@ -134,9 +134,10 @@ def plot_swing_up(runs: Mapping[str, Any], folder: Path, coords: Sequence[tuple[
     runs : mapping of str to SwingUpRun
         By balance controller's kind (its style and label from `STYLES` and `LABELS`).
     folder : pathlib.Path
-    coords : sequence of (int, str, float)
-        Each drawn coordinate: its index in q, its axis label, its factor to display units.
-    u_label : str
+    coords : sequence of (int, str, str, float)
+        Each drawn coordinate: its index in q, its display name and unit, its factor to display units.
+    u_name : (str, str)
+        The input's display name and unit.
     fname : str, optional
 
     Returns
@@ -147,14 +148,14 @@ def plot_swing_up(runs: Mapping[str, Any], folder: Path, coords: Sequence[tuple[
     fig, axes = plt.subplots(len(coords) + 1, 1, figsize=(9, 2.4 * (len(coords) + 1)), sharex=True)
     for name, run in runs.items():
         style = {**_style(name), "lw": 1.0}
-        for ax, (col, label, scale) in zip(axes, coords):
+        for ax, (col, coord, unit, scale) in zip(axes, coords):
             ax.plot(run.t, run.q[:, col] * scale, label=LABELS.get(name, name), **style)
-            ax.set_ylabel(label)
+            ax.set_ylabel(_label(coord, unit))
         axes[-1].plot(run.t, run.u, label=LABELS.get(name, name), **style)
         for k in run.hand_overs:
             for ax in axes:
                 ax.axvline(run.t[k], color=style.get("color", "k"), lw=0.8, ls=":")
-    axes[-1].set_ylabel(u_label)
+    axes[-1].set_ylabel(_label(*u_name))
     axes[-1].set_xlabel("time t [s]")
     axes[0].set_title("from hanging at rest: swing-up, hand-over (dotted), balance")
     axes[0].legend(loc="best", fontsize=9)

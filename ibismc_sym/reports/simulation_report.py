@@ -77,11 +77,9 @@ def write_simulation_report(synthesis: Synthesis, runs: ClosedLoopRuns, folder: 
         key = {0: "p1", 2: "p2"}
         angle = {0: runs.p1_is_angle, 2: runs.p2_is_angle}
         names = synthesis.model.state_names
-        coords = [(i, plots._label(st["names"][key[i]], "°" if angle[i] else st["units"][key[i]]),
-                   plots.angle_scale(angle[i]))
+        coords = [(i, st["names"][key[i]], "°" if angle[i] else st["units"][key[i]], plots.angle_scale(angle[i]))
                   for i in (names.index(swing_up.data["pendulum"]), names.index(swing_up.data["driven"]))]
-        u_label = plots._label(st["names"]["u"], st["units"]["u"])
-        pngs.append(plots.plot_swing_up(swing_up.runs, folder, coords, u_label))
+        pngs.append(plots.plot_swing_up(swing_up.runs, folder, coords, (st["names"]["u"], st["units"]["u"])))
     write_atomic(folder / "report.md", simulation_markdown(synthesis, runs, [p.name for p in pngs],
                                                            swing_up.data if swing_up is not None else None))
     return out
