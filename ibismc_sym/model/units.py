@@ -17,6 +17,7 @@ from __future__ import annotations
 import functools
 import math
 import re
+import sys
 from typing import Any
 
 from ibismc_sym.model.expressions import ExpressionError, parse_number
@@ -157,7 +158,16 @@ def unit_registry() -> Any:
     pint.UnitRegistry
         Built on first use (about a second: only a file or a log that writes a unit pays it).
     """
-    import pint  # a file with units only: pint's import and registry cost about a second
+    if "pint" not in sys.modules and "dask" not in sys.modules:
+        # pint imports dask (0.3 s) where it is installed, to accept dask arrays; the tool hands
+        # pint plain floats only, so dask is hidden from pint's import (`find_spec` answers None
+        # for a module that sys.modules maps to None) and stays importable afterwards
+        sys.modules["dask"] = None  # type: ignore[assignment]
+        try:
+            import pint  # a file with units only: pint's import and registry cost about half a second
+        finally:
+            del sys.modules["dask"]
+    import pint
     return pint.UnitRegistry()
 
 

@@ -73,10 +73,11 @@ def _roots(base: sympy.Expr, symbol: sympy.Symbol, lo: float, hi: float) -> list
         return []
     v = v.real
     found = [float(g) for g, y in zip(grid, v) if y == 0.0]
-    # scipy.optimize's import costs 0.5-1 s: paid only where a denominator changes sign in the box
-    import scipy.optimize
     for i in np.flatnonzero(np.sign(v[:-1]) * np.sign(v[1:]) < 0):
         if np.isfinite(v[i]) and np.isfinite(v[i + 1]):
+            # scipy.optimize's import costs 0.5-1 s: paid only where a denominator changes sign in
+            # the box (no bundled example's does)
+            import scipy.optimize
             try:
                 found.append(float(scipy.optimize.brentq(lambda s: float(f(s)), grid[i], grid[i + 1])))
             except (ValueError, RuntimeError):
