@@ -3,7 +3,8 @@
 The templates live in the repository's top-level templates/ folder, which the
 package build maps to the package `ibismc_sym.templates` (pyproject.toml);
 jinja2's PackageLoader reads them from that package, so an installed wheel finds
-them as a checkout does.
+them as a checkout does.  The compiled templates are cached in the tool's cache folder
+(`ibismc_sym.core.cbuild.cache_dir`), by the sha1 of each template's source.
 """
 
 from __future__ import annotations
@@ -12,6 +13,9 @@ import functools
 from typing import Callable, Mapping
 
 import jinja2
+import jinja2.bccache
+
+from ibismc_sym.core.cbuild import cache_dir
 
 __all__ = ["TEMPLATE_PACKAGE", "environment", "render"]
 
@@ -28,6 +32,7 @@ def environment() -> jinja2.Environment:
     """
     env = jinja2.Environment(
         loader=jinja2.PackageLoader(TEMPLATE_PACKAGE, ""),
+        bytecode_cache=_bytecode_cache(),
         undefined=jinja2.StrictUndefined,
         keep_trailing_newline=True,
         trim_blocks=True,
@@ -36,6 +41,28 @@ def environment() -> jinja2.Environment:
     )
     env.filters["chomp"] = _chomp
     return env
+
+
+class _Bytecode(jinja2.FileSystemBytecodeCache):
+    """jinja2's cache of compiled templates (keyed by each template's source), which a folder that
+    cannot be written only leaves unfilled."""
+
+    def dump_bytecode(self, bucket: jinja2.bccache.Bucket) -> None:
+        try:
+            super().dump_bytecode(bucket)
+        except OSError:
+            pass
+
+
+def _bytecode_cache() -> jinja2.BytecodeCache | None:
+    """Compiling the code generators' templates costs 0.2-0.3 s a command; their compiled form is kept
+    in the tool's cache folder, where it can be made."""
+    folder = cache_dir() / "templates"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return None
+    return _Bytecode(str(folder))
 
 
 def _chomp(text: str) -> str:

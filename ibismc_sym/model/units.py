@@ -20,6 +20,7 @@ import re
 import sys
 from typing import Any
 
+from ibismc_sym.core.cbuild import cache_dir
 from ibismc_sym.model.expressions import ExpressionError, parse_number
 from ibismc_sym.model.names import closest
 
@@ -156,7 +157,8 @@ def unit_registry() -> Any:
     Returns
     -------
     pint.UnitRegistry
-        Built on first use (about a second: only a file or a log that writes a unit pays it).
+        Built on first use (about half a second: only a file or a log that writes a unit pays it), from
+        pint's cache of its definitions in the tool's cache folder where it can be written.
     """
     if "pint" not in sys.modules and "dask" not in sys.modules:
         # pint imports dask (0.3 s) where it is installed, to accept dask arrays; the tool hands
@@ -168,7 +170,11 @@ def unit_registry() -> Any:
         finally:
             del sys.modules["dask"]
     import pint
-    return pint.UnitRegistry()
+    try:
+        # pint's own cache of its parsed definitions (0.06 s instead of 0.2 s), in the tool's cache folder
+        return pint.UnitRegistry(cache_folder=cache_dir() / "pint")
+    except Exception:  # noqa: BLE001 -- an unwritable folder or a half-written cache file: parse them anew
+        return pint.UnitRegistry()
 
 
 def quantity(text: str) -> Quantity:

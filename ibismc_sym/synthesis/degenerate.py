@@ -35,8 +35,19 @@ def _names(symbols: set[sympy.Basic], values: Mapping[sympy.Symbol, float]) -> s
     return ", ".join(parts)
 
 
-def _vanishing_factors(expr: sympy.Expr, values: Mapping[sympy.Symbol, sympy.Expr]) -> list[sympy.Expr]:
-    """Factors of expr's denominators (bases of negative powers) that are identically 0 with the values."""
+def _vanishes(factor: sympy.Expr, values: Mapping[sympy.Symbol, sympy.Expr]) -> bool:
+    numeric = factor.xreplace(values)
+    if numeric.is_number:
+        return bool(numeric.is_zero)
+    verdict = zero_test(numeric)
+    return verdict is not None and verdict.zero
+
+
+def _vanishing_factors(expr: sympy.Expr, values: Mapping[sympy.Symbol, sympy.Expr],
+                       known: dict[sympy.Expr, bool] | None = None) -> list[sympy.Expr]:
+    """Factors of expr's denominators (bases of negative powers) that are identically 0 with the values;
+    `known` keeps each factor's verdict for the next expression (a design's share their factors)."""
+    known = {} if known is None else known
     found = []
     for power in expr.atoms(sympy.Pow):
         if not power.exp.is_negative:
@@ -44,23 +55,24 @@ def _vanishing_factors(expr: sympy.Expr, values: Mapping[sympy.Symbol, sympy.Exp
         for factor in sympy.Mul.make_args(power.base):
             if factor.is_number or factor in found:
                 continue
-            numeric = factor.xreplace(values)
-            if numeric.is_number:
-                vanishes = bool(numeric.is_zero)
-            else:
-                verdict = zero_test(numeric)
-                vanishes = verdict is not None and verdict.zero
-            if vanishes:
+            if factor not in known:
+                known[factor] = _vanishes(factor, values)
+            if known[factor]:
                 found.append(factor)
     return found
 
 
-def _bad_atoms(expr: sympy.Expr, values: Mapping[sympy.Symbol, sympy.Expr]) -> list[sympy.Expr]:
+def _bad_atoms(expr: sympy.Expr, values: Mapping[sympy.Symbol, sympy.Expr],
+               known: dict[sympy.Expr, bool] | None = None) -> list[sympy.Expr]:
     """The powers and function values of expr that are infinite or undefined with the values: sums and
-    products of finite terms are finite, so these are the only places zoo or nan can arise."""
+    products of finite terms are finite, so these are the only places zoo or nan can arise; `known`
+    keeps each atom's verdict for the next expression."""
+    known = {} if known is None else known
     bad = []
     for atom in expr.atoms(sympy.Pow, sympy.Function):
-        if atom.free_symbols & values.keys() and _bad(atom.xreplace(values)):
+        if atom not in known:
+            known[atom] = bool(atom.free_symbols & values.keys()) and _bad(atom.xreplace(values))
+        if known[atom]:
             bad.append(atom)
     return bad
 
@@ -89,12 +101,14 @@ def check_finite(exprs: Mapping[str, sympy.Expr], model: Model, where: str,
         Of type `error`, naming the expression, the vanishing factor and the parameters in it.
     """
     numbers = {k: sympy.sympify(v) for k, v in {**model.parameter_values(), **(values or {})}.items()}
+    vanishing: dict[sympy.Expr, bool] = {}
+    infinite: dict[sympy.Expr, bool] = {}
     for name, expr in exprs.items():
         expr = sympy.sympify(expr)
         if _bad(expr):
             raise error(f"{where}: {name} = {plain(expr)} is infinite or undefined for every value of the parameters "
                         "(a division by an expression that is identically 0)")
-        factors = _vanishing_factors(expr, numbers)
+        factors = _vanishing_factors(expr, numbers, vanishing)
         if factors:
             params = set().union(*(f.free_symbols for f in factors)) & set(numbers)
             states = set().union(*(f.free_symbols for f in factors)) - set(numbers)
@@ -103,7 +117,7 @@ def check_finite(exprs: Mapping[str, sympy.Expr], model: Model, where: str,
             raise error(f"{where}: {name} divides by {plain(factors[0])}, which is 0{culprit}{also}: the model "
                         "degenerates with these parameter values (a mass, inertia or length of 0, or parameters "
                         "that cancel)")
-        bad = _bad_atoms(expr, numbers)
+        bad = _bad_atoms(expr, numbers, infinite)
         if bad:
             raise error(f"{where}: {name} is infinite or undefined with these parameter values: {plain(bad[0])} with "
                         f"{_names(bad[0].free_symbols & set(numbers), numbers)}")

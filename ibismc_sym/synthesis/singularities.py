@@ -56,11 +56,10 @@ class Removable:
     limit: float  # estimate from nearby points
 
 
-def _univariate_denominators(expr: sympy.Expr, symbol: sympy.Symbol) -> list[sympy.Expr]:
-    """Bases of negative powers in expr (and cos(a) of each tan(a)) that depend on symbol alone."""
+def _denominators(expr: sympy.Expr) -> list[sympy.Expr]:
+    """Bases of negative powers in expr, and cos(a) of each tan(a)."""
     bases = [p.base for p in expr.atoms(sympy.Pow) if p.exp.is_negative]
-    bases += [sympy.cos(t.args[0]) for t in expr.atoms(sympy.tan)]
-    return [b for b in bases if b.free_symbols == {symbol}]
+    return bases + [sympy.cos(t.args[0]) for t in expr.atoms(sympy.tan)]
 
 
 def _roots(base: sympy.Expr, symbol: sympy.Symbol, lo: float, hi: float) -> list[float]:
@@ -118,10 +117,14 @@ def sample_points(exprs: Sequence[sympy.Expr], symbols: Sequence[sympy.Symbol],
     axis[rng.integers(0, n, random), np.arange(random)] = 0.0
     columns.append(axis)
     seen: set[tuple[int, float]] = set()
+    roots: dict[tuple[sympy.Expr, int], list[float]] = {}  # the expressions share their denominators
     for expr in exprs:
+        bases = [(b, b.free_symbols) for b in _denominators(sympy.sympify(expr))]
         for i, s in enumerate(symbols):
-            for base in _univariate_denominators(sympy.sympify(expr), s):
-                for root in _roots(base, s, lo[i], hi[i]):
+            for base in [b for b, free in bases if free == {s}]:
+                if (base, i) not in roots:
+                    roots[base, i] = _roots(base, s, lo[i], hi[i])
+                for root in roots[base, i]:
                     if (i, round(root, 12)) in seen:
                         continue
                     seen.add((i, round(root, 12)))
