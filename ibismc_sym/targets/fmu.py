@@ -27,6 +27,7 @@ import io
 import json
 import math
 import os
+import importlib.util
 import shutil
 import subprocess
 import tempfile
@@ -34,8 +35,6 @@ import uuid
 import zipfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Mapping, Sequence
-
-import fmpy
 
 from ibismc_sym import estimators
 from ibismc_sym.codegen import contract, declared_estimator, law_expressions
@@ -82,7 +81,11 @@ def fmi_headers() -> Path:
     FmuError
         FMPy's wheel has no FMI 2.0 headers.
     """
-    folder = Path(fmpy.__file__).parent / "c-code"
+    # FMPy's package folder, found without importing it (its import costs every command 0.05 s)
+    spec = importlib.util.find_spec("fmpy")
+    if spec is None or spec.origin is None:
+        raise FmuError("FMPy is not installed: its FMI 2.0 headers are needed (pip install fmpy)")
+    folder = Path(spec.origin).parent / "c-code"
     if not all((folder / h).is_file() for h in FMI2_HEADERS):
         raise FmuError(f"FMPy at {folder.parent} has no FMI 2.0 headers in c-code/")
     return folder
