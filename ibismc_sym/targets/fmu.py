@@ -23,11 +23,11 @@ outputs those of the call), and the estimator's parameters are tunable too, name
 from __future__ import annotations
 
 import hashlib
+import importlib.util
 import io
 import json
 import math
 import os
-import importlib.util
 import shutil
 import subprocess
 import tempfile
