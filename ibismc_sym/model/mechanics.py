@@ -256,7 +256,11 @@ def _check_roles(names: Sequence[str], v: Sequence[sympy.Symbol], q: Sequence[sy
         raise MechanicsProblem("input", f"not in the method's class: the input on {names[k]} does not reach "
                                f"{names[1]}'' (the kinetic energy couples the coordinates only through "
                                f"d2T/d{_name(v[0])}d{_name(v[1])} = 0)", method=True)
-    ratio = sympy.simplify(g[0] / g[1])
+    ratio = g[0] / g[1]
+    if ratio.free_symbols & {q[0], v[0], v[1]}:
+        # simplify never adds a symbol: only a ratio that names one outside p2 needs it (to see
+        # whether the symbol cancels), not every model's
+        ratio = sympy.simplify(ratio)
     outside = sorted(_name(s_) for s_ in ratio.free_symbols & {q[0], v[0], v[1]})
     if outside:
         n1, n2 = (_name(vv) for vv in v)

@@ -130,19 +130,25 @@ def compact(expr: sympy.Expr) -> sympy.Expr:
     # 0.25 s on the DC-motor cart's H1): it starts from the cheapest of a few rational forms.
     rational = sympy.cancel(sympy.together(expr))
     cheap = [expr, rational, sympy.factor_terms(rational)]
-    smallest = min(cheap, key=_size)
-    if _size(smallest)[0] > SIMPLIFY_MAX_OPS:
+    sizes: dict[sympy.Expr, tuple[int, int]] = {}  # a candidate is often another's equal: sized once
+    smallest = min(cheap, key=lambda c: _size(c, sizes))
+    if _size(smallest, sizes)[0] > SIMPLIFY_MAX_OPS:
         return smallest
     simplified = sympy.simplify(smallest)
     candidates = [simplified, sympy.factor_terms(simplified), sympy.factor(simplified), sympy.cancel(simplified),
                   *cheap]
     if isinstance(simplified, sympy.Add):
         candidates += [_factored_by(simplified, f) for f in _trig_atoms(simplified)]
-    return min((c for c in candidates if c is not None), key=_size)
+    return min((c for c in candidates if c is not None), key=lambda c: _size(c, sizes))
 
 
-def _size(expr: sympy.Expr) -> tuple[int, int]:
-    return sympy.count_ops(expr), len(str(expr))
+def _size(expr: sympy.Expr, known: dict[sympy.Expr, tuple[int, int]] | None = None) -> tuple[int, int]:
+    if known is not None and expr in known:
+        return known[expr]
+    size = sympy.count_ops(expr), len(str(expr))
+    if known is not None:
+        known[expr] = size
+    return size
 
 
 def bounded_simplify(expr: sympy.Expr) -> sympy.Expr:

@@ -6,6 +6,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from threadpoolctl import threadpool_limits
+
 from ibismc_sym.analysis.linearization.linearize import closed_loop_linearization, lqr_linearization
 from ibismc_sym.analysis.linearization.loop import LinearizationError
 from ibismc_sym.analysis.linearization.modes import slowest_mode_warning
@@ -24,9 +26,14 @@ from ibismc_sym.synthesis.stages import Synthesis
 __all__ = ["linearization_dict", "sampled_dict", "sampled_period_warning", "CHECKED_RATES_HZ"]
 
 CHECKED_RATES_HZ = (1000.0, 100.0)  # the rates issue 29 names, checked beside the model's own
+# The matrices here are 4x4 to 9x9: OpenBLAS's threads only add their wake-ups to each call (an
+# expm of the sampled loop took 0.7 ms of CPU with two threads, 0.02 ms with one), so the
+# analyses run on one
+_ONE_THREAD = threadpool_limits.wrap(limits=1, user_api="blas")
 
 
 @per_synthesis
+@_ONE_THREAD
 def linearization_dict(s: Synthesis) -> dict[str, Any]:
     """The closed loop linearized at the equilibrium, IBISMC and LQR.
 
@@ -96,6 +103,7 @@ def _one(loop, periods) -> dict[str, Any]:
 
 
 @per_synthesis
+@_ONE_THREAD
 def sampled_dict(s: Synthesis) -> dict[str, Any]:
     """The sampled-data statement: the longest controller period for which the sampled loop at rest
     is stable, IBISMC and LQR, and the certificate's V checked on the sampled loop.
