@@ -89,3 +89,23 @@ def test_slowest_settling_rate_needs_every_faster_rate_to_settle():
     assert slowest_settling_rate(rates, [True, True, False, True, True]) == 500
     assert slowest_settling_rate(rates[::-1], [True, True, False, True, True][::-1]) == 500  # any order
     assert slowest_settling_rate(rates, [False, True, True, True, True]) is None
+
+
+@pytest.mark.slow
+def test_tune_with_an_evaluation_budget_gives_the_same_gains_twice(tmp_path):
+    """--evaluations: no wall time in the budget, so the same file and seed give the same gains."""
+    gains = []
+    for k in range(2):
+        out = tmp_path / str(k)
+        assert main(["tune", str(MODELS / "sim_linear.yaml"), "-o", str(out), "--evaluations", "40", "--seed", "2",
+                     "-q"]) == 0
+        data = json.loads((out / "sim_linear" / "tune.json").read_text())
+        assert data["evaluations"] <= 40 + 1  # and the written gains judged again
+        assert data["command"].endswith("--evaluations 40 --seed 2") and data["budget_s"] is None
+        gains.append(data["gains_after"])
+    assert gains[0] == gains[1]
+
+
+def test_tune_refuses_a_bad_evaluation_budget(tmp_path, capsys):
+    assert main(["tune", str(MODELS / "sim_linear.yaml"), "-o", str(tmp_path), "--evaluations", "0"]) == 2
+    assert "--evaluations" in capsys.readouterr().err

@@ -14,7 +14,8 @@ from ibismc_sym.reports.console import Progress, tune_progress
 from ibismc_sym.reports.tune_report import write_tune_outputs
 from ibismc_sym.synthesis.stages import synthesize_file
 
-__all__ = ["TUNE_DESCRIPTION", "tune_options", "run_tune", "parse_grid", "MAX_GRID_STARTS"]
+__all__ = ["TUNE_DESCRIPTION", "tune_options", "run_tune", "parse_grid", "MAX_GRID_STARTS", "DEFAULT_BUDGET_S",
+           "search_budget"]
 
 TUNE_DESCRIPTION = (
     "Search the gains of the model's IBISMC on its scenarios (starts, parameter error, rates, disturbances, "
@@ -23,6 +24,7 @@ TUNE_DESCRIPTION = (
     "share of a grid of starts over the scenario box that settle on the nominal plant and on each parameter "
     "draw (the region of attraction, under the input limit), beside LQR's share of the same grid.")
 MAX_GRID_STARTS = 10_000  # a grid beyond this is a typing mistake, not a tune that ends
+DEFAULT_BUDGET_S = 240.0  # the wall-time budget when neither --budget nor --evaluations is given
 
 
 def tune_options(p: argparse.ArgumentParser) -> None:
@@ -33,8 +35,12 @@ def tune_options(p: argparse.ArgumentParser) -> None:
     p : argparse.ArgumentParser
         The command's parser (`ibismc_sym.cli.COMMANDS`).
     """
-    p.add_argument("--budget", type=float, default=240.0, metavar="SECONDS",
-                   help="wall-time budget of the search (default 240 s), kept within 10%%")
+    p.add_argument("--budget", type=float, default=None, metavar="SECONDS",
+                   help=f"wall-time budget of the search (default {DEFAULT_BUDGET_S:g} s without --evaluations), "
+                        "kept within 10%%")
+    p.add_argument("--evaluations", type=int, default=None, metavar="N",
+                   help="stop after N gain sets instead of a wall time: the same file, seed and N give the same "
+                        "gains on any machine, however loaded (with --budget too, whichever comes first)")
     p.add_argument("--seed", type=int, default=0, help="seed of the search (default 0)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on a dask.distributed scheduler (tcp://host:port)")
     p.add_argument("--low-noise", action="store_true",
@@ -89,6 +95,39 @@ def _grow_share(text: str) -> float:
     return share
 
 
+def search_budget(budget: float | None, evaluations: int | None) -> tuple[float, int | None]:
+    """The search's wall-time budget and its number of gain sets, from ``--budget`` and ``--evaluations``.
+
+    A wall time makes the result depend on the machine's speed and load (a loaded machine fits fewer
+    steps); a number of evaluations does not, so with ``--evaluations`` alone the wall time is
+    unlimited.
+
+    Parameters
+    ----------
+    budget : float or None
+        ``--budget``, s (None: `DEFAULT_BUDGET_S` without ``evaluations``, else unlimited).
+    evaluations : int or None
+        ``--evaluations``.
+
+    Returns
+    -------
+    tuple
+        (seconds, possibly inf; gain sets or None).
+
+    Raises
+    ------
+    UsageError
+        A budget that is not a positive number of seconds, or evaluations below 1.
+    """
+    if budget is not None and not budget > 0:
+        raise UsageError("--budget must be a positive number of seconds")
+    if evaluations is not None and evaluations < 1:
+        raise UsageError("--evaluations must be a positive number of gain sets")
+    if budget is None:
+        budget = math.inf if evaluations is not None else DEFAULT_BUDGET_S
+    return float(budget), evaluations
+
+
 def run_tune(args: argparse.Namespace) -> int:
     """`ibismc-synth tune MODEL.yaml`: the robust gain search.
 
@@ -100,8 +139,8 @@ def run_tune(args: argparse.Namespace) -> int:
     -------
     int
     """
-    if not args.budget > 0:
-        raise UsageError("--budget must be a positive number of seconds")
+    budget, evaluations = search_budget(args.budget, getattr(args, "evaluations", None))
+    args.budget, args.evaluations = budget, evaluations  # as the outputs record the command
     objective = getattr(args, "objective", "scenarios")
     if objective not in OBJECTIVES:
         raise UsageError(f"--objective {objective}: choose one of {', '.join(OBJECTIVES)}")
@@ -114,10 +153,12 @@ def run_tune(args: argparse.Namespace) -> int:
     report = Progress(args.quiet)
     synthesis = synthesize_file(args.model, progress=report)
     what = "" if objective == "scenarios" else f", objective {objective} on a {'x'.join(map(str, grid or GRID))} grid"
-    report(f"tuning (budget {args.budget:g} s, seed {args.seed}{', low noise' if args.low_noise else ''}{what})")
-    bar = tune_progress(args.budget, args.quiet)
+    limit = " and ".join(([f"{evaluations} gain sets"] if evaluations is not None else [])
+                         + ([f"{budget:g} s"] if math.isfinite(budget) else []))
+    report(f"tuning (budget {limit}, seed {args.seed}{', low noise' if args.low_noise else ''}{what})")
+    bar = tune_progress(budget, args.quiet, evaluations)
     try:
-        result = tune(synthesis, budget_s=args.budget, seed=args.seed, scheduler=args.scheduler,
+        result = tune(synthesis, budget_s=budget, seed=args.seed, scheduler=args.scheduler, max_evaluations=evaluations,
                       progress=bar.update if bar else None, low_noise=args.low_noise, objective=objective,
                       grid=grid, grow=grow)
     finally:

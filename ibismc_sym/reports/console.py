@@ -90,14 +90,19 @@ class TuneProgress:
     Parameters
     ----------
     budget : float
-        The search's budget, s.
+        The search's budget, s (inf: none).
+    evaluations : int, optional
+        Its budget in gain sets: the bar counts them instead of seconds.
     """
 
-    def __init__(self, budget: float):
+    def __init__(self, budget: float, evaluations: int | None = None):
         self.bar = None
         self.last = -math.inf
+        self.by_count = evaluations is not None
         if sys.stderr.isatty():
-            self.bar = tqdm(total=round(budget), unit="s", desc="tuning", leave=False, file=sys.stderr)
+            total = evaluations if evaluations is not None else (round(budget) if math.isfinite(budget) else None)
+            self.bar = tqdm(total=total, unit="sets" if self.by_count else "s", desc="tuning", leave=False,
+                            file=sys.stderr)
 
     def update(self, best: dict) -> None:
         """Show the best so far.
@@ -112,7 +117,8 @@ class TuneProgress:
         text = (f"best so far: objective {best['J']:.5g}, {held}settled {100 * best['settled']:.0f}%, worst settling "
                 f"{best['worst_settle']:.2f} s, TV(u) {best['tv']:.3g}, {best['evaluations']} gain sets")
         if self.bar is not None:
-            self.bar.n = min(self.bar.total, round(best["elapsed_s"]))
+            done = best["evaluations"] if self.by_count else round(best["elapsed_s"])
+            self.bar.n = done if self.bar.total is None else min(self.bar.total, done)
             self.bar.set_postfix_str(text, refresh=True)
         elif best["elapsed_s"] - self.last >= 30.0:
             self.last = best["elapsed_s"]
@@ -124,7 +130,7 @@ class TuneProgress:
             self.bar.close()
 
 
-def tune_progress(budget: float, quiet: bool) -> TuneProgress | None:
+def tune_progress(budget: float, quiet: bool, evaluations: int | None = None) -> TuneProgress | None:
     """The search's progress, or None when quiet.
 
     Parameters
@@ -132,9 +138,11 @@ def tune_progress(budget: float, quiet: bool) -> TuneProgress | None:
     budget : float
         The search's budget, s.
     quiet : bool
+    evaluations : int, optional
+        Its budget in gain sets.
 
     Returns
     -------
     TuneProgress or None
     """
-    return None if quiet else TuneProgress(budget)
+    return None if quiet else TuneProgress(budget, evaluations)

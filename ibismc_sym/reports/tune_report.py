@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import io
+import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -106,12 +107,17 @@ def write_tune_outputs(synthesis: Synthesis, result: TuneResult, folder: Path, a
     png = plot_convergence(result.history, folder / "tune_convergence.png")
     low_noise = getattr(args, "low_noise", False)
     objective = getattr(args, "objective", "scenarios")
-    command = (f"ibismc-synth tune {Path(m.path).name} --budget {args.budget:g} --seed {args.seed}"
+    # the budget as the search had it: seconds (inf: none) and, with --evaluations, gain sets
+    budget, evaluations = float(args.budget), getattr(args, "evaluations", None)
+    limit = ((f" --evaluations {evaluations}" if evaluations is not None else "")
+             + (f" --budget {budget:g}" if math.isfinite(budget) else ""))
+    command = (f"ibismc-synth tune {Path(m.path).name}{limit} --seed {args.seed}"
                + (" --low-noise" if low_noise else "")
                + (f" --objective {objective}" if objective != "scenarios" else "")
                + (f" --grid {args.grid}" if getattr(args, "grid", None) else "")
                + (f" --grow-box {args.grow_box}" if getattr(args, "grow_box", None) else ""))
-    data = {"model": m.name, "command": command, "budget_s": args.budget, "seed": args.seed, "low_noise": low_noise,
+    data = {"model": m.name, "command": command, "budget_s": budget if math.isfinite(budget) else None,
+            "evaluations_budget": evaluations, "seed": args.seed, "low_noise": low_noise,
             "objective": objective, "region": result.region,
             "wall_s": result.wall_s, "evaluations": result.evaluations, "scenarios": result.n_scenarios,
             "gains_before": {n: float(m.gains[n]) for n in GAIN_NAMES}, "gains_after": written,
