@@ -1,6 +1,6 @@
 """From MuJoCo's logs back to a controller that runs in MuJoCo: identify, tune, run, beside the truth.
 
-    .venv/bin/python bench/identify_mujoco_loop.py [--budget 60] [--n1 9] [--n2 11] [--json FILE]
+    .venv/bin/python bench/identify_mujoco_loop.py [--evaluations 320 | --budget 60] [--n1 9] [--n2 11] [--json FILE]
 
 The plant is examples/mujoco/cart_pole.xml, integrated by MuJoCo.  Three model files of it:
 
@@ -12,7 +12,9 @@ The plant is examples/mujoco/cart_pole.xml, integrated by MuJoCo.  Three model f
   pendulum hanging under a chirp of the cart's force (2 N, 0.5 to 5 Hz), read through encoders
   (4096 counts per turn, 2.275e-5 m per count, white noise), the second log held out.
 
-Each is tuned by `ibismc-synth tune --budget B --seed 0` on its own scenarios, and the tuned
+Each is tuned by `ibismc-synth tune --evaluations N --seed 0` on its own scenarios (a budget in gain
+sets, so that the same file gives the same gains however loaded the machine is; `--budget B`
+tunes within B s of wall time instead, as before), and the tuned
 controller (the generated C) runs against MuJoCo's RK4 at 1 kHz from every start at rest of an
 n1 x n2 grid of (x0, theta0) in [-1, 1] m x [-1.2, 1.2] rad for 8 s (bench/mujoco_roa.py's
 grid, ibismc_sym.analysis.mujoco_roa).  The aim: the identified model's share of settled starts
@@ -51,7 +53,8 @@ WRONG = {"m_cart": 1.3, "m_pole": 0.8, "J_pole": 1.25, "b_x": 2.0, "b_theta": 0.
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--budget", type=float, default=60.0, help="tune's budget per model, s (default 60)")
+    parser.add_argument("--evaluations", type=int, default=320, help="tune's budget per model, gain sets (default 320)")
+    parser.add_argument("--budget", type=float, help="tune's budget per model in wall time, s, instead")
     parser.add_argument("--n1", type=int, default=9)
     parser.add_argument("--n2", type=int, default=11)
     parser.add_argument("--json", default=str(ROOT / "bench" / "identify_mujoco_loop.json"))
@@ -59,7 +62,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     start = time.perf_counter()
     truth = load_model(TRUE)
-    out: dict = {"budget_s": args.budget, "grid": [args.n1, args.n2], "models": {}}
+    limit = ["--budget", f"{args.budget:g}"] if args.budget else ["--evaluations", str(args.evaluations)]
+    out: dict = {"budget_s": args.budget, "evaluations": None if args.budget else args.evaluations,
+                 "grid": [args.n1, args.n2], "models": {}}
     grids = {}
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
@@ -93,15 +98,16 @@ def main(argv: list[str] | None = None) -> int:
         for label, path, seed in (("true", TRUE, 0), ("identified", ident, 0), ("datasheet", sheet, 0),
                                   ("true, seed 1", TRUE, 1), ("identified values, true spread", same, 0)):
             tuned = folder / f"tuned_{label.replace(' ', '_').replace(',', '')}"
-            status = cli(["tune", str(path), "--budget", f"{args.budget:g}", "--seed", str(seed), "-o", str(tuned),
-                          "-q"])
+            status = cli(["tune", str(path), *limit, "--seed", str(seed), "-o", str(tuned), "-q"])
             assert status == 0, f"tune failed for {label}"
             synthesis = synthesize(load_model(tuned / "cart_pole" / "tuned.yaml"))
             maps = region_of_attraction(synthesis, XML, p1, p2, duration=8.0)
             share = float(maps["ibismc"].mean())
             grids[label] = maps["ibismc"]
+            record = json.loads((tuned / "cart_pole" / "tune.json").read_text())
             out["models"][label] = {"settled": share, "lqr_settled": float(maps["lqr"].mean()),
-                                    "gains": dict(synthesis.model.gains)}
+                                    "gains": dict(synthesis.model.gains), "tune_evaluations": record["evaluations"],
+                                    "tune_wall_s": record["wall_s"]}
             print(f"{label}: tuned, {100 * share:.1f} % of the {maps['ibismc'].size} starts settle in MuJoCo "
                   f"(LQR of the same file {100 * maps['lqr'].mean():.1f} %)")
     gap = 100 * (out["models"]["identified"]["settled"] - out["models"]["true"]["settled"])

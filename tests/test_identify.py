@@ -78,10 +78,11 @@ def test_noisy_runs_recover_the_identifiable_parameters_within_their_intervals(f
         p = fitted[name]
         assert p.identifiable and p.low < true[name] < p.high, (name, p, true[name])
         assert p.datasheet == pytest.approx(true[name] / 1.15)
-    # the noise each signal's residuals show: the encoder's step and the added noise together
-    expected = math.hypot(5e-4, ENCODER / math.sqrt(12))
+    # the noise under each encoder's quantizer (the likelihood of quantized readings: the sensors
+    # section gives the step, and 5e-4 rad is a sixth of a count)
+    assert furuta_fit.solver["quantized"] == {"theta": ENCODER, "alpha": ENCODER}
     for sigma in furuta_fit.sigma.values():
-        assert sigma == pytest.approx(expected, rel=0.1)
+        assert sigma == pytest.approx(5e-4, rel=0.15)
     assert [f.held_out for f in furuta_fit.validation] == [True]
     assert furuta_fit.validation[0].worst > 95.0
 

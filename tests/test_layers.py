@@ -180,6 +180,8 @@ LAZY_IMPORTS = {
     # scipy.signal again: only `identify` (its excitation signals, the smoothed first guess) pays for it
     ("ibismc_sym/analysis/identification/excitation.py", "excitation"): {"scipy"},
     ("ibismc_sym/analysis/identification/shooting.py", "initial_nodes"): {"scipy.signal"},
+    # scipy.special and scipy.optimize: only a fit of a quantized signal (its noise level) pays for them
+    ("ibismc_sym/analysis/identification/quantized.py", "noise_level"): {"scipy.optimize", "scipy.special"},
 }
 
 

@@ -19,14 +19,18 @@ import numpy as np
 import scipy.sparse as sparse
 
 from ibismc_sym.analysis.identification.plant import Plant
+from ibismc_sym.analysis.identification.quantized import loss_function
 
 __all__ = ["interval_functions", "hessian_pattern", "jacobian_pattern"]
 
 
 def interval_functions(plant: Plant, stride: int, substeps: int,
                         n_y: int) -> tuple[ca.Function, ca.Function, ca.Function]:
-    """Per interval: the end state and the weighted residuals, their Gauss-Newton block, and the
-    transition's Jacobian.
+    """Per interval: the end state and the samples' loss, its Hessian block, and the transition's Jacobian.
+
+    Each sample's loss is `quantized.loss_function` of its standardized residual: e^2/2 (least
+    squares) where its half width Q is 0, the exact likelihood of a quantized reading elsewhere;
+    the block is J' diag(loss'') J, the Gauss-Newton J'J where every Q is 0.
 
     Parameters
     ----------
@@ -41,22 +45,25 @@ def interval_functions(plant: Plant, stride: int, substeps: int,
     Returns
     -------
     tuple of casadi.Function
-        ``residual(x0, u, h, p, Y, W, C) -> (x_end, r)``, r = vec(W * (Y - C X)) over the interval's
-        samples (C selects the measured channels); ``block(..., D) -> vec(J' J)``, J = dr/d(x0, z)
-        with dp/dz = diag(D); ``transition(x0, u, h, p, D) -> (x_end, vec(d x_end/d(x0, z)))``.
+        ``residual(x0, u, h, p, Y, W, C, Q) -> (x_end, loss)``, loss the sum over the interval's samples
+        of the loss of e = W * (Y - C X) (C selects the measured channels) with half widths Q;
+        ``block(..., D) -> vec(J' diag(loss'') J)``, J = de/d(x0, z) with dp/dz = diag(D);
+        ``transition(x0, u, h, p, D) -> (x_end, vec(d x_end/d(x0, z)))``.
     """
     n_free = len(plant.free)
     interval = plant.interval_function(stride, substeps)
     x0, u, h = ca.SX.sym("x0", 4), ca.SX.sym("u", stride), ca.SX.sym("h", stride)
     p, D = ca.SX.sym("p", n_free), ca.SX.sym("D", n_free)
     Y, W = ca.SX.sym("Y", n_y, stride), ca.SX.sym("W", n_y, stride)
-    C = ca.SX.sym("C", n_y, 4)
+    C, Q = ca.SX.sym("C", n_y, 4), ca.SX.sym("Q", n_y, stride)
     x_end, inner = interval(x0, u, h, p)
     r = ca.vec(W * (Y - C @ inner))
+    value, _, curvature = loss_function().map(n_y * stride)(r.T, ca.vec(Q).T)
     J = ca.jacobian(r, ca.vertcat(x0, p)) @ ca.diag(ca.vertcat(ca.DM.ones(4), D))
     A = ca.jacobian(x_end, ca.vertcat(x0, p)) @ ca.diag(ca.vertcat(ca.DM.ones(4), D))
-    residual = ca.Function("interval_residual", [x0, u, h, p, Y, W, C], [x_end, r])
-    block = ca.Function("interval_block", [x0, u, h, p, Y, W, C, D], [ca.vec(ca.densify(J.T @ J))])
+    residual = ca.Function("interval_residual", [x0, u, h, p, Y, W, C, Q], [x_end, ca.sum2(value)])
+    block = ca.Function("interval_block", [x0, u, h, p, Y, W, C, Q, D],
+                        [ca.vec(ca.densify(J.T @ (J * curvature.T)))])
     transition = ca.Function("interval_transition", [x0, u, h, p, D], [x_end, ca.vec(ca.densify(A))])
     return residual, block, transition
 

@@ -33,15 +33,14 @@ import numpy as np
 from ibismc_sym.analysis.identification.logs import Run, coordinate_kinds, read_run
 from ibismc_sym.analysis.identification.model_text import identified_text, interval_text, rounded_up
 from ibismc_sym.analysis.identification.plant import Plant, make_plant
-from ibismc_sym.analysis.identification.shooting import Scaling, Segment, Solution, sensitivities, solve
+from ibismc_sym.analysis.identification.quantized import MIN_HALF_WIDTH, noise_level, on_grid
+from ibismc_sym.analysis.identification.shooting import Scaling, Segment, Solution, solve
 from ibismc_sym.analysis.identification.statistics import (
     Combination,
     Statistics,
-    analyse,
     combination_interval,
+    fit_statistics,
     name_combinations,
-    reduced_sensitivity,
-    with_correlated_residuals,
 )
 from ibismc_sym.analysis.identification.validation import SegmentFit, segment_fit, simulate_segment
 from ibismc_sym.core.errors import UsageError
@@ -231,25 +230,20 @@ def _residual_sigma(segments: Sequence[Segment], solution: Solution, n_free: int
             for n in counts}
 
 
-def _statistics(plant: Plant, segments: Sequence[Segment], scaling: Scaling, solution: Solution,
-                sigma: Mapping[str, float], stride: int, substeps: int, lags: int) -> Statistics:
-    n = len(plant.free)
-    blocks = []
-    for seg, nodes in zip(segments, solution.nodes):
-        S = sensitivities(plant, seg, scaling, solution.z, nodes, stride, substeps)
-        w = np.array([1.0 / sigma[name] for name in seg.names])
-        rows = (S[:, list(seg.channels), :] * w[None, :, None]).reshape(-1, S.shape[2])
-        blocks.append((rows[:, :n], rows[:, n:]))
-    reduced = reduced_sensitivity(blocks)
-    stats = analyse(reduced, plant.free)
-    series, start = [], 0
-    for seg, r in zip(segments, solution.residuals):
-        ny = len(seg.channels)
-        part = reduced[start:start + seg.samples * ny]
-        start += seg.samples * ny
-        for j, name in enumerate(seg.names):  # rows are sample-major, the channels within a sample
-            series.append((part[j::ny], r[:, j] / sigma[name]))
-    return with_correlated_residuals(stats, series, lags)
+def _quantizable(model: Model, segments: Sequence[Segment]) -> dict[str, float]:
+    """The signals with a quantization step in the sensors section whose readings lie on its grid."""
+    stated = {s.name: s.resolution for s in (model.sensors.signals if model.sensors is not None else ())}
+    out = {}
+    for name in sorted({n for s in segments for n in s.names}):
+        q = stated.get(name, 0.0)
+        if q > 0 and on_grid([s.y[:, s.names.index(name)] for s in segments if name in s.names], q):
+            out[name] = q
+    return out
+
+
+def _columns(segments: Sequence[Segment], solution: Solution, name: str) -> list[np.ndarray]:
+    """One signal's residuals, run by run."""
+    return [r[:, s.names.index(name)] for s, r in zip(segments, solution.residuals) if name in s.names]
 
 
 def _union(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -285,7 +279,8 @@ def _read(model: Model, item: str | os.PathLike | Run, kinds: Mapping[str, str |
 def identify(model: str | os.PathLike | Model, runs: Sequence[str | os.PathLike | Run], free: Sequence[str], *,
              validate: Sequence[str | os.PathLike | Run] = (), bounds: Mapping[str, tuple[float | None, float | None]]
              | None = None, stride: int | None = None, substeps: int | None = None, holdout: float = 0.3,
-             max_iter: int = 200, progress: Callable[[str], None] | None = None) -> Identification:
+             max_iter: int = 200, progress: Callable[[str], None] | None = None,
+             quantized: bool = True) -> Identification:
     """Fit the free parameters of a model file to logged runs (the module's steps).
 
     Parameters
@@ -311,6 +306,10 @@ def identify(model: str | os.PathLike | Model, runs: Sequence[str | os.PathLike 
         IPOPT's iteration limit per solve.
     progress : callable, optional
         Called with a line per stage.
+    quantized : bool, optional
+        Fit a signal with a quantization step in the sensors section, whose readings lie on its
+        grid, by the exact likelihood of its quantized readings (`quantized`); False: least
+        squares for every signal, the quantization taken as white noise of variance q^2/12.
 
     Returns
     -------
@@ -368,30 +367,49 @@ def identify(model: str | os.PathLike | Model, runs: Sequence[str | os.PathLike 
     solves, total_iter, total_wall = 0, 0, 0.0
     sol = None
     stats = None
-    reweighted = True
-    for _ in range(6):
+    fresh = True  # the weights or the likelihood changed: IPOPT's multipliers do not carry over
+    quantizable = _quantizable(model, estimation) if quantized else {}
+    steps: dict[str, float] = {}  # the signals fitted by the likelihood of their quantized readings
+    phase = 0  # the solves since the likelihood last changed
+    for _ in range(9):
         tell(f"fitting {', '.join(free)} to {sum(s.samples for s in estimation)} samples "
              f"({len(estimation)} run(s), a node every {stride} samples)"
-             + (f", {len(pinned)} direction(s) kept at the datasheet" if len(pinned) else ""))
+             + (f", {len(pinned)} direction(s) kept at the datasheet" if len(pinned) else "")
+             + (f", {', '.join(steps)} by the likelihood of quantized readings" if steps else ""))
         sol = solve(plant, estimation, scaling, sigma, stride, substeps, pinned=pinned, warm=sol,
-                    warm_duals=not reweighted, max_iter=max_iter)
+                    warm_duals=not fresh, max_iter=max_iter, steps=steps)
         solves += 1
+        phase += 1
         total_iter += sol.iterations
         total_wall += sol.wall_s
         new_sigma = _residual_sigma(estimation, sol, len(free), floors)
+        for name, q in list(steps.items()):
+            new_sigma[name] = noise_level(_columns(estimation, sol, name), q, sigma[name])
         # a common factor on every weight moves nothing: only the signals' ratios matter
         ratios = [new_sigma[n] / sigma[n] for n in sigma]
         moved = max(ratios) / min(ratios)
         sigma = new_sigma
-        stats = _statistics(plant, estimation, scaling, sol, sigma, stride, substeps, lags)
-        reweighted = moved > REWEIGHT_RATIO and solves < 3
-        if reweighted:
+        stats = fit_statistics(plant, estimation, scaling, sol, sigma, stride, substeps, lags, steps)
+        fresh = moved > REWEIGHT_RATIO and phase < 3
+        if fresh:
             continue
         # a direction not pinned yet (each analysis finds the pinned ones again, a little turned: the
         # set of parameters that fit as well is curved in z)
         if len(stats.undetermined) > len(pinned):
             pinned = _union(pinned, stats.pinned)
             continue
+        if quantizable and not steps:
+            # least squares has brought the trajectory to within a count: now each quantized signal's
+            # noise under its quantizer, and the fit again by the exact likelihood where that noise is
+            # small against a count (elsewhere least squares is the same likelihood)
+            for name, q in quantizable.items():
+                s = noise_level(_columns(estimation, sol, name), q, sigma[name])
+                if q / (2.0 * s) >= MIN_HALF_WIDTH:
+                    steps[name], sigma[name] = q, s
+            quantizable = {}
+            if steps:
+                fresh, phase = True, 0
+                continue
         break
     assert sol is not None and stats is not None
     if not sol.success:
@@ -424,7 +442,9 @@ def identify(model: str | os.PathLike | Model, runs: Sequence[str | os.PathLike 
             combos.append(CombinationFit(combination=c, value=v, low=lo, high=hi, datasheet=sheet))
     tell(f"simulating {len(validation)} held-out run(s)")
     fits_est = tuple(segment_fit(s, x, held_out=False) for s, x in zip(estimation, sol.states))
-    fits_val = tuple(simulate_segment(plant, s, sol.p, sigma, stride, substeps) for s in validation)
+    # the held-out runs' initial states by least squares: each signal's whole error, quantization included
+    total = {n: math.hypot(v, steps.get(n, 0.0) / math.sqrt(12.0)) for n, v in sigma.items()}
+    fits_val = tuple(simulate_segment(plant, s, sol.p, total, stride, substeps) for s in validation)
     judged = fits_val or fits_est
     worst = min(f.worst for f in judged)
     for f in judged:
@@ -449,7 +469,7 @@ def identify(model: str | os.PathLike | Model, runs: Sequence[str | os.PathLike 
                            uncertainty=uncertainty)
     solver = {"status": sol.status, "success": sol.success, "iterations": total_iter, "solves": solves,
               "solve_wall_s": total_wall, "stride": stride, "substeps": substeps, "continuity": sol.continuity,
-              "samples": int(sum(s.samples for s in estimation))}
+              "samples": int(sum(s.samples for s in estimation)), "quantized": dict(steps)}
     return Identification(model=model, free=tuple(free), parameters=tuple(params), combinations=tuple(combos),
                           statistics=stats, estimation=fits_est, validation=fits_val, sigma=sigma, floor=floor,
                           uncertainty=uncertainty, model_text=text, solver=solver,

@@ -19,13 +19,14 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any, Mapping, Sequence
 
 import casadi as ca
 import numpy as np
 
 from ibismc_sym.analysis.identification.blocks import hessian_pattern, interval_functions, jacobian_pattern
 from ibismc_sym.analysis.identification.plant import Plant
+from ibismc_sym.analysis.identification.quantized import loss_function
 
 __all__ = ["Segment", "Scaling", "Solution", "solve", "sensitivities", "initial_nodes"]
 
@@ -214,23 +215,25 @@ def initial_nodes(segment: Segment, stride: int) -> np.ndarray:
     return full[index].T
 
 
-def solve(plant: Plant, segments: Sequence[Segment], scaling: Scaling, sigma: dict[str, float], stride: int,
+def solve(plant: Plant, segments: Sequence[Segment], scaling: Scaling, sigma: Mapping[str, float], stride: int,
           substeps: int = 1, pinned: np.ndarray | None = None, warm: Solution | None = None,
-          warm_duals: bool = False, max_iter: int = 200) -> Solution:
+          warm_duals: bool = False, max_iter: int = 200, steps: Mapping[str, float] | None = None) -> Solution:
     """Solve the multiple-shooting problem with IPOPT, its Hessian the Gauss-Newton one.
 
     The Hessian of the Lagrangian is replaced by J'J, J the residuals' Jacobian (constrained
     Gauss-Newton, Bock's choice for multiple-shooting estimation): it is positive semidefinite, it
     is built from one dense block per interval, and it drops only terms of the order of the
-    residuals.
+    residuals.  A signal in `steps` is fitted by the exact likelihood of its quantized readings
+    (`quantized`) instead of least squares, and its block is J' diag(loss'') J.
 
     Parameters
     ----------
     plant : Plant
     segments : sequence of Segment
     scaling : Scaling
-    sigma : dict of str to float
-        The noise level of each measured signal (by name): its residuals are divided by it.
+    sigma : mapping of str to float
+        The noise level of each measured signal (by name): its residuals are divided by it (for a
+        signal in `steps`, the noise under the quantizer).
     stride : int
         Samples per shooting interval.
     substeps : int, optional
@@ -243,11 +246,14 @@ def solve(plant: Plant, segments: Sequence[Segment], scaling: Scaling, sigma: di
         Start from its multipliers too, with a small barrier: only where the weights are the same
         (the multipliers scale with them).
     max_iter : int, optional
+    steps : mapping of str to float, optional
+        The quantization step of each signal fitted by the likelihood of its quantized readings.
 
     Returns
     -------
     Solution
     """
+    steps = steps or {}
     n_free = len(plant.free)
     z = ca.MX.sym("z", n_free)
     start, log, scale = (ca.DM(v) for v in (scaling.start, scaling.log.astype(float), scaling.scale))
@@ -266,25 +272,29 @@ def solve(plant: Plant, segments: Sequence[Segment], scaling: Scaling, sigma: di
         residual, block, transition = functions[n_y]
         intervals, u, h = _padded(seg, stride)
         Y, Wt = _data(seg, stride, intervals, sigma)
+        half = np.array([steps.get(n, 0.0) / (2.0 * sigma[n]) for n in seg.names])
         C = np.zeros((n_y, 4))
         C[np.arange(n_y), list(seg.channels)] = 1.0
         X = ca.MX.sym(f"X{index}", 4, intervals + 1)
-        args = (X[:, :intervals], ca.DM(u), ca.DM(h), ca.repmat(p, 1, intervals), ca.DM(Y), ca.DM(Wt), ca.DM(C))
+        args = (X[:, :intervals], ca.DM(u), ca.DM(h), ca.repmat(p, 1, intervals), ca.DM(Y), ca.DM(Wt), ca.DM(C),
+                ca.DM(np.repeat(half[:, None], intervals * stride, axis=1)))
         x_end, r = residual.map(intervals)(*args)
         blocks.append(ca.vec(block.map(intervals)(*args, ca.repmat(dpdz, 1, intervals))))
         continuity.append(ca.vec(x_end - X[:, 1:]))
         moved = transition.map(intervals)(X[:, :intervals], ca.DM(u), ca.DM(h), ca.repmat(p, 1, intervals),
                                           ca.repmat(dpdz, 1, intervals))
         jac_blocks.append(ca.vec(moved[1]))
-        residuals.append(ca.vec(r))
+        residuals.append(ca.sum2(r))
         # the last sample is the last node itself where the run ends on one
         w_last = np.zeros(n_y)
         if intervals * stride == seg.samples - 1:
             w_last = np.array([1.0 / sigma[n] for n in seg.names])
         y_last = seg.y[-1] if intervals * stride == seg.samples - 1 else np.zeros(n_y)
-        residuals.append(ca.DM(w_last) * (ca.DM(y_last) - ca.DM(C) @ X[:, intervals]))
-        CW = C * w_last[:, None]
-        finals.append(ca.DM((CW.T @ CW).ravel(order="F")))
+        e_last = ca.DM(w_last) * (ca.DM(y_last) - ca.DM(C) @ X[:, intervals])
+        value, _, curvature = loss_function().map(n_y)(e_last.T, ca.DM(half).T)
+        residuals.append(ca.sum2(value))
+        CW = ca.DM(C * w_last[:, None])
+        finals.append(ca.vec(CW.T @ (CW * curvature.T)))
         variables.append(ca.vec(X))
         guess = initial_nodes(seg, stride) if warm is None else warm.nodes[index]
         guesses.append(np.asarray(guess).ravel(order="F"))
@@ -309,7 +319,7 @@ def solve(plant: Plant, segments: Sequence[Segment], scaling: Scaling, sigma: di
     jac_sp, jac_scatter, constant = jacobian_pattern(n_w, n_free, layout, pinned)
     jac = ca.Function("jac_g_blocks", [w, ca.MX.sym("p", 0)],
                       [g, ca.MX(jac_sp, jac_scatter @ ca.vertcat(*jac_blocks, ca.DM(constant)))])
-    nlp: dict[str, Any] = {"x": w, "f": 0.5 * mean * ca.sumsqr(r_all), "g": g}
+    nlp: dict[str, Any] = {"x": w, "f": mean * ca.sum1(r_all), "g": g}
     options: dict[str, Any] = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
                                "ipopt.max_iter": max_iter, "ipopt.tol": 1e-8, "ipopt.acceptable_tol": 1e-6,
                                "ipopt.acceptable_iter": 3, "hess_lag": hess, "jac_g": jac}
@@ -353,7 +363,8 @@ def solve(plant: Plant, segments: Sequence[Segment], scaling: Scaling, sigma: di
                     multipliers=(np.asarray(out["lam_g"]).ravel(), np.asarray(out["lam_x"]).ravel()))
 
 
-def _data(segment: Segment, stride: int, intervals: int, sigma: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
+def _data(segment: Segment, stride: int, intervals: int,
+          sigma: Mapping[str, float]) -> tuple[np.ndarray, np.ndarray]:
     """The measurements and their weights per interval: (n_y x stride K) each, weight 0 past the run's end
     and at the last node (which has its own residual)."""
     total = intervals * stride

@@ -29,10 +29,13 @@ from typing import Mapping, Sequence
 import numpy as np
 import sympy
 
-from ibismc_sym.analysis.identification.shooting import Scaling
+from ibismc_sym.analysis.identification.plant import Plant
+from ibismc_sym.analysis.identification.quantized import loss_terms
+from ibismc_sym.analysis.identification.shooting import Scaling, Segment, Solution, sensitivities
 
 __all__ = ["Z95", "RANK_TOLERANCE", "SPREAD_LIMIT", "INVOLVED", "Combination", "Direction", "Statistics",
-           "reduced_sensitivity", "analyse", "with_correlated_residuals", "name_combinations", "combination_interval"]
+           "reduced_sensitivity", "analyse", "with_correlated_residuals", "fit_statistics", "name_combinations",
+           "combination_interval"]
 
 Z95 = 1.959963984540054  # the standard normal's 97.5 % quantile: two-sided 95 %
 RANK_TOLERANCE = 1e-7  # s / s_max below it: the data do not see the direction at all
@@ -252,6 +255,62 @@ def with_correlated_residuals(stats: Statistics, series: Sequence[tuple[np.ndarr
     return Statistics(names=stats.names, singular_values=stats.singular_values, vectors=stats.vectors,
                       covariance=H @ M @ H, undetermined=stats.undetermined, identifiable=stats.identifiable,
                       gauss_newton=H)
+
+
+def fit_statistics(plant: Plant, segments: Sequence[Segment], scaling: Scaling, solution: Solution,
+                   sigma: Mapping[str, float], stride: int, substeps: int, lags: int,
+                   steps: Mapping[str, float] | None = None) -> Statistics:
+    """The statistics of a fit at its optimum: `analyse` of the runs' reduced sensitivity, corrected
+    for correlated residuals (`with_correlated_residuals`).
+
+    Each sample's row of the sensitivity is weighted by the square root of its loss's curvature in
+    the signal (1/sigma for least squares; for a signal fitted by the likelihood of its quantized
+    readings, sqrt(loss''(e))/s, `quantized`), so that J'J is the likelihood's Hessian, and its
+    score is loss'(e) times its unweighted row over s.
+
+    Parameters
+    ----------
+    plant : Plant
+    segments : sequence of Segment
+    scaling : Scaling
+    solution : Solution
+    sigma : mapping of str to float
+        Each signal's noise level (under the quantizer for a signal in `steps`).
+    stride, substeps : int
+    lags : int
+        The correlation correction's largest lag, samples.
+    steps : mapping of str to float, optional
+        The quantization step of each signal fitted by the quantized likelihood.
+
+    Returns
+    -------
+    Statistics
+    """
+    steps = steps or {}
+    n = len(plant.free)
+    blocks, scores = [], []
+    for seg, nodes, r in zip(segments, solution.nodes, solution.residuals):
+        S = sensitivities(plant, seg, scaling, solution.z, nodes, stride, substeps)
+        e = r / np.array([sigma[name] for name in seg.names])[None, :]
+        half = np.array([steps.get(name, 0.0) / (2.0 * sigma[name]) for name in seg.names])
+        _, slope, curvature = loss_terms(e, np.broadcast_to(half, e.shape))
+        root = np.sqrt(curvature)
+        w = root / np.array([sigma[name] for name in seg.names])[None, :]
+        rows = (S[:, list(seg.channels), :] * w[:, :, None]).reshape(-1, S.shape[2])
+        blocks.append((rows[:, :n], rows[:, n:]))
+        # the score over the weighted row: loss'/sqrt(loss''), e itself for least squares
+        with np.errstate(divide="ignore", invalid="ignore"):
+            scores.append(np.where(root > 1e-12, slope / root, 0.0))
+    reduced = reduced_sensitivity(blocks)
+    stats = analyse(reduced, plant.free)
+    series, start = [], 0
+    for seg, score in zip(segments, scores):
+        ny = len(seg.channels)
+        part = reduced[start:start + seg.samples * ny]
+        start += seg.samples * ny
+        for j in range(ny):  # rows are sample-major, the channels within a sample
+            series.append((part[j::ny], score[:, j]))
+    return with_correlated_residuals(stats, series, lags)
 
 
 def _terms(expr: sympy.Expr, parameters: set[sympy.Symbol]) -> list[tuple[sympy.Expr, sympy.Expr]]:
