@@ -40,7 +40,7 @@ def tune_options(p: argparse.ArgumentParser) -> None:
                         "kept within 10%%")
     p.add_argument("--evaluations", type=int, default=None, metavar="N",
                    help="stop after N gain sets instead of a wall time: the same file, seed and N give the same "
-                        "gains on any machine, however loaded (with --budget too, whichever comes first)")
+                        "gains however fast or loaded the machine (with --budget too, whichever comes first)")
     p.add_argument("--seed", type=int, default=0, help="seed of the search (default 0)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on a dask.distributed scheduler (tcp://host:port)")
     p.add_argument("--low-noise", action="store_true",
