@@ -1,7 +1,7 @@
 """`ibismc-synth identify` measured: interval coverage over seeds, held-out fit, the Furuta's
 combination named, and the time of a 10 s, 1 kHz fit of 4 parameters.
 
-    .venv/bin/python bench/bench_identify.py [--seeds 100] [--jobs 2] [--json FILE]
+    .venv/bin/python bench/bench_identify.py [--seeds 100] [--jobs 2] [--json FILE] [--least-squares] [--no-encoders]
 
 Coverage: a QUBE-class Furuta (examples/identify/qube_furuta.yaml; Dr, Dp, km, Jr free, the true
 plant 15 % off the datasheet in each) and an IP02-class cart (examples/identify/ip02_cart.yaml;
@@ -12,7 +12,10 @@ draws new noise on the same true plant (tests/identify_data.py integrates it by 
 loader's sympy expressions, four steps a sample, apart from the fit's CasADi graph).  For every
 identifiable parameter and every named combination, the share of seeds whose 95 % interval holds
 the true value; pooled over all of them; the held-out NRMSE fit; how often the Furuta's
-Dr + kt km/Rm (and the cart's Beq + Kg^2 kt km/(Rm r^2)) is named.
+Dr + kt km/Rm (and the cart's Beq + Kg^2 kt km/(Rm r^2)) is named; each parameter's mean error in
+its standard deviations (a bias shows as a mean away from 0).  `--least-squares` fits every signal
+by least squares (the encoders' quantization taken as white noise), `--no-encoders` logs the same
+noise without the quantization: the two halves of the check that the quantization was a bias.
 
 Timing: one 10 s run at 1 kHz of the Furuta, fitted whole (no held-out run), 4 free parameters
 that the run determines (Dr, Dp, Jr, Rm), and again with Dr, Dp, km, Jr (an undetermined pair:
@@ -67,9 +70,11 @@ def _truth(plant: str, model, true, run: int, amplitude: float):
     return _TRUTH[key]
 
 
-def one_seed(plant: str, seed: int, noise_scale: float = 1.0) -> dict:
+def one_seed(plant: str, seed: int, noise_scale: float = 1.0, quantized: bool = True, encoders: bool = True) -> dict:
     spec = dict(PLANTS[plant])
     spec["noise"] = {k: v * noise_scale for k, v in spec["noise"].items()}
+    if not encoders:
+        spec["step"] = {}  # the same noise, read without the encoders' quantization
     model = load_model(spec["model"])
     true = dict(model.parameters)
     for n in spec["free"]:
@@ -81,18 +86,19 @@ def one_seed(plant: str, seed: int, noise_scale: float = 1.0) -> dict:
             t, u, states = _truth(plant, model, true, i, amp)
             sig = noisy_log(states, model, spec["noise"], spec["step"], rng)
             paths.append(write_log(Path(tmp) / f"run{i}.csv", t, u, sig, "V"))
-        result = identify(model, paths[:1], spec["free"], validate=paths[1:])
+        result = identify(model, paths[:1], spec["free"], validate=paths[1:], quantized=quantized)
     symbols = {n: model.symbol(n) for n in model.parameters}
-    covered = {}
+    covered, z = {}, {}
     for p in result.parameters:
         if p.identifiable:
             covered[p.name] = bool(p.low <= true[p.name] <= p.high)
+            z[p.name] = math.log(p.value / true[p.name]) / p.relative_sd  # the error in standard deviations
     named = False
     for c in result.combinations:
         value = float(c.combination.expr.xreplace({symbols[n]: v for n, v in true.items()}))
         covered[c.combination.text] = bool(c.low <= value <= c.high)
         named |= sympy.simplify(c.combination.expr - sympy.sympify(spec["combination"], locals=symbols)) == 0
-    return {"plant": plant, "seed": seed, "covered": covered, "named": bool(named),
+    return {"plant": plant, "seed": seed, "covered": covered, "z": z, "named": bool(named),
             "undetermined": [sorted(d.involved) for d in result.statistics.undetermined],
             "fit": min(f.worst for f in result.validation), "wall_s": result.wall_s}
 
@@ -155,6 +161,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--plants", default=",".join(PLANTS), help="comma separated, from furuta,ip02")
     parser.add_argument("--noise-scale", type=float, default=1.0, help="the encoders' added noise times this")
     parser.add_argument("--no-figure", action="store_true")
+    parser.add_argument("--least-squares", action="store_true",
+                        help="fit every signal by least squares (identify(..., quantized=False)), as before")
+    parser.add_argument("--no-encoders", action="store_true", help="log the same noise without the quantization")
     parser.add_argument("--figure", default=str(ROOT / "docs" / "figures" / "identify_furuta_held_out.png"))
     args = parser.parse_args(argv)
     report: dict = {}
@@ -170,10 +179,13 @@ def main(argv: list[str] | None = None) -> int:
                   f"({row['baseline_simulation_s']:.3f} s)")
     tic = time.perf_counter()
     plants = [p for p in args.plants.split(",") if p] if args.seeds > 0 else []
-    jobs = [(plant, seed, args.noise_scale) for plant in plants for seed in range(args.seeds)]
+    jobs = [(plant, seed, args.noise_scale, not args.least_squares, not args.no_encoders) for plant in plants
+            for seed in range(args.seeds)]
     with ProcessPoolExecutor(args.jobs) as pool:
         rows = list(pool.map(one_seed, *zip(*jobs)))
     report["noise_scale"] = args.noise_scale
+    report["quantized_likelihood"] = not args.least_squares
+    report["encoders"] = not args.no_encoders
     report["seeds"] = args.seeds
     report["runs"] = rows
     pooled = []
@@ -186,11 +198,15 @@ def main(argv: list[str] | None = None) -> int:
             coverage[n] = {"share": float(np.mean(hits)), "of": len(hits)}
             pooled += hits
         fits = [r["fit"] for r in mine]
-        report[plant] = {"coverage": coverage, "named": sum(r["named"] for r in mine), "of": len(mine),
+        bias = {n: float(np.mean([r["z"][n] for r in mine if n in r.get("z", {})]))
+                for n in sorted({k for r in mine for k in r.get("z", {})})}
+        report[plant] = {"coverage": coverage, "mean_error_sd": bias, "named": sum(r["named"] for r in mine),
+                         "of": len(mine),
                          "fit_min": min(fits), "fit_median": float(np.median(fits)),
                          "wall_median_s": float(np.median([r["wall_s"] for r in mine]))}
         print(f"{plant}: 95 % interval coverage " + ", ".join(f"{n} {100 * c['share']:.0f} % (of {c['of']})"
                                                               for n, c in coverage.items()))
+        print(f"{plant}: mean error in standard deviations " + ", ".join(f"{n} {v:+.2f}" for n, v in bias.items()))
         print(f"{plant}: combination named in {report[plant]['named']} of {len(mine)}; held-out fit min "
               f"{min(fits):.2f} %, median {np.median(fits):.2f} %")
     report["pooled_coverage"] = float(np.mean(pooled)) if pooled else None
