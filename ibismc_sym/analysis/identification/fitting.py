@@ -7,7 +7,9 @@ The steps, each in its own module:
 2. the model's dynamics with the free parameters as unknowns (`plant`);
 3. the multiple-shooting fit (`shooting`), solved again with every signal weighted by the
    noise level its residuals show (a maximum-likelihood fit when each signal's noise is white
-   with its own level);
+   with its own level), then, for an encoder whose step the sensors section gives, by the exact
+   likelihood of its quantized readings (`quantized`), its noise under the quantizer estimated
+   with it;
 4. the statistics at the optimum (`statistics`): where the data do not determine a direction of
    the parameters, the fit is solved again with the datasheet kept along it, rather than
    returning arbitrary values there; the combinations the parameters act through are named;
@@ -127,7 +129,8 @@ class Identification:
     estimation, validation : tuple of SegmentFit
         The runs the fit used and those held out.
     sigma : mapping of str to float
-        Each signal's noise level, from the residuals.
+        Each signal's noise level, from the residuals (for a signal in ``solver["quantized"]``, the
+        noise under its quantizer).
     floor : float
         The model-error floor of the scenarios' uncertainty.
     uncertainty : mapping of str to float

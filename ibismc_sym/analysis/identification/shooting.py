@@ -5,8 +5,10 @@ The unknowns are the free parameters, on a log scale where the datasheet value i
 p = p0 + s z otherwise (s = |p0|, or 1), and the state at every shooting node of every run.  A node
 is placed every `stride` samples; between two nodes the model is integrated by RK4 with the logged
 input held over each sample (`Plant.interval_function`), and the state it reaches must equal the
-next node (the continuity constraints).  The objective is half the sum of the squared residuals of
-every measured signal at every sample, each divided by its noise level.  The initial state of each
+next node (the continuity constraints).  The objective is the mean over every measured signal at
+every sample of its loss: half its squared residual divided by its noise level, or, for an
+encoder's signal given with its quantization step, minus the log-likelihood of its quantized
+reading (`quantized`).  The initial state of each
 run is its first node: estimated with the parameters.  Multiple shooting keeps each interval short,
 so a poor start or a lightly damped plant does not wreck the fit as a single long simulation would.
 
@@ -150,7 +152,7 @@ class Solution:
     wall_s : float
         The solve's wall time.
     objective : float
-        Half the mean squared weighted residual.
+        The mean loss (half the mean squared weighted residual under least squares).
     continuity : float
         The largest continuity defect at the optimum.
     nodes : list of numpy.ndarray
