@@ -24,8 +24,8 @@ from ibismc_sym.analysis.identification.quantized import loss_function
 __all__ = ["interval_functions", "hessian_pattern", "jacobian_pattern"]
 
 
-def interval_functions(plant: Plant, stride: int, substeps: int,
-                        n_y: int) -> tuple[ca.Function, ca.Function, ca.Function]:
+def interval_functions(plant: Plant, stride: int, substeps: int, n_y: int,
+                        quantized: bool = True) -> tuple[ca.Function, ca.Function, ca.Function]:
     """Per interval: the end state and the samples' loss, its Hessian block, and the transition's Jacobian.
 
     Each sample's loss is `quantized.loss_function` of its standardized residual: e^2/2 (least
@@ -41,6 +41,9 @@ def interval_functions(plant: Plant, stride: int, substeps: int,
         RK4 steps per sample.
     n_y : int
         Measured signals.
+    quantized : bool, optional
+        False: every Q is 0, and the loss is built as least squares alone (the quantized
+        likelihood's tails cost some twice the interval's evaluation, even where Q is 0).
 
     Returns
     -------
@@ -58,7 +61,10 @@ def interval_functions(plant: Plant, stride: int, substeps: int,
     C, Q = ca.SX.sym("C", n_y, 4), ca.SX.sym("Q", n_y, stride)
     x_end, inner = interval(x0, u, h, p)
     r = ca.vec(W * (Y - C @ inner))
-    value, _, curvature = loss_function().map(n_y * stride)(r.T, ca.vec(Q).T)
+    if quantized:
+        value, _, curvature = loss_function().map(n_y * stride)(r.T, ca.vec(Q).T)
+    else:
+        value, curvature = 0.5 * (r ** 2).T, ca.SX.ones(1, n_y * stride)
     J = ca.jacobian(r, ca.vertcat(x0, p)) @ ca.diag(ca.vertcat(ca.DM.ones(4), D))
     A = ca.jacobian(x_end, ca.vertcat(x0, p)) @ ca.diag(ca.vertcat(ca.DM.ones(4), D))
     residual = ca.Function("interval_residual", [x0, u, h, p, Y, W, C, Q], [x_end, ca.sum2(value)])

@@ -40,7 +40,7 @@ MIN_HALF_WIDTH = 0.1  # w = q/(2 s) below it (noise above 5 counts): least squar
 MIN_NOISE_STEPS = 0.05  # the smallest noise level a quantized signal is given, in counts: a log with no
 # noise at all would make the likelihood an indicator of the cells, which no solver can follow
 TAIL_SWITCH = 5.0  # log Q(a) by erf below it, by the continued fraction above
-_FRACTION_TERMS = 24  # the continued fraction's depth: at a = 5 it holds log Q to about 1e-13
+_FRACTION_TERMS = 12  # the continued fraction's depth: at a = 5 it holds log Q to 2e-12 (relative)
 _SMOOTH = 1e-6  # |e| as sqrt(e^2 + _SMOOTH^2): smooth at e = 0, where the loss is flat anyway
 _GRID_TOLERANCE = 1e-3  # a reading off its count by more than this share of q is not on the grid
 

@@ -265,13 +265,14 @@ def solve(plant: Plant, segments: Sequence[Segment], scaling: Scaling, sigma: Ma
     guesses = [np.zeros(n_free) if warm is None else warm.z]
     shapes, layout = [], []
     offset = n_free
-    functions: dict[int, tuple[ca.Function, ca.Function, ca.Function]] = {}
+    functions: dict[tuple[int, bool], tuple[ca.Function, ca.Function, ca.Function]] = {}
     jac_blocks = []
     for index, seg in enumerate(segments):
         n_y = len(seg.channels)
-        if n_y not in functions:
-            functions[n_y] = interval_functions(plant, stride, substeps, n_y)
-        residual, block, transition = functions[n_y]
+        key = (n_y, any(n in steps for n in seg.names))
+        if key not in functions:
+            functions[key] = interval_functions(plant, stride, substeps, *key)
+        residual, block, transition = functions[key]
         intervals, u, h = _padded(seg, stride)
         Y, Wt = _data(seg, stride, intervals, sigma)
         half = np.array([steps.get(n, 0.0) / (2.0 * sigma[n]) for n in seg.names])
