@@ -32,9 +32,9 @@ design:
   gains: {kappa1: 1.3131, kappa2: 0.4797, kappa3: 8.928, kappa4: 0.39203, kappa5: 0.016925,
           eta1: 5.2076, eta2: 8.3267, eta3: 1.7631, eta4: 0.48145}
   switching: sign
-  # gain and energy set (docs/swing-up.md): the proposed ones (k = 52, E0 = 0) bring the pendulum to 0.4 rad
-  # of the upright and no nearer, outside the hand-over box; limit and centering proposed (8.5 N, 1.39 s)
-  swing_up: {gain: 300, energy: 0.02}
+  # every number proposed (docs/swing-up.md): the law on the cart's acceleration, mapped to the force
+  # through the model's own equations
+  swing_up: {}
 reference: {x: 0}
 simulation:
   initial: {x: 0.2, dx: 0, theta: pi/4, dtheta: 0}

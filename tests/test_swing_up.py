@@ -58,11 +58,12 @@ def test_energy_is_the_hand_derivation(model):
 
 def test_the_law_pumps_energy(model, synthesis):
     """dE/dt, from the model's own equations by finite differences along the plant, has the sign of
-    E0 - E where the law is not centering (the cart at rest at 0): the energy goes toward E0."""
+    E0 - E where the law is not centering (the cart at rest at 0): the energy goes toward E0; and the
+    law's input map u = c + s a gives the cart the acceleration a the law asks for."""
     from ibismc_sym.simulation.plant import Plant
     law = swing_up_law(model)
-    E, b = law.functions(model)
-    numbers = SwingLaw(law.gain, law.target, law.limit, law.centering, law.inertia, 0)
+    E, b, c, s = law.functions(model)
+    numbers = SwingLaw(law.gain, law.target, law.limit, law.centering, law.pump, 0)
     plant = Plant(synthesis, with_disturbance=False)
     rng = np.random.default_rng(2)
     checked = 0
@@ -70,12 +71,16 @@ def test_the_law_pumps_energy(model, synthesis):
         q = [0.0, 0.0, rng.uniform(-3, 3), rng.uniform(-4, 4)]
         if abs(q[3] * math.cos(q[2])) < 0.2:
             continue
-        u, _ = swing_input(numbers, q, E(*q), b(*q))
+        u, clamped = swing_input(numbers, q, E(*q), b(*q), c(*q), s(*q))
         h = 1e-5
-        E_next = E(*plant.period(q, u, 0.0, h))
-        E_free = E(*plant.period(q, 0.0, 0.0, h))
-        # the input's share of dE/dt (friction's removed): toward E0
+        nxt = plant.period(q, u, 0.0, h)
+        E_next = E(*nxt)
+        E_free = E(*plant.period(q, c(*q), 0.0, h))  # u = c: the cart not accelerated
+        # the acceleration's share of dE/dt: toward E0
         assert (E_next - E_free) * (law.target - E(*q)) > 0
+        if abs(u) < law.limit:  # the cart's acceleration is the law's pumping term
+            pump = min(max(law.gain * (law.target - E(*q)) * (1.0 if b(*q) >= 0 else -1.0), -law.pump), law.pump)
+            assert (nxt[1] - q[1]) / h == pytest.approx(pump, rel=1e-3, abs=1e-3)
         checked += 1
     assert checked > 10
 
@@ -121,11 +126,11 @@ class _Recording:
 
 def test_hand_over_resets_the_balance_law_inside_the_enter_box_only(synthesis):
     law = swing_up_law(synthesis.model)
-    E, b = law.functions(synthesis.model)
+    E, b, c, s = law.functions(synthesis.model)
     region = HandOverRegion(enter=(0.3, 0.6, 0.2, 1.0), leave=(0.6, 1.2, 0.4, 2.0))
     balance = _Recording()
-    sup = Supervisor(SwingLaw(law.gain, law.target, law.limit, law.centering, law.inertia, 0),
-                     lambda *q: (E(*q), b(*q)), region, balance, 2)
+    sup = Supervisor(SwingLaw(law.gain, law.target, law.limit, law.centering, law.pump, 0),
+                     lambda *q: (E(*q), b(*q), c(*q), s(*q)), region, balance, 2)
     run = swing_up_run(synthesis, sup, duration=12.0)
     for k in run.hand_overs:
         d = run.q[k]
@@ -163,13 +168,13 @@ def test_from_hanging_it_swings_up_and_settles_with_lqr_balancing(synthesis):
 @pytest.mark.slow
 def test_the_mujoco_cart_pole_swings_up_in_mujocos_own_integration():
     """examples/mujoco/cart_pole.yaml (an import, with its energies) without a swing_up section: the
-    law from the settings given here, the IBISMC catching, MuJoCo integrating the MJCF."""
+    law with every number proposed, the IBISMC catching, MuJoCo integrating the MJCF."""
     pytest.importorskip("mujoco")
     from ibismc_sym.model.types import SwingUpSettings
     from ibismc_sym.simulation.mujoco import MujocoPlant
     from ibismc_sym.simulation.swing_up_run import swing_up_in_mujoco, swing_up_metrics
     s = synthesize(load_model(str(ROOT / "examples" / "mujoco" / "cart_pole.yaml")))
-    law = swing_up_law(s.model, SwingUpSettings(gain=300.0, energy=0.02))
+    law = swing_up_law(s.model, SwingUpSettings())  # every number proposed
     region, _ = handover_region(s, "ibismc")
     plant = MujocoPlant(ROOT / "examples" / "mujoco" / "cart_pole.xml", "x", "theta")
     run = swing_up_in_mujoco(s, build_supervisor(s, region, "ibismc", "auto", law), plant, duration=16.0)
@@ -189,7 +194,8 @@ def test_the_pipeline_writes_the_supervisor_only_with_the_section(tmp_path):
     for suffix in ("_supervisor.h", "_supervisor.c", "_supervisor.py"):
         assert (out / f"cart_pendulum_swing_up{suffix}").is_file()
     data = json.loads((out / "swing_up.json").read_text())
-    assert data["pendulum"] == "theta" and data["law"]["gain"] == 300.0 and "from_hanging" not in data
+    assert data["pendulum"] == "theta" and data["law"]["gain"] == pytest.approx(swing_up_law(load_model(str(EXAMPLE))).gain, rel=1e-8)
+    assert "from_hanging" not in data and any(p.startswith("pump:") for p in data["proposed"])
     assert data["region"]["attempts"][-1]["settled"] == 81
     assert all(lv >= en for en, lv in zip(data["region"]["enter"], data["region"]["leave"]))
     assert main([str(ROOT / "examples" / "cart_pendulum.yaml"), "-o", str(tmp_path), "--no-simulate", "-q"]) == 0

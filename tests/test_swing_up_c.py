@@ -192,7 +192,7 @@ int main(void)
         for (i = 0; i < 4; i++) { q[i] = (next() % 3 == 0) ? pick() : (real)((double)(next() % 2001) / 1000.0 - 1.0); }
         for (i = 0; i < 5; i++) { ref[i] = (next() % 8 == 0) ? pick() : (real)0; }
         if (next() % 10 == 0) {
-            real *member[5] = {&sp.gain, &sp.energy, &sp.limit, &sp.centering, &sp.inertia};
+            real *member[5] = {&sp.gain, &sp.energy, &sp.limit, &sp.centering, &sp.pump};
             *member[next() % 5] = pick();
             bad_params = 1;
         }

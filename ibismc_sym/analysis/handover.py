@@ -161,10 +161,10 @@ def build_supervisor(synthesis: Synthesis, region: HandOverRegion, balance: str 
     """
     m = synthesis.model
     law = law or swing_up_law(m)
-    E, b = law.functions(m)
+    E, b, c, s = law.functions(m)
     names = m.state_names
     pendulum_index, driven_index = names.index(law.pendulum), names.index(law.driven)
     numbers = SwingLaw(gain=law.gain, target=law.target, limit=law.limit, centering=law.centering,
-                       inertia=law.inertia, driven_index=driven_index)
+                       pump=law.pump, driven_index=driven_index)
     controller = make_controller(synthesis, backend, kind=balance)
-    return Supervisor(numbers, lambda *q: (E(*q), b(*q)), region, controller, pendulum_index)
+    return Supervisor(numbers, lambda *q: (E(*q), b(*q), c(*q), s(*q)), region, controller, pendulum_index)

@@ -34,7 +34,7 @@ SUPERVISOR_FLAGS = (
     ("HANDED_OVER", 2, "this sample entered the balance mode"),
     ("FELL_BACK", 4, "this sample left the balance mode (left the leave box, or the balance law faulted)"),
     ("SWING_SATURATED", 8, "the swing-up law, or its pumping term, met its bound"),
-    ("NONFINITE", 16, "a NULL pointer, or q, ref, dt, E, b or u not finite: u = 0, swinging"),
+    ("NONFINITE", 16, "a NULL pointer, or q, ref, dt, E, b, c, s or u not finite: u = 0, swinging"),
 )
 
 
@@ -62,19 +62,21 @@ def render_supervisor(synthesis: Synthesis, law: SwingUpLaw, enter: Sequence[flo
     names = {s: f"w[{i}]" for i, s in enumerate(m.state_symbols)}
     printer = CPrinter(f"{le.name}_sup", names)
     energy_c, rate_c = printer.doprint(law.energy), printer.doprint(law.rate_gain)
+    offset_c, slope_c = printer.doprint(law.input_offset), printer.doprint(law.input_slope)
     functions = sorted(printer.used_functions | {"fabs", "fmod", "fmin", "fmax"})
     ctx = {
         "name": le.name, "NAME": le.name.upper(), "preamble_c": preamble(le, "c"),
         "pendulum": m.state_names.index(law.pendulum), "driven": m.state_names.index(law.driven),
         "flags": [{"name": n, "value": v, "doc": d} for n, v, d in SUPERVISOR_FLAGS],
         "informational": int(interface.INFORMATIONAL_STATUS), "functions": functions,
-        "energy_c": energy_c, "rate_c": rate_c,
+        "energy_c": energy_c, "rate_c": rate_c, "offset_c": offset_c, "slope_c": slope_c,
         "gain": float_literal(law.gain), "energy": float_literal(law.target), "limit": float_literal(law.limit),
-        "centering": float_literal(law.centering), "inertia": float_literal(law.inertia),
+        "centering": float_literal(law.centering), "pump": float_literal(law.pump),
         "enter": [float_literal(v) for v in enter], "leave": [float_literal(v) for v in leave],
     }
     py = PyPrinter(names, numpy=False)
-    ctx.update(preamble_py=preamble(le, "#"), energy_py=py.doprint(law.energy), rate_py=py.doprint(law.rate_gain))
+    ctx.update(preamble_py=preamble(le, "#"), energy_py=py.doprint(law.energy), rate_py=py.doprint(law.rate_gain),
+               offset_py=py.doprint(law.input_offset), slope_py=py.doprint(law.input_slope))
     return {f"{le.name}_supervisor.h": render("supervisor.h.j2", **ctx),
             f"{le.name}_supervisor.c": render("supervisor.c.j2", **ctx),
             f"{le.name}_supervisor.py": render("supervisor.py.j2", **ctx)}

@@ -29,7 +29,7 @@ FLAG_BALANCE = 1  # the balance controller ran this sample
 FLAG_HANDED_OVER = 2  # this sample entered the balance mode
 FLAG_FELL_BACK = 4  # this sample left the balance mode (left the leave box, or the balance law faulted)
 FLAG_SWING_SATURATED = 8  # the swing-up law was clamped to its bound
-FLAG_NONFINITE = 16  # q, ref, dt, E, b or u not finite (or dt < 0): u = 0, swinging
+FLAG_NONFINITE = 16  # q, ref, dt, E, b, c, s or u not finite (or dt < 0): u = 0, swinging
 
 
 def wrap(angle: float) -> float:
@@ -84,12 +84,14 @@ class HandOverRegion:
 
 @dataclass(frozen=True)
 class SwingLaw:
-    """The numbers of the swing-up law u = sat_L(sat_{L/2}(k (E0 - E) sgn(b)) - m_d (p_d / tau^2 + 2 p_d' / tau)).
+    """The numbers of the swing-up law, written on the driven coordinate's acceleration a and mapped
+    to the input by the model's u = c + s a (ibismc_sym.synthesis.swing_up):
+    a = sat_A(k (E0 - E) sgn(b)) - (p_d / tau^2 + 2 p_d' / tau),  u = sat_L(c + s a).
 
     Parameters
     ----------
-    gain, target, limit, centering, inertia : float
-        k, E0, L, tau, m_d (ibismc_sym.synthesis.swing_up.SwingUpLaw).
+    gain, target, limit, centering, pump : float
+        k, E0, L, tau, A (ibismc_sym.synthesis.swing_up.SwingUpLaw).
     driven_index : int
         The index of the driven coordinate in q (0 or 2); its velocity follows it.
     """
@@ -98,18 +100,22 @@ class SwingLaw:
     target: float
     limit: float
     centering: float
-    inertia: float
+    pump: float
     driven_index: int
 
 
-def swing_input(law: SwingLaw, q: Sequence[float], E: float, b: float) -> tuple[float, bool]:
-    """The swing-up law's u at the state q with the pendulum's energy E and b = d(dE/dt)/du.
+def swing_input(law: SwingLaw, q: Sequence[float], E: float, b: float, c: float = 0.0,
+                s: float = 1.0) -> tuple[float, bool]:
+    """The swing-up law's u at the state q with the pendulum's energy E, b = d(dE/dt)/da and the
+    input map u = c + s a.
 
     Parameters
     ----------
     law : SwingLaw
     q : sequence of 4 floats
     E, b : float
+    c, s : float, optional
+        The input map at q (default u = a: the law on the input itself).
 
     Returns
     -------
@@ -117,16 +123,17 @@ def swing_input(law: SwingLaw, q: Sequence[float], E: float, b: float) -> tuple[
         u, and whether it (or its pumping term) was clamped to its bound.
     """
     direction = 1.0 if b >= 0.0 else -1.0  # sgn(0) = +1: the hanging rest gets its first push
-    half = 0.5 * law.limit
-    pump = min(max(law.gain * (law.target - E) * direction, -half), half)
+    bound = law.pump
+    pump = min(max(law.gain * (law.target - E) * direction, -bound), bound)
     tau = law.centering
     j = law.driven_index
-    raw = pump - law.inertia * (q[j] / (tau * tau) + 2.0 * q[j + 1] / tau)
+    accel = pump - (q[j] / (tau * tau) + 2.0 * q[j + 1] / tau)
+    raw = c + s * accel
     if raw > law.limit:
         return law.limit, True
     if raw < -law.limit:
         return -law.limit, True
-    return raw, abs(pump) >= half
+    return raw, abs(pump) >= bound
 
 
 def supervisor_step(mode: int, d: Sequence[float], region: HandOverRegion, balance_fault: bool) -> tuple[int, int]:
@@ -161,7 +168,8 @@ class Supervisor:
     ----------
     law : SwingLaw
     energy : callable
-        (p1, p1', p2, p2') -> (E, b): the pendulum's energy and d(dE/dt)/du.
+        (p1, p1', p2, p2') -> (E, b, c, s): the pendulum's energy, d(dE/dt)/da and the input map
+        u = c + s a (a the driven coordinate's acceleration); (E, b) alone means u = a.
     region : HandOverRegion
     balance : Controller
         The balance controller (the IBISMC's backend, or a baseline).
@@ -233,10 +241,11 @@ class Supervisor:
         w = self._wrapped(q)
         r = 0.0 if ref is None else float(ref[0])
         try:
-            E, b = self._energy(*w)
+            values = tuple(self._energy(*w))
+            E, b, c, s = values if len(values) == 4 else (*values, 0.0, 1.0)
         except (ValueError, ZeroDivisionError, OverflowError):  # math raises where libm gives NaN
-            E, b = math.nan, math.nan
-        if not (all(math.isfinite(v) for v in (*w, r, E, b, dt)) and dt >= 0.0):
+            E, b, c, s = math.nan, math.nan, math.nan, math.nan
+        if not (all(math.isfinite(v) for v in (*w, r, E, b, c, s, dt)) and dt >= 0.0):
             self.mode, self.flags, self.u, self.energy_value, self._balance_status = SWING, FLAG_NONFINITE, 0.0, 0.0, 0
             return 0.0
         self.energy_value = float(E)
@@ -253,7 +262,7 @@ class Supervisor:
             self.flags |= FLAG_BALANCE
             return self.u
         self._balance_status = 0
-        u, clamped = swing_input(self.law, w, float(E), float(b))
+        u, clamped = swing_input(self.law, w, float(E), float(b), float(c), float(s))
         self.u = u if math.isfinite(u) else 0.0
         if not math.isfinite(u):
             self.flags |= FLAG_NONFINITE

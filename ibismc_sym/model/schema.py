@@ -238,19 +238,23 @@ class SwingUpSection(Section):
     Parameters
     ----------
     gain : float, optional
-        k of u = sat(k (E0 - E) sgn(dE/du) - centering), in the input's unit per joule.
+        k of the driven coordinate's acceleration a = sat_A(k (E0 - E) sgn(dE/da)) - centering, in
+        its acceleration's unit per joule (m/s^2 or rad/s^2 per J).
     energy : float, optional
         E0, the pendulum's energy to pump to, J, about the upright at rest (default 0).
     limit : float, optional
         The bound on |u| while swinging (default the input's limit).
     centering : float, optional
         The centering term's time constant, s: it pulls the driven coordinate back to 0.
+    pump : float, optional
+        A, the bound on the pumping term, an acceleration of the driven coordinate.
     """
 
     gain: Positive = None
     energy: Number = None
     limit: Positive = None
     centering: Positive = None
+    pump: Positive = None
 
 
 class Design(Section):

@@ -68,19 +68,22 @@ class SwingUpSettings:
     Parameters
     ----------
     gain : float or None
-        k of the energy-pumping law, in the input's unit per joule.
+        k of the energy-pumping law, in the driven coordinate's acceleration per joule.
     energy : float or None
         E0, the energy to pump to, J (about the upright at rest).
     limit : float or None
         The bound on |u| while swinging.
     centering : float or None
         The centering term's time constant, s.
+    pump : float or None
+        The pumping term's bound, an acceleration of the driven coordinate.
     """
 
     gain: float | None = None
     energy: float | None = None
     limit: float | None = None
     centering: float | None = None
+    pump: float | None = None
 
 
 @dataclass(frozen=True)

@@ -7,27 +7,39 @@ pendulum's energy about the upright at rest is
     E(q, p') = T(q, q')|_{driven velocity = 0} + V(q) - V(q)|_{pendulum = 0},
 
 its kinetic energy seen with the driven coordinate still, plus its potential above the upright's
-(0 upright at rest, -2 m g l hanging at rest for a rod of mass m and centre height l). Along the
-model's equations, with U = U(u) the input map the mechanics derivation gives,
+(0 upright at rest, -2 m g l hanging at rest for a rod of mass m and centre height l).
 
-    dE/dt = a(q, q') + b(q, q') u,     b = dE/dp' * dp''/dU * dU/du,
+The law is written, as Astrom and Furuta (2000) write it, on the driven coordinate's acceleration
+a = p_d'' (the cart's, a Furuta's arm's), and mapped to the physical input through the model's own
+equations: with p_d'' = M_d0 + M_dU U and u = u(U) (the mechanics derivation's input map, e.g. a
+motor's V = Rm U / kt + km theta'), the input that gives the driven coordinate the acceleration a is
 
-and the law (Astrom and Furuta 2000, the saturated sign form, with a centering term) is
+    u = c(q, q') + s(q, q') a,         affine in a,
 
-    u = sat_L( sat_{L/2}(k (E0 - E) sgn(b)) - m_d (p_d / tau^2 + 2 p_d' / tau) ),
+c holding what the plant does by itself (friction, the back-EMF, the pendulum's reaction) and s the
+driven coordinate's effective inertia in the input's unit. Along the equations
 
-sgn(0) = +1 (so that a pendulum hanging at rest gets its first push), L the swing-up's bound on
-|u| (at most `input.limit`), m_d the driven coordinate's inertia at rest, tau the centering time
-constant.  Away from the centering term and the bound, (E - E0) dE/dt = -k |b| (E - E0)^2 + (E -
-E0) a: the law pumps energy toward E0 at the rate the input allows, a being the
-dissipation's share (the friction's).
+    dE/dt = e(q, q') + b(q, q') a,     b = dE/dp' * dp''/da,
+
+and the law (the saturated sign form, with a centering term) is
+
+    a = sat_A(k (E0 - E) sgn(b)) - (p_d / tau^2 + 2 p_d' / tau),     u = sat_L(c + s a),
+
+sgn(0) = +1 (so that a pendulum hanging at rest gets its first push), A the pumping term's bound
+(an acceleration), L the swing-up's bound on |u| (at most `input.limit`), tau the centering time
+constant.  Away from the centering term and the bounds, (E - E0) dE/dt = -k |b| (E - E0)^2 + (E -
+E0) e: the law pumps energy toward E0 at the rate the acceleration allows, e being the
+dissipation's share (the pendulum's friction).  Written on the input directly (u = sat(k (E0 - E)
+sgn b)), a voltage-driven arm gets its pumping through the motor's back-EMF and its centering in
+the wrong unit: the energy stalls short of the target (docs/swing-up.md).
 
 Proposals where the section leaves a key out (`SwingUpLaw.proposed` lists them, docs/swing-up.md):
-E0 = 0; L the smaller of `input.limit` and 2 m_d a with a (T_p/2)^2 half the driven coordinate's
-track half-width (its domain); k = PUMP_RATIO L / |E_hanging - E0|; tau = CENTERING_PERIODS T_p,
-T_p = 2 pi sqrt(m_pp / V'') the pendulum's small-swing period about the hanging rest.  The
-pumping term is clamped to L/2, the sum to L.  sympy only: a synthesis stage, below the code that
-emits it.
+E0 = 0; L the smaller of `input.limit` and 2 s0 a_track with a_track (T_p/2)^2 half the driven
+coordinate's track half-width (its domain), s0 the input map's slope at the hanging rest; A =
+PUMP_SHARE L / s0, the acceleration half the bound gives at rest (the rest of the bound is left to
+c: the back-EMF at speed, the friction, the centering); k = PUMP_RATIO A / |E_hanging - E0|; tau =
+CENTERING_PERIODS T_p, T_p = 2 pi sqrt(m_pp / V'') the pendulum's small-swing period about the
+hanging rest.  sympy only: a synthesis stage, below the code that emits it.
 """
 
 from __future__ import annotations
@@ -41,9 +53,13 @@ import sympy
 from ibismc_sym.core.errors import UsageError
 from ibismc_sym.model.types import Model, SwingUpSettings
 
-__all__ = ["SwingUpLaw", "pendulum_energy", "swing_up_law", "PUMP_RATIO", "CENTERING_PERIODS"]
+__all__ = ["SwingUpLaw", "pendulum_energy", "swing_up_law", "PUMP_RATIO", "PUMP_SHARE", "DISSIPATION_MARGIN", "ENERGY_MARGIN",
+           "CENTERING_PERIODS"]
 
-PUMP_RATIO = 10.0  # k = PUMP_RATIO * L / |E_hanging - E0|: at the bound until a tenth of the error is left
+PUMP_RATIO = 10.0  # k = PUMP_RATIO * A / |E_hanging - E0|: at the bound until a tenth of the error is left
+PUMP_SHARE = 0.5  # A = PUMP_SHARE * L / s0: half the bound pumps, the rest is the plant's own share c
+ENERGY_MARGIN = 0.01  # E0 = ENERGY_MARGIN |E_hanging|: over the top by a little, not short of it
+DISSIPATION_MARGIN = 2.0  # A >= this x the friction's |e| / |b| at the bottom of the target's orbit
 CENTERING_PERIODS = 1.0  # tau = CENTERING_PERIODS * the pendulum's small-swing period
 
 
@@ -58,9 +74,11 @@ class SwingUpLaw:
     energy : sympy.Expr
         E(q, q') about the upright at rest, parameters substituted, in the state symbols.
     rate_gain : sympy.Expr
-        b(q, q') = d(dE/dt)/du, parameters substituted.
-    gain, target, limit, centering : float
-        k (input unit per J), E0 (J), L (input unit), tau (s).
+        b(q, q') = d(dE/dt)/da, a the driven coordinate's acceleration, parameters substituted.
+    input_offset, input_slope : sympy.Expr
+        c(q, q') and s(q, q'): u = c + s a gives the driven coordinate the acceleration a.
+    gain, target, limit, centering, pump : float
+        k (driven acceleration per J), E0 (J), L (input unit), tau (s), A (driven acceleration).
     inertia : float
         m_d, the driven coordinate's inertia at rest (d2T/dp_d'^2 at q = 0).
     hanging_energy : float
@@ -79,10 +97,13 @@ class SwingUpLaw:
     centering: float
     inertia: float
     hanging_energy: float
+    input_offset: sympy.Expr = sympy.Integer(0)
+    input_slope: sympy.Expr = sympy.Integer(1)
+    pump: float = math.inf
     proposed: tuple[str, ...] = field(default=())
 
-    def functions(self, model: Model) -> tuple[Callable[..., float], Callable[..., float]]:
-        """E and b as Python functions of the state (p1, p1', p2, p2').
+    def functions(self, model: Model) -> tuple[Callable[..., float], ...]:
+        """E, b, c and s as Python functions of the state (p1, p1', p2, p2').
 
         Parameters
         ----------
@@ -90,10 +111,11 @@ class SwingUpLaw:
 
         Returns
         -------
-        (callable, callable)
+        tuple of 4 callables
         """
         state = model.state_symbols
-        return (sympy.lambdify(state, self.energy, "math"), sympy.lambdify(state, self.rate_gain, "math"))
+        return tuple(sympy.lambdify(state, e, "math")
+                     for e in (self.energy, self.rate_gain, self.input_offset, self.input_slope))
 
     def settings(self) -> dict[str, float]:
         """The law's numbers by the section's keys (what the generated code's parameters hold).
@@ -102,7 +124,8 @@ class SwingUpLaw:
         -------
         dict of str to float
         """
-        return {"gain": self.gain, "energy": self.target, "limit": self.limit, "centering": self.centering}
+        return {"gain": self.gain, "energy": self.target, "limit": self.limit, "centering": self.centering,
+                "pump": self.pump}
 
 
 def pendulum_energy(model: Model) -> tuple[str, str, sympy.Expr]:
@@ -137,15 +160,77 @@ def pendulum_energy(model: Model) -> tuple[str, str, sympy.Expr]:
     return pendulum, driven, energy
 
 
-def _time_derivative(model: Model, E: sympy.Expr) -> sympy.Expr:
-    """dE/dt along the model's equations, in the physical input u (parameters not substituted)."""
-    mech = model.mechanics
-    assert mech is not None
-    p1, v1, p2, v2 = model.state_symbols
+def input_map(model: Model, driven: str) -> tuple[sympy.Expr, sympy.Expr, sympy.Expr]:
+    """The driven coordinate's acceleration as the symbol a, each acceleration in a, and u = c + s a.
+
+    Parameters
+    ----------
+    model : Model
+    driven : str
+        The coordinate the input drives.
+
+    Returns
+    -------
+    (sympy.Expr, sympy.Expr, sympy.Expr)
+        The pendulum's acceleration in a (the driven's is a), c and s (parameters not substituted).
+
+    Raises
+    ------
+    UsageError
+        Where u is not affine in a, or a does not depend on U.
+    """
     U = model.symbol(model.transformed_input)
-    acc1, acc2 = model.M11 + model.M12 * U, model.M21 + model.M22 * U
-    dE = sympy.diff(E, p1) * v1 + sympy.diff(E, p2) * v2 + sympy.diff(E, v1) * acc1 + sympy.diff(E, v2) * acc2
-    return dE.subs(U, mech.transformed_input)
+    a = sympy.Symbol("a_driven")
+    if model.state_names.index(driven) == 0:
+        (d0, dU), (p0, pU) = (model.M11, model.M12), (model.M21, model.M22)
+    else:
+        (d0, dU), (p0, pU) = (model.M21, model.M22), (model.M11, model.M12)
+    if sympy.simplify(dU) == 0:
+        raise UsageError(f"{model.path}: the input does not reach {driven}'s acceleration: no swing-up on it")
+    U_of_a = (a - d0) / dU
+    u = sympy.expand(model.physical_input_expr.subs(U, U_of_a))
+    slope = sympy.diff(u, a)
+    if sympy.diff(slope, a) != 0:
+        raise UsageError(f"{model.path}: the physical input is not affine in {driven}'s acceleration: the "
+                         "swing-up's input map needs u = c + s a")
+    return p0 + pU * U_of_a, sympy.simplify(u.subs(a, 0)), sympy.simplify(slope)
+
+
+def _time_derivative(model: Model, E: sympy.Expr, pendulum_acc: sympy.Expr, driven: str) -> sympy.Expr:
+    """dE/dt along the model's equations with the driven coordinate's acceleration a_driven."""
+    p1, v1, p2, v2 = model.state_symbols
+    a = sympy.Symbol("a_driven")
+    acc1, acc2 = (a, pendulum_acc) if model.state_names.index(driven) == 0 else (pendulum_acc, a)
+    return sympy.diff(E, p1) * v1 + sympy.diff(E, p2) * v2 + sympy.diff(E, v1) * acc1 + sympy.diff(E, v2) * acc2
+
+
+def _proposed_pump(model: Model, rate: sympy.Expr, energy: sympy.Expr, rate_gain: sympy.Expr, p: sympy.Symbol,
+                   vp: sympy.Symbol, values: Mapping[sympy.Symbol, float], target: float, hanging: float,
+                   m_pp: float, limit: float, slope0: float, track: tuple[float, float] | None,
+                   period: float) -> tuple[float, str]:
+    """A, and how: what the track allows, raised to what beats the pendulum's dissipation at the bottom
+    of the target's orbit, and at most the acceleration PUMP_SHARE of the bound gives at the hanging rest."""
+    at_input = PUMP_SHARE * limit / abs(slope0)
+    # DISSIPATION_MARGIN |e| / |b| with the pendulum at the bottom of the orbit of energy E0 (the driven
+    # coordinate still): below it the friction takes out what the pumping puts in short of the target
+    need = 0.0
+    if target > hanging and m_pp > 0.0:
+        at = {s: 0 for s in model.state_symbols}
+        at.update({p: sympy.pi, vp: math.sqrt(2.0 * (target - hanging) / m_pp)})
+        e = float(rate.subs(sympy.Symbol("a_driven"), 0).subs(values).subs(at))
+        b = float(rate_gain.subs(at))
+        need = DISSIPATION_MARGIN * abs(e) / abs(b) if b != 0.0 and math.isfinite(e) else 0.0
+    wanted, why = need, f"{DISSIPATION_MARGIN:g} x the friction's |e|/|b| at the bottom of the target's orbit"
+    if track is not None:
+        # a push at A over half a swing moves the driven coordinate about A (T_p/2)^2: its track's half-width
+        # (measured: the centering keeps the travel to about half of that, docs/swing-up.md)
+        a_track = 0.5 * (track[1] - track[0]) / (0.5 * period) ** 2
+        if a_track >= need:
+            wanted, why = a_track, f"A (T_p/2)^2 = the track's half-width (T_p {period:.4g} s)"
+    if track is None and need == 0.0 or wanted > at_input:
+        return at_input, f"{PUMP_SHARE:g} L / s0, the acceleration half the bound gives at the hanging rest " \
+                         f"(s0 = {slope0:.4g}; wanted: {wanted:.4g}, {why})"
+    return wanted, why
 
 
 def swing_up_law(model: Model, settings: SwingUpSettings | None = None) -> SwingUpLaw:
@@ -171,24 +256,31 @@ def swing_up_law(model: Model, settings: SwingUpSettings | None = None) -> Swing
     settings = settings or model.swing_up or SwingUpSettings()
     pendulum, driven, E = pendulum_energy(model)
     values: Mapping[sympy.Symbol, float] = model.parameter_values()
-    u = model.symbol(model.physical_input)
-    b = sympy.diff(_time_derivative(model, E), u)
+    pendulum_acc, offset, slope = input_map(model, driven)
+    rate = _time_derivative(model, E, pendulum_acc, driven)
+    b = sympy.diff(rate, sympy.Symbol("a_driven"))
     energy = sympy.simplify(E.subs(values))
     rate_gain = sympy.simplify(b.subs(values))
+    input_offset, input_slope = sympy.simplify(offset.subs(values)), sympy.simplify(slope.subs(values))
     p = model.symbol(pendulum)
     at_rest = {s: 0 for s in model.state_symbols}
     hanging = float(energy.subs({**at_rest, p: sympy.pi}))
     proposed = []
     target = settings.energy
     if target is None:
-        target = 0.0
-        proposed.append("energy: 0 J, the upright at rest")
+        # a little above the upright's: pumped to exactly 0 the friction leaves it short of the upright
+        target = ENERGY_MARGIN * abs(hanging)
+        proposed.append(f"energy: {target:.4g} J = {ENERGY_MARGIN:g} x |E_hanging|, a margin over the upright at rest")
     mech = model.mechanics
     assert mech is not None
     coords = {c.name: c for c in (model.unactuated, model.actuated)}
     vd, vp = model.symbol(coords[driven].velocity), model.symbol(coords[pendulum].velocity)
     T, V = mech.lagrangian.kinetic, mech.lagrangian.potential
     inertia = float(sympy.diff(T, vd, 2).subs({**at_rest, **values}))
+    slope0 = float(input_slope.subs({**at_rest, p: sympy.pi}))
+    if not (math.isfinite(slope0) and slope0 != 0.0):
+        raise UsageError(f"{model.path}: the input map's slope du/d{driven}'' is {slope0} at the hanging rest: "
+                         "the swing-up cannot be proposed")
     m_pp = float(sympy.diff(T, vp, 2).subs({**at_rest, p: sympy.pi, **values}))
     stiffness = float(sympy.diff(V, p, 2).subs({**at_rest, p: sympy.pi, **values}))
     if not (m_pp > 0 and stiffness > 0):
@@ -203,29 +295,28 @@ def swing_up_law(model: Model, settings: SwingUpSettings | None = None) -> Swing
     limit = settings.limit
     track = model.domain.get(driven)
     if limit is None:
-        if model.input_limit is None and track is None:
-            raise UsageError(f"{model.path}: design.swing_up needs a bound on |u|: give input.limit, a domain "
-                             f"for {driven} (its travel) or design.swing_up.limit")
-        candidates = [] if model.input_limit is None else [float(model.input_limit)]
-        if track is not None:
-            # a push of half a swing from rest at the pumping term's bound L/2, and the coasting after
-            # it, move the driven coordinate about a (T_p/2)^2: half its track's half-width
-            half = 0.5 * (track[1] - track[0])
-            candidates.append(2.0 * inertia * (0.5 * half) / (0.5 * period) ** 2)
-        limit = min(candidates)
-        proposed.append(f"limit: {limit:.4g}, " + ("the input's limit" if limit == model.input_limit else
-                        f"2 m_d a with a (T_p/2)^2 half of {driven}'s track half-width (T_p {period:.4g} s)"))
+        if model.input_limit is None:
+            raise UsageError(f"{model.path}: design.swing_up needs a bound on |u|: give input.limit or "
+                             "design.swing_up.limit")
+        limit = float(model.input_limit)
+        proposed.append(f"limit: {limit:.4g}, the input's limit")
     elif model.input_limit is not None and limit > model.input_limit:
         raise UsageError(f"{model.path}: design.swing_up.limit ({limit:g}) exceeds input.limit "
                          f"({model.input_limit:g})")
     gap = abs(hanging - target)
     if gap == 0.0:
         raise UsageError(f"{model.path}: design.swing_up.energy equals the hanging rest's energy: nothing to pump")
+    pump = settings.pump
+    if pump is None:
+        pump, why = _proposed_pump(model, rate, energy, rate_gain, p, vp, values, target, hanging, m_pp,
+                                   limit, slope0, track, period)
+        proposed.append(f"pump: {pump:.4g} rad/s^2 or m/s^2 of {driven}, {why}")
     gain = settings.gain
     if gain is None:
-        gain = PUMP_RATIO * limit / gap
-        proposed.append(f"gain: {gain:.6g} = {PUMP_RATIO:g} L / |E_hanging - E0| (at the bound until a "
+        gain = PUMP_RATIO * pump / gap
+        proposed.append(f"gain: {gain:.6g} = {PUMP_RATIO:g} A / |E_hanging - E0| (at the bound until a "
                         f"tenth of the energy error is left)")
     return SwingUpLaw(pendulum=pendulum, driven=driven, energy=energy, rate_gain=rate_gain, gain=float(gain),
                       target=float(target), limit=float(limit), centering=float(centering), inertia=inertia,
-                      hanging_energy=hanging, proposed=tuple(proposed))
+                      hanging_energy=hanging, input_offset=input_offset, input_slope=input_slope,
+                      pump=float(pump), proposed=tuple(proposed))
