@@ -6,7 +6,11 @@ description: QUBE-Servo-2-class rotary (Furuta) pendulum, motor in volts, swung 
 #   Jr = Jm + Jh + mr Lr^2/3 = 2.3340e-4 kg m^2                 everything turning with the arm
 #   Lr = 0.085 m                                                the arm, motor axis to the pendulum's pivot
 #   mp = 0.024 kg, lp = Lp/2 = 0.0645 m, Jp = mp Lp^2/12       the pendulum link (Lp = 0.129 m)
-#   Dr = 0.0015, Dp = 0.0005 N m s/rad                          viscous damping of the arm and the pendulum
+#   Dr = 0.0015 N m s/rad                                       viscous damping of the arm
+#   Dp = 0.00005 N m s/rad   the pendulum's: a tenth of the 0.0005 that examples/identify/qube_furuta.yaml
+#     writes.  With 0.0005 the pendulum's free swing loses its energy with a time constant Ja/Dp =
+#     0.27 s (quality factor 2.9), which a QUBE's pendulum, swinging for many periods when let go,
+#     does not; and no input within 10 V swings it up (docs/swing-up.md measures both).
 #   +-10 V                                                      the amplifier's range
 # theta the arm's angle about the motor's axis, alpha the pendulum's from upright.  The motor's
 # current (V - km dtheta)/Rm (its 1.16 mH neglected) gives the arm the torque kt (V - km dtheta)/Rm.
@@ -14,7 +18,7 @@ coordinates:
   unactuated: {name: theta, velocity: dtheta}   # p1: the rotary arm, rad
   actuated: {name: alpha, velocity: dalpha}     # p2: the pendulum, rad, 0 upright
 parameters: {Jr: 2.3340e-4, Lr: 0.085, mp: 0.024, lp: 0.0645, Jp: 3.3282e-5, g: 9.81,
-             Dr: 0.0015, Dp: 0.0005, kt: 0.042, km: 0.042, Rm: 8.4}
+             Dr: 0.0015, Dp: 0.00005, kt: 0.042, km: 0.042, Rm: 8.4}
 definitions:
   Ja: Jp + mp*lp**2            # the pendulum about its pivot
 mechanics:

@@ -194,7 +194,8 @@ def test_the_pipeline_writes_the_supervisor_only_with_the_section(tmp_path):
     for suffix in ("_supervisor.h", "_supervisor.c", "_supervisor.py"):
         assert (out / f"cart_pendulum_swing_up{suffix}").is_file()
     data = json.loads((out / "swing_up.json").read_text())
-    assert data["pendulum"] == "theta" and data["law"]["gain"] == pytest.approx(swing_up_law(load_model(str(EXAMPLE))).gain, rel=1e-8)
+    proposed = swing_up_law(load_model(str(EXAMPLE))).gain
+    assert data["pendulum"] == "theta" and data["law"]["gain"] == pytest.approx(proposed, rel=1e-8)
     assert "from_hanging" not in data and any(p.startswith("pump:") for p in data["proposed"])
     assert data["region"]["attempts"][-1]["settled"] == 81
     assert all(lv >= en for en, lv in zip(data["region"]["enter"], data["region"]["leave"]))

@@ -53,8 +53,8 @@ import sympy
 from ibismc_sym.core.errors import UsageError
 from ibismc_sym.model.types import Model, SwingUpSettings
 
-__all__ = ["SwingUpLaw", "pendulum_energy", "swing_up_law", "PUMP_RATIO", "PUMP_SHARE", "DISSIPATION_MARGIN", "ENERGY_MARGIN",
-           "CENTERING_PERIODS"]
+__all__ = ["SwingUpLaw", "input_map", "pendulum_energy", "swing_up_law", "PUMP_RATIO", "PUMP_SHARE",
+           "DISSIPATION_MARGIN", "ENERGY_MARGIN", "CENTERING_PERIODS"]
 
 PUMP_RATIO = 10.0  # k = PUMP_RATIO * A / |E_hanging - E0|: at the bound until a tenth of the error is left
 PUMP_SHARE = 0.5  # A = PUMP_SHARE * L / s0: half the bound pumps, the rest is the plant's own share c
