@@ -202,3 +202,42 @@ def test_the_pipeline_writes_the_supervisor_only_with_the_section(tmp_path):
     assert main([str(ROOT / "examples" / "cart_pendulum.yaml"), "-o", str(tmp_path), "--no-simulate", "-q"]) == 0
     assert not list((tmp_path / "cart_pendulum").glob("*supervisor*"))
     assert not (tmp_path / "cart_pendulum" / "swing_up.json").exists()
+
+
+QUBE = ROOT / "examples" / "furuta_qube_swing_up.yaml"
+
+
+def test_the_furuta_law_is_on_the_arms_acceleration_through_the_motor():
+    """The QUBE's law: b has the sign of -dalpha cos(alpha) (Astrom and Furuta's sgn(dalpha cos alpha) on the
+    arm's acceleration), and the voltage u = c + s a the law maps it to gives the arm that acceleration in the
+    model's plant (back-EMF and the pendulum's reaction included), by finite differences."""
+    from ibismc_sym.simulation.plant import Plant
+    s = synthesize(load_model(str(QUBE)))
+    law = swing_up_law(s.model)
+    E, b, c, sl = law.functions(s.model)
+    plant = Plant(s, with_disturbance=False)
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        q = [rng.uniform(-1, 1), rng.uniform(-5, 5), rng.uniform(-3, 3), rng.uniform(-8, 8)]
+        assert math.copysign(1.0, b(*q)) == math.copysign(1.0, -q[3] * math.cos(q[2]))
+        a = rng.uniform(-50, 50)
+        h = 1e-6
+        nxt = plant.period(q, c(*q) + sl(*q) * a, 0.0, h)
+        assert (nxt[1] - q[1]) / h == pytest.approx(a, rel=1e-3, abs=1e-2)
+    assert law.limit == 10.0 and law.pump > 0 and law.target > 0
+
+
+@pytest.mark.slow
+def test_the_qube_furuta_swings_up_and_settles_within_5_s_with_lqr_balancing():
+    """From hanging at rest, the QUBE example's proposed swing-up and the LQR: one hand-over inside the
+    enter box, no fall-back, settled by the one settling rule within 5 s, |V| <= 10, the arm on its travel."""
+    from ibismc_sym.simulation.swing_up_run import swing_up_metrics
+    s = synthesize(load_model(str(QUBE)))
+    law = swing_up_law(s.model)
+    region, _ = handover_region(s, "lqr")
+    run = swing_up_run(s, build_supervisor(s, region, "lqr", "c", law), duration=7.0)
+    m = swing_up_metrics(s, run, law.target)
+    assert m["status"] == "ok" and m["hand_overs"] == 1 and m["fall_backs"] == 0
+    assert region.inside(region.enter, run.q[run.hand_overs[0]])
+    assert m["settled_s"] is not None and m["settled_s"] <= 5.0
+    assert m["peak_u"] <= 10.0 and m["travel"] < 3.0
