@@ -151,4 +151,4 @@ def test_every_backend_reads_the_one_contract(synthesis):
     assert list(module.PARAMS) == [f.name for f in interface.SUPERVISOR_PARAM_FIELDS]
     flat = sup_vector(law, REGION.enter, REGION.leave)
     assert len(flat) == supervisor_function(synthesis, law).size1_in(8) == len(interface.supervisor_flat_names())
-    assert flat[:5] == [law.gain, law.target, law.limit, law.centering, law.inertia] and flat[5:9] == list(REGION.enter)
+    assert flat[:5] == [law.gain, law.target, law.limit, law.centering, law.pump] and flat[5:9] == list(REGION.enter)

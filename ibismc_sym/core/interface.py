@@ -355,15 +355,15 @@ SUPERVISOR_FLAG_DOC: dict[SupervisorFlag, str] = {
     SupervisorFlag.HANDED_OVER: "this sample entered the balance mode",
     SupervisorFlag.FELL_BACK: "this sample left the balance mode (left the leave box, or the balance law faulted)",
     SupervisorFlag.SWING_SATURATED: "the swing-up law, or its pumping term, met its bound",
-    SupervisorFlag.NONFINITE: "a NULL pointer, or q, ref, dt, E, b or u not finite: u = 0, swinging",
+    SupervisorFlag.NONFINITE: "a NULL pointer, or q, ref, dt, E, b, c, s or u not finite: u = 0, swinging",
 }
 # <name>_sup_params, in this order; also the CasADi supervisor's flat `sup` vector.
 SUPERVISOR_PARAM_FIELDS: tuple[Field, ...] = (
-    Field("gain", 1, "k, input unit per J"),
+    Field("gain", 1, "k, the driven coordinate's acceleration per J"),
     Field("energy", 1, "E0, J"),
     Field("limit", 1, "L, the bound on |u| while swinging"),
     Field("centering", 1, "tau, s"),
-    Field("inertia", 1, "m_d"),
+    Field("pump", 1, "A, the bound on the pumping acceleration"),
     Field("enter", 4, "half-widths of the hand-over box about (r, 0, 0, 0)"),
     Field("leave", 4, "half-widths of the fall-back box"),
 )
