@@ -43,13 +43,19 @@ def _call(f, synthesis, law, mode, q, fault=0.0, dt=1e-3, sup=None, chi=(0, 0, 0
     return int(float(out[0])), int(float(out[1])), float(out[2]), float(out[3])
 
 
+def _first_push(synthesis, law):
+    """u at the hanging rest from the law's own expressions: u = c + s A (the pumping term at its bound)."""
+    at = dict(zip(synthesis.model.state_symbols, (0.0, 0.0, math.pi, 0.0)))
+    return float(law.input_offset.subs(at)) + float(law.input_slope.subs(at)) * law.pump
+
+
 def test_the_graph_rule_on_single_states(synthesis):
     law = swing_up_law(synthesis.model)
     f = supervisor_function(synthesis, law)
     # hanging at rest: swinging, the first push (sgn 0 = +1), the pumping term at its bound
     mode, flags, u, energy = _call(f, synthesis, law, 0, [0.0, 0.0, math.pi, 0.0])
     assert mode == interface.SUP_SWING and flags == F.SWING_SATURATED
-    assert u == pytest.approx(0.5 * law.limit) and energy == pytest.approx(law.hanging_energy, rel=1e-12)
+    assert u == pytest.approx(_first_push(synthesis, law), rel=1e-12) and energy == pytest.approx(law.hanging_energy, rel=1e-12)
     # near the upright: the hand-over, the balance law ran
     mode, flags, u, _ = _call(f, synthesis, law, 0, [0.0, 0.0, 0.05, 0.0])
     assert mode == interface.SUP_BALANCE and flags == F.HANDED_OVER | F.BALANCE_RAN and math.isfinite(u)
@@ -72,7 +78,7 @@ def test_the_graph_rule_on_single_states(synthesis):
 def test_serialized_function_loads_by_name(synthesis):
     law = swing_up_law(synthesis.model)
     f = loads(serialize_supervisor(synthesis, law))[SUPERVISOR_FUNCTION]
-    assert _call(f, synthesis, law, 0, [0.0, 0.0, math.pi, 0.0])[2] == pytest.approx(0.5 * law.limit)
+    assert _call(f, synthesis, law, 0, [0.0, 0.0, math.pi, 0.0])[2] == pytest.approx(_first_push(synthesis, law), rel=1e-12)
 
 
 @pytest.mark.slow
