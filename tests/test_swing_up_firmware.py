@@ -62,7 +62,7 @@ def test_firmware_swings_up_and_its_u_is_the_host_c(synthesis, tmp_path):
     assert f["code"] == 0 and f["samples"] == round(SWING_UP_DURATION / 1e-3) + 1
     assert mcu.mode[0] == interface.SUP_SWING and abs(abs(mcu.q[0, 2]) - np.pi) < 1e-6
     assert f["hand_overs"] == 1 and f["fall_backs"] == 0 and mcu.mode[-1] == interface.SUP_BALANCE
-    assert 11.0 < f["upright_s"] < 15.0 and abs(mcu.q[-1, 2]) < 0.05  # double's hand-over: 12.93 s
+    assert 5.0 < f["upright_s"] < 6.5 and abs(mcu.q[-1, 2]) < 0.05  # double's hand-over: 5.56 s
     # the host's C supervisor fed the MCU's states gives the MCU's u, mode and flags: the same binary32
     # arithmetic, but for newlib's and glibc's sinf/cosf, an ulp apart at some arguments
     assert f["modes_equal"] and f["flags_equal"]

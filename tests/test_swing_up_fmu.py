@@ -89,7 +89,7 @@ def test_fmu_swings_up_and_its_u_is_the_host_c(fmu_file, synthesis, tmp_path):
     fmu.setReal(qvr + rvr, q + list(ref_fn(0.0)))
     fmu.exitInitializationMode()
     rows = []
-    for k in range(16000):  # 16 s: the hand-over comes at 12.9 s
+    for k in range(9000):  # 9 s: the hand-over comes at 5.56 s
         t = k * h
         fmu.setReal(qvr + rvr, list(q) + list(ref_fn(t)))
         before = fmu.getReal([vr["u"]])[0]
@@ -105,5 +105,5 @@ def test_fmu_swings_up_and_its_u_is_the_host_c(fmu_file, synthesis, tmp_path):
     assert np.array_equal(before, u)  # the output at t_k does not depend on reading it before or after the step
     assert np.max(np.abs(u - u_c)) <= 1e-12 and np.array_equal(mode, mode_c) and np.array_equal(flags, flags_c)
     overs = np.flatnonzero(flags & int(interface.SupervisorFlag.HANDED_OVER))
-    assert len(overs) == 1 and 12.0 < overs[0] * h < 14.0 and mode[-1] == interface.SUP_BALANCE
+    assert len(overs) == 1 and 5.0 < overs[0] * h < 6.5 and mode[-1] == interface.SUP_BALANCE
     assert abs(q[2]) < 0.05 and mode[0] == interface.SUP_SWING

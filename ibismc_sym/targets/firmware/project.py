@@ -29,8 +29,8 @@ from ibismc_sym.targets.firmware.toolchain import CPU_FLAGS, OPT_FLAGS, Firmware
 __all__ = ["LIBM_GRID", "LIBM_DOMAINS", "FUZZ_STEPS", "SWING_UP_DURATION", "write_project", "has_swing_up"]
 
 # The supervised loop's run from hanging at rest (pil_main.c -DPIL_SWING_UP), s: the bundled
-# example's hand-over comes at 12.9 s and its settling at 19.1 s (docs/swing-up.md).
-SWING_UP_DURATION = 20.0
+# example's hand-over comes at 5.6 s and its settling at 9.7 s (docs/swing-up.md).
+SWING_UP_DURATION = 12.0
 
 # Hostile-input calls of the step that the fuzz image times on the MCU (fuzz_main.c): the observed worst case.
 FUZZ_STEPS = 20000
