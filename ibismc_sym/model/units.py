@@ -17,8 +17,10 @@ from __future__ import annotations
 import functools
 import math
 import re
+import sys
 from typing import Any
 
+from ibismc_sym.core.cbuild import cache_dir
 from ibismc_sym.model.expressions import ExpressionError, parse_number
 from ibismc_sym.model.names import closest
 
@@ -155,10 +157,24 @@ def unit_registry() -> Any:
     Returns
     -------
     pint.UnitRegistry
-        Built on first use (about a second: only a file or a log that writes a unit pays it).
+        Built on first use (about half a second: only a file or a log that writes a unit pays it), from
+        pint's cache of its definitions in the tool's cache folder where it can be written.
     """
-    import pint  # a file with units only: pint's import and registry cost about a second
-    return pint.UnitRegistry()
+    if "pint" not in sys.modules and "dask" not in sys.modules:
+        # pint imports dask (0.3 s) where it is installed, to accept dask arrays; the tool hands
+        # pint plain floats only, so dask is hidden from pint's import (`find_spec` answers None
+        # for a module that sys.modules maps to None) and stays importable afterwards
+        sys.modules["dask"] = None  # type: ignore[assignment]
+        try:
+            import pint  # a file with units only: pint's import and registry cost about half a second
+        finally:
+            del sys.modules["dask"]
+    import pint
+    try:
+        # pint's own cache of its parsed definitions (0.06 s instead of 0.2 s), in the tool's cache folder
+        return pint.UnitRegistry(cache_folder=cache_dir() / "pint")
+    except Exception:  # noqa: BLE001 -- an unwritable folder or a half-written cache file: parse them anew
+        return pint.UnitRegistry()
 
 
 def quantity(text: str) -> Quantity:

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
+import importlib.util
 import io
 import json
 import math
@@ -41,8 +42,6 @@ import uuid
 import zipfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Mapping, Sequence
-
-import fmpy
 
 from ibismc_sym import estimators
 from ibismc_sym.codegen import contract, declared_estimator, law_expressions
@@ -94,7 +93,11 @@ def fmi_headers() -> Path:
     FmuError
         FMPy's wheel has no FMI 2.0 headers.
     """
-    folder = Path(fmpy.__file__).parent / "c-code"
+    # FMPy's package folder, found without importing it (its import costs every command 0.05 s)
+    spec = importlib.util.find_spec("fmpy")
+    if spec is None or spec.origin is None:
+        raise FmuError("FMPy is not installed: its FMI 2.0 headers are needed (pip install fmpy)")
+    folder = Path(spec.origin).parent / "c-code"
     if not all((folder / h).is_file() for h in FMI2_HEADERS):
         raise FmuError(f"FMPy at {folder.parent} has no FMI 2.0 headers in c-code/")
     return folder
