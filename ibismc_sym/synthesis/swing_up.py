@@ -56,11 +56,11 @@ from ibismc_sym.model.types import Model, SwingUpSettings
 __all__ = ["SwingUpLaw", "input_map", "pendulum_energy", "swing_up_law", "PUMP_RATIO", "PUMP_SHARE",
            "DISSIPATION_MARGIN", "ENERGY_MARGIN", "CENTERING_PERIODS"]
 
-PUMP_RATIO = 10.0  # k = PUMP_RATIO * A / |E_hanging - E0|: at the bound until a tenth of the error is left
+PUMP_RATIO = 100.0  # k = PUMP_RATIO * A / |E_hanging - E0|: at the bound until 1 % of the error is left
 PUMP_SHARE = 0.5  # A = PUMP_SHARE * L / s0: half the bound pumps, the rest is the plant's own share c
-ENERGY_MARGIN = 0.01  # E0 = ENERGY_MARGIN |E_hanging|: over the top by a little, not short of it
+ENERGY_MARGIN = 0.003  # E0 = ENERGY_MARGIN |E_hanging|: over the top by a little, not short of it
 DISSIPATION_MARGIN = 2.0  # A >= this x the friction's |e| / |b| at the bottom of the target's orbit
-CENTERING_PERIODS = 1.0  # tau = CENTERING_PERIODS * the pendulum's small-swing period
+CENTERING_PERIODS = 0.5  # tau = CENTERING_PERIODS * the small-swing period (measured: 1 let draws leave the track)
 
 
 @dataclass(frozen=True)
@@ -314,8 +314,8 @@ def swing_up_law(model: Model, settings: SwingUpSettings | None = None) -> Swing
     gain = settings.gain
     if gain is None:
         gain = PUMP_RATIO * pump / gap
-        proposed.append(f"gain: {gain:.6g} = {PUMP_RATIO:g} A / |E_hanging - E0| (at the bound until a "
-                        f"tenth of the energy error is left)")
+        proposed.append(f"gain: {gain:.6g} = {PUMP_RATIO:g} A / |E_hanging - E0| (at the bound until "
+                        f"{100.0 / PUMP_RATIO:g} % of the energy error is left)")
     return SwingUpLaw(pendulum=pendulum, driven=driven, energy=energy, rate_gain=rate_gain, gain=float(gain),
                       target=float(target), limit=float(limit), centering=float(centering), inertia=inertia,
                       hanging_energy=hanging, input_offset=input_offset, input_slope=input_slope,
