@@ -186,7 +186,7 @@ class Supervisor:
         E at the last step.
     """
 
-    def __init__(self, law: SwingLaw, energy: Callable[..., tuple[float, float]], region: HandOverRegion,
+    def __init__(self, law: SwingLaw, energy: Callable[..., tuple[float, ...]], region: HandOverRegion,
                  balance: Controller, pendulum_index: int):
         self.law, self._energy, self.region, self.balance = law, energy, region, balance
         self.pendulum_index = pendulum_index

@@ -75,14 +75,16 @@ class SwingUpLaw:
         E(q, q') about the upright at rest, parameters substituted, in the state symbols.
     rate_gain : sympy.Expr
         b(q, q') = d(dE/dt)/da, a the driven coordinate's acceleration, parameters substituted.
-    input_offset, input_slope : sympy.Expr
-        c(q, q') and s(q, q'): u = c + s a gives the driven coordinate the acceleration a.
-    gain, target, limit, centering, pump : float
-        k (driven acceleration per J), E0 (J), L (input unit), tau (s), A (driven acceleration).
+    gain, target, limit, centering : float
+        k (driven acceleration per J), E0 (J), L (input unit), tau (s).
     inertia : float
         m_d, the driven coordinate's inertia at rest (d2T/dp_d'^2 at q = 0).
     hanging_energy : float
         E at the hanging rest (the pendulum at pi).
+    input_offset, input_slope : sympy.Expr
+        c(q, q') and s(q, q'): u = c + s a gives the driven coordinate the acceleration a.
+    pump : float
+        A, the pumping term's bound (a driven acceleration).
     proposed : tuple of str
         The keys the tool proposed (the section did not give), each with how.
     """
