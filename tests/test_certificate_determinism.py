@@ -38,6 +38,7 @@ EXPECTED = {
     "cart_pendulum_quiet": PROVED,
     "cart_pendulum_robust": PROVED,
     "cart_pendulum_swing_up": FRICTION,
+    "furuta_qube_swing_up": PROVED,
     "inertia_wheel_pendulum": PROVED,
     "inertia_wheel_pendulum_friction": PROVED,
     "tora": PROVED,
