@@ -229,3 +229,24 @@ def test_fuzzed_under_sanitizers(folder, synthesis, precision):
     run = subprocess.run([str(exe)], capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, (run.returncode, run.stdout, run.stderr[-2000:])
     assert "calls 20000" in run.stdout
+
+
+def test_c_agrees_with_python_on_the_motor_driven_furuta():
+    """The QUBE Furuta's supervisor (the input map c + s a through its motor, the arm driven): the C
+    gives the Python supervisor's voltage to 1e-12, and its modes, along a swing-up and catch."""
+    s = synthesize(load_model(str(ROOT / "examples" / "furuta_qube_swing_up.yaml")))
+    law = swing_up_law(s.model)
+    # the LQR's region docs/swing-up.md measured (fixed: the test is of the code)
+    region = HandOverRegion(enter=(0.9, 1.8, 0.3, 1.5), leave=(2.85, 18.89006062056405, 0.6, 8.515245723576685))
+    py = build_supervisor(s, region, "ibismc", "c", law)
+    run = swing_up_run(s, py, duration=4.0)
+    assert len(run.hand_overs) >= 1 and np.any(run.mode == 0)
+    c = CSupervisor(s, law, region)
+    ref_fn = conditions.reference_function(s)
+    h = s.model.simulation.controller_period
+    u, modes = [], []
+    for q, t in zip(run.q, run.t):
+        u.append(c.step(q, ref_fn(t), h))
+        modes.append(c.mode)
+    assert np.max(np.abs(np.array(u) - run.u)) <= 1e-12
+    assert modes == run.mode.tolist()
