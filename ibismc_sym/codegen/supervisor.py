@@ -7,8 +7,7 @@ Rendered from their own templates (templates/supervisor.h.j2, supervisor.c.j2) b
 ibismc_sym.controllers.supervisor.Supervisor computes (the swing-up law, the mode rule with
 hysteresis, the balance law ``<name>_init`` / ``<name>_step`` at and after the hand-over), in the
 same order of operations, so that the two agree to rounding. E, b and the input map's c and s are
-printed with the
-parameters' values of the model file substituted; one source builds in both precisions
+printed with the parameters' values of the model file substituted; one source builds in both precisions
 (``-D<NAME>_SINGLE``), no allocation, no recursion, no state outside the caller's structs.  The
 Python module (templates/supervisor.py.j2) is the same computation in the same order.
 """
