@@ -15,6 +15,7 @@ from ibismc_sym.codegen import render_all
 from ibismc_sym.codegen.supervisor import render_supervisor
 from ibismc_sym.controllers.supervisor import BALANCE, FLAG_NONFINITE, HandOverRegion
 from ibismc_sym.controllers.supervisor_c import CSupervisor
+from ibismc_sym.controllers.supervisor_casadi import CasadiSupervisor
 from ibismc_sym.core.cbuild import compiler_available
 from ibismc_sym.model.loading import load_model
 from ibismc_sym.simulation.swing_up_run import swing_up_run
@@ -233,7 +234,7 @@ def test_fuzzed_under_sanitizers(folder, synthesis, precision):
 
 def test_c_agrees_with_python_on_the_motor_driven_furuta():
     """The QUBE Furuta's supervisor (the input map c + s a through its motor, the arm driven): the C
-    gives the Python supervisor's voltage to 1e-12, and its modes, along a swing-up and catch."""
+    and the CasADi graph give the Python supervisor's voltage to 1e-12, and its modes, along a swing-up and catch."""
     s = synthesize(load_model(str(ROOT / "examples" / "furuta_qube_swing_up.yaml")))
     law = swing_up_law(s.model)
     # the LQR's region docs/swing-up.md measured (fixed: the test is of the code)
@@ -241,12 +242,15 @@ def test_c_agrees_with_python_on_the_motor_driven_furuta():
     py = build_supervisor(s, region, "ibismc", "c", law)
     run = swing_up_run(s, py, duration=4.0)
     assert len(run.hand_overs) >= 1 and np.any(run.mode == 0)
-    c = CSupervisor(s, law, region)
+    c, cas = CSupervisor(s, law, region), CasadiSupervisor(s, law, region)
     ref_fn = conditions.reference_function(s)
     h = s.model.simulation.controller_period
-    u, modes = [], []
+    u, modes, u_cas, modes_cas = [], [], [], []
     for q, t in zip(run.q, run.t):
         u.append(c.step(q, ref_fn(t), h))
         modes.append(c.mode)
+        u_cas.append(cas.step(q, ref_fn(t), h))
+        modes_cas.append(cas.mode)
     assert np.max(np.abs(np.array(u) - run.u)) <= 1e-12
-    assert modes == run.mode.tolist()
+    assert np.max(np.abs(np.array(u_cas) - run.u)) <= 1e-12
+    assert modes == run.mode.tolist() == modes_cas
