@@ -89,8 +89,10 @@ def supervisor_function(synthesis: Synthesis, law: SwingUpLaw) -> Any:
     w = [wr if i == pend else q[i] for i in range(4)]
     walk = SympyToCasadi({sym: w[i] for i, sym in enumerate(m.state_symbols)})
     energy, b = walk(law.energy), walk(law.rate_gain)
+    c, slope = walk(law.input_offset), walk(law.input_slope)
     r = ref[0]
-    finite = _finite(r) * _finite(energy) * _finite(b) * _finite(dt) * (dt >= 0)
+    finite = (_finite(r) * _finite(energy) * _finite(b) * _finite(c) * _finite(slope) * _finite(dt)
+              * (dt >= 0))
     for v in w:
         finite = finite * _finite(v)
     d = [w[0] - r, w[1], w[2], w[3]]
@@ -105,13 +107,14 @@ def supervisor_function(synthesis: Synthesis, law: SwingUpLaw) -> Any:
     balance_now = ca.if_else(balancing, 1 - fell_back, handed_over)
     # the pumping law, in the order of <name>_sup_swing
     direction = ca.if_else(b >= 0, 1.0, -1.0)
-    half = 0.5 * s["limit"]
+    bound = s["pump"]
     tau = s["centering"]
-    pump = ca.fmin(ca.fmax((s["gain"] * (s["energy"] - energy)) * direction, -half), half)
-    raw = pump - (s["inertia"] * ((w[driven] / _den(tau * tau)) + ((2.0 * w[driven + 1]) / _den(tau))))
+    pump = ca.fmin(ca.fmax((s["gain"] * (s["energy"] - energy)) * direction, -bound), bound)
+    drive = pump - ((w[driven] / _den(tau * tau)) + ((2.0 * w[driven + 1]) / _den(tau)))
+    raw = c + (slope * drive)  # u = c + s a: the driven coordinate's acceleration through the input map
     above, below = raw > s["limit"], raw < -s["limit"]
     u_swing = ca.if_else(above, s["limit"], ca.if_else(below, -s["limit"], raw))
-    clamped = ca.logic_or(ca.logic_or(above, below), ca.fabs(pump) >= half)
+    clamped = ca.logic_or(ca.logic_or(above, below), ca.fabs(pump) >= bound)
     swing_ok = _finite(u_swing)
     # the balance law from its state: at the hand-over, its init's (chi = 0, z = -e4, clamped)
     wq = ca.vertcat(*w)

@@ -6,8 +6,8 @@ Rendered from their own templates (templates/supervisor.h.j2, supervisor.c.j2) b
 ``<name>.c``, which stays as it is: ``<name>_step_supervised`` computes what
 ibismc_sym.controllers.supervisor.Supervisor computes (the swing-up law, the mode rule with
 hysteresis, the balance law ``<name>_init`` / ``<name>_step`` at and after the hand-over), in the
-same order of operations, so that the two agree to rounding. E and b are printed with the
-parameters' values of the model file substituted; one source builds in both precisions
+same order of operations, so that the two agree to rounding. E, b and the input map's c and s are
+printed with the parameters' values of the model file substituted; one source builds in both precisions
 (``-D<NAME>_SINGLE``), no allocation, no recursion, no state outside the caller's structs.  The
 Python module (templates/supervisor.py.j2) is the same computation in the same order.
 """
@@ -48,7 +48,7 @@ def sup_vector(law: SwingUpLaw, enter: Sequence[float], leave: Sequence[float]) 
     list of float
     """
     values = {"gain": law.gain, "energy": law.target, "limit": law.limit, "centering": law.centering,
-              "inertia": law.inertia, **{f"enter{i + 1}": v for i, v in enumerate(enter)},
+              "pump": law.pump, **{f"enter{i + 1}": v for i, v in enumerate(enter)},
               **{f"leave{i + 1}": v for i, v in enumerate(leave)}}
     return [float(values[n]) for n in interface.supervisor_flat_names()]
 
@@ -77,6 +77,7 @@ def render_supervisor(synthesis: Synthesis, law: SwingUpLaw, enter: Sequence[flo
     names = {s: f"w[{i}]" for i, s in enumerate(m.state_symbols)}
     printer = CPrinter(f"{le.name}_sup", names)
     energy_c, rate_c = printer.doprint(law.energy), printer.doprint(law.rate_gain)
+    offset_c, slope_c = printer.doprint(law.input_offset), printer.doprint(law.input_slope)
     functions = sorted(printer.used_functions | {"fabs", "fmod", "fmin", "fmax"})
     ctx = {
         "name": le.name, "NAME": le.name.upper(), "preamble_c": preamble(le, "c"),
@@ -85,9 +86,9 @@ def render_supervisor(synthesis: Synthesis, law: SwingUpLaw, enter: Sequence[flo
         "sup_fields": interface.SUPERVISOR_PARAM_FIELDS, "SWING": interface.SUP_SWING,
         "BALANCE": interface.SUP_BALANCE,
         "informational": int(interface.INFORMATIONAL_STATUS), "functions": functions,
-        "energy_c": energy_c, "rate_c": rate_c,
+        "energy_c": energy_c, "rate_c": rate_c, "offset_c": offset_c, "slope_c": slope_c,
         "gain": float_literal(law.gain), "energy": float_literal(law.target), "limit": float_literal(law.limit),
-        "centering": float_literal(law.centering), "inertia": float_literal(law.inertia),
+        "centering": float_literal(law.centering), "pump": float_literal(law.pump),
         "enter": [float_literal(v) for v in enter], "leave": [float_literal(v) for v in leave],
         "outputs": [{"name": n, "real": r, "doc": d} for n, r, d in interface.SUPERVISOR_OUTPUTS],
     }
@@ -101,7 +102,8 @@ def render_supervisor(synthesis: Synthesis, law: SwingUpLaw, enter: Sequence[flo
         k += f.length
     ctx["sup_py"] = sup_py
     py = PyPrinter(names, numpy=False)
-    ctx.update(preamble_py=preamble(le, "#"), energy_py=py.doprint(law.energy), rate_py=py.doprint(law.rate_gain))
+    ctx.update(preamble_py=preamble(le, "#"), energy_py=py.doprint(law.energy), rate_py=py.doprint(law.rate_gain),
+               offset_py=py.doprint(law.input_offset), slope_py=py.doprint(law.input_slope))
     return {f"{le.name}_supervisor.h": render("supervisor.h.j2", **ctx),
             f"{le.name}_supervisor.c": render("supervisor.c.j2", **ctx),
             f"{le.name}_supervisor.py": render("supervisor.py.j2", **ctx)}
