@@ -105,6 +105,8 @@ def measure(engine: BatchEngine, sets: dict, bands: np.ndarray, label: str, chun
            "start_settled": bool(st.settled[0]), "start": st.describe(0),
            "settling_s": [float(st.settling_time[0, 0]), float(st.settling_time[0, 2])],
            "sensor_u_rms": float(sn.u_rms[0]), "sensor_settled": bool(sn.settled[0])}
+    if "roa_sensor" in res:
+        row["roa_sensor_settled_share"] = float(np.mean(res["roa_sensor"].settled))
     if hasattr(res["roa"], "solves"):
         stats = SolveStats.concat([r.solves for r in res.values()])  # type: ignore[attr-defined]  # NmpcResult
         row["solves"] = stats.summary()
@@ -125,6 +127,8 @@ def example_rows(name: str, args, nmpc_done: dict) -> dict:
     std = ib.sensing.noise_for(noise_sensor(s))
     sets = {"roa": {"q0": starts}, "draws": {"q0": q0, "plant_params": draws}, "start": {"q0": q0},
             "sensor": {"q0": q0, "noise_std": std, "seed": 1, "sensed": True}}
+    if ib.sensing.declared:  # the rig's own sensor: the grid read through it too (the NMPC keeps the exact state)
+        sets["roa_sensor"] = {"q0": starts, "noise_std": std, "seed": 1, "sensed": True}
     out: dict = {"example": name, "state_names": list(m.state_names), "input_limit": m.input_limit,
                  "rate_hz": 1.0 / float(m.simulation.controller_period),
                  "grid": {m.state_names[0]: [float(g1[0]), float(g1[-1]), len(g1)],
@@ -151,7 +155,8 @@ def example_rows(name: str, args, nmpc_done: dict) -> dict:
                 continue
             t0 = time.perf_counter()
             eng = NmpcEngine(s, NmpcOptions(variant=v))
-            nsets = {**sets, "draws": {"q0": q0, "plant_params": draws[:args.nmpc_draws]}}
+            nsets = {k: v for k, v in sets.items() if k != "roa_sensor"}
+            nsets["draws"] = {"q0": q0, "plant_params": draws[:args.nmpc_draws]}
             rows[v] = {**measure(eng, nsets, bands, f"{name}, {v}", chunk=1), "example": name,
                        "wall_s": time.perf_counter() - t0}
             nmpc_done[(digest, v)] = rows[v]
@@ -177,7 +182,8 @@ def _rms(r: dict) -> str:
 def _compute(key: str, r: dict, ex: dict) -> str:
     if key.startswith("ibismc"):
         c = ex["ibismc_c_step"]
-        return f"C step median {c['median_ns']:.0f} ns (worst {c['max_ns']:.0f} ns)"
+        # the worst single step on a shared machine is a preemption, not the code: the best pass's mean instead
+        return f"C step median {c['median_ns']:.0f} ns (mean of the best pass {c['mean_ns_best_pass']:.0f} ns)"
     if key == "lqr":
         return "4 multiply-adds and a clamp"
     s = r["solves"]
@@ -201,9 +207,10 @@ def table(ex: dict) -> str:
     keys = [k for k in TITLES if k in rows]
     n1, n2 = ex["state_names"][0], ex["state_names"][2]
     g = ex["grid"]
+    limit = "no input limit" if ex["input_limit"] is None else f"|u| <= {ex['input_limit']:g}"
     head = [f"### {ex['example']}", "",
             f"Grid {g[n1][2]} x {g[n2][2]}: {n1}(0) in [{g[n1][0]:.3g}, {g[n1][1]:.3g}], {n2}(0) in "
-            f"[{g[n2][0]:.3g}, {g[n2][1]:.3g}], at rest; |u| <= {ex['input_limit']:g}; IBISMC and LQR at "
+            f"[{g[n2][0]:.3g}, {g[n2][1]:.3g}], at rest; {limit}; IBISMC and LQR at "
             f"{ex['rate_hz']:g} Hz; sensor: {ex['sensor']}.", "",
             "| | " + " | ".join(TITLES[k] for k in keys) + " |", "|---" * (len(keys) + 1) + "|"]
 
@@ -211,6 +218,9 @@ def table(ex: dict) -> str:
         return f"| {label} | " + " | ".join(f(k, rows[k]) for k in keys) + " |"
     body = [line("region of attraction (settled share of the grid)",
                  lambda k, r: f"{_pct(r['roa_settled_share'])} ({sum(r['roa_settled'])} of {r['roa_starts']})"),
+            *([line("region of attraction read through the sensor", lambda k, r: _pct(r["roa_sensor_settled_share"])
+                    if "roa_sensor_settled_share" in r else "—")] if any("roa_sensor_settled_share" in r
+                                                                        for r in rows.values()) else []),
             line("+-20 % parameter draws settled", lambda k, r: f"{_pct(r['draws_settled_share'])} of {r['draws']}"),
             line("settling from the model's start (p1 / p2)", lambda k, r: _settle(r)),
             line("RMS u with the sensor (second half)", lambda k, r: _rms(r)),
@@ -221,9 +231,38 @@ def table(ex: dict) -> str:
     return "\n".join(head + body + ([""] + notes if notes else []) + [""])
 
 
+def summary(results: list[dict]) -> str:
+    """One line per example: each controller's region of attraction and the issue's two region aims.
+
+    Parameters
+    ----------
+    results : list of dict
+        `example_rows`'s outputs.
+
+    Returns
+    -------
+    str
+        A markdown table.
+    """
+    lines = ["| example | " + " | ".join(TITLES[k] for k in TITLES) + " | best IBISMC >= LQR | best IBISMC within 10 "
+             "points of the NMPC |", "|---" * (len(TITLES) + 3) + "|"]
+    for ex in results:
+        rows = ex["controllers"]
+        roa = {k: rows[k]["roa_settled_share"] for k in TITLES if k in rows}
+        best = max(v for k, v in roa.items() if k.startswith("ibismc"))
+        nmpc = max((v for k, v in roa.items() if k.startswith("nmpc")), default=None)
+        gap = "not measured" if nmpc is None else (
+            f"{'yes' if nmpc - best <= 0.1 + 1e-12 else 'no'} ({100 * (nmpc - best):.1f} points below it)")
+        vs_lqr = f"{'yes' if best >= roa['lqr'] else 'no'} ({100 * (best - roa['lqr']):+.1f} points)"
+        lines.append(f"| {ex['example']} | " + " | ".join(_pct(roa[k]) if k in roa else "—" for k in TITLES)
+                     + f" | {vs_lqr} | {gap} |")
+    return "\n".join(lines) + "\n"
+
+
 def write_markdown(path: Path, results: list[dict]) -> None:
     """The tables between the markers of `path` (the whole text after a header where it has none)."""
-    tables = "\n".join(table(r) for r in results)
+    tables = "### Region of attraction, every example\n\n" + summary(results) + "\n" + "\n".join(
+        table(r) for r in results)
     text = path.read_text(encoding="utf-8") if path.exists() else "# Comparisons\n\n"
     if BEGIN in text and END in text:
         text = text[:text.index(BEGIN)] + BEGIN + "\n\n" + tables + "\n" + text[text.index(END):]
@@ -241,6 +280,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--nmpc-draws", type=int, default=10, help="the first of them the NMPC runs")
     ap.add_argument("--json", default=str(ROOT / "bench" / "comparison_results.json"))
     ap.add_argument("--md", default=str(ROOT / "docs" / "comparisons.md"))
+    ap.add_argument("--tables-only", action="store_true", help="rewrite --md from --json, run nothing")
     args = ap.parse_args(argv)
     # an earlier run's examples are kept (a run on some examples replaces only theirs), in EXAMPLES' order
     earlier = json.loads(Path(args.json).read_text())["examples"] if Path(args.json).exists() else []
@@ -248,6 +288,9 @@ def main(argv: list[str] | None = None) -> int:
     nmpc_done = {(r["nmpc_inputs"], k): v for r in earlier for k, v in r["controllers"].items()
                  if "options" in v and "reused_from" not in v and "nmpc_inputs" in r}
     order = {n: i for i, n in enumerate(EXAMPLES)}
+    if args.tables_only:
+        write_markdown(Path(args.md), sorted(results.values(), key=lambda r: order.get(r["example"], len(order))))
+        return 0
     with sweep_cache(report=lambda line: print(line, file=sys.stderr, flush=True)):
         for name in args.examples:
             t0 = time.perf_counter()
