@@ -37,6 +37,7 @@ EXPECTED = {
     "cart_pendulum_friction": FRICTION,
     "cart_pendulum_quiet": PROVED,
     "cart_pendulum_robust": PROVED,
+    "cart_pendulum_roa": PROVED,
     "cart_pendulum_swing_up": FRICTION,
     "inertia_wheel_pendulum": PROVED,
     "inertia_wheel_pendulum_friction": PROVED,
@@ -58,7 +59,7 @@ def test_every_example_is_in_the_table():
 # The encoder examples' plants are the robust cart's and the DC-motor cart's in its hand-derived
 # M-form, with other gains and a sensor; the certificate's methods do not depend on the gains, so
 # they are not synthesized again here (the table still names them: a new example cannot be missed).
-SAME_PLANT = {"cart_pendulum_encoders", "cart_pendulum_dc_motor_encoders"}
+SAME_PLANT = {"cart_pendulum_encoders", "cart_pendulum_dc_motor_encoders", "cart_pendulum_roa"}
 
 
 @pytest.mark.slow
