@@ -36,6 +36,7 @@ EXPECTED = {
     "cart_pendulum_dc_motor_encoders": FRICTION,
     "cart_pendulum_encoders": PROVED,
     "cart_pendulum_friction": FRICTION,
+    "cart_pendulum_friction_roa": FRICTION,
     "cart_pendulum_quiet": PROVED,
     "cart_pendulum_robust": PROVED,
     "cart_pendulum_roa": PROVED,
@@ -61,7 +62,7 @@ def test_every_example_is_in_the_table():
 # M-form, with other gains and a sensor; the certificate's methods do not depend on the gains, so
 # they are not synthesized again here (the table still names them: a new example cannot be missed).
 SAME_PLANT = {"cart_pendulum_encoders", "cart_pendulum_dc_motor_encoders", "cart_pendulum_roa",
-              "ball_and_beam_roa"}
+              "ball_and_beam_roa", "cart_pendulum_friction_roa"}
 
 
 @pytest.mark.slow
