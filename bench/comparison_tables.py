@@ -151,7 +151,8 @@ def example_rows(name: str, args, nmpc_done: dict) -> dict:
         digest = out["nmpc_inputs"] = nmpc_inputs(s, bands, starts, draws[:args.nmpc_draws], std)
         for v in args.nmpc_variants:
             if (digest, v) in nmpc_done:
-                rows[v] = {**nmpc_done[(digest, v)], "reused_from": nmpc_done[(digest, v)]["example"]}
+                src = nmpc_done[(digest, v)]
+                rows[v] = src if src["example"] == name else {**src, "reused_from": src["example"]}
                 continue
             t0 = time.perf_counter()
             eng = NmpcEngine(s, NmpcOptions(variant=v))

@@ -31,6 +31,7 @@ EXPECTED = {
     "ball_and_beam": PROVED,
     "ball_and_beam_friction": PROVED,
     "ball_and_beam_roa": PROVED,
+    "ball_and_beam_friction_roa": PROVED,
     "cart_pendulum": PROVED,
     "cart_pendulum_dc_motor": FRICTION,
     "cart_pendulum_dc_motor_encoders": FRICTION,
@@ -62,7 +63,8 @@ def test_every_example_is_in_the_table():
 # M-form, with other gains and a sensor; the certificate's methods do not depend on the gains, so
 # they are not synthesized again here (the table still names them: a new example cannot be missed).
 SAME_PLANT = {"cart_pendulum_encoders", "cart_pendulum_dc_motor_encoders", "cart_pendulum_roa",
-              "ball_and_beam_roa", "cart_pendulum_friction_roa"}
+              "ball_and_beam_roa", "cart_pendulum_friction_roa",
+              "ball_and_beam_friction_roa"}
 
 
 @pytest.mark.slow
