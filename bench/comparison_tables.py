@@ -170,7 +170,7 @@ def _pct(v: float) -> str:
 
 def _settle(r: dict) -> str:
     if not r["start_settled"]:
-        return r["start"] if r["start"] != "ok" else "not settled"
+        return "not settled" if r["start"].startswith("ok") else r["start"]
     return f"{r['settling_s'][0]:.2f} s / {r['settling_s'][1]:.2f} s"
 
 
