@@ -1,6 +1,6 @@
 """IBISMC, LQR and NMPC side by side on every bundled balance example: docs/comparisons.md's tables.
 
-    nice -n 19 .venv/bin/python bench/comparison_tables.py [EXAMPLE ...] [--nmpc cart_pendulum]
+    nice -n 19 .venv/bin/python bench/comparison_tables.py [EXAMPLE ...] [--nmpc EXAMPLE ...]
         [--nmpc-variants nmpc-rti nmpc] [--draws 200] [--nmpc-draws 10] [--md docs/comparisons.md]
 
 Per example (default `EXAMPLES`: examples/*.yaml that balance a 2-DOF plant; the swing-up
@@ -275,8 +275,9 @@ def write_markdown(path: Path, results: list[dict]) -> None:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("examples", nargs="*", default=list(EXAMPLES))
-    ap.add_argument("--nmpc", nargs="*", default=["cart_pendulum"], help="examples the NMPC runs on")
-    ap.add_argument("--nmpc-variants", nargs="*", default=["nmpc-rti"], choices=("nmpc-rti", "nmpc"))
+    ap.add_argument("--nmpc", nargs="*", default=["cart_pendulum", "cart_pendulum_robust", "cart_pendulum_quiet"],
+                    help="examples the NMPC runs on (the three carts share one plant: the runs are the first's)")
+    ap.add_argument("--nmpc-variants", nargs="*", default=["nmpc-rti", "nmpc"], choices=("nmpc-rti", "nmpc"))
     ap.add_argument("--draws", type=int, default=200, help="+-20 %% parameter draws (the report's)")
     ap.add_argument("--nmpc-draws", type=int, default=10, help="the first of them the NMPC runs")
     ap.add_argument("--json", default=str(ROOT / "bench" / "comparison_results.json"))
