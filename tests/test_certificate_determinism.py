@@ -30,13 +30,17 @@ FRICTION = [SYMBOLIC, NUMERIC, EXACT, EXACT, EXACT, SYMBOLIC]
 EXPECTED = {
     "ball_and_beam": PROVED,
     "ball_and_beam_friction": PROVED,
+    "ball_and_beam_roa": PROVED,
+    "ball_and_beam_friction_roa": PROVED,
     "cart_pendulum": PROVED,
     "cart_pendulum_dc_motor": FRICTION,
     "cart_pendulum_dc_motor_encoders": FRICTION,
     "cart_pendulum_encoders": PROVED,
     "cart_pendulum_friction": FRICTION,
+    "cart_pendulum_friction_roa": FRICTION,
     "cart_pendulum_quiet": PROVED,
     "cart_pendulum_robust": PROVED,
+    "cart_pendulum_roa": PROVED,
     "cart_pendulum_swing_up": FRICTION,
     "furuta_qube_swing_up": PROVED,
     "inertia_wheel_pendulum": PROVED,
@@ -59,7 +63,9 @@ def test_every_example_is_in_the_table():
 # The encoder examples' plants are the robust cart's and the DC-motor cart's in its hand-derived
 # M-form, with other gains and a sensor; the certificate's methods do not depend on the gains, so
 # they are not synthesized again here (the table still names them: a new example cannot be missed).
-SAME_PLANT = {"cart_pendulum_encoders", "cart_pendulum_dc_motor_encoders"}
+SAME_PLANT = {"cart_pendulum_encoders", "cart_pendulum_dc_motor_encoders", "cart_pendulum_roa",
+              "ball_and_beam_roa", "cart_pendulum_friction_roa",
+              "ball_and_beam_friction_roa"}
 
 
 @pytest.mark.slow
