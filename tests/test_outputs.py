@@ -74,7 +74,7 @@ OTHER_WRITERS = {
     # the library renamed into the cache
     ("ibismc_sym/core/cbuild.py", "build_shared"): {".write_bytes", "os.replace"},
     # CasADi serializes only to and from a file name: a temporary file, read back and removed
-    ("ibismc_sym/codegen/casadi_export.py", "serialize"): {"tempfile.mkstemp"},
+    ("ibismc_sym/codegen/casadi_export.py", "pack_functions"): {"tempfile.mkstemp"},
     ("ibismc_sym/codegen/casadi_export.py", "loads"): {"tempfile.mkstemp", "os.fdopen"},
     # the FMU's sources and model description in a temporary folder that is compiled and zipped;
     # the .fmu itself is written by write_atomic (_zip)

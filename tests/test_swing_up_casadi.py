@@ -55,7 +55,8 @@ def test_the_graph_rule_on_single_states(synthesis):
     # hanging at rest: swinging, the first push (sgn 0 = +1), the pumping term at its bound
     mode, flags, u, energy = _call(f, synthesis, law, 0, [0.0, 0.0, math.pi, 0.0])
     assert mode == interface.SUP_SWING and flags == F.SWING_SATURATED
-    assert u == pytest.approx(_first_push(synthesis, law), rel=1e-12) and energy == pytest.approx(law.hanging_energy, rel=1e-12)
+    assert u == pytest.approx(_first_push(synthesis, law), rel=1e-12)
+    assert energy == pytest.approx(law.hanging_energy, rel=1e-12)
     # near the upright: the hand-over, the balance law ran
     mode, flags, u, _ = _call(f, synthesis, law, 0, [0.0, 0.0, 0.05, 0.0])
     assert mode == interface.SUP_BALANCE and flags == F.HANDED_OVER | F.BALANCE_RAN and math.isfinite(u)
@@ -78,7 +79,8 @@ def test_the_graph_rule_on_single_states(synthesis):
 def test_serialized_function_loads_by_name(synthesis):
     law = swing_up_law(synthesis.model)
     f = loads(serialize_supervisor(synthesis, law))[SUPERVISOR_FUNCTION]
-    assert _call(f, synthesis, law, 0, [0.0, 0.0, math.pi, 0.0])[2] == pytest.approx(_first_push(synthesis, law), rel=1e-12)
+    u = _call(f, synthesis, law, 0, [0.0, 0.0, math.pi, 0.0])[2]
+    assert u == pytest.approx(_first_push(synthesis, law), rel=1e-12)
 
 
 @pytest.mark.slow

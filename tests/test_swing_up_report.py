@@ -41,7 +41,8 @@ def test_report_shows_the_swing_up(examples, tmp_path):
     cells = [c.strip() for c in row.strip("|").split("|")]
     assert cells[1] == f"{metrics['upright_s']:.4g} s" and cells[3] == f"{metrics['peak_u']:.4g} N"
     assert cells[4] == f"{metrics['travel']:.4g}" and cells[5].endswith(" J")
-    assert float(cells[5].split()[0]) == pytest.approx(metrics["energy_error"], rel=1e-3)  # 4 digits, 1e-3 J and under in e-notation
+    # 4 digits; under 1e-3 J in e-notation
+    assert float(cells[5].split()[0]) == pytest.approx(metrics["energy_error"], rel=1e-3)
     assert cells[6] == "1 / 0"
     assert "|theta| <= 0.21 rad" in section and "|dtheta| <= 6.793 rad/s" in section  # enter and leave boxes
     assert "the grid's 81 starts settled" in section and "79 starts settled" in section

@@ -30,7 +30,7 @@ from ibismc_sym.codegen.law_symbols import B_MIN, LAW_OUTPUTS, FloorB
 from ibismc_sym.core.symbols import CHI, ETA, KAPPA, R, Z
 from ibismc_sym.synthesis.antiderivative import SeriesData, SeriesG
 
-__all__ = ["FUNCTION_NAMES", "SympyToCasadi", "functions", "serialize", "load", "loads"]
+__all__ = ["FUNCTION_NAMES", "SympyToCasadi", "functions", "serialize", "pack_functions", "load", "loads"]
 
 FUNCTION_NAMES = ("law", "errors", "du_dq")
 
@@ -214,11 +214,26 @@ def serialize(le: LawExpressions) -> bytes:
         The output of casadi.FileSerializer, written through a temporary file that is removed.
     """
     fs = functions(le)
+    return pack_functions([fs[n] for n in FUNCTION_NAMES])
+
+
+def pack_functions(fs: list) -> bytes:
+    """The bytes casadi.FileSerializer writes for a list of Functions.
+
+    Parameters
+    ----------
+    fs : list of casadi.Function
+
+    Returns
+    -------
+    bytes
+        Written through a temporary file that is removed (CasADi serializes to a path only).
+    """
     fd, tmp = tempfile.mkstemp(suffix=".casadi")
     os.close(fd)
     try:
         s = ca.FileSerializer(tmp)
-        s.pack([fs[n] for n in FUNCTION_NAMES])
+        s.pack(list(fs))
         del s  # flushes and closes the file
         return Path(tmp).read_bytes()
     finally:

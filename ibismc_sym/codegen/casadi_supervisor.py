@@ -26,14 +26,11 @@ Every quantity is computed in the C's order of operations, so the two agree to r
 from __future__ import annotations
 
 import math
-import os
-import tempfile
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 
-from ibismc_sym.codegen.casadi_export import SympyToCasadi, functions
+from ibismc_sym.codegen.casadi_export import SympyToCasadi, functions, pack_functions
 from ibismc_sym.codegen.law import law_expressions
 from ibismc_sym.codegen.supervisor import sup_vector
 from ibismc_sym.core import interface
@@ -152,13 +149,4 @@ def serialize_supervisor(synthesis: Synthesis, law: SwingUpLaw) -> bytes:
     bytes
         casadi.FileSerializer's output (ibismc_sym.codegen.casadi_export.load reads it by name).
     """
-    f = supervisor_function(synthesis, law)
-    fd, tmp = tempfile.mkstemp(suffix=".casadi")
-    os.close(fd)
-    try:
-        ser = ca.FileSerializer(tmp)
-        ser.pack([f])
-        del ser  # flushes and closes the file
-        return Path(tmp).read_bytes()
-    finally:
-        os.unlink(tmp)
+    return pack_functions([supervisor_function(synthesis, law)])
