@@ -37,7 +37,19 @@ design:
   lqr: {Q: {theta: 10, dtheta: 1, alpha: 100, dalpha: 1}, R: 1}
   switching: sign
   swing_up: {}
+  # Tuned on the scenarios below (the hand-over box), not by hand; reproduced by
+  #   ibismc-synth tune examples/furuta_qube_swing_up.yaml --evaluations 640 --seed 0
+  # (with this `gains` line removed: the search starts from the gains proposed from design.lqr).
+  gains: {kappa1: 4.8933, kappa2: 6.1046, kappa3: 18.748, kappa4: 4.8956, kappa5: 0.00065232, eta1: 6.2867, eta2: 21.584, eta3: 18.789, eta4: 42.873}
 reference: {theta: 0}
+# What `ibismc-synth tune` judges the gains on: starts over the swing-up's first hand-over box
+# (docs/swing-up.md: (0.9 rad, 1.8 rad/s, 0.3 rad, 1.5 rad/s), the LQR's enter box, which holds the
+# IBISMC's 0.7 times it), so that the gains are tuned where the catch happens.
+scenarios:
+  box: {theta: [-0.9, 0.9], dtheta: [-1.8, 1.8], alpha: [-0.3, 0.3], dalpha: [-1.5, 1.5]}
+  count: 8
+  draws: 1
+  seed: 0
 simulation:
   initial: {theta: 0.1, alpha: 0.1}
   duration: 5
