@@ -228,14 +228,16 @@ def test_the_furuta_law_is_on_the_arms_acceleration_through_the_motor():
 
 
 @pytest.mark.slow
-def test_the_qube_furuta_swings_up_and_settles_within_5_s_with_lqr_balancing():
-    """From hanging at rest, the QUBE example's proposed swing-up and the LQR: one hand-over inside the
-    enter box, no fall-back, settled by the one settling rule within 5 s, |V| <= 10, the arm on its travel."""
+@pytest.mark.parametrize("balance", ["lqr", "ibismc"])
+def test_the_qube_furuta_swings_up_and_settles_within_5_s(balance: str):
+    """From hanging at rest at 1 kHz, the QUBE example's proposed swing-up and the LQR, or the IBISMC with
+    the file's tuned gains: one hand-over inside the enter box, no fall-back, settled by the one settling
+    rule within 5 s, |V| <= 10, the arm on its travel."""
     from ibismc_sym.simulation.swing_up_run import swing_up_metrics
     s = synthesize(load_model(str(QUBE)))
     law = swing_up_law(s.model)
-    region, _ = handover_region(s, "lqr")
-    run = swing_up_run(s, build_supervisor(s, region, "lqr", "c", law), duration=7.0)
+    region, _ = handover_region(s, balance)
+    run = swing_up_run(s, build_supervisor(s, region, balance, "c", law), duration=7.0)
     m = swing_up_metrics(s, run, law.target)
     assert m["status"] == "ok" and m["hand_overs"] == 1 and m["fall_backs"] == 0
     assert region.inside(region.enter, run.q[run.hand_overs[0]])
