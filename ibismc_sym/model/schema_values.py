@@ -15,7 +15,9 @@ from typing import Annotated, Any, Callable
 
 from pydantic import (
     AfterValidator,
+    BaseModel,
     BeforeValidator,
+    ConfigDict,
     PlainValidator,
     WrapValidator,
 )
@@ -31,10 +33,16 @@ from ibismc_sym.model.tree import Hole, describe
 
 __all__ = ["Box", "Case", "Channel", "Count", "Counts", "Delay", "Description", "EstimatorKind", "gains_or_auto",
            "Expression", "Interval", "ModelName", "Name", "NonNegative", "Number", "Pole", "Positive",
-           "SWITCHING", "Singular", "Switching", "Velocity"]
+           "SWITCHING", "Section", "Singular", "Switching", "Velocity"]
 
 
 SWITCHING = ("sign", "sat", "tanh")
+
+
+class Section(BaseModel):
+    """A mapping of the file: its keys are the fields, any other key is refused."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
 
 
 def _refuse(message: str, offset: int = 0, at_parent: bool = False) -> PydanticCustomError:
