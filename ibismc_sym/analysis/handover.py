@@ -163,8 +163,7 @@ def build_supervisor(synthesis: Synthesis, region: HandOverRegion, balance: str 
     law = law or swing_up_law(m)
     E, b, c, s = law.functions(m)
     names = m.state_names
-    pendulum_index, driven_index = names.index(law.pendulum), names.index(law.driven)
-    numbers = SwingLaw(gain=law.gain, target=law.target, limit=law.limit, centering=law.centering,
-                       pump=law.pump, driven_index=driven_index)
+    pendulum_index = names.index(law.pendulum)
+    numbers = SwingLaw.of(law, names)
     controller = make_controller(synthesis, backend, kind=balance)
     return Supervisor(numbers, lambda *q: (E(*q), b(*q), c(*q), s(*q)), region, controller, pendulum_index)

@@ -15,10 +15,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Callable, Protocol, Sequence
+from typing import TYPE_CHECKING, Callable, Protocol, Sequence
 
 from ibismc_sym.controllers.base import Controller
 from ibismc_sym.core import interface
+
+if TYPE_CHECKING:
+    from ibismc_sym.synthesis.swing_up import SwingUpLaw
 
 __all__ = ["HandOverRegion", "Supervisor", "SupervisorLike", "SwingLaw", "SWING", "BALANCE", "FLAG_BALANCE",
            "FLAG_HANDED_OVER", "FLAG_FELL_BACK", "FLAG_SWING_SATURATED", "FLAG_NONFINITE", "supervisor_step",
@@ -104,6 +107,23 @@ class SwingLaw:
     centering: float
     pump: float
     driven_index: int
+
+    @classmethod
+    def of(cls, law: SwingUpLaw, state_names: Sequence[str]) -> SwingLaw:
+        """The numbers of a synthesized swing-up law, its driven coordinate found in the state.
+
+        Parameters
+        ----------
+        law : SwingUpLaw
+        state_names : sequence of str
+            The model's state names (p1, p1', p2, p2').
+
+        Returns
+        -------
+        SwingLaw
+        """
+        return cls(gain=law.gain, target=law.target, limit=law.limit, centering=law.centering, pump=law.pump,
+                   driven_index=list(state_names).index(law.driven))
 
 
 class SupervisorLike(Protocol):

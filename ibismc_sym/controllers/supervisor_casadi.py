@@ -66,8 +66,7 @@ class CasadiSupervisor:
         self.balance = make_controller(synthesis, "casadi")
         self.pendulum_index = m.state_names.index(law.pendulum)
         # the law's numbers as the Python supervisor holds them (simulation.swing_up_run reads driven_index)
-        self.law = SwingLaw(gain=law.gain, target=law.target, limit=law.limit, centering=law.centering,
-                            pump=law.pump, driven_index=m.state_names.index(law.driven))
+        self.law = SwingLaw.of(law, m.state_names)
         self.region = region
         self.mode, self.flags, self.status, self.energy_value, self.u = SWING, 0, 0, 0.0, 0.0
         self._balance_status = 0
