@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from cflags import STRICT, single
+from swing_up_support import REGION
 
 from ibismc_sym.analysis.handover import build_supervisor
 from ibismc_sym.codegen import render_all
@@ -26,8 +27,6 @@ from ibismc_sym.synthesis.swing_up import swing_up_law
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "cart_pendulum_swing_up.yaml"
 # the region docs/swing-up.md measured for the IBISMC (fixed here: the test is of the code, not the region)
-REGION = HandOverRegion(enter=(0.315, 0.63, 0.21, 1.05), leave=(1.2637827436081541, 4.9283341651483115,
-                                                                0.6405649365306756, 6.792573800133145))
 pytestmark = pytest.mark.skipif(not compiler_available(), reason="no C compiler")
 
 

@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+from swing_up_support import REGION
 
 pytest.importorskip("casadi")
 
@@ -17,7 +18,7 @@ from ibismc_sym.codegen.casadi_supervisor import (  # noqa: E402
     supervisor_function,
 )
 from ibismc_sym.codegen.law import law_expressions  # noqa: E402
-from ibismc_sym.controllers.supervisor import BALANCE, HandOverRegion  # noqa: E402
+from ibismc_sym.controllers.supervisor import BALANCE  # noqa: E402
 from ibismc_sym.controllers.supervisor_c import CSupervisor  # noqa: E402
 from ibismc_sym.controllers.supervisor_casadi import CasadiSupervisor  # noqa: E402
 from ibismc_sym.core import interface  # noqa: E402
@@ -26,8 +27,6 @@ from ibismc_sym.simulation.swing_up_run import swing_up_run  # noqa: E402
 from ibismc_sym.synthesis import conditions  # noqa: E402
 from ibismc_sym.synthesis.swing_up import swing_up_law  # noqa: E402
 
-REGION = HandOverRegion(enter=(0.315, 0.63, 0.21, 1.05), leave=(1.2637827436081541, 4.9283341651483115,
-                                                                0.6405649365306756, 6.792573800133145))
 F = interface.SupervisorFlag
 
 

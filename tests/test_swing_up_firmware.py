@@ -7,20 +7,15 @@ import shutil
 
 import numpy as np
 import pytest
+from swing_up_support import write_code
 
-from ibismc_sym.codegen import render_all
 from ibismc_sym.codegen.law import law_expressions
-from ibismc_sym.codegen.supervisor import render_supervisor
-from ibismc_sym.controllers.supervisor import HandOverRegion
 from ibismc_sym.core import interface
-from ibismc_sym.synthesis.swing_up import swing_up_law
 from ibismc_sym.targets.firmware import build, write_project
 from ibismc_sym.targets.firmware.project import SWING_UP_DURATION, has_swing_up
 from ibismc_sym.targets.firmware.swing_up import measure_swing_up, run_swing_up_host, run_swing_up_qemu
 
 MISSING = [t for t in ("arm-none-eabi-gcc", "qemu-system-arm", "cc") if shutil.which(t) is None]
-REGION = HandOverRegion(enter=(0.315, 0.63, 0.21, 1.05), leave=(1.2637827436081541, 4.9283341651483115,
-                                                                0.6405649365306756, 6.792573800133145))
 
 
 @pytest.fixture(scope="module")
@@ -28,22 +23,13 @@ def synthesis(examples):
     return examples("cart_pendulum_swing_up")
 
 
-def _write_code(synthesis, folder, supervisor=True):
-    folder.mkdir(parents=True, exist_ok=True)
-    for k, v in render_all(synthesis, casadi=False).items():
-        (folder / k).write_bytes(v)
-    if supervisor:
-        for k, v in render_supervisor(synthesis, swing_up_law(synthesis.model), REGION.enter, REGION.leave).items():
-            (folder / k).write_text(v)
-    return folder
-
 
 def test_the_supervisor_goes_in_only_with_the_section_and_its_code(synthesis, cart_synthesis, tmp_path):
-    bare = _write_code(synthesis, tmp_path / "a", supervisor=False)
+    bare = write_code(synthesis, tmp_path / "a", supervisor=False)
     assert not has_swing_up(synthesis, bare)  # the law's code alone (as the MISRA gate writes it)
     assert "PIL_SWING_UP" not in (write_project(synthesis, bare) / "pil_main.c").read_text()
-    assert has_swing_up(synthesis, _write_code(synthesis, tmp_path / "b"))
-    _write_code(synthesis, tmp_path / "c")
+    assert has_swing_up(synthesis, write_code(synthesis, tmp_path / "b"))
+    write_code(synthesis, tmp_path / "c")
     assert not has_swing_up(cart_synthesis, tmp_path / "c")  # no design.swing_up: no supervisor wanted
 
 
@@ -51,7 +37,7 @@ def test_the_supervisor_goes_in_only_with_the_section_and_its_code(synthesis, ca
 @pytest.mark.skipif(bool(MISSING), reason=f"{', '.join(MISSING)} not installed")
 def test_firmware_swings_up_and_its_u_is_the_host_c(synthesis, tmp_path):
     name = synthesis.model.name
-    folder = _write_code(synthesis, tmp_path / name)
+    folder = write_code(synthesis, tmp_path / name)
     project = write_project(synthesis, folder)
     assert "PIL_SWING_UP" in (project / "pil_main.c").read_text()
     assert f"../{name}_supervisor.c" in (project / "CMakeLists.txt").read_text()

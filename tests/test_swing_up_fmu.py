@@ -9,6 +9,7 @@ import zipfile
 
 import numpy as np
 import pytest
+from swing_up_support import REGION, write_code
 
 fmpy = pytest.importorskip("fmpy", reason="FMPy is not installed (pip install -e '.[test]')")
 
@@ -16,9 +17,7 @@ from fmpy import read_model_description  # noqa: E402
 from fmpy.fmi2 import FMU2Slave  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
 
-from ibismc_sym.codegen import render_all  # noqa: E402
-from ibismc_sym.codegen.supervisor import render_supervisor  # noqa: E402
-from ibismc_sym.controllers.supervisor import HandOverRegion, wrap  # noqa: E402
+from ibismc_sym.controllers.supervisor import wrap  # noqa: E402
 from ibismc_sym.controllers.supervisor_c import CSupervisor  # noqa: E402
 from ibismc_sym.core import interface  # noqa: E402
 from ibismc_sym.simulation.plant import Plant  # noqa: E402
@@ -27,8 +26,6 @@ from ibismc_sym.synthesis.swing_up import swing_up_law  # noqa: E402
 from ibismc_sym.targets.fmu import FmuError, build_fmu  # noqa: E402
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no host C compiler (cc)")
-REGION = HandOverRegion(enter=(0.315, 0.63, 0.21, 1.05), leave=(1.2637827436081541, 4.9283341651483115,
-                                                                0.6405649365306756, 6.792573800133145))
 
 
 @pytest.fixture(scope="module")
@@ -36,19 +33,10 @@ def synthesis(examples):
     return examples("cart_pendulum_swing_up")
 
 
-def _folder(synthesis, folder, supervisor=True):
-    folder.mkdir(parents=True, exist_ok=True)
-    for k, v in render_all(synthesis, casadi=False).items():
-        (folder / k).write_bytes(v)
-    if supervisor:
-        for k, v in render_supervisor(synthesis, swing_up_law(synthesis.model), REGION.enter, REGION.leave).items():
-            (folder / k).write_text(v)
-    return folder
-
 
 @pytest.fixture(scope="module")
 def fmu_file(synthesis, tmp_path_factory):
-    return build_fmu(synthesis, _folder(synthesis, tmp_path_factory.mktemp("sfmu") / synthesis.model.name))
+    return build_fmu(synthesis, write_code(synthesis, tmp_path_factory.mktemp("sfmu") / synthesis.model.name))
 
 
 def test_the_supervised_fmu_validates_and_declares_the_supervisor(fmu_file, synthesis):
@@ -67,7 +55,7 @@ def test_the_supervised_fmu_validates_and_declares_the_supervisor(fmu_file, synt
 
 def test_a_swing_up_model_without_its_supervisor_is_refused(synthesis, tmp_path):
     with pytest.raises(FmuError, match="supervisor"):
-        build_fmu(synthesis, _folder(synthesis, tmp_path / synthesis.model.name, supervisor=False))
+        build_fmu(synthesis, write_code(synthesis, tmp_path / synthesis.model.name, supervisor=False))
 
 
 @pytest.mark.slow

@@ -4,18 +4,15 @@ the hand-over region and why it is trusted, and swing_up.png; without a study, n
 from __future__ import annotations
 
 import pytest
+from swing_up_support import REGION
 
 from ibismc_sym.analysis.closed_loop_runs import closed_loop_runs
 from ibismc_sym.analysis.handover import build_supervisor
 from ibismc_sym.analysis.swing_up_study import SwingUpStudy
-from ibismc_sym.controllers.supervisor import HandOverRegion
 from ibismc_sym.core.cbuild import compiler_available
 from ibismc_sym.reports.simulation_report import simulation_markdown, write_simulation_report
 from ibismc_sym.simulation.swing_up_run import swing_up_metrics, swing_up_run
 from ibismc_sym.synthesis.swing_up import swing_up_law
-
-REGION = HandOverRegion(enter=(0.315, 0.63, 0.21, 1.05), leave=(1.2637827436081541, 4.9283341651483115,
-                                                                0.6405649365306756, 6.792573800133145))
 
 
 @pytest.mark.slow
