@@ -7,6 +7,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from ibismc_sym.cli import main
@@ -69,3 +70,36 @@ def test_import_then_tune_then_synthesize_from_the_command_line(tmp_path):
     assert "mechanics:" in tuned.read_text()
     assert main([str(tuned), "-o", str(tmp_path / "out"), "--no-simulate", "-q", "--backend", "python"]) == 0
     assert (tmp_path / "out" / "cart_pole" / "cart_pole.py").exists()
+
+
+def test_a_slower_controller_holds_u_over_mujocos_own_steps():
+    """period 10 ms on a 1 ms timestep: one step is ten MuJoCo steps with ctrl held, as MuJoCo's own loop."""
+    mujoco = pytest.importorskip("mujoco")
+    from ibismc_sym.core.errors import UsageError
+    from ibismc_sym.simulation.mujoco import MujocoPlant
+    plant = MujocoPlant(XML, "x", "theta", period=0.01, timestep=0.001)
+    assert (plant.substeps, plant.model.opt.timestep) == (10, 0.001)
+    plant.reset((0.1, 0.0, 0.2, 0.0))
+    plant.step(7.0)
+    model = mujoco.MjModel.from_xml_path(str(XML))
+    model.opt.integrator = int(mujoco.mjtIntegrator.mjINT_RK4)
+    data = mujoco.MjData(model)
+    data.qpos[:] = (0.1, 0.2)
+    data.ctrl[0] = 7.0
+    for _ in range(10):
+        mujoco.mj_step(model, data)
+    assert plant.state() == pytest.approx((data.qpos[0], data.qvel[0], data.qpos[1], data.qvel[1]), abs=1e-12)
+    assert plant.state()[1] > 0.02  # ten steps of push, not one
+    with pytest.raises(UsageError, match="whole number"):
+        MujocoPlant(XML, "x", "theta", period=0.0025, timestep=0.001)
+
+
+def test_the_domain_grid_spans_the_rail_and_the_pole_short_of_horizontal(synthesis):
+    from ibismc_sym.analysis.mujoco_roa import domain_grid
+    p1, p2 = domain_grid(synthesis, 9, 11)
+    assert len(p1) == 9 and len(p2) == 11
+    assert (p1[0], p1[-1]) == pytest.approx((-0.98 * 2.0, 0.98 * 2.0))  # the MJCF's range="-2 2" on x
+    lo, hi = synthesis.domain.limits["theta"]
+    assert (p2[0], p2[-1]) == pytest.approx((0.98 * lo, 0.98 * hi))
+    assert 1.45 < p2[-1] < 0.98 * 3.14159 / 2  # short of the horizontal pole, where the input loses theta
+    assert np.allclose(np.diff(p1), p1[1] - p1[0]) and np.allclose(np.diff(p2), p2[1] - p2[0])

@@ -64,6 +64,24 @@ def test_a_start_is_held_only_when_every_draw_of_it_settles(linear):
     assert e.region[0] == pytest.approx(np.mean(by_start))
 
 
+def test_with_rates_a_start_is_held_only_when_it_settles_at_every_rate(linear):
+    """--roa-rates 1000,20: each start at both rates, held where both settle; each rate measured alone here."""
+    scen = dataclasses.replace(linear.model.scenarios, draws=0)
+    gains = np.array([[HOLDING[n] for n in GAIN_NAMES]])
+    both = Evaluator(linear, scen, kind="roa", grid=(3, 4), rates=(1000.0, 20.0))
+    assert both.region.periods == (0.001, 0.05) and len(both.set.runs) == 24
+    alone = []
+    for rate in (1000.0, 20.0):
+        engine = BatchEngine(linear)
+        r = engine.run(engine.runs(q0=both.region.starts, period=1.0 / rate, duration=both.duration,
+                                   ctrl_params=both.params(gains)[0]), settle_band=both.bands)
+        alone.append(classify(r.outcome, r.status, r.settled) == 0)
+    assert alone[0].all() and not alone[1].any()  # held at 1 kHz, lost at 20 Hz: the rates are told apart
+    assert both(gains).region[0] == pytest.approx(np.mean(alone[0] & alone[1]))
+    assert Evaluator(linear, scen, kind="roa", grid=(3, 4))(gains).region[0] == 1.0  # the model's own rate alone
+    assert both.region.describe(linear.model.state_names)["rates_hz"] == [1000.0, 20.0]
+
+
 def test_roa_ranks_by_the_share_alone_and_mixed_by_the_share_first():
     def ev(region, median, J):
         one = np.array([1.0])
@@ -190,6 +208,9 @@ def test_the_share_equals_the_robustness_reports_on_its_grid(linear):
     (["--objective", "roa", "--grow-box", "most"], "a number in (0, 1]"),
     (["--grid", "9x11"], "--grid is for the region grid: give --objective roa or mixed"),
     (["--grow-box", "0.9"], "--grow-box is for the region grid"),
+    (["--objective", "roa", "--roa-rates", "1000,fast"], "give controller rates in Hz"),
+    (["--objective", "roa", "--roa-rates", "1000,-100"], "give controller rates in Hz"),
+    (["--roa-rates", "100"], "--roa-rates is for the region grid"),
 ])
 def test_bad_region_options_are_usage_errors(tmp_path, capsys, argv, expected):
     assert main(["tune", str(MODEL), "-o", str(tmp_path), *argv]) == 2

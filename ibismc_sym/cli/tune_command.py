@@ -14,8 +14,8 @@ from ibismc_sym.reports.console import Progress, tune_progress
 from ibismc_sym.reports.tune_report import write_tune_outputs
 from ibismc_sym.synthesis.stages import synthesize_file
 
-__all__ = ["TUNE_DESCRIPTION", "tune_options", "run_tune", "parse_grid", "MAX_GRID_STARTS", "DEFAULT_BUDGET_S",
-           "search_budget"]
+__all__ = ["TUNE_DESCRIPTION", "tune_options", "run_tune", "parse_grid", "parse_rates", "MAX_GRID_STARTS",
+           "DEFAULT_BUDGET_S", "search_budget"]
 
 TUNE_DESCRIPTION = (
     "Search the gains of the model's IBISMC on its scenarios (starts, parameter error, rates, disturbances, "
@@ -53,6 +53,9 @@ def tune_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--grid", metavar="N1xN2",
                    help=f"the roa grid's points in p1 and p2 (default {GRID[0]}x{GRID[1]}; the robustness map's "
                         "is 9x11)")
+    p.add_argument("--roa-rates", metavar="HZ[,HZ...]",
+                   help="the controller rates every start of the roa grid must settle at, e.g. 1000,100 "
+                        "(default: the model's own)")
     p.add_argument("--grow-box", type=str, metavar="SHARE",
                    help="after the search, grow the box by 10%% steps while the tuned gains hold SHARE (0 to 1) "
                         "of its grid, and report the largest box held (with --objective roa or mixed)")
@@ -83,6 +86,32 @@ def parse_grid(text: str) -> tuple[int, int]:
     if n1 * n2 > MAX_GRID_STARTS:
         raise UsageError(f"--grid {text}: {n1 * n2} starts per gain set; at most {MAX_GRID_STARTS}")
     return n1, n2
+
+
+def parse_rates(text: str) -> tuple[float, ...]:
+    """``--roa-rates 1000,100``: the region grid's controller rates, Hz.
+
+    Parameters
+    ----------
+    text : str
+
+    Returns
+    -------
+    tuple of float
+
+    Raises
+    ------
+    UsageError
+        Not a comma-separated list of positive, finite rates.
+    """
+    try:
+        rates = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        rates = ()
+    if not rates or not all(math.isfinite(r) and r > 0 for r in rates):
+        raise UsageError(f"--roa-rates {text!r}: give controller rates in Hz, comma-separated, "
+                         "e.g. --roa-rates 1000,100")
+    return rates
 
 
 def _grow_share(text: str) -> float:
@@ -145,9 +174,11 @@ def run_tune(args: argparse.Namespace) -> int:
     if objective not in OBJECTIVES:
         raise UsageError(f"--objective {objective}: choose one of {', '.join(OBJECTIVES)}")
     grid_text, grow_text = getattr(args, "grid", None), getattr(args, "grow_box", None)
-    if objective == "scenarios" and (grid_text or grow_text):
-        raise UsageError(f"{'--grid' if grid_text else '--grow-box'} is for the region grid: give --objective roa "
-                         "or mixed")
+    rates_text = getattr(args, "roa_rates", None)
+    if objective == "scenarios" and (grid_text or grow_text or rates_text):
+        flag = "--grid" if grid_text else "--grow-box" if grow_text else "--roa-rates"
+        raise UsageError(f"{flag} is for the region grid: give --objective roa or mixed")
+    rates = parse_rates(rates_text) if rates_text else ()
     grid = parse_grid(grid_text) if grid_text else None
     grow = _grow_share(grow_text) if grow_text else None
     report = Progress(args.quiet)
@@ -160,7 +191,7 @@ def run_tune(args: argparse.Namespace) -> int:
     try:
         result = tune(synthesis, budget_s=budget, seed=args.seed, scheduler=args.scheduler, max_evaluations=evaluations,
                       progress=bar.update if bar else None, low_noise=args.low_noise, objective=objective,
-                      grid=grid, grow=grow)
+                      grid=grid, grow=grow, rates=rates)
     finally:
         if bar:
             bar.close()

@@ -115,6 +115,7 @@ def write_tune_outputs(synthesis: Synthesis, result: TuneResult, folder: Path, a
                + (" --low-noise" if low_noise else "")
                + (f" --objective {objective}" if objective != "scenarios" else "")
                + (f" --grid {args.grid}" if getattr(args, "grid", None) else "")
+               + (f" --roa-rates {args.roa_rates}" if getattr(args, "roa_rates", None) else "")
                + (f" --grow-box {args.grow_box}" if getattr(args, "grow_box", None) else ""))
     data = {"model": m.name, "command": command, "budget_s": budget if math.isfinite(budget) else None,
             "evaluations_budget": evaluations, "seed": args.seed, "low_noise": low_noise,

@@ -7,8 +7,11 @@ whose hinges are at right angles).  Every step the controller (the generated Pyt
 C library through ctypes: `ibismc_sym.controllers.ibismc.make_controller`, or the LQR baseline's
 generated code) reads MuJoCo's qpos and qvel of the two joints, as the model file's coordinates
 (qpos less the origin's offset the import measured them from), and writes MuJoCo's ctrl of the
-actuator, which MuJoCo clamps to its ctrlrange.  MuJoCo's timestep is set to the controller period
-(1 ms) and its integrator to RK4, as the tool's own simulation uses.
+actuator, which MuJoCo clamps to its ctrlrange.  MuJoCo's integrator is set to RK4, as the tool's own
+simulation uses, and its timestep to the controller period (1 ms) unless a shorter timestep is
+given: then the controller's u is held (zero-order hold) over the whole steps of MuJoCo's timestep
+that make one period, so that a controller sampled at 100 Hz runs against MuJoCo's integration at
+1 kHz.
 """
 
 from __future__ import annotations
@@ -34,13 +37,13 @@ class MujocoRun:
     Parameters
     ----------
     settled : bool
-        Inside `BANDS` for the whole last second.
+        Inside `BANDS` at every controller sample of the last second.
     final : tuple of float
         (p1, p1', p2, p2') at the end.
     peak_u : float
         The largest |ctrl| written.
     steps : int
-        Controller steps (= MuJoCo steps) run.
+        Controller steps run (each `MujocoPlant.substeps` MuJoCo steps).
     """
 
     settled: bool
@@ -61,11 +64,23 @@ class MujocoPlant:
     actuator : str, optional
         The MJCF actuator's name (the only one by default).
     period : float, optional
-        MuJoCo's timestep and the controller's period (default 1 ms).
+        The controller's period (default 1 ms): one `step` holds u over it.
+    timestep : float, optional
+        MuJoCo's timestep (default `period`); `period` must be a whole number of them.
+
+    Raises
+    ------
+    UsageError
+        A joint the model file names is not in `mjcf`, or `period` is not whole timesteps.
     """
 
     def __init__(self, mjcf: str | Path, unactuated: str, actuated: str, actuator: str | None = None,
-                 period: float = 1e-3):
+                 period: float = 1e-3, timestep: float | None = None):
+        timestep = period if timestep is None else float(timestep)
+        substeps = int(round(period / timestep)) if timestep > 0 else 0
+        if substeps < 1 or abs(substeps * timestep - period) > 1e-9 * period:
+            raise UsageError(f"the controller period {period:g} s is not a whole number of MuJoCo timesteps "
+                             f"{timestep:g} s")
         self.mujoco = mujoco = mujoco_module()
         chain = read_compiled(mjcf, actuator)
         by_coordinate = {jt.coordinate: jt for jt in chain.joints}
@@ -77,10 +92,12 @@ class MujocoPlant:
         self.joints = (first.index, second.index)
         self.offsets = (first.offset, second.offset)
         self.model = mujoco.MjModel.from_xml_path(str(mjcf))
-        self.model.opt.timestep = period
+        self.model.opt.timestep = timestep
         self.model.opt.integrator = int(mujoco.mjtIntegrator.mjINT_RK4)
         self.actuator = chain.actuator.index
         self.period = period
+        self.timestep = timestep
+        self.substeps = substeps
         self.data = mujoco.MjData(self.model)
         # a hinge or slide joint has one qpos and one qvel: their addresses
         self._qpos = tuple(int(self.model.jnt_qposadr[j]) for j in self.joints)
@@ -109,18 +126,19 @@ class MujocoPlant:
         return float(d.qpos[i]) - o1, float(d.qvel[k]), float(d.qpos[j]) - o2, float(d.qvel[l])
 
     def step(self, u: float) -> None:
-        """Hold ctrl = u for one timestep.
+        """Hold ctrl = u for one controller period (`substeps` MuJoCo timesteps).
 
         Parameters
         ----------
         u : float
         """
         self.data.ctrl[self.actuator] = u
-        self.mujoco.mj_step(self.model, self.data)
+        for _ in range(self.substeps):
+            self.mujoco.mj_step(self.model, self.data)
 
 
 def run_in_mujoco(plant: MujocoPlant, controller: Any, q0: Sequence[float], duration: float) -> MujocoRun:
-    """Run a controller against MuJoCo from q0, one controller step per MuJoCo step.
+    """Run a controller against MuJoCo from q0, one controller step per period (`MujocoPlant.step`).
 
     Parameters
     ----------

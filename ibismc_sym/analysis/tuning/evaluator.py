@@ -5,6 +5,7 @@ objective, also on the region grid (ibismc_sym.analysis.tuning.region)."""
 from __future__ import annotations
 
 import math
+from typing import Sequence
 
 import numpy as np
 
@@ -57,6 +58,8 @@ class Evaluator:
         The region grid's points in p1 and p2 (``roa`` and ``mixed``; default `GRID`).
     box : ((float, float), (float, float)), optional
         The region grid's (p1(0), p2(0)) box (default: the scenario box, `region_grid`).
+    rates : sequence of float, optional
+        The region grid's controller rates, Hz, every start must settle at (default the model's own).
 
     Raises
     ------
@@ -66,7 +69,7 @@ class Evaluator:
 
     def __init__(self, synthesis: Synthesis, scenarios: Scenarios, backend: str = "auto", scheduler: str | None = None,
                  objective: Objective | None = None, low_noise: bool = False, kind: str = "scenarios",
-                 grid: tuple[int, int] | None = None, box: Box | None = None):
+                 grid: tuple[int, int] | None = None, box: Box | None = None, rates: Sequence[float] = ()):
         if kind not in OBJECTIVES:
             raise ValueError(f"unknown objective {kind!r}; known: {', '.join(OBJECTIVES)}")
         self.synthesis = synthesis
@@ -77,14 +80,18 @@ class Evaluator:
         self.duration = float(m.simulation.duration if scenarios.duration is None else scenarios.duration)
         self.region: RegionGrid | None = None
         if kind != "scenarios":
-            self.region = region_grid(synthesis, scenarios, self.engine, grid or GRID, box)
+            self.region = region_grid(synthesis, scenarios, self.engine, grid or GRID, box, rates)
             self._region_runs = self.region.runs(self.engine, self.duration)
         if kind == "roa":  # the grid's runs are what is measured
-            N = self.region.n_starts  # type: ignore[union-attr]  # set just above
-            self.set: ScenarioSet = ScenarioSet(
-                self._region_runs, [f"grid start {i}" for i in range(N)]
-                + [f"grid start {i}, draw {j}" for i in range(N) for j in range(self.region.draws)],  # type: ignore[union-attr]  # noqa: E501
-                np.array(["start"] * N + ["parameters"] * (len(self._region_runs) - N)))
+            N, D = self.region.n_starts, self.region.draws  # type: ignore[union-attr]  # set just above
+            names = ([f"grid start {i}" for i in range(N)]
+                     + [f"grid start {i}, draw {j}" for i in range(N) for j in range(D)])
+            kinds = ["start"] * N + ["parameters"] * (N * D)
+            periods = self.region.periods  # type: ignore[union-attr]
+            if periods:
+                names = [f"{n} at {1.0 / h:g} Hz" for h in periods for n in names]
+                kinds = kinds * len(periods)
+            self.set: ScenarioSet = ScenarioSet(self._region_runs, names, np.array(kinds))
         else:
             self.set = scenario_runs(self.engine, synthesis, scenarios)
         self.bands = settle_bands(synthesis, scenarios)

@@ -3,7 +3,9 @@
 The objective is the share of an n1 x n2 grid of starts at rest over the scenario box's
 (p1(0), p2(0)) that the loop holds: a start is held when its run settles, by the one settling
 rule (ibismc_sym.simulation.metrics.settle_dwell, the scenarios' bands) and under the input
-limit, on the nominal plant and on each of the scenarios' `draws` parameter draws of that start.
+limit, on the nominal plant and on each of the scenarios' `draws` parameter draws of that start,
+and at each of the grid's controller periods (the model's own unless `tune --roa-rates` asks for
+more: a start held at 1 kHz and at 100 Hz, the same starts and draws run at each).
 The grid is the robustness map's (ibismc_sym.analysis.robustness.grid_starts) and a settled run
 is what the map counts as one (`classify` = "settled"), so the tuner's share on the map's box and
 grid is the map's share.
@@ -66,6 +68,8 @@ class RegionGrid:
     plant : numpy.ndarray
         (N * (1 + draws), n_plant_params): the nominal plant for the first N runs, then each
         start's draws (start-major).
+    periods : tuple of float, optional
+        The controller periods every start and draw runs at, s (empty: the model's own only).
     """
 
     shape: tuple[int, int]
@@ -73,6 +77,7 @@ class RegionGrid:
     starts: np.ndarray
     draws: int
     plant: np.ndarray
+    periods: tuple[float, ...] = ()
 
     @property
     def n_starts(self) -> int:
@@ -96,10 +101,14 @@ class RegionGrid:
         Returns
         -------
         Runs
-            N * (1 + draws) rows, in `plant`'s order.
+            N * (1 + draws) rows, in `plant`'s order, once per period of `periods` (period-major).
         """
         q0 = np.vstack([self.starts, np.repeat(self.starts, self.draws, axis=0)])
-        return engine.runs(q0=q0, plant_params=self.plant, duration=duration)
+        if not self.periods:
+            return engine.runs(q0=q0, plant_params=self.plant, duration=duration)
+        P = len(self.periods)
+        return engine.runs(q0=np.tile(q0, (P, 1)), plant_params=np.tile(self.plant, (P, 1)), duration=duration,
+                           period=np.repeat(np.asarray(self.periods, dtype=float), len(q0)))
 
     def describe(self, names: Sequence[str]) -> dict:
         """The grid as tune.json records it.
@@ -113,9 +122,10 @@ class RegionGrid:
         -------
         dict
         """
+        rates = {"rates_hz": [1.0 / h for h in self.periods]} if self.periods else {}
         return {"shape": list(self.shape), "box": {names[0]: list(self.box[0]), names[2]: list(self.box[1])},
-                "starts": self.n_starts, "draws_per_start": self.draws,
-                "runs_per_gain_set": self.n_starts * (1 + self.draws)}
+                "starts": self.n_starts, "draws_per_start": self.draws, **rates,
+                "runs_per_gain_set": self.n_starts * (1 + self.draws) * max(1, len(self.periods))}
 
 
 def box_limits(synthesis: Synthesis) -> Box:
@@ -161,7 +171,7 @@ def scaled_box(box: Box, scale: float, limits: Box) -> Box:
 
 
 def region_grid(synthesis: Synthesis, scenarios: Scenarios, engine: BatchEngine, shape: tuple[int, int] = GRID,
-                box: Box | None = None) -> RegionGrid:
+                box: Box | None = None, rates: Sequence[float] = ()) -> RegionGrid:
     """The grid of starts over the scenario box, each start with the scenarios' parameter draws.
 
     Parameters
@@ -176,6 +186,8 @@ def region_grid(synthesis: Synthesis, scenarios: Scenarios, engine: BatchEngine,
     box : ((float, float), (float, float)), optional
         The (p1(0), p2(0)) box; default the scenario box, the robustness map's range in a
         coordinate where the scenario box is a point.
+    rates : sequence of float, optional
+        Controller rates, Hz, that every start must settle at (empty: the model's own).
 
     Returns
     -------
@@ -194,7 +206,7 @@ def region_grid(synthesis: Synthesis, scenarios: Scenarios, engine: BatchEngine,
     rng = np.random.default_rng(scenarios.seed)
     drawn = nominal * (1.0 + rel * rng.uniform(-1.0, 1.0, (len(starts) * draws, len(nominal))))
     plant = np.vstack([np.tile(nominal, (len(starts), 1)), drawn])
-    return RegionGrid((n1, n2), box, starts, draws, plant)
+    return RegionGrid((n1, n2), box, starts, draws, plant, tuple(1.0 / float(r) for r in rates))
 
 
 def held_starts(result: EngineResult, grid: RegionGrid, n_candidates: int) -> np.ndarray:
@@ -210,14 +222,14 @@ def held_starts(result: EngineResult, grid: RegionGrid, n_candidates: int) -> np
     Returns
     -------
     numpy.ndarray
-        (G, N) bool.
+        (G, N) bool: held at every one of the grid's periods.
     """
-    N, D = grid.n_starts, grid.draws
-    ok = (classify(result.outcome, result.status, result.settled) == 0).reshape(n_candidates, N * (1 + D))
+    N, D, P = grid.n_starts, grid.draws, max(1, len(grid.periods))
+    ok = (classify(result.outcome, result.status, result.settled) == 0).reshape(n_candidates * P, N * (1 + D))
     held = ok[:, :N]
     if D:
-        held = held & ok[:, N:].reshape(n_candidates, N, D).all(axis=2)
-    return held
+        held = held & ok[:, N:].reshape(n_candidates * P, N, D).all(axis=2)
+    return held.reshape(n_candidates, P, N).all(axis=1)
 
 
 def region_objective(kind: str, ev: Evaluation, n_starts: int, duration: float) -> np.ndarray:

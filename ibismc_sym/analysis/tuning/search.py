@@ -119,7 +119,7 @@ def tune(synthesis: Synthesis, scenarios: Scenarios | None = None, *, budget_s: 
          bounds: Mapping[str, tuple[float, float]] | None = None,
          progress: Callable[[dict], None] | None = None, init: Sequence[Mapping[str, float]] = (),
          max_evaluations: int | None = None, low_noise: bool = False, objective: str = "scenarios",
-         grid: tuple[int, int] | None = None, grow: float | None = None) -> TuneResult:
+         grid: tuple[int, int] | None = None, grow: float | None = None, rates: Sequence[float] = ()) -> TuneResult:
     """Search the gains of the model's design on its scenarios within a time budget.
 
     Parameters
@@ -157,6 +157,8 @@ def tune(synthesis: Synthesis, scenarios: Scenarios | None = None, *, budget_s: 
     grow : float, optional
         After the search, grow the box while the tuned gains hold this share of it (``roa`` and
         ``mixed``; `grow_box`).
+    rates : sequence of float, optional
+        The region grid's controller rates, Hz (``roa`` and ``mixed``; default the model's own).
 
     Returns
     -------
@@ -172,7 +174,8 @@ def tune(synthesis: Synthesis, scenarios: Scenarios | None = None, *, budget_s: 
         scenarios = synthesis.model.scenarios
     # the default objective builds the Evaluator as it always has (a stand-in in the tests takes no more)
     ev = (Evaluator(synthesis, scenarios, backend, scheduler, low_noise=low_noise) if objective == "scenarios" else
-          Evaluator(synthesis, scenarios, backend, scheduler, low_noise=low_noise, kind=objective, grid=grid))
+          Evaluator(synthesis, scenarios, backend, scheduler, low_noise=low_noise, kind=objective, grid=grid,
+                    rates=rates))
     explicit = bounds is not None
     bounds = dict(BOUNDS if bounds is None else bounds)
     shipped = np.array([[synthesis.model.gains[n] for n in GAIN_NAMES]])
@@ -295,7 +298,7 @@ def _region(ev: Evaluator, synthesis: Synthesis, scenarios: Scenarios, gains: np
                  "share_before": before["region"], "share_after": after["region"], "lqr_share": ev.lqr_share(grid)}
     if grow is not None:
         def grid_at(box):
-            return region_grid(synthesis, scenarios, ev.engine, grid.shape, box)
+            return region_grid(synthesis, scenarios, ev.engine, grid.shape, box, [1.0 / h for h in grid.periods])
         grown = grow_box(lambda g: float(ev.region_share(gains[None], g)[0]), grid_at, grid, after["region"], grow,
                          box_limits(synthesis))
         largest = grown["largest_held"]
