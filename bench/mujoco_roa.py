@@ -13,7 +13,9 @@ spans the model file's domain (98 % of it: for the cart-pole x within the rail's
 range, theta short of horizontal) unless --p1 and --p2 give a box of +-P1, +-P2.  Each rate in
 --rates is the controllers' sample rate (u held between samples) while MuJoCo integrates at the
 model's 1 ms throughout.  A start is settled when the state stays in the scenarios' default
-bands at every sample of the last second.  Prints the share each settles, writes --json
+bands at every sample of the last second; each run also records whether MuJoCo's end stops
+acted (a joint beyond its range: the cart striking the end of its rail), which the model file
+does not have, and the share settled without that.  Prints the shares, writes --json
 (default bench/mujoco_roa_results.json) and the maps (default docs/figures/mujoco_cart_pole_roa.png).
 """
 
@@ -30,7 +32,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from ibismc_sym.analysis.mujoco_roa import domain_grid, region_of_attraction  # noqa: E402
+from ibismc_sym.analysis.mujoco_roa import domain_grid, region_runs  # noqa: E402
 from ibismc_sym.core.outputs import write_json  # noqa: E402
 from ibismc_sym.model.loading import load_model  # noqa: E402
 from ibismc_sym.synthesis.stages import synthesize  # noqa: E402
@@ -95,14 +97,20 @@ def main(argv: list[str] | None = None) -> int:
     record = []
     for rate in args.rates:
         t0 = time.perf_counter()
-        maps = region_of_attraction(synthesis, args.mjcf, p1, p2, duration=args.duration, backend=args.backend,
-                                    period=1.0 / rate)
+        runs = region_runs(synthesis, args.mjcf, p1, p2, duration=args.duration, backend=args.backend,
+                           period=1.0 / rate)
+        maps = {kind: np.vectorize(lambda r: r.settled, otypes=[bool])(grid) for kind, grid in runs.items()}
+        stops = {kind: np.vectorize(lambda r: r.beyond_range, otypes=[bool])(grid) for kind, grid in runs.items()}
         by_rate[rate] = maps
         for kind, grid in maps.items():
-            print(f"{TITLES[kind]} at {rate:g} Hz: {100 * grid.mean():.1f} % of {grid.size} starts settle in MuJoCo")
+            clean = grid & ~stops[kind]
+            print(f"{TITLES[kind]} at {rate:g} Hz: {100 * grid.mean():.1f} % of {grid.size} starts settle in MuJoCo "
+                  f"({100 * clean.mean():.1f} % without striking an end stop)")
         record.append({"rate_hz": rate, "period_s": 1.0 / rate, "seconds": time.perf_counter() - t0,
                        **{kind: {"settled_share": float(grid.mean()), "settled": int(grid.sum()),
-                                 "map": grid.astype(int).tolist()} for kind, grid in maps.items()}})
+                                 "settled_within_ranges_share": float((grid & ~stops[kind]).mean()),
+                                 "map": grid.astype(int).tolist(), "end_stop_map": stops[kind].astype(int).tolist()}
+                          for kind, grid in maps.items()}})
     write_json(args.json, {
         "command": "bench/mujoco_roa.py " + " ".join(shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv)),
         "model": _relative(args.model), "mjcf": _relative(args.mjcf), "gains": dict(m.gains),

@@ -103,3 +103,24 @@ def test_the_domain_grid_spans_the_rail_and_the_pole_short_of_horizontal(synthes
     assert (p2[0], p2[-1]) == pytest.approx((0.98 * lo, 0.98 * hi))
     assert 1.45 < p2[-1] < 0.98 * 3.14159 / 2  # short of the horizontal pole, where the input loses theta
     assert np.allclose(np.diff(p1), p1[1] - p1[0]) and np.allclose(np.diff(p2), p2[1] - p2[0])
+
+
+def test_a_run_says_when_mujocos_end_stop_acted():
+    """The rail's range="-2 2" is MuJoCo's, not the model's: a cart pushed into it is flagged, one short of it not."""
+    pytest.importorskip("mujoco")
+    from ibismc_sym.simulation.mujoco import MujocoPlant, run_in_mujoco
+
+    class Push:
+        def __init__(self, u):
+            self.u = u
+
+        def reset(self, q):
+            return 0
+
+        def step(self, q, ref, dt):
+            return self.u
+    plant = MujocoPlant(XML, "x", "theta")
+    assert plant.ranges == (pytest.approx((-2.0, 2.0)), None)
+    assert run_in_mujoco(plant, Push(50.0), (1.8, 0.0, 0.0, 0.0), 0.5).beyond_range
+    assert not run_in_mujoco(plant, Push(50.0), (-1.8, 0.0, 0.0, 0.0), 0.5).beyond_range  # 0.5 s of 50 N: < 2 m
+    assert not run_in_mujoco(plant, Push(-5.0), (1.8, 0.0, 0.0, 0.0), 0.5).beyond_range

@@ -4,7 +4,10 @@ Each start (p1_0, p2_0) of a grid, at rest, runs in MuJoCo (ibismc_sym.simulatio
 generated controller, and again with the LQR baseline's generated code, under the actuator's own
 ctrlrange (MuJoCo clamps both controllers' ctrl the same way), and is settled by one rule for both
 (`ibismc_sym.simulation.mujoco.BANDS` at every sample of the last second).  The controllers may be
-sampled slower than MuJoCo integrates: `period` is the controller's, `timestep` MuJoCo's.
+sampled slower than MuJoCo integrates: `period` is the controller's, `timestep` MuJoCo's.  Each
+run also says whether MuJoCo's end stops acted (`MujocoRun.beyond_range`: a limited joint passed
+its range), which the model file, and so the design, does not have: a start "settled" by the
+cart striking the end of its rail is one to count apart.
 
 `domain_grid` is the grid that spans the model file's domain: 98 % of each coordinate's range
 (the region-of-attraction map's margin, `ibismc_sym.analysis.tuning.region.box_limits`), which for
@@ -25,7 +28,7 @@ from ibismc_sym.controllers import make_controller
 from ibismc_sym.core.errors import UsageError
 from ibismc_sym.simulation.mujoco import MujocoPlant, run_in_mujoco
 
-__all__ = ["region_of_attraction", "domain_grid"]
+__all__ = ["region_of_attraction", "region_runs", "domain_grid"]
 
 
 def domain_grid(synthesis: Any, n1: int, n2: int) -> tuple[np.ndarray, np.ndarray]:
@@ -66,6 +69,30 @@ def region_of_attraction(synthesis: Any, mjcf: str | Path, p1_values: Sequence[f
     mjcf : str or pathlib.Path
     p1_values, p2_values : sequence of float
         The grid's starts.
+    duration, backend, actuator, period, timestep : optional
+        As `region_runs`.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        ``"ibismc"`` and ``"lqr"``: booleans of shape (len(p2_values), len(p1_values)), True where settled.
+    """
+    runs = region_runs(synthesis, mjcf, p1_values, p2_values, duration, backend, actuator, period, timestep)
+    return {name: np.vectorize(lambda r: r.settled, otypes=[bool])(grid) for name, grid in runs.items()}
+
+
+def region_runs(synthesis: Any, mjcf: str | Path, p1_values: Sequence[float], p2_values: Sequence[float],
+                duration: float = 8.0, backend: str = "auto", actuator: str | None = None,
+                period: float | None = None, timestep: float | None = None) -> dict[str, np.ndarray]:
+    """The IBISMC's and the LQR baseline's run in MuJoCo from each start (p1_0, p2_0) at rest.
+
+    Parameters
+    ----------
+    synthesis : Synthesis
+        Of the model file imported from `mjcf`.
+    mjcf : str or pathlib.Path
+    p1_values, p2_values : sequence of float
+        The grid's starts.
     duration : float, optional
         Each run's seconds (settled: inside `BANDS` for its last second).
     backend : str, optional
@@ -81,7 +108,7 @@ def region_of_attraction(synthesis: Any, mjcf: str | Path, p1_values: Sequence[f
     Returns
     -------
     dict of str to numpy.ndarray
-        ``"ibismc"`` and ``"lqr"``: booleans of shape (len(p2_values), len(p1_values)), True where settled.
+        ``"ibismc"`` and ``"lqr"``: `MujocoRun` objects, shape (len(p2_values), len(p1_values)).
     """
     m = synthesis.model
     own = float(m.simulation.controller_period)
@@ -91,9 +118,9 @@ def region_of_attraction(synthesis: Any, mjcf: str | Path, p1_values: Sequence[f
               "lqr": lambda: make_controller(synthesis, "python" if backend == "python" else "auto", kind="lqr")}
     maps = {}
     for name, make in makers.items():
-        grid = np.zeros((len(p2_values), len(p1_values)), dtype=bool)
+        grid = np.empty((len(p2_values), len(p1_values)), dtype=object)
         for a, p2 in enumerate(p2_values):
             for b, p1 in enumerate(p1_values):
-                grid[a, b] = run_in_mujoco(plant, make(), (p1, 0.0, p2, 0.0), duration).settled
+                grid[a, b] = run_in_mujoco(plant, make(), (p1, 0.0, p2, 0.0), duration)
         maps[name] = grid
     return maps

@@ -44,12 +44,15 @@ class MujocoRun:
         The largest |ctrl| written.
     steps : int
         Controller steps run (each `MujocoPlant.substeps` MuJoCo steps).
+    beyond_range : bool, optional
+        A sample passed a limited joint's range: MuJoCo's end stop acted (the model file has none).
     """
 
     settled: bool
     final: tuple[float, float, float, float]
     peak_u: float
     steps: int
+    beyond_range: bool = False
 
 
 class MujocoPlant:
@@ -102,6 +105,9 @@ class MujocoPlant:
         # a hinge or slide joint has one qpos and one qvel: their addresses
         self._qpos = tuple(int(self.model.jnt_qposadr[j]) for j in self.joints)
         self._qvel = tuple(int(self.model.jnt_dofadr[j]) for j in self.joints)
+        # the joints' ranges where MuJoCo limits them, in the model's coordinates (p1, p2), else None
+        self.ranges = tuple((float(self.model.jnt_range[j][0]) - o, float(self.model.jnt_range[j][1]) - o)
+                            if self.model.jnt_limited[j] else None for j, o in zip(self.joints, self.offsets))
 
     def reset(self, q: Sequence[float]) -> None:
         """Start from (p1, p1', p2, p2').
@@ -161,6 +167,8 @@ def run_in_mujoco(plant: MujocoPlant, controller: Any, q0: Sequence[float], dura
     tail = int(round(1.0 / plant.period))
     inside = 0
     peak = 0.0
+    beyond = False
+    limits = [(i, r) for i, r in ((0, plant.ranges[0]), (2, plant.ranges[1])) if r is not None]
     for n in range(steps):
         u = float(controller.step(q, None, plant.period))
         if not math.isfinite(u):
@@ -169,7 +177,8 @@ def run_in_mujoco(plant: MujocoPlant, controller: Any, q0: Sequence[float], dura
         plant.step(u)
         q = plant.state()
         if not all(math.isfinite(v) for v in q) or abs(q[2]) > 10.0:
-            return MujocoRun(False, q, peak, n + 1)
+            return MujocoRun(False, q, peak, n + 1, beyond)
+        beyond = beyond or any(not lo <= q[i] <= hi for i, (lo, hi) in limits)
         if n >= steps - tail:
             inside += all(abs(v) <= b for v, b in zip(q, BANDS))
-    return MujocoRun(inside == tail, q, peak, steps)
+    return MujocoRun(inside == tail, q, peak, steps, beyond)
