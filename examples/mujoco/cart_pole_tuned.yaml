@@ -29,17 +29,17 @@ domain: {x: [-2.0, 2.0]}   # the joints' ranges
 design:
   case: II                  # track the unactuated coordinate
   lqr: {Q: {x: 10, dx: 1, theta: 100, dtheta: 1}, R: 0.01}   # the weights of every LQR comparison (docs/model-file.md)
-  # From `ibismc-synth tune examples/mujoco/cart_pole_tuned.yaml --budget 1200 --seed 0 --objective roa
-  # --grid 9x11 --grow-box 0.9` run on this file with the gains it had before (kappa1 1.7613, kappa2
-  # 0.25796, kappa3 55.46, kappa4 1.2758, kappa5 0.02326, eta1 2.7058, eta2 12.043, eta3 38.398,
-  # eta4 0.44134, from `ibismc-synth tune examples/mujoco/cart_pole.yaml --budget 300 --seed 0`); a
-  # search within a time budget fits more steps on a faster machine.  Of a 9 x 11 grid of starts at
-  # rest over the scenario box (+-0.5 m, +-1 rad), each on the nominal plant and on one parameter
-  # draw, 75.8 % settle under the 50 N limit (63.6 % with those gains, 43.4 % with the import's
-  # proposed ones; LQR 74.7 %); 55 % of the 22 scenarios, as before.  In MuJoCo
-  # (bench/mujoco_roa.py): 63 % of a 7 x 7 grid of starts over +-1 m, +-1.2 rad settle (47 % with
-  # the earlier gains), LQR 71 %.
-  gains: {kappa1: 1.419, kappa2: 0.4806, kappa3: 29.987, kappa4: 0.14641, kappa5: 0.11796, eta1: 0.0018732, eta2: 7.2233, eta3: 1.6698, eta4: 0.95453}
+  # From `ibismc-synth tune examples/mujoco/cart_pole_tuned.yaml --objective roa --grid 9x11
+  # --roa-rates 1000,100 --evaluations 320 --seed 0` run on this file with the gains it had before
+  # (kappa1 1.419, kappa2 0.4806, kappa3 29.987, kappa4 0.14641, kappa5 0.11796, eta1 0.0018732,
+  # eta2 7.2233, eta3 1.6698, eta4 0.95453: `tune --objective roa --budget 1200 --grow-box 0.9` on the
+  # earlier +-0.5 m, +-1 rad box, itself from 300 s of the default `tune` on the import), with the
+  # box below: 98 % of the domain, the grid of bench/mujoco_roa.py.  Of its 9 x 11 starts at rest,
+  # each on the nominal plant and on one parameter draw, at 1 kHz and at 100 Hz, 47.5 % are held
+  # (44.4 % with those gains; LQR 46.5 %).  In MuJoCo (bench/mujoco_roa.py, the same grid, 8 s
+  # runs): 47.5 % settle at 1 kHz and 45.5 % at 100 Hz (LQR 47.5 % and 47.5 %); without the cart
+  # striking the rail's end stop, which the model has not, 43.4 % and 41.4 % (LQR 39.4 % and 39.4 %).
+  gains: {kappa1: 1.1635, kappa2: 0.40983, kappa3: 41.712, kappa4: 0.073379, kappa5: 0.13953, eta1: 0.0025757, eta2: 4.0106, eta3: 1.9288, eta4: 2.3384}
   switching: sign
 reference: {x: 0}
 simulation:
@@ -47,7 +47,7 @@ simulation:
   duration: 10
   controller_period: 0.001
 scenarios:                   # what `tune` and `robustness` judge the gains on
-  box: {x: [-0.5, 0.5], theta: [-1, 1]}
+  box: {x: [-1.96, 1.96], theta: [-1.5018, 1.5018]}   # 98 % of the domain: the rail's +-2 m, the pole short of horizontal
   count: 6
   uncertainty: {m_cart: 0.1, m_pole: 0.1, J_pole: 0.1}   # relative
   draws: 1
