@@ -112,7 +112,7 @@ def main(argv: list[str] | None = None) -> int:
                                  "map": grid.astype(int).tolist(), "end_stop_map": stops[kind].astype(int).tolist()}
                           for kind, grid in maps.items()}})
     write_json(args.json, {
-        "command": "bench/mujoco_roa.py " + " ".join(shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv)),
+        "command": " ".join(["bench/mujoco_roa.py", *map(shlex.quote, sys.argv[1:] if argv is None else argv)]),
         "model": _relative(args.model), "mjcf": _relative(args.mjcf), "gains": dict(m.gains),
         "grid": {"shape": [n1, n2], names[0]: [float(p1[0]), float(p1[-1])],
                  names[1]: [float(p2[0]), float(p2[-1])],
