@@ -32,6 +32,12 @@ plant, starts, draws and sensor equal an earlier one's takes that one's NMPC row
 
 Writes --json (default bench/comparison_results.json) and --md (default docs/comparisons.md's
 tables, between its markers) after each example.
+
+    nice -n 19 .venv/bin/python bench/comparison_tables.py [EXAMPLE ...] --region-rates 1000 100
+
+measures only the region of attraction with every controller sampled at each rate
+(bench/region_rates.py) and writes --rates-json (default bench/comparison_rates.json) and its own
+table in --md ("Region of attraction at other controller rates"), leaving the others as they are.
 """
 
 from __future__ import annotations
@@ -50,6 +56,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
 from bench_nmpc import ibismc_c_step, nmpc_inputs  # noqa: E402
+from region_rates import rates_table, region_at_rates, write_rates_markdown  # noqa: E402
 
 from ibismc_sym.analysis.robustness import noise_sensor, parameter_draws, roa_starts  # noqa: E402
 from ibismc_sym.controllers.nmpc_problem import NmpcOptions  # noqa: E402
@@ -272,6 +279,21 @@ def write_markdown(path: Path, results: list[dict]) -> None:
     write_atomic(path, text)
 
 
+def region_rates_main(args) -> int:
+    """``--region-rates``: each example's region at each rate, kept beside an earlier run's other examples."""
+    earlier = json.loads(Path(args.rates_json).read_text())["examples"] if Path(args.rates_json).exists() else []
+    results = {r["example"]: r for r in earlier}
+    order = {n: i for i, n in enumerate(EXAMPLES)}
+    with sweep_cache(report=lambda line: print(line, file=sys.stderr, flush=True)):
+        for name in args.examples:
+            results[name] = region_at_rates(ROOT, name, args.region_rates)
+            done = sorted(results.values(), key=lambda r: order.get(r["example"], len(order)))
+            print(rates_table(done[-1:], args.region_rates), flush=True)
+            write_json(args.rates_json, {"rates_hz": args.region_rates, "examples": done})
+            write_rates_markdown(Path(args.md), done, args.region_rates)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("examples", nargs="*", default=list(EXAMPLES))
@@ -283,7 +305,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", default=str(ROOT / "bench" / "comparison_results.json"))
     ap.add_argument("--md", default=str(ROOT / "docs" / "comparisons.md"))
     ap.add_argument("--tables-only", action="store_true", help="rewrite --md from --json, run nothing")
+    ap.add_argument("--region-rates", type=float, nargs="+", metavar="HZ",
+                    help="measure only the region of attraction with the controllers sampled at these rates "
+                         "(bench/region_rates.py): --rates-json and its own table in --md, the others untouched")
+    ap.add_argument("--rates-json", default=str(ROOT / "bench" / "comparison_rates.json"))
     args = ap.parse_args(argv)
+    if args.region_rates:
+        return region_rates_main(args)
     # an earlier run's examples are kept (a run on some examples replaces only theirs), in EXAMPLES' order
     earlier = json.loads(Path(args.json).read_text())["examples"] if Path(args.json).exists() else []
     results = {r["example"]: r for r in earlier}
