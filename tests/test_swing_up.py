@@ -185,6 +185,29 @@ def test_the_mujoco_cart_pole_swings_up_in_mujocos_own_integration():
 
 
 @pytest.mark.slow
+def test_the_rotary_pendulum_mjcf_swings_up_in_mujocos_own_integration():
+    """examples/mujoco/furuta_swing_up.yaml, the import of a rotary pendulum's MJCF (the arm about the
+    vertical, the pendulum about the arm) with its swing_up section: from hanging at rest, MuJoCo
+    integrating the MJCF and its motor, the IBISMC catches inside its measured box and the arm
+    stays inside the file's travel."""
+    pytest.importorskip("mujoco")
+    from ibismc_sym.simulation.mujoco import MujocoPlant
+    from ibismc_sym.simulation.swing_up_run import swing_up_in_mujoco, swing_up_metrics
+    s = synthesize(load_model(str(ROOT / "examples" / "mujoco" / "furuta_swing_up.yaml")))
+    law = swing_up_law(s.model)
+    region, evidence = handover_region(s, "ibismc")
+    assert evidence.starts == 81 and evidence.attempts[-1][1] == 81
+    plant = MujocoPlant(ROOT / "examples" / "mujoco" / "furuta_swing_up.xml", "theta", "alpha")
+    run = swing_up_in_mujoco(s, build_supervisor(s, region, "ibismc", "auto", law), plant, duration=10.0)
+    m = swing_up_metrics(s, run, law.target)
+    assert m["status"] == "ok" and m["hand_overs"] == 1 and m["fall_backs"] == 0
+    assert m["settled_s"] is not None and m["settled_s"] < 9.0
+    assert m["travel"] < 3.0 and m["peak_u"] <= 10.0
+    assert all(region.inside(region.enter, run.q[k]) for k in run.hand_overs)
+    assert abs(run.q[-1, 2]) < 0.02
+
+
+@pytest.mark.slow
 def test_the_pipeline_writes_the_supervisor_only_with_the_section(tmp_path):
     import json
 
