@@ -66,6 +66,12 @@ def test_a_bad_unit_and_a_unit_on_a_name_are_located():
     assert "a name takes no unit" in by_where["input.physical"].message and by_where["input.physical"].line == 9
 
 
+def test_a_value_and_unit_mapping_is_told_how_to_write_it():
+    found = problems(BASE.replace("mp: 0.1", "mp: {value: 100, unit: g}"))
+    [p] = [p for p in found if p.where == "parameters.mp"]
+    assert p.line == 3 and "write the number and its unit as one value, `100 g`" in p.message
+
+
 def test_a_unit_of_the_wrong_dimension_is_located():
     text = BASE + "simulation:\n  initial: {th: 20 cm}\n  controller_period: 1 m\n"
     by_where = {p.where: p for p in problems(text)}

@@ -19,7 +19,7 @@ import textwrap
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, NoReturn, Sequence
+from typing import Any, Callable, NoReturn, Sequence
 
 import numpy as np
 
@@ -43,7 +43,7 @@ from ibismc_sym.reports.robustness_report import robustness_summary, write_robus
 from ibismc_sym.reports.swing_up_report import write_swing_up
 from ibismc_sym.reports.synthesis_report import write_synthesis
 from ibismc_sym.simulation.sweep_cache import CACHE_ENV, sweep_cache
-from ibismc_sym.synthesis.stages import synthesize_file
+from ibismc_sym.synthesis.stages import Synthesis, synthesize_file
 
 __all__ = ["main", "run", "run_firmware", "run_import", "run_tune", "run_robustness", "run_identify", "Command",
            "COMMANDS", "SUBCOMMANDS", "MODEL_SUFFIXES"]
@@ -187,6 +187,7 @@ def run(args: argparse.Namespace, simulate_only: bool = False) -> int:
     if result.metrics is not None:
         for name, m in result.metrics["controllers"].items():
             report.info(f"  {name}: {outcome_line(m, result.metrics['settings'].get('names'))}")
+        _found_domain_note(synthesis, result.metrics["controllers"], report)
         rb = result.metrics["ibismc"]["robustness"]
         if rb.get("advice"):
             report.info(f"warning: IBISMC: the robustness condition kappa4 kappa5 >= sup |Delta db| does not hold "
@@ -194,6 +195,18 @@ def run(args: argparse.Namespace, simulate_only: bool = False) -> int:
                         f"{rb['advice']}")
     report.info(f"wrote {result.folder}")
     return 0
+
+
+def _found_domain_note(synthesis: Synthesis, controllers: dict[str, Any], report: Progress) -> None:
+    """Where a run left an interval the file does not give (the tool found it where the assumptions
+    hold), say so: a free-turning wheel's angle, say, needs its range from the file."""
+    found = [n for n in synthesis.domain.limits if n not in synthesis.model.domain]
+    for coordinate in found:
+        if any(m.get("status") == "left_domain" and str(m.get("message", "")).startswith(f"{coordinate} = ")
+               for m in controllers.values()):
+            report.info(f"note: the file gives no domain for {coordinate}; the tool's is {synthesis.domain.note}. "
+                        f"Give `domain: {{{coordinate}: [low, high]}}` where the rig and the assumptions allow "
+                        "(docs/model-file.md)")
 
 
 def _synthesize(args: argparse.Namespace, report: Progress):
@@ -431,8 +444,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(problem, file=sys.stderr)
         return err.exit_status
     except IbismcError as err:
-        for line in str(err).splitlines():
-            print(f"{args.model}: {line}", file=sys.stderr)
+        for line in str(err).splitlines():  # a message that names the file already is not named twice
+            print(line if line.startswith(f"{args.model}:") else f"{args.model}: {line}", file=sys.stderr)
         return err.exit_status
     except Terminated:
         print("terminated: nothing was written", file=sys.stderr)

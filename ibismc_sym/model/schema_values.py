@@ -56,6 +56,9 @@ def _number(value: Any) -> Any:
     """A number or a constant expression (``pi/4``), as a finite float."""
     if isinstance(value, Hole):
         return value
+    if isinstance(value, dict) and "value" in value:  # a newcomer's {value: 0.3, unit: kg}
+        written = " ".join(str(value[key]) for key in ("value", "unit") if key in value)
+        raise _refuse(f"expected a number, got a mapping: write the number and its unit as one value, `{written}`")
     if isinstance(value, (dict, list, bool)) or value is None:
         raise _refuse(f"expected a number, got {describe(value)}")
     try:

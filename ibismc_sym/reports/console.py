@@ -80,7 +80,10 @@ def outcome_line(m: dict[str, Any], names: Mapping[str, str] | None = None) -> s
                 f"after {tr['after_s']:g} s")
     if m["settled"]:
         return "ok" + _settling_summary(m, names or {})
-    return unsettled_text(m, names=names) or m["status"]
+    text = unsettled_text(m, names=names)
+    if text:
+        return text
+    return f"{m['status']}: {m['message']}" if m.get("message") else m["status"]
 
 
 class TuneProgress:

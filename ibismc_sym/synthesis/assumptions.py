@@ -134,6 +134,33 @@ def _first_bad(values: np.ndarray, grid: np.ndarray) -> float | None:
     return min(found.values(), key=lambda p: (round(abs(p), 9), -p)) if found else None
 
 
+def _refined_obstruction(expr: sympy.Expr, model: Model, grid: np.ndarray, point: float) -> float:
+    """The obstruction at grid point `point` moved, by bisection from the grid point before it, to
+    where expr(0, 0, x3, 0) first vanishes or changes sign: a wide domain's grid is coarse."""
+    f = _fn(expr, X, model)
+    good, fine = point - np.sign(point) * float(grid[1] - grid[0]), point
+    sign = np.sign(float(f(0.0, 0.0, good, 0.0)))
+    if good * point < 0 or sign == 0:
+        return point
+    for _ in range(60):
+        mid = 0.5 * (good + fine)
+        v = float(f(0.0, 0.0, mid, 0.0))
+        good, fine = (mid, fine) if np.isfinite(v) and np.sign(v) == sign and abs(v) >= ZERO_TOL else (good, mid)
+    return fine
+
+
+def _narrower_domain(model: Model, obstruction: float) -> str:
+    """Where the file's own domain of the actuated coordinate reaches past an obstruction: the
+    interval about 0 that the assumption holds on, for the message to propose."""
+    name = model.actuated.name
+    if name not in model.domain:
+        return ""
+    lo, hi = model.domain[name]
+    bound = abs(obstruction)
+    return (f", inside the file's domain {name} in [{lo:g}, {hi:g}]; the assumption holds for |{name}| < "
+            f"{bound:.4g} about 0: a domain for {name} inside that keeps this order of the coordinates")
+
+
 def _exact_zero_near(expr: sympy.Expr, model: Model, point: float) -> str:
     """Name a zero or pole of expr(x3) near a numerically found point exactly, where sympy can."""
     x3 = X[2]
@@ -336,10 +363,15 @@ def check_factorization(model: Model, rf: RegularForm, fact: Factorization | Non
         slope = sympy.diff(rf.H1d, X[2])
         bad = _first_bad(_along_x3(slope, model, grid), grid)
         if slope == 0 or bad is not None:
-            where = "everywhere" if slope == 0 else f"at x3 = {_exact_zero_near(slope, model, bad)}"  # type: ignore[arg-type]  # noqa: E501  # slope != 0: bad is set
+            if slope == 0:
+                return AssumptionResult("A4", "fail", f"H1d = {rf.H1d} does not factor and dH1d/dx3 = 0 "
+                                                      "everywhere: x3 cannot steer x2'")
+            assert bad is not None
+            bad = _refined_obstruction(slope, model, grid, bad)
             return AssumptionResult("A4", "fail",
-                                    f"H1d = {rf.H1d} does not factor and dH1d/dx3 = 0 {where}: "
-                                    "x3 cannot steer x2'")
+                                    f"H1d = {rf.H1d} does not factor and dH1d/dx3 = 0 at x3 = "
+                                    f"{_exact_zero_near(slope, model, bad)}: x3 cannot steer x2'"
+                                    + _narrower_domain(model, bad))
         return AssumptionResult(
             "A4", "warn",
             f"H1d = {rf.H1d} does not factor as H10(x1,x2) + H11(x1,x2) H12(x3); "

@@ -274,8 +274,9 @@ def _in_roles(model: Model, progress: Progress | None, symbolic_max_ops: int | N
             raise kind(first + [Problem(model.path, plant.line, plant.column, plant.where, message)
                                 for message in roles.rejected]) from None
     assert roles is not None  # the synthesis returned, or its failure was raised, otherwise
-    if progress:
-        progress(f"the other order: {roles.p2} in the p1 role, {roles.p1} in the p2 role")
+    if progress:  # the first order's reason too: a newcomer's domain may be what rejects it
+        progress(f"the other order: {roles.p2} in the p1 role, {roles.p1} in the p2 role; "
+                 + "; ".join(p.message for p in first))
     try:
         other = load_model_text(model.source, model.path, order=(roles.p2, roles.p1))
     except ModelError as refused:  # the other order fails its own check
