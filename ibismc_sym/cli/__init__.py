@@ -165,6 +165,9 @@ def run(args: argparse.Namespace, simulate_only: bool = False) -> int:
     synthesis = result.synthesis
     for r in synthesis.assumptions:
         report.info(f"  {r.id} {r.status}: {r.detail}")
+    if synthesis.gain_proposal is not None:  # where the structure could not take the LQR's poles as they are
+        for note in synthesis.gain_proposal.notes:
+            report.info(f"  gains proposed: {note}")
     proved = sum(c.holds for c in synthesis.certificate)
     report.info(f"  certificate: {proved}/{len(synthesis.certificate)} identities hold")
     for name, lin in linearization_dict(synthesis).items():
