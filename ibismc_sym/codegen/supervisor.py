@@ -49,7 +49,8 @@ def sup_vector(law: SwingUpLaw, enter: Sequence[float], leave: Sequence[float]) 
     """
     values = {"gain": law.gain, "energy": law.target, "limit": law.limit, "centering": law.centering,
               "pump": law.pump, **{f"enter{i + 1}": v for i, v in enumerate(enter)},
-              **{f"leave{i + 1}": v for i, v in enumerate(leave)}}
+              **{f"leave{i + 1}": v for i, v in enumerate(leave)}, "adapt": law.adapt, "band": law.band,
+              "coast": law.coast}
     return [float(values[n]) for n in interface.supervisor_flat_names()]
 
 
@@ -91,6 +92,7 @@ def render_supervisor(synthesis: Synthesis, law: SwingUpLaw, enter: Sequence[flo
         "centering": float_literal(law.centering), "pump": float_literal(law.pump),
         "enter": [float_literal(v) for v in enter], "leave": [float_literal(v) for v in leave],
         "outputs": [{"name": n, "real": r, "doc": d} for n, r, d in interface.SUPERVISOR_OUTPUTS],
+        "adapt_state": [{"name": n, "real": r, "doc": d} for n, r, d in interface.SUPERVISOR_ADAPT_STATE],
     }
     flat = [float_literal(v) for v in sup_vector(law, enter, leave)]
     assignments = interface.param_assignments(interface.SUPERVISOR_PARAM_FIELDS)

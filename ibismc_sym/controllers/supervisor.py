@@ -23,7 +23,8 @@ from ibismc_sym.core import interface
 if TYPE_CHECKING:
     from ibismc_sym.synthesis.swing_up import SwingUpLaw
 
-__all__ = ["HandOverRegion", "Supervisor", "SupervisorLike", "SwingLaw", "SWING", "BALANCE", "FLAG_BALANCE",
+__all__ = ["Adaptation", "adapt_target", "HandOverRegion",
+           "Supervisor", "SupervisorLike", "SwingLaw", "SWING", "BALANCE", "FLAG_BALANCE",
            "FLAG_HANDED_OVER", "FLAG_FELL_BACK", "FLAG_SWING_SATURATED", "FLAG_NONFINITE", "supervisor_step",
            "swing_input", "wrap"]
 
@@ -91,7 +92,9 @@ class HandOverRegion:
 class SwingLaw:
     """The numbers of the swing-up law, written on the driven coordinate's acceleration a and mapped
     to the input by the model's u = c + s a (ibismc_sym.synthesis.swing_up):
-    a = sat_A(k (E0 - E) sgn(b)) - (p_d / tau^2 + 2 p_d' / tau),  u = sat_L(c + s a).
+    a = sat_A(k (E0 + shift - E) sgn(b)) - (p_d / tau^2 + 2 p_d' / tau),  u = sat_L(c + s a), the
+    pumping term 0 where the pendulum is within `coast` of the upright, `shift` the adapted one
+    (`adapt_target`).
 
     Parameters
     ----------
@@ -99,6 +102,13 @@ class SwingLaw:
         k, E0, L, tau, A (ibismc_sym.synthesis.swing_up.SwingUpLaw).
     driven_index : int
         The index of the driven coordinate in q (0 or 2); its velocity follows it.
+    adapt : float, optional
+        The target's adaptation per half swing (0: E0 throughout; `adapt_target`).
+    band : float, optional
+        The adapted target stays within E0 +- band, J.
+    coast : float, optional
+        With the pendulum within this angle of the upright the pumping term is 0: the law only
+        centres the driven coordinate, whose rate then comes into the enter box (0: pumps throughout).
     """
 
     gain: float
@@ -107,6 +117,9 @@ class SwingLaw:
     centering: float
     pump: float
     driven_index: int
+    adapt: float = 0.0
+    band: float = 0.0
+    coast: float = 0.0
 
     @classmethod
     def of(cls, law: SwingUpLaw, state_names: Sequence[str]) -> SwingLaw:
@@ -123,7 +136,8 @@ class SwingLaw:
         SwingLaw
         """
         return cls(gain=law.gain, target=law.target, limit=law.limit, centering=law.centering, pump=law.pump,
-                   driven_index=list(state_names).index(law.driven))
+                   driven_index=list(state_names).index(law.driven), adapt=law.adapt, band=law.band,
+                   coast=law.coast)
 
 
 class SupervisorLike(Protocol):
@@ -174,7 +188,7 @@ class SupervisorLike(Protocol):
 
 
 def swing_input(law: SwingLaw, q: Sequence[float], E: float, b: float, c: float = 0.0,
-                s: float = 1.0) -> tuple[float, bool]:
+                s: float = 1.0, target: float | None = None) -> tuple[float, bool]:
     """The swing-up law's u at the state q with the pendulum's energy E, b = d(dE/dt)/da and the
     input map u = c + s a.
 
@@ -185,6 +199,8 @@ def swing_input(law: SwingLaw, q: Sequence[float], E: float, b: float, c: float 
     E, b : float
     c, s : float, optional
         The input map at q (default u = a: the law on the input itself).
+    target : float, optional
+        The energy to pump to (default the law's E0; the supervisor's adapted one, `adapt_target`).
 
     Returns
     -------
@@ -193,7 +209,10 @@ def swing_input(law: SwingLaw, q: Sequence[float], E: float, b: float, c: float 
     """
     direction = 1.0 if b >= 0.0 else -1.0  # sgn(0) = +1: the hanging rest gets its first push
     bound = law.pump
-    pump = min(max(law.gain * (law.target - E) * direction, -bound), bound)
+    goal = law.target if target is None else target
+    pump = min(max(law.gain * (goal - E) * direction, -bound), bound)
+    if abs(q[2 - law.driven_index]) < law.coast:  # coasting over the top: no pumping
+        pump = 0.0
     tau = law.centering
     j = law.driven_index
     accel = pump - (q[j] / (tau * tau) + 2.0 * q[j + 1] / tau)
@@ -203,6 +222,72 @@ def swing_input(law: SwingLaw, q: Sequence[float], E: float, b: float, c: float 
     if raw < -law.limit:
         return -law.limit, True
     return raw, abs(pump) >= bound
+
+
+@dataclass(frozen=True)
+class Adaptation:
+    """The swing-up's adapted energy target and what its events need (the C's <name>_sup_state).
+
+    Parameters
+    ----------
+    shift : float
+        The target's shift from E0, J: the law pumps to E0 + shift (0 at init).
+    rate_sign : int
+        The sign of the pendulum's rate at the last sample it was not 0 (0: not yet seen).
+    armed : int
+        1 once E reached the target outside the enter box since the last event: the law then
+        believes the swing complete, and the next turning point, or pass, judges it.
+    """
+
+    shift: float = 0.0
+    rate_sign: int = 0
+    armed: int = 0
+
+
+def adapt_target(law: SwingLaw, enter: Sequence[float], state: Adaptation, w: Sequence[float],
+                 E: float) -> Adaptation:
+    """One sample of the target's adaptation, an integral per half swing on what the swing did.
+
+    The law's E is computed with the file's parameters; on another plant E = E0 does not put the
+    pendulum at the upright. Armed (E reached the target outside the box), a turning point of the
+    pendulum (its rate changes sign) outside the enter box's angle fell short: the target rises by
+    adapt times the potential missing there (-E, the rate being 0). A pass through the box's angle
+    faster than its rate admits went over: the target falls by adapt times E's excess over the
+    kinetic energy the box admits (E (1 - (enter rate / rate)^2), the potential about 0 there).
+    The shift stays within +- band; adapt = 0 keeps E0.
+
+    Parameters
+    ----------
+    law : SwingLaw
+    enter : sequence of 4 floats
+        The enter box's half-widths.
+    state : Adaptation
+        The state before this sample.
+    w : sequence of 4 floats
+        The state, the pendulum's angle wrapped.
+    E : float
+        The law's energy at w.
+
+    Returns
+    -------
+    Adaptation
+        The state after this sample (E0 + its shift is the target the law uses at it).
+    """
+    p = 2 - law.driven_index
+    angle, rate = w[p], w[p + 1]
+    sign = 1 if rate > 0.0 else (-1 if rate < 0.0 else state.rate_sign)
+    shift, armed = state.shift, state.armed
+    outside = abs(angle) > enter[p]
+    if law.adapt > 0.0:
+        if armed and state.rate_sign != 0 and sign != state.rate_sign:
+            shift, armed = shift + law.adapt * max(-E, 0.0), 0
+        elif armed and not outside and abs(rate) > enter[p + 1] and rate != 0.0:
+            ratio = enter[p + 1] / rate
+            shift, armed = shift - law.adapt * max(E, 0.0) * (1.0 - ratio * ratio), 0
+        shift = min(max(shift, -law.band), law.band)
+        if outside and E >= law.target + shift:
+            armed = 1
+    return Adaptation(shift, sign, armed)
 
 
 def supervisor_step(mode: int, d: Sequence[float], region: HandOverRegion, balance_fault: bool) -> tuple[int, int]:
@@ -264,6 +349,7 @@ class Supervisor:
         self.e: Sequence[float] = (0.0, 0.0, 0.0, 0.0)
         self.x: Sequence[float] = (0.0, 0.0, 0.0, 0.0)
         self._balance_status = 0
+        self.adaptation = Adaptation()
 
     @property
     def status(self) -> int:
@@ -289,6 +375,7 @@ class Supervisor:
             0.
         """
         self.mode, self.flags, self._balance_status = SWING, 0, 0
+        self.adaptation = Adaptation()
         return 0
 
     def step(self, q: Sequence[float], ref: Sequence[float] | None, dt: float) -> float:
@@ -331,7 +418,9 @@ class Supervisor:
             self.flags |= FLAG_BALANCE
             return self.u
         self._balance_status = 0
-        u, clamped = swing_input(self.law, w, float(E), float(b), float(c), float(s))
+        self.adaptation = adapt_target(self.law, self.region.enter, self.adaptation, w, float(E))
+        u, clamped = swing_input(self.law, w, float(E), float(b), float(c), float(s),
+                                  self.law.target + self.adaptation.shift)
         self.u = u if math.isfinite(u) else 0.0
         if not math.isfinite(u):
             self.flags |= FLAG_NONFINITE

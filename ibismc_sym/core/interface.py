@@ -24,7 +24,7 @@ __all__ = [
     "SINGULAR_LAWS", "DEFAULT_SINGULAR_LAW", "param_fields", "flat_param_names", "N_Q", "N_REF", "N_CHI",
     "estimator_param_fields", "estimator_state_fields", "estimator_member_is_array", "param_assignments",
     "SUP_SWING", "SUP_BALANCE", "SupervisorFlag", "SUPERVISOR_FLAG_DOC", "SUPERVISOR_PARAM_FIELDS",
-    "SUPERVISOR_OUTPUTS", "supervisor_flat_names",
+    "SUPERVISOR_OUTPUTS", "SUPERVISOR_ADAPT_STATE", "supervisor_flat_names",
 ]
 
 N_Q = 4  # q = (p1, p1', p2, p2')
@@ -366,6 +366,16 @@ SUPERVISOR_PARAM_FIELDS: tuple[Field, ...] = (
     Field("pump", 1, "A, the bound on the pumping acceleration"),
     Field("enter", 4, "half-widths of the hand-over box about (r, 0, 0, 0)"),
     Field("leave", 4, "half-widths of the fall-back box"),
+    Field("adapt", 1, "the target's adaptation per half swing (0: E0 throughout)"),
+    Field("band", 1, "the adapted target's bound about E0, J"),
+    Field("coast", 1, "no pumping with the pendulum within this angle of the upright, rad"),
+)
+# The swing-up law's own state in <name>_sup_state (besides the mode and the balance law's), reset by
+# <name>_sup_init: name, whether it is a real (else an int), meaning.
+SUPERVISOR_ADAPT_STATE: tuple[tuple[str, bool, str], ...] = (
+    ("shift", True, "the adapted target's shift from E0, J (0 at init)"),
+    ("rate_sign", False, "the pendulum's rate's sign at its last nonzero sample (0: none yet)"),
+    ("armed", False, "1 once E reached the target outside the enter box since the last adaptation"),
 )
 # <name>_sup_output's members in order: name, whether it is a real (else an int), meaning.
 SUPERVISOR_OUTPUTS: tuple[tuple[str, bool, str], ...] = (

@@ -103,6 +103,9 @@ class SwingUpLaw:
     input_slope: sympy.Expr = sympy.Integer(1)
     pump: float = math.inf
     proposed: tuple[str, ...] = field(default=())
+    adapt: float = 0.0
+    band: float = 0.0
+    coast: float = 0.0
 
     def functions(self, model: Model) -> tuple[Callable[..., float], ...]:
         """E, b, c and s as Python functions of the state (p1, p1', p2, p2').
