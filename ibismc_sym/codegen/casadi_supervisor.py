@@ -1,7 +1,7 @@
 """The swing-up supervisor's step as a CasADi Function, beside the law's (codegen.casadi_export).
 
     f = supervisor_function(synthesis, law)
-    mode, flags, u, energy, chi, z = f(mode, fault, q, chi, z, ref, dt, params, sup)
+    mode, flags, u, energy, chi, z, adapt = f(mode, fault, q, chi, z, ref, dt, params, sup, adapt)
 
 One sample of ``<name>_step_supervised`` (templates/supervisor.c.j2) as one SX graph: the pendulum's
 angle wrapped to (-pi, pi], the finiteness checks, the mode rule with hysteresis (enter box while
@@ -13,11 +13,13 @@ integral state it is stepped from: the caller's (chi, z), or at the hand-over th
     mode     the mode before this sample (interface.SUP_SWING 0, SUP_BALANCE 1)
     fault    1 where the balance law's status at its last step had a fault bit (interface.is_fault)
     q[4], chi[3], z, ref[5], dt, params[n]   as the law's (params in flat_param_names order)
-    sup[13]  the supervisor's parameters, interface.supervisor_flat_names() order
+    sup[16]  the supervisor's parameters, interface.supervisor_flat_names() order
+    adapt[3] the swing-up law's own state before this sample (interface.SUPERVISOR_ADAPT_STATE:
+             shift, rate_sign, armed; zeros at init)
 
-Outputs (mode_out, flags, u, energy, chi_used, z_used): the mode that ran, its flags
-(interface.SupervisorFlag bits, as a real), u, E, and the (chi, z) the balance law's u was computed
-from.  What is not in the graph is what the law's own
+Outputs (mode_out, flags, u, energy, chi_used, z_used, adapt_out): the mode that ran, its flags
+(interface.SupervisorFlag bits, as a real), u, E, the (chi, z) the balance law's u was computed
+from, and the swing-up law's state after this sample (advanced where it swung, else as it was).  What is not in the graph is what the law's own
 graph leaves out (codegen.casadi_export): the balance law's status logic and its integrators'
 advance, which the caller's balance controller does (ibismc_sym.controllers.supervisor_casadi).
 Every quantity is computed in the C's order of operations, so the two agree to rounding.
@@ -54,6 +56,26 @@ def _den(v: Any) -> Any:
     return ca.if_else(v != 0, v, math.nan)
 
 
+def _adapt(s: dict[str, Any], state: Any, w: list[Any], energy: Any, pend: int) -> tuple[Any, Any, Any]:
+    """<name>_sup_adapt (ibismc_sym.controllers.supervisor.adapt_target): the state after one sample."""
+    shift0, sign0, armed0 = state[0], state[1], state[2]
+    angle, rate = w[pend], w[pend + 1]
+    enter_angle, enter_rate = s[f"enter{pend + 1}"], s[f"enter{pend + 2}"]
+    sign = ca.if_else(rate > 0, 1.0, ca.if_else(rate < 0, -1.0, sign0))
+    outside = ca.fabs(angle) > enter_angle
+    turn = (armed0 != 0) * (sign0 != 0) * (sign != sign0)
+    passed = (1 - turn) * (armed0 != 0) * (1 - outside) * (ca.fabs(rate) > enter_rate) * (rate != 0)
+    ratio = enter_rate / _den(rate)
+    shift = ca.if_else(turn, shift0 + (s["adapt"] * ca.fmax(-energy, 0.0)),
+                       ca.if_else(passed, shift0 - ((s["adapt"] * ca.fmax(energy, 0.0)) * (1.0 - (ratio * ratio))),
+                                  shift0))
+    armed = ca.if_else(turn + passed, 0.0, armed0)
+    shift = ca.fmin(ca.fmax(shift, -s["band"]), s["band"])
+    armed = ca.if_else(outside * (energy >= (s["energy"] + shift)), 1.0, armed)
+    on = s["adapt"] > 0
+    return ca.if_else(on, shift, shift0), sign, ca.if_else(on, armed, armed0)
+
+
 def supervisor_function(synthesis: Synthesis, law: SwingUpLaw) -> Any:
     """The CasADi Function of one supervised sample (the module's docstring).
 
@@ -77,6 +99,7 @@ def supervisor_function(synthesis: Synthesis, law: SwingUpLaw) -> Any:
     q, chi, ref = ca.SX.sym("q", 4), ca.SX.sym("chi", 3), ca.SX.sym("ref", 5)
     params = ca.SX.sym("params", len(names))
     sup = ca.SX.sym("sup", len(interface.supervisor_flat_names()))
+    adapt = ca.SX.sym("adapt", len(interface.SUPERVISOR_ADAPT_STATE))
     s = dict(zip(interface.supervisor_flat_names(), ca.vertsplit(sup)))
     pend, driven = m.state_names.index(law.pendulum), m.state_names.index(law.driven)
     two_pi, pi = 6.283185307179586, 3.141592653589793
@@ -102,11 +125,13 @@ def supervisor_function(synthesis: Synthesis, law: SwingUpLaw) -> Any:
     handed_over = (1 - balancing) * in_enter
     fell_back = balancing * ca.logic_or(fault * balancing, 1 - in_leave)
     balance_now = ca.if_else(balancing, 1 - fell_back, handed_over)
+    shift, rate_sign, armed = _adapt(s, adapt, w, energy, pend)
     # the pumping law, in the order of <name>_sup_swing
     direction = ca.if_else(b >= 0, 1.0, -1.0)
     bound = s["pump"]
     tau = s["centering"]
-    pump = ca.fmin(ca.fmax((s["gain"] * (s["energy"] - energy)) * direction, -bound), bound)
+    pump = ca.fmin(ca.fmax((s["gain"] * ((s["energy"] + shift) - energy)) * direction, -bound), bound)
+    pump = ca.if_else(ca.fabs(w[pend]) < (s["coast"] * s[f"enter{pend + 1}"]), 0.0, pump)  # coasting over the top
     drive = pump - ((w[driven] / _den(tau * tau)) + ((2.0 * w[driven + 1]) / _den(tau)))
     raw = c + (slope * drive)  # u = c + s a: the driven coordinate's acceleration through the input map
     above, below = raw > s["limit"], raw < -s["limit"]
@@ -128,12 +153,14 @@ def supervisor_function(synthesis: Synthesis, law: SwingUpLaw) -> Any:
              + (1 - balance_now) * (clamped * int(_F.SWING_SATURATED) + (1 - swing_ok) * int(_F.NONFINITE)))
     u = ca.if_else(balance_now, u_balance, ca.if_else(swing_ok, u_swing, 0.0))
     mode_out = ca.if_else(balance_now, interface.SUP_BALANCE, interface.SUP_SWING)
+    swung = finite * (1 - balance_now)  # the law's state advances only where it ran
+    adapt_out = ca.vertcat(*(ca.if_else(swung, new, adapt[i]) for i, new in enumerate((shift, rate_sign, armed))))
     outputs = [ca.if_else(finite, mode_out, interface.SUP_SWING),
                ca.if_else(finite, flags, int(_F.NONFINITE)), ca.if_else(finite, u, 0.0),
-               ca.if_else(finite, energy, 0.0), chi_b, z_b]
-    return ca.Function(SUPERVISOR_FUNCTION, [mode, fault, q, chi, z, ref, dt, params, sup], outputs,
-                       ["mode", "fault", "q", "chi", "z", "ref", "dt", "params", "sup"],
-                       ["mode_out", "flags", "u", "energy", "chi_used", "z_used"])
+               ca.if_else(finite, energy, 0.0), chi_b, z_b, adapt_out]
+    return ca.Function(SUPERVISOR_FUNCTION, [mode, fault, q, chi, z, ref, dt, params, sup, adapt], outputs,
+                       ["mode", "fault", "q", "chi", "z", "ref", "dt", "params", "sup", "adapt"],
+                       ["mode_out", "flags", "u", "energy", "chi_used", "z_used", "adapt_out"])
 
 
 def serialize_supervisor(synthesis: Synthesis, law: SwingUpLaw) -> bytes:

@@ -107,8 +107,9 @@ class SwingLaw:
     band : float, optional
         The adapted target stays within E0 +- band, J.
     coast : float, optional
-        With the pendulum within this angle of the upright the pumping term is 0: the law only
-        centres the driven coordinate, whose rate then comes into the enter box (0: pumps throughout).
+        With the pendulum within coast times the enter box's angle of the upright the pumping term
+        is 0: the law only centres the driven coordinate, whose rate then comes into the enter box
+        (0: pumps throughout).
     """
 
     gain: float
@@ -188,7 +189,7 @@ class SupervisorLike(Protocol):
 
 
 def swing_input(law: SwingLaw, q: Sequence[float], E: float, b: float, c: float = 0.0,
-                s: float = 1.0, target: float | None = None) -> tuple[float, bool]:
+                s: float = 1.0, target: float | None = None, coast_angle: float = 0.0) -> tuple[float, bool]:
     """The swing-up law's u at the state q with the pendulum's energy E, b = d(dE/dt)/da and the
     input map u = c + s a.
 
@@ -201,6 +202,9 @@ def swing_input(law: SwingLaw, q: Sequence[float], E: float, b: float, c: float 
         The input map at q (default u = a: the law on the input itself).
     target : float, optional
         The energy to pump to (default the law's E0; the supervisor's adapted one, `adapt_target`).
+    coast_angle : float, optional
+        No pumping with the pendulum within this angle of the upright (the supervisor's: the law's
+        coast times the enter box's angle).
 
     Returns
     -------
@@ -211,7 +215,7 @@ def swing_input(law: SwingLaw, q: Sequence[float], E: float, b: float, c: float 
     bound = law.pump
     goal = law.target if target is None else target
     pump = min(max(law.gain * (goal - E) * direction, -bound), bound)
-    if abs(q[2 - law.driven_index]) < law.coast:  # coasting over the top: no pumping
+    if abs(q[2 - law.driven_index]) < coast_angle:  # coasting over the top: no pumping
         pump = 0.0
     tau = law.centering
     j = law.driven_index
@@ -419,8 +423,9 @@ class Supervisor:
             return self.u
         self._balance_status = 0
         self.adaptation = adapt_target(self.law, self.region.enter, self.adaptation, w, float(E))
+        p = self.pendulum_index
         u, clamped = swing_input(self.law, w, float(E), float(b), float(c), float(s),
-                                  self.law.target + self.adaptation.shift)
+                                 self.law.target + self.adaptation.shift, self.law.coast * self.region.enter[p])
         self.u = u if math.isfinite(u) else 0.0
         if not math.isfinite(u):
             self.flags |= FLAG_NONFINITE

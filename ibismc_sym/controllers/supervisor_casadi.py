@@ -56,6 +56,8 @@ class CasadiSupervisor:
     pendulum_index : int
     law : SwingLaw
         The swing-up law's numbers (as `ibismc_sym.controllers.supervisor.Supervisor` holds them).
+    adapt_state : numpy.ndarray
+        The swing-up law's own state (interface.SUPERVISOR_ADAPT_STATE: shift, rate_sign, armed).
     """
 
     def __init__(self, synthesis: Synthesis, law: SwingUpLaw, region: HandOverRegion):
@@ -70,6 +72,7 @@ class CasadiSupervisor:
         self.region = region
         self.mode, self.flags, self.status, self.energy_value, self.u = SWING, 0, 0, 0.0, 0.0
         self._balance_status = 0
+        self.adapt_state = np.zeros(len(interface.SUPERVISOR_ADAPT_STATE))  # shift, rate_sign, armed
 
     def reset(self, q: Sequence[float], ref: Sequence[float] | None = None) -> int:
         """Start swinging.
@@ -87,6 +90,7 @@ class CasadiSupervisor:
             0.
         """
         self.mode, self.flags, self.status, self._balance_status = SWING, 0, 0, 0
+        self.adapt_state = np.zeros(len(interface.SUPERVISOR_ADAPT_STATE))
         return 0
 
     def step(self, q: Sequence[float], ref: Sequence[float] | None, dt: float) -> float:
@@ -108,8 +112,10 @@ class CasadiSupervisor:
         fault = 1.0 if self.mode == interface.SUP_BALANCE and interface.is_fault(self._balance_status) else 0.0
         balance: Any = self.balance  # the generated module's Controller: its integral state chi, z
         chi = np.array([float(v) for v in balance.chi])
-        mode, flags, u, energy, _, _ = self._f(float(self.mode), fault, np.array([float(v) for v in q]), chi,
-                                               float(balance.z), np.array(r), float(dt), self._params, self._sup)
+        mode, flags, u, energy, _, _, adapt = self._f(float(self.mode), fault, np.array([float(v) for v in q]), chi,
+                                                      float(balance.z), np.array(r), float(dt), self._params,
+                                                      self._sup, self.adapt_state)
+        self.adapt_state = np.array(adapt, dtype=float).reshape(-1)
         self.mode, self.flags = int(float(mode)), int(float(flags))
         self.energy_value, self.u = float(energy), float(u)
         self.status = 0

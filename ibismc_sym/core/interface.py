@@ -368,7 +368,7 @@ SUPERVISOR_PARAM_FIELDS: tuple[Field, ...] = (
     Field("leave", 4, "half-widths of the fall-back box"),
     Field("adapt", 1, "the target's adaptation per half swing (0: E0 throughout)"),
     Field("band", 1, "the adapted target's bound about E0, J"),
-    Field("coast", 1, "no pumping with the pendulum within this angle of the upright, rad"),
+    Field("coast", 1, "no pumping with the pendulum within coast x the enter box's angle of the upright"),
 )
 # The swing-up law's own state in <name>_sup_state (besides the mode and the balance law's), reset by
 # <name>_sup_init: name, whether it is a real (else an int), meaning.

@@ -92,7 +92,8 @@ def _read_swing_up(rd: Reading, draft: Draft) -> None:
         return float(v) if v is not None and valid(v) else None
 
     draft.swing_up = SwingUpSettings(gain=value("gain"), energy=value("energy"), limit=value("limit"),
-                                     centering=value("centering"), pump=value("pump"))
+                                     centering=value("centering"), pump=value("pump"), adapt=value("adapt"),
+                                     band=value("band"), coast=value("coast"))
 
 
 def _read_reference(rd: Reading, draft: Draft) -> None:

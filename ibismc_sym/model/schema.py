@@ -238,6 +238,12 @@ class SwingUpSection(Section):
         The centering term's time constant, s: it pulls the driven coordinate back to 0.
     pump : float, optional
         A, the bound on the pumping term, an acceleration of the driven coordinate.
+    adapt : float, optional
+        The energy target's adaptation per half swing, >= 0 (0: the target stays E0).
+    band : float, optional
+        The adapted target's bound about E0, J, >= 0.
+    coast : float, optional
+        No pumping with the pendulum within coast x the enter box's angle of the upright, >= 0.
     """
 
     gain: Positive = None
@@ -245,6 +251,9 @@ class SwingUpSection(Section):
     limit: Positive = None
     centering: Positive = None
     pump: Positive = None
+    adapt: NonNegative = None
+    band: NonNegative = None
+    coast: NonNegative = None
 
 
 class Design(Section):

@@ -77,6 +77,12 @@ class SwingUpSettings:
         The centering term's time constant, s.
     pump : float or None
         The pumping term's bound, an acceleration of the driven coordinate.
+    adapt : float or None
+        The energy target's adaptation per half swing (0: the target stays E0).
+    band : float or None
+        The adapted target's bound about E0, J.
+    coast : float or None
+        No pumping with the pendulum within coast x the enter box's angle of the upright (0: none).
     """
 
     gain: float | None = None
@@ -84,6 +90,9 @@ class SwingUpSettings:
     limit: float | None = None
     centering: float | None = None
     pump: float | None = None
+    adapt: float | None = None
+    band: float | None = None
+    coast: float | None = None
 
 
 @dataclass(frozen=True)

@@ -54,13 +54,16 @@ from ibismc_sym.core.errors import UsageError
 from ibismc_sym.model.types import Model, SwingUpSettings
 
 __all__ = ["SwingUpLaw", "input_map", "pendulum_energy", "swing_up_law", "PUMP_RATIO", "PUMP_SHARE",
-           "DISSIPATION_MARGIN", "ENERGY_MARGIN", "CENTERING_PERIODS"]
+           "DISSIPATION_MARGIN", "ENERGY_MARGIN", "CENTERING_PERIODS", "ADAPT_GAIN", "ADAPT_BAND", "COAST_RATIO"]
 
 PUMP_RATIO = 100.0  # k = PUMP_RATIO * A / |E_hanging - E0|: at the bound until 1 % of the error is left
 PUMP_SHARE = 0.5  # A = PUMP_SHARE * L / s0: half the bound pumps, the rest is the plant's own share c
 ENERGY_MARGIN = 0.003  # E0 = ENERGY_MARGIN |E_hanging|: over the top by a little, not short of it
 DISSIPATION_MARGIN = 2.0  # A >= this x the friction's |e| / |b| at the bottom of the target's orbit
 CENTERING_PERIODS = 0.5  # tau = CENTERING_PERIODS * the small-swing period (measured: 1 let draws leave the track)
+ADAPT_GAIN = 1.0  # the target rises by the whole potential a swing fell short by, per half swing
+ADAPT_BAND = 0.25  # the adapted target within E0 +- ADAPT_BAND |E_hanging| (docs/swing-up.md: the draws' shifts)
+COAST_RATIO = 2.0  # no pumping within COAST_RATIO x the enter box's angle (docs/swing-up.md, measured)
 
 
 @dataclass(frozen=True)
@@ -87,6 +90,11 @@ class SwingUpLaw:
         A, the pumping term's bound (a driven acceleration).
     proposed : tuple of str
         The keys the tool proposed (the section did not give), each with how.
+    adapt, band : float
+        The energy target's adaptation per half swing and its bound about E0, J
+        (ibismc_sym.controllers.supervisor.adapt_target; adapt 0: the target stays E0).
+    coast : float
+        No pumping with the pendulum within coast x the enter box's angle of the upright.
     """
 
     pendulum: str
@@ -130,7 +138,7 @@ class SwingUpLaw:
         dict of str to float
         """
         return {"gain": self.gain, "energy": self.target, "limit": self.limit, "centering": self.centering,
-                "pump": self.pump}
+                "pump": self.pump, "adapt": self.adapt, "band": self.band, "coast": self.coast}
 
 
 def pendulum_energy(model: Model) -> tuple[str, str, sympy.Expr]:
@@ -321,7 +329,19 @@ def swing_up_law(model: Model, settings: SwingUpSettings | None = None) -> Swing
         gain = PUMP_RATIO * pump / gap
         proposed.append(f"gain: {gain:.6g} = {PUMP_RATIO:g} A / |E_hanging - E0| (at the bound until "
                         f"{100.0 / PUMP_RATIO:g} % of the energy error is left)")
+    adapt, band, coast = settings.adapt, settings.band, settings.coast
+    if adapt is None:
+        adapt = ADAPT_GAIN
+        proposed.append(f"adapt: {adapt:g}, the whole potential a swing fell short by, per half swing")
+    if band is None:
+        band = ADAPT_BAND * abs(hanging)
+        proposed.append(f"band: {band:.4g} J = {ADAPT_BAND:g} x |E_hanging|, the adapted target's bound about E0")
+    if coast is None:
+        coast = COAST_RATIO
+        proposed.append(f"coast: {coast:g} x the enter box's angle: no pumping over the top, the driven "
+                        "coordinate's rate comes into the box")
     return SwingUpLaw(pendulum=pendulum, driven=driven, energy=energy, rate_gain=rate_gain, gain=float(gain),
                       target=float(target), limit=float(limit), centering=float(centering), inertia=inertia,
                       hanging_energy=hanging, input_offset=input_offset, input_slope=input_slope,
-                      pump=float(pump), proposed=tuple(proposed))
+                      pump=float(pump), proposed=tuple(proposed), adapt=float(adapt), band=float(band),
+                      coast=float(coast))
