@@ -35,10 +35,10 @@ def synthesis(examples):
     return examples("cart_pendulum_swing_up")
 
 
-def _call(f, synthesis, law, mode, q, fault=0.0, dt=1e-3, sup=None, chi=(0, 0, 0), z=0.0):
+def _call(f, synthesis, law, mode, q, fault=0.0, dt=1e-3, sup=None, chi=(0, 0, 0), z=0.0, adapt=(0.0, 0.0, 0.0)):
     params = [float(v) for v in law_expressions(synthesis).flat_param_defaults]
     out = f(float(mode), fault, q, list(chi), z, [0.0] * 5, dt, params,
-            sup if sup is not None else sup_vector(law, REGION.enter, REGION.leave))
+            sup if sup is not None else sup_vector(law, REGION.enter, REGION.leave), adapt)
     return int(float(out[0])), int(float(out[1])), float(out[2]), float(out[3])
 
 
@@ -114,7 +114,7 @@ def test_finite_under_hostile_inputs(synthesis):
     f = supervisor_function(synthesis, law)
     params = [float(v) for v in law_expressions(synthesis).flat_param_defaults]
     sup = sup_vector(law, REGION.enter, REGION.leave)
-    rng = np.random.default_rng(7)
+    rng, other = np.random.default_rng(7), np.random.default_rng(8)
     balanced = 0
     for _ in range(400):
         spread = 2.0 if rng.random() < 0.5 else 0.05  # half of them near the upright: the balance law runs
@@ -123,8 +123,15 @@ def test_finite_under_hostile_inputs(synthesis):
         dt = float(rng.choice([1e-3, 0.0, -1e-3, math.nan, math.inf, 1e9]))
         mode = float(rng.integers(0, 2))
         chi = [float(rng.choice(HOSTILE)) if rng.random() < 0.3 else 0.0 for _ in range(3)]
-        m, flags, u, energy, _, _ = (np.asarray(v, dtype=float).ravel() for v in
-                                     f(mode, float(rng.integers(0, 2)), q, chi, 0.0, ref, dt, params, sup))
+        adapt = [float(other.choice(HOSTILE)) if other.random() < 0.3 else 0.0, float(other.integers(-1, 2)),
+                 float(other.integers(0, 2))]  # the law's state: any shift, sign and armed
+        m, flags, u, energy, _, _, state = (np.asarray(v, dtype=float).ravel() for v in
+                                            f(mode, float(rng.integers(0, 2)), q, chi, 0.0, ref, dt, params, sup,
+                                              adapt))
+        # the shift stays finite, and within the band where the law swung
+        assert math.isfinite(state[0]) or not math.isfinite(adapt[0])
+        if m[0] == interface.SUP_SWING and int(flags[0]) != F.NONFINITE:
+            assert abs(state[0]) <= law.band
         balanced += m[0] == interface.SUP_BALANCE
         assert math.isfinite(u[0]) and math.isfinite(energy[0]) and m[0] in (0.0, 1.0), (q, ref, dt)
         if not all(math.isfinite(v) for v in (*q, ref[0], dt)) or dt < 0:
@@ -152,6 +159,9 @@ def test_every_backend_reads_the_one_contract(synthesis):
     assert (py.FLAG_BALANCE, py.FLAG_HANDED_OVER, py.FLAG_FELL_BACK, py.FLAG_SWING_SATURATED, py.FLAG_NONFINITE) == (
         F.BALANCE_RAN, F.HANDED_OVER, F.FELL_BACK, F.SWING_SATURATED, F.NONFINITE)
     assert (module.SWING, module.BALANCE, py.SWING, py.BALANCE) == (interface.SUP_SWING, interface.SUP_BALANCE) * 2
+    state = header[header.index(f"}} {name}_sup_params;"):header.index(f"}} {name}_sup_state;")]
+    members = [line.split()[1].rstrip(";") for line in state.splitlines() if line.startswith("    ")]
+    assert members == ["mode", "balance_status", *(n for n, _, _ in interface.SUPERVISOR_ADAPT_STATE), "balance"]
     body = header[header.index("} " + name + "_sup_state;"):header.index(f"}} {name}_sup_output;")]
     assert [line.split()[1].rstrip(";") for line in body.splitlines()[3:]] == [
         n for n, _, _ in interface.SUPERVISOR_OUTPUTS]
@@ -159,3 +169,5 @@ def test_every_backend_reads_the_one_contract(synthesis):
     flat = sup_vector(law, REGION.enter, REGION.leave)
     assert len(flat) == supervisor_function(synthesis, law).size1_in(8) == len(interface.supervisor_flat_names())
     assert flat[:5] == [law.gain, law.target, law.limit, law.centering, law.pump] and flat[5:9] == list(REGION.enter)
+    assert flat[13:] == [law.adapt, law.band, law.coast] and interface.supervisor_flat_names()[13:] == (
+        "adapt", "band", "coast")

@@ -67,6 +67,11 @@ class CSupervisor:
         class Output(ctypes.Structure):  # <name>_sup_output, as core.interface lays it out
             _fields_ = [(n, real if is_real else ctypes.c_int) for n, is_real, _ in interface.SUPERVISOR_OUTPUTS]
 
+        class Head(ctypes.Structure):  # <name>_sup_state's first members, as supervisor.h.j2 lays them out
+            _fields_ = [("mode", ctypes.c_int), ("balance_status", ctypes.c_int),
+                        *((n, real if is_real else ctypes.c_int) for n, is_real, _ in interface.SUPERVISOR_ADAPT_STATE)]
+
+        self._Head = Head
         self._Output = Output
         self._out = Output()
         self._state = ctypes.create_string_buffer(OPAQUE_BYTES)
@@ -98,6 +103,18 @@ class CSupervisor:
         self._init(self._state)
         self.mode, self.flags, self.status = SWING, 0, 0
         return 0
+
+    @property
+    def adaptation(self) -> tuple[float, ...]:
+        """The swing-up law's own state in the C's struct (interface.SUPERVISOR_ADAPT_STATE order).
+
+        Returns
+        -------
+        tuple of float
+            shift, rate_sign, armed.
+        """
+        head = self._Head.from_buffer(self._state)
+        return tuple(float(getattr(head, n)) for n, _, _ in interface.SUPERVISOR_ADAPT_STATE)
 
     def raw_step(self, q: Sequence[float] | None, ref: Sequence[float] | None, dt: float,
                  null_state: bool = False) -> float:
