@@ -19,9 +19,10 @@ integral state it is stepped from: the caller's (chi, z), or at the hand-over th
 
 Outputs (mode_out, flags, u, energy, chi_used, z_used, adapt_out): the mode that ran, its flags
 (interface.SupervisorFlag bits, as a real), u, E, the (chi, z) the balance law's u was computed
-from, and the swing-up law's state after this sample (advanced where it swung, else as it was).  What is not in the graph is what the law's own
-graph leaves out (codegen.casadi_export): the balance law's status logic and its integrators'
-advance, which the caller's balance controller does (ibismc_sym.controllers.supervisor_casadi).
+from, and the swing-up law's state after this sample (advanced where it swung, else as it was).
+What is not in the graph is what the law's own graph leaves out (codegen.casadi_export): the
+balance law's status logic and its integrators' advance, which the caller's balance controller
+does (ibismc_sym.controllers.supervisor_casadi).
 Every quantity is computed in the C's order of operations, so the two agree to rounding.
 """
 
