@@ -132,7 +132,8 @@ def supervisor_function(synthesis: Synthesis, law: SwingUpLaw) -> Any:
     bound = s["pump"]
     tau = s["centering"]
     pump = ca.fmin(ca.fmax((s["gain"] * ((s["energy"] + shift) - energy)) * direction, -bound), bound)
-    pump = ca.if_else(ca.fabs(w[pend]) < (s["coast"] * s[f"enter{pend + 1}"]), 0.0, pump)  # coasting over the top
+    coasting = (shift != 0) * (ca.fabs(w[pend]) < (s["coast"] * s[f"enter{pend + 1}"]))  # once the target moved
+    pump = ca.if_else(coasting, 0.0, pump)
     drive = pump - ((w[driven] / _den(tau * tau)) + ((2.0 * w[driven + 1]) / _den(tau)))
     raw = c + (slope * drive)  # u = c + s a: the driven coordinate's acceleration through the input map
     above, below = raw > s["limit"], raw < -s["limit"]

@@ -107,9 +107,9 @@ class SwingLaw:
     band : float, optional
         The adapted target stays within E0 +- band, J.
     coast : float, optional
-        With the pendulum within coast times the enter box's angle of the upright the pumping term
-        is 0: the law only centres the driven coordinate, whose rate then comes into the enter box
-        (0: pumps throughout).
+        Once the target has moved (shift != 0), with the pendulum within coast times the enter box's
+        angle of the upright the pumping term is 0: the law only centres the driven coordinate, whose
+        rate then comes into the enter box (0: pumps throughout).
     """
 
     gain: float
@@ -355,6 +355,13 @@ class Supervisor:
         self._balance_status = 0
         self.adaptation = Adaptation()
 
+    def _coast_angle(self) -> float:
+        """No pumping within this angle of the upright: the law's coast times the enter box's angle,
+        once the target has moved (shift != 0; on the file's own plant the first approach is caught)."""
+        if self.adaptation.shift == 0.0:
+            return 0.0
+        return self.law.coast * self.region.enter[self.pendulum_index]
+
     @property
     def status(self) -> int:
         """The balance controller's interface.Status bits while balancing, 0 while swinging."""
@@ -425,7 +432,7 @@ class Supervisor:
         self.adaptation = adapt_target(self.law, self.region.enter, self.adaptation, w, float(E))
         p = self.pendulum_index
         u, clamped = swing_input(self.law, w, float(E), float(b), float(c), float(s),
-                                 self.law.target + self.adaptation.shift, self.law.coast * self.region.enter[p])
+                                 self.law.target + self.adaptation.shift, self._coast_angle())
         self.u = u if math.isfinite(u) else 0.0
         if not math.isfinite(u):
             self.flags |= FLAG_NONFINITE
