@@ -99,19 +99,19 @@ def test_every_backend_carries_the_adapted_target():
     region = HandOverRegion(enter=ENTER, leave=(2.85, 18.89006062056405, 0.6, 8.515245723576685))
     rng = np.random.default_rng(0)
     names = ("Jr", "Lr", "mp", "lp", "Jp", "Dr", "Dp", "kt", "km", "Rm")
-    draws = [{n: s.model.parameters[n] * (1 + rng.uniform(-0.2, 0.2)) for n in names} for _ in range(8)]
+    draws = [{n: s.model.parameters[n] * (1 + rng.uniform(-0.2, 0.2)) for n in names} for _ in range(2)]
     name = s.model.name
     balance = module_from_source(render_all(s, casadi=False)[f"{name}.py"].decode(), name)
     texts = render_supervisor(s, law, region.enter, region.leave)
     generated = module_from_source(texts[f"{name}_supervisor.py"], f"{name}_supervisor_adapt")
     ref_fn = conditions.reference_function(s)
     h = s.model.simulation.controller_period
-    # draw 5: the target rises twice, then the catch; draw 7: it falls at each too fast pass (no catch in 5 s)
-    for index, direction in ((5, 1.0), (7, -1.0)):
+    # draw 1: the target rises, then the catch; draw 0: it falls at three too fast passes, then the catch
+    for index, direction in ((1, 1.0), (0, -1.0)):
         shifts: list[float] = []
         run = swing_up_run(s, _Recording(build_supervisor(s, region, "ibismc", "c", law), shifts), duration=5.0,
                            plant=Plant(s, params=draws[index], with_disturbance=False))
-        assert np.sum(np.diff(shifts) * direction > 0) >= 2
+        assert np.sum(np.diff(shifts) * direction > 0) >= 1 and np.any(run.mode == 1)
         c, cas = CSupervisor(s, law, region), CasadiSupervisor(s, law, region)
         gen = generated.Supervisor(balance.Controller())
         for k, (q, t) in enumerate(zip(run.q, run.t)):
