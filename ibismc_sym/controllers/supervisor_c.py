@@ -111,7 +111,7 @@ class CSupervisor:
         Returns
         -------
         tuple of float
-            shift, rate_sign, armed, inside.
+            shift, rate_sign, armed.
         """
         head = self._Head.from_buffer(self._state)
         return tuple(float(getattr(head, n)) for n, _, _ in interface.SUPERVISOR_ADAPT_STATE)

@@ -57,7 +57,7 @@ class CasadiSupervisor:
     law : SwingLaw
         The swing-up law's numbers (as `ibismc_sym.controllers.supervisor.Supervisor` holds them).
     adapt_state : numpy.ndarray
-        The swing-up law's own state (interface.SUPERVISOR_ADAPT_STATE: shift, rate_sign, armed, inside).
+        The swing-up law's own state (interface.SUPERVISOR_ADAPT_STATE: shift, rate_sign, armed).
     """
 
     def __init__(self, synthesis: Synthesis, law: SwingUpLaw, region: HandOverRegion):
@@ -72,7 +72,7 @@ class CasadiSupervisor:
         self.region = region
         self.mode, self.flags, self.status, self.energy_value, self.u = SWING, 0, 0, 0.0, 0.0
         self._balance_status = 0
-        self.adapt_state = np.zeros(len(interface.SUPERVISOR_ADAPT_STATE))  # shift, rate_sign, armed, inside
+        self.adapt_state = np.zeros(len(interface.SUPERVISOR_ADAPT_STATE))  # shift, rate_sign, armed
 
     def reset(self, q: Sequence[float], ref: Sequence[float] | None = None) -> int:
         """Start swinging.
