@@ -120,7 +120,7 @@ def test_every_backend_carries_the_adapted_target():
             assert (c.mode, cas.mode, gen.mode) == (run.mode[k],) * 3 and c.flags == run.flags[k] == gen.flags
             assert abs(c.adaptation[0] - shifts[k]) <= 1e-12 and abs(cas.adapt_state[0] - shifts[k]) <= 1e-12
             assert abs(gen.shift - shifts[k]) <= 1e-12
-            assert c.adaptation[1:] == tuple(cas.adapt_state[1:]) == (gen.rate_sign, gen.armed, gen.inside)
+            assert c.adaptation[1:] == tuple(cas.adapt_state[1:]) == (gen.rate_sign, gen.armed)
 
 
 class _Recording:

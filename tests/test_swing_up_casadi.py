@@ -35,7 +35,7 @@ def synthesis(examples):
     return examples("cart_pendulum_swing_up")
 
 
-def _call(f, synthesis, law, mode, q, fault=0.0, dt=1e-3, sup=None, chi=(0, 0, 0), z=0.0, adapt=(0.0,) * 4):
+def _call(f, synthesis, law, mode, q, fault=0.0, dt=1e-3, sup=None, chi=(0, 0, 0), z=0.0, adapt=(0.0, 0.0, 0.0)):
     params = [float(v) for v in law_expressions(synthesis).flat_param_defaults]
     out = f(float(mode), fault, q, list(chi), z, [0.0] * 5, dt, params,
             sup if sup is not None else sup_vector(law, REGION.enter, REGION.leave), adapt)
@@ -124,7 +124,7 @@ def test_finite_under_hostile_inputs(synthesis):
         mode = float(rng.integers(0, 2))
         chi = [float(rng.choice(HOSTILE)) if rng.random() < 0.3 else 0.0 for _ in range(3)]
         adapt = [float(other.choice(HOSTILE)) if other.random() < 0.3 else 0.0, float(other.integers(-1, 2)),
-                 float(other.integers(0, 2)), float(other.integers(0, 2))]  # any shift, sign, armed, inside
+                 float(other.integers(0, 2))]  # the law's state: any shift, sign and armed
         m, flags, u, energy, _, _, state = (np.asarray(v, dtype=float).ravel() for v in
                                             f(mode, float(rng.integers(0, 2)), q, chi, 0.0, ref, dt, params, sup,
                                               adapt))

@@ -14,8 +14,8 @@ integral state it is stepped from: the caller's (chi, z), or at the hand-over th
     fault    1 where the balance law's status at its last step had a fault bit (interface.is_fault)
     q[4], chi[3], z, ref[5], dt, params[n]   as the law's (params in flat_param_names order)
     sup[16]  the supervisor's parameters, interface.supervisor_flat_names() order
-    adapt[4] the swing-up law's own state before this sample (interface.SUPERVISOR_ADAPT_STATE:
-             shift, rate_sign, armed, inside; zeros at init)
+    adapt[3] the swing-up law's own state before this sample (interface.SUPERVISOR_ADAPT_STATE:
+             shift, rate_sign, armed; zeros at init)
 
 Outputs (mode_out, flags, u, energy, chi_used, z_used, adapt_out): the mode that ran, its flags
 (interface.SupervisorFlag bits, as a real), u, E, the (chi, z) the balance law's u was computed
@@ -57,24 +57,24 @@ def _den(v: Any) -> Any:
     return ca.if_else(v != 0, v, math.nan)
 
 
-def _adapt(s: dict[str, Any], state: Any, w: list[Any], energy: Any, pend: int) -> tuple[Any, Any, Any, Any]:
+def _adapt(s: dict[str, Any], state: Any, w: list[Any], energy: Any, pend: int) -> tuple[Any, Any, Any]:
     """<name>_sup_adapt (ibismc_sym.controllers.supervisor.adapt_target): the state after one sample."""
-    shift0, sign0, armed0, inside0 = state[0], state[1], state[2], state[3]
+    shift0, sign0, armed0 = state[0], state[1], state[2]
     angle, rate = w[pend], w[pend + 1]
     enter_angle, enter_rate = s[f"enter{pend + 1}"], s[f"enter{pend + 2}"]
     sign = ca.if_else(rate > 0, 1.0, ca.if_else(rate < 0, -1.0, sign0))
     outside = ca.fabs(angle) > enter_angle
     turn = (armed0 != 0) * (sign0 != 0) * (sign != sign0)
-    passed = (1 - turn) * (inside0 == 0) * (1 - outside) * (ca.fabs(rate) > enter_rate) * (rate != 0)
+    passed = (1 - turn) * (armed0 != 0) * (1 - outside) * (ca.fabs(rate) > enter_rate) * (rate != 0)
     ratio = enter_rate / _den(rate)
-    excess = ca.fmax((s["energy"] + shift0) - energy, 0.0) + (ca.fmax(energy, 0.0) * (1.0 - (ratio * ratio)))
     shift = ca.if_else(turn, shift0 + (s["adapt"] * ca.fmax(-energy, 0.0)),
-                       ca.if_else(passed, shift0 - (s["adapt"] * excess), shift0))
+                       ca.if_else(passed, shift0 - ((s["adapt"] * ca.fmax(energy, 0.0)) * (1.0 - (ratio * ratio))),
+                                  shift0))
     armed = ca.if_else(turn + passed, 0.0, armed0)
     shift = ca.fmin(ca.fmax(shift, -s["band"]), s["band"])
     armed = ca.if_else(outside * (energy >= (s["energy"] + shift)), 1.0, armed)
     on = s["adapt"] > 0
-    return ca.if_else(on, shift, shift0), sign, ca.if_else(on, armed, armed0), 1 - outside
+    return ca.if_else(on, shift, shift0), sign, ca.if_else(on, armed, armed0)
 
 
 def supervisor_function(synthesis: Synthesis, law: SwingUpLaw) -> Any:
@@ -126,7 +126,7 @@ def supervisor_function(synthesis: Synthesis, law: SwingUpLaw) -> Any:
     handed_over = (1 - balancing) * in_enter
     fell_back = balancing * ca.logic_or(fault * balancing, 1 - in_leave)
     balance_now = ca.if_else(balancing, 1 - fell_back, handed_over)
-    shift, rate_sign, armed, inside = _adapt(s, adapt, w, energy, pend)
+    shift, rate_sign, armed = _adapt(s, adapt, w, energy, pend)
     # the pumping law, in the order of <name>_sup_swing
     direction = ca.if_else(b >= 0, 1.0, -1.0)
     bound = s["pump"]
@@ -156,8 +156,7 @@ def supervisor_function(synthesis: Synthesis, law: SwingUpLaw) -> Any:
     u = ca.if_else(balance_now, u_balance, ca.if_else(swing_ok, u_swing, 0.0))
     mode_out = ca.if_else(balance_now, interface.SUP_BALANCE, interface.SUP_SWING)
     swung = finite * (1 - balance_now)  # the law's state advances only where it ran
-    state = (shift, rate_sign, armed, inside)
-    adapt_out = ca.vertcat(*(ca.if_else(swung, new, adapt[i]) for i, new in enumerate(state)))
+    adapt_out = ca.vertcat(*(ca.if_else(swung, new, adapt[i]) for i, new in enumerate((shift, rate_sign, armed))))
     outputs = [ca.if_else(finite, mode_out, interface.SUP_SWING),
                ca.if_else(finite, flags, int(_F.NONFINITE)), ca.if_else(finite, u, 0.0),
                ca.if_else(finite, energy, 0.0), chi_b, z_b, adapt_out]

@@ -240,16 +240,12 @@ class Adaptation:
         The sign of the pendulum's rate at the last sample it was not 0 (0: not yet seen).
     armed : int
         1 once E reached the target outside the enter box since the last event: the law then
-        believes the swing complete, and the next turning point judges it.
-    inside : int
-        1 where the pendulum was within the enter box's angle at the last swinging sample (a pass
-        is judged once, at its first sample inside).
+        believes the swing complete, and the next turning point, or pass, judges it.
     """
 
     shift: float = 0.0
     rate_sign: int = 0
     armed: int = 0
-    inside: int = 0
 
 
 def adapt_target(law: SwingLaw, enter: Sequence[float], state: Adaptation, w: Sequence[float],
@@ -258,10 +254,9 @@ def adapt_target(law: SwingLaw, enter: Sequence[float], state: Adaptation, w: Se
 
     The law's E is computed with the file's parameters; on another plant E = E0 does not put the
     pendulum at the upright. Armed (E reached the target outside the box), a turning point of the
-    pendulum (its rate changes sign) fell short of the box: the target rises by adapt times the
-    potential missing there (-E, the rate being 0). A pass into the box's angle (its first sample
-    there) faster than the box's rate admits went over, armed or not (where E reads low the law is
-    never armed, and keeps pumping): the target falls by adapt times E's excess over the
+    pendulum (its rate changes sign) outside the enter box's angle fell short: the target rises by
+    adapt times the potential missing there (-E, the rate being 0). A pass through the box's angle
+    faster than its rate admits went over: the target falls by adapt times E's excess over the
     kinetic energy the box admits (E (1 - (enter rate / rate)^2), the potential about 0 there).
     The shift stays within +- band; adapt = 0 keeps E0.
 
@@ -290,14 +285,13 @@ def adapt_target(law: SwingLaw, enter: Sequence[float], state: Adaptation, w: Se
     if law.adapt > 0.0:
         if armed and state.rate_sign != 0 and sign != state.rate_sign:
             shift, armed = shift + law.adapt * max(-E, 0.0), 0
-        elif not outside and not state.inside and abs(rate) > enter[p + 1] and rate != 0.0:
+        elif armed and not outside and abs(rate) > enter[p + 1] and rate != 0.0:
             ratio = enter[p + 1] / rate
-            excess = max(law.target + shift - E, 0.0) + max(E, 0.0) * (1.0 - ratio * ratio)
-            shift, armed = shift - law.adapt * excess, 0
+            shift, armed = shift - law.adapt * max(E, 0.0) * (1.0 - ratio * ratio), 0
         shift = min(max(shift, -law.band), law.band)
         if outside and E >= law.target + shift:
             armed = 1
-    return Adaptation(shift, sign, armed, 0 if outside else 1)
+    return Adaptation(shift, sign, armed)
 
 
 def supervisor_step(mode: int, d: Sequence[float], region: HandOverRegion, balance_fault: bool) -> tuple[int, int]:
@@ -436,6 +430,7 @@ class Supervisor:
             return self.u
         self._balance_status = 0
         self.adaptation = adapt_target(self.law, self.region.enter, self.adaptation, w, float(E))
+        p = self.pendulum_index
         u, clamped = swing_input(self.law, w, float(E), float(b), float(c), float(s),
                                  self.law.target + self.adaptation.shift, self._coast_angle())
         self.u = u if math.isfinite(u) else 0.0

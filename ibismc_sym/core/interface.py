@@ -376,7 +376,6 @@ SUPERVISOR_ADAPT_STATE: tuple[tuple[str, bool, str], ...] = (
     ("shift", True, "the adapted target's shift from E0, J (0 at init)"),
     ("rate_sign", False, "the pendulum's rate's sign at its last nonzero sample (0: none yet)"),
     ("armed", False, "1 once E reached the target outside the enter box since the last adaptation"),
-    ("inside", False, "1 where the pendulum was within the enter box's angle at the last swinging sample"),
 )
 # <name>_sup_output's members in order: name, whether it is a real (else an int), meaning.
 SUPERVISOR_OUTPUTS: tuple[tuple[str, bool, str], ...] = (
