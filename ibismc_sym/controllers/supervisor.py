@@ -430,7 +430,6 @@ class Supervisor:
             return self.u
         self._balance_status = 0
         self.adaptation = adapt_target(self.law, self.region.enter, self.adaptation, w, float(E))
-        p = self.pendulum_index
         u, clamped = swing_input(self.law, w, float(E), float(b), float(c), float(s),
                                  self.law.target + self.adaptation.shift, self._coast_angle())
         self.u = u if math.isfinite(u) else 0.0
