@@ -283,6 +283,8 @@ def test_low_noise_evaluator_reports_the_ratio_and_refuses_without_lqr(cart, mon
     assert e.noise_ratio[0] == pytest.approx(noise_gains(cart, g, ev.noise_std)[0]
                                              / lqr_noise_gain(cart, ev.noise_std), rel=1e-12)
     assert Evaluator(cart, SMALL)(g).noise_ratio is None
+    # --low-noise 0.8: the ratio is over 0.8 x LQR's, so the same gains stand 1/0.8 as high against it
+    assert Evaluator(cart, SMALL, low_noise=0.8)(g).noise_ratio[0] == pytest.approx(e.noise_ratio[0] / 0.8, rel=1e-12)
 
     def no_lqr(*a, **k):
         raise lqr.LQRError("not stabilizable")

@@ -190,6 +190,9 @@ def test_the_share_equals_the_robustness_reports_on_its_grid(linear):
     (["--objective", "roa", "--grow-box", "most"], "a number in (0, 1]"),
     (["--grid", "9x11"], "--grid is for the region grid: give --objective roa or mixed"),
     (["--grow-box", "0.9"], "--grow-box is for the region grid"),
+    (["--low-noise", "0"], "--low-noise 0: the ratio to the LQR baseline's noise gain must be a positive number"),
+    (["--low-noise", "-0.5"], "must be a positive number"),
+    (["--low-noise", "nan"], "must be a positive number"),
 ])
 def test_bad_region_options_are_usage_errors(tmp_path, capsys, argv, expected):
     assert main(["tune", str(MODEL), "-o", str(tmp_path), *argv]) == 2

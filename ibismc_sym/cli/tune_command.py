@@ -43,9 +43,10 @@ def tune_options(p: argparse.ArgumentParser) -> None:
                         "gains however fast or loaded the machine (with --budget too, whichever comes first)")
     p.add_argument("--seed", type=int, default=0, help="seed of the search (default 0)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on a dask.distributed scheduler (tcp://host:port)")
-    p.add_argument("--low-noise", action="store_true",
-                   help="rank first that the law amplifies sensor noise no more than the LQR baseline "
-                        "(its gains on the estimated velocities), then robustness as usual")
+    p.add_argument("--low-noise", nargs="?", type=float, const=1.0, default=None, metavar="RATIO",
+                   help="rank first that the law amplifies sensor noise no more than RATIO (default 1) times the "
+                        "LQR baseline (its gains on the estimated velocities), then robustness as usual; a RATIO "
+                        "below 1 leaves a margin for what that linear measure leaves out")
     p.add_argument("--objective", default="scenarios", metavar="|".join(OBJECTIVES),
                    help="what to rank by: scenarios (default: settled share, settling, ITAE, margin, effort on "
                         "the scenarios), roa (the share of a grid of starts over the scenario box held, on the "
@@ -142,6 +143,9 @@ def run_tune(args: argparse.Namespace) -> int:
     budget, evaluations = search_budget(args.budget, getattr(args, "evaluations", None))
     args.budget, args.evaluations = budget, evaluations  # as the outputs record the command
     objective = getattr(args, "objective", "scenarios")
+    cap = getattr(args, "low_noise", None)
+    if cap is not None and not (math.isfinite(cap) and cap > 0):
+        raise UsageError(f"--low-noise {cap:g}: the ratio to the LQR baseline's noise gain must be a positive number")
     if objective not in OBJECTIVES:
         raise UsageError(f"--objective {objective}: choose one of {', '.join(OBJECTIVES)}")
     grid_text, grow_text = getattr(args, "grid", None), getattr(args, "grow_box", None)
@@ -155,11 +159,12 @@ def run_tune(args: argparse.Namespace) -> int:
     what = "" if objective == "scenarios" else f", objective {objective} on a {'x'.join(map(str, grid or GRID))} grid"
     limit = " and ".join(([f"{evaluations} gain sets"] if evaluations is not None else [])
                          + ([f"{budget:g} s"] if math.isfinite(budget) else []))
-    report(f"tuning (budget {limit}, seed {args.seed}{', low noise' if args.low_noise else ''}{what})")
+    quiet = "" if cap is None else f", low noise (at most {cap:g} x LQR)"
+    report(f"tuning (budget {limit}, seed {args.seed}{quiet}{what})")
     bar = tune_progress(budget, args.quiet, evaluations)
     try:
         result = tune(synthesis, budget_s=budget, seed=args.seed, scheduler=args.scheduler, max_evaluations=evaluations,
-                      progress=bar.update if bar else None, low_noise=args.low_noise, objective=objective,
+                      progress=bar.update if bar else None, low_noise=cap or False, objective=objective,
                       grid=grid, grow=grow)
     finally:
         if bar:

@@ -105,19 +105,21 @@ def write_tune_outputs(synthesis: Synthesis, result: TuneResult, folder: Path, a
     m = synthesis.model
     written = write_tuned_yaml(m.path, result.gains, folder / "tuned.yaml")
     png = plot_convergence(result.history, folder / "tune_convergence.png")
-    low_noise = getattr(args, "low_noise", False)
+    cap = getattr(args, "low_noise", None)
+    cap = None if cap is None or cap is False else float(cap)  # --low-noise [RATIO]: the allowed share of LQR's
+    low_noise = cap is not None
     objective = getattr(args, "objective", "scenarios")
     # the budget as the search had it: seconds (inf: none) and, with --evaluations, gain sets
     budget, evaluations = float(args.budget), getattr(args, "evaluations", None)
     limit = ((f" --evaluations {evaluations}" if evaluations is not None else "")
              + (f" --budget {budget:g}" if math.isfinite(budget) else ""))
     command = (f"ibismc-synth tune {Path(m.path).name}{limit} --seed {args.seed}"
-               + (" --low-noise" if low_noise else "")
+               + ("" if cap is None else " --low-noise" + ("" if cap == 1.0 else f" {cap:g}"))
                + (f" --objective {objective}" if objective != "scenarios" else "")
                + (f" --grid {args.grid}" if getattr(args, "grid", None) else "")
                + (f" --grow-box {args.grow_box}" if getattr(args, "grow_box", None) else ""))
     data = {"model": m.name, "command": command, "budget_s": budget if math.isfinite(budget) else None,
-            "evaluations_budget": evaluations, "seed": args.seed, "low_noise": low_noise,
+            "evaluations_budget": evaluations, "seed": args.seed, "low_noise": low_noise, "noise_cap": cap,
             "objective": objective, "region": result.region,
             "wall_s": result.wall_s, "evaluations": result.evaluations, "scenarios": result.n_scenarios,
             "gains_before": {n: float(m.gains[n]) for n in GAIN_NAMES}, "gains_after": written,
@@ -130,7 +132,7 @@ def write_tune_outputs(synthesis: Synthesis, result: TuneResult, folder: Path, a
             ("median settling time [s]", "median_settle", 1.0), ("ITAE (normalized, mean)", "itae", 1.0),
             ("min \\|b\\| / b_min", "margin", 1.0), ("median TV(u)", "tv", 1.0), ("median peak \\|u\\|", "peak", 1.0),
             ("slowest integral time constant [s]", "tau_slow", 1.0),
-            ("noise gain / LQR's", "noise_ratio", 1.0),
+            ("noise gain / LQR's" if cap in (None, 1.0) else f"noise gain / ({cap:g} x LQR's)", "noise_ratio", 1.0),
             ("region grid's starts held [%]", "region", 100.0),
             ("objective", "J", 1.0)]
     rows = [r for r in rows if r[1] in result.before and r[1] in result.after]

@@ -46,9 +46,11 @@ class Evaluator:
     scheduler : str, optional
         A dask.distributed scheduler address: runs are sharded by candidate over its workers.
     objective : Objective, optional
-    low_noise : bool, optional
+    low_noise : bool or float, optional
         Rank first that the law's `noise_gains` is at most the LQR baseline's (for the robustness
-        report's sensor noise: the model's own, or 1 mm and 0.1 deg).
+        report's sensor noise: the model's own, or 1 mm and 0.1 deg); a number: at most that
+        many times the LQR baseline's (a margin below 1), and `Evaluation.noise_ratio` is then
+        over that allowance.
     kind : str, optional
         What to rank by, one of `OBJECTIVES`: "scenarios" (the scenario set), "roa" (the region
         grid's share; the grid's runs are then the scenario set) or "mixed" (the share, then the
@@ -65,7 +67,7 @@ class Evaluator:
     """
 
     def __init__(self, synthesis: Synthesis, scenarios: Scenarios, backend: str = "auto", scheduler: str | None = None,
-                 objective: Objective | None = None, low_noise: bool = False, kind: str = "scenarios",
+                 objective: Objective | None = None, low_noise: bool | float = False, kind: str = "scenarios",
                  grid: tuple[int, int] | None = None, box: Box | None = None):
         if kind not in OBJECTIVES:
             raise ValueError(f"unknown objective {kind!r}; known: {', '.join(OBJECTIVES)}")
@@ -97,7 +99,8 @@ class Evaluator:
         self.lqr_noise_gain = math.nan
         if low_noise:
             self.noise_std = position_noise(synthesis)
-            self.lqr_noise_gain = lqr_noise_gain(synthesis, self.noise_std)
+            # the allowance: LQR's gain times the ratio (True: 1)
+            self.lqr_noise_gain = lqr_noise_gain(synthesis, self.noise_std) * float(low_noise)
             self._du_dq = functions(law_expressions(synthesis))["du_dq"]
         self.scheduler = scheduler
         self._client = None

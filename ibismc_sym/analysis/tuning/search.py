@@ -118,7 +118,7 @@ def tune(synthesis: Synthesis, scenarios: Scenarios | None = None, *, budget_s: 
          population: int = 32, backend: str = "auto", scheduler: str | None = None,
          bounds: Mapping[str, tuple[float, float]] | None = None,
          progress: Callable[[dict], None] | None = None, init: Sequence[Mapping[str, float]] = (),
-         max_evaluations: int | None = None, low_noise: bool = False, objective: str = "scenarios",
+         max_evaluations: int | None = None, low_noise: bool | float = False, objective: str = "scenarios",
          grid: tuple[int, int] | None = None, grow: float | None = None) -> TuneResult:
     """Search the gains of the model's design on its scenarios within a time budget.
 
@@ -148,8 +148,8 @@ def tune(synthesis: Synthesis, scenarios: Scenarios | None = None, *, budget_s: 
     max_evaluations : int, optional
         Stop after this many gain sets as well (a search that does not depend on the
         machine's speed: reproducible for a given seed).
-    low_noise : bool, optional
-        Rank first a noise gain at most the LQR baseline's (`Evaluator`).
+    low_noise : bool or float, optional
+        Rank first a noise gain at most the LQR baseline's, or at most that many times it (`Evaluator`).
     objective : str, optional
         "scenarios" (the default ranking), "roa" or "mixed" (ibismc_sym.analysis.tuning.region).
     grid : (int, int), optional
