@@ -21,10 +21,11 @@ the dwell) and under the file's input limit:
 - compute per step: the IBISMC's generated C step (-O2, timed along its own run, the code of
   bench/bench_nmpc.py), the NMPC's solve wall time over every solve of its runs.
 
-The IBISMC runs with the file's gains, and with examples/<name>_roa.yaml's where that file
-exists (a column of its own); the LQR with the file's `design.lqr` weights, the same limit,
-rate, sensor and estimator; the NMPC (ibismc_sym.controllers.nmpc: IPOPT to convergence,
-"nmpc", or one SQP step a sample, "nmpc-rti") at its own 50 Hz, horizon 40 (0.8 s), on the
+The IBISMC runs with the file's gains, and with examples/<name>_roa.yaml's and
+<name>_roa_quiet.yaml's where those files exist (a column each); the LQR with the file's
+`design.lqr` weights, the same limit, rate, sensor and estimator; the NMPC
+(ibismc_sym.controllers.nmpc: IPOPT to convergence, "nmpc", or one SQP step a sample,
+"nmpc-rti") at its own 50 Hz, horizon 40 (0.8 s), on the
 examples given to --nmpc.  Every sweep goes through ibismc_sym.simulation.sweep_cache (one run
 a chunk for the NMPC): an interrupted run, started again with the same arguments, resumes from
 the runs already finished.  The NMPC does not depend on the IBISMC's gains: an example whose
@@ -70,7 +71,10 @@ SKIPPED = {"cart_pendulum_swing_up": "a hybrid swing-up and hand-over from the h
                                      "from a grid of starts about the upright",
            "identify/*": "identification fixtures for `ibismc-synth identify`, not controller examples"}
 BEGIN, END = "<!-- comparison tables: begin -->", "<!-- comparison tables: end -->"
-TITLES = {"ibismc": "IBISMC (file's gains)", "ibismc_roa": "IBISMC (roa-tuned)", "lqr": "LQR (file's weights)",
+# the tuned gain sets beside an example's own: examples/<name><suffix>.yaml where it exists
+TUNED = {"ibismc_roa": "_roa", "ibismc_roa_quiet": "_roa_quiet"}
+TITLES = {"ibismc": "IBISMC (file's gains)", "ibismc_roa": "IBISMC (roa-tuned)",
+          "ibismc_roa_quiet": "IBISMC (roa-tuned, low noise)", "lqr": "LQR (file's weights)",
           "nmpc-rti": "NMPC (RTI)", "nmpc": "NMPC (IPOPT)"}
 
 
@@ -139,11 +143,12 @@ def example_rows(name: str, args, nmpc_done: dict) -> dict:
                  "controllers": {}}
     rows = out["controllers"]
     rows["ibismc"] = measure(ib, sets, bands, f"{name}, IBISMC")
-    tuned = ROOT / "examples" / f"{name}_roa.yaml"
-    if tuned.exists():
-        st = synthesize(load_model(str(tuned)))
-        rows["ibismc_roa"] = measure(BatchEngine(st), sets, bands, f"{name}_roa, IBISMC")
-        rows["ibismc_roa"]["file"] = f"examples/{tuned.name}"
+    for key, suffix in TUNED.items():
+        tuned = ROOT / "examples" / f"{name}{suffix}.yaml"
+        if tuned.exists():
+            st = synthesize(load_model(str(tuned)))
+            rows[key] = measure(BatchEngine(st), sets, bands, f"{name}{suffix}, IBISMC")
+            rows[key]["file"] = f"examples/{tuned.name}"
     rows["lqr"] = measure(BatchEngine(s, controller="lqr"), sets, bands, f"{name}, LQR")
     with tempfile.TemporaryDirectory() as tmp:
         out["ibismc_c_step"] = ibismc_c_step(s, Path(tmp))

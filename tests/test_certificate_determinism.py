@@ -41,6 +41,7 @@ EXPECTED = {
     "cart_pendulum_quiet": PROVED,
     "cart_pendulum_robust": PROVED,
     "cart_pendulum_roa": PROVED,
+    "cart_pendulum_roa_quiet": PROVED,
     "cart_pendulum_swing_up": FRICTION,
     "furuta_qube_swing_up": PROVED,
     "inertia_wheel_pendulum": PROVED,
@@ -64,6 +65,7 @@ def test_every_example_is_in_the_table():
 # M-form, with other gains and a sensor; the certificate's methods do not depend on the gains, so
 # they are not synthesized again here (the table still names them: a new example cannot be missed).
 SAME_PLANT = {"cart_pendulum_encoders", "cart_pendulum_dc_motor_encoders", "cart_pendulum_roa",
+              "cart_pendulum_roa_quiet",
               "ball_and_beam_roa", "cart_pendulum_friction_roa",
               "ball_and_beam_friction_roa"}
 
