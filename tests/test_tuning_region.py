@@ -232,3 +232,9 @@ def test_the_roa_objective_on_a_dask_scheduler_is_the_local_one(linear):
     np.testing.assert_array_equal(got.region, want.region)
     np.testing.assert_array_equal(got.J, want.J)
     assert want.region[1] > want.region[0]  # two gain sets the share tells apart
+
+
+@pytest.mark.parametrize("argv, cap", [([], None), (["--low-noise"], 1.0), (["--low-noise", "0.95"], 0.95)])
+def test_low_noise_takes_an_optional_ratio_to_lqrs_noise_gain(argv, cap):
+    args = _parser(COMMANDS["tune"], "ibismc-synth tune").parse_args(["m.yaml", *argv])
+    assert args.low_noise == cap
