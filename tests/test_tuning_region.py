@@ -190,6 +190,7 @@ def test_the_share_equals_the_robustness_reports_on_its_grid(linear):
     (["--objective", "roa", "--grow-box", "most"], "a number in (0, 1]"),
     (["--grid", "9x11"], "--grid is for the region grid: give --objective roa or mixed"),
     (["--grow-box", "0.9"], "--grow-box is for the region grid"),
+    (["--map-box"], "--map-box is for the region grid: give --objective roa or mixed"),
     (["--low-noise", "0"], "--low-noise 0: the ratio to the LQR baseline's noise gain must be a positive number"),
     (["--low-noise", "-0.5"], "must be a positive number"),
     (["--low-noise", "nan"], "must be a positive number"),
@@ -238,3 +239,17 @@ def test_the_roa_objective_on_a_dask_scheduler_is_the_local_one(linear):
 def test_low_noise_takes_an_optional_ratio_to_lqrs_noise_gain(argv, cap):
     args = _parser(COMMANDS["tune"], "ibismc-synth tune").parse_args(["m.yaml", *argv])
     assert args.low_noise == cap
+
+
+def test_the_map_box_is_the_grid_the_search_ranks_on(linear):
+    """`tune --map-box`: the region grid over the robustness map's box, not the scenario box."""
+    r = tune(linear, budget_s=600.0, seed=0, population=4, max_evaluations=4, objective="roa", grid=(3, 4),
+             box=roa_limits(linear))
+    names = linear.model.state_names
+    (a, b), (c, d) = roa_limits(linear)
+    assert r.region["grid"]["box"] == {names[0]: [a, b], names[2]: [c, d]}
+    plain = tune(linear, budget_s=600.0, seed=0, population=4, max_evaluations=4, objective="roa", grid=(3, 4))
+    assert plain.region["grid"]["box"] != r.region["grid"]["box"]
+    # the share is the map's own count on that grid (an Evaluator on the same box scores it again)
+    ev = Evaluator(linear, linear.model.scenarios, kind="roa", grid=(3, 4), box=roa_limits(linear))
+    assert r.region["share_after"] == pytest.approx(ev(np.array([[r.gains[n] for n in GAIN_NAMES]])).region[0])

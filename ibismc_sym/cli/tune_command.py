@@ -7,6 +7,7 @@ import math
 import re
 from pathlib import Path
 
+from ibismc_sym.analysis.robustness import roa_limits
 from ibismc_sym.analysis.tuning import GRID, OBJECTIVES, tune
 from ibismc_sym.core.errors import UsageError
 from ibismc_sym.pipeline import staged_output
@@ -54,6 +55,9 @@ def tune_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--grid", metavar="N1xN2",
                    help=f"the roa grid's points in p1 and p2 (default {GRID[0]}x{GRID[1]}; the robustness map's "
                         "is 9x11)")
+    p.add_argument("--map-box", action="store_true",
+                   help="the roa grid over the robustness map's box (98 %% of the domain, p1 over five times the "
+                        "model's start) instead of the scenario box, which keeps within 90 %% of the domain")
     p.add_argument("--grow-box", type=str, metavar="SHARE",
                    help="after the search, grow the box by 10%% steps while the tuned gains hold SHARE (0 to 1) "
                         "of its grid, and report the largest box held (with --objective roa or mixed)")
@@ -149,9 +153,10 @@ def run_tune(args: argparse.Namespace) -> int:
     if objective not in OBJECTIVES:
         raise UsageError(f"--objective {objective}: choose one of {', '.join(OBJECTIVES)}")
     grid_text, grow_text = getattr(args, "grid", None), getattr(args, "grow_box", None)
-    if objective == "scenarios" and (grid_text or grow_text):
-        raise UsageError(f"{'--grid' if grid_text else '--grow-box'} is for the region grid: give --objective roa "
-                         "or mixed")
+    map_box = getattr(args, "map_box", False)
+    if objective == "scenarios" and (grid_text or grow_text or map_box):
+        raise UsageError(f"{'--grid' if grid_text else '--grow-box' if grow_text else '--map-box'} is for the "
+                         "region grid: give --objective roa or mixed")
     grid = parse_grid(grid_text) if grid_text else None
     grow = _grow_share(grow_text) if grow_text else None
     report = Progress(args.quiet)
@@ -165,7 +170,7 @@ def run_tune(args: argparse.Namespace) -> int:
     try:
         result = tune(synthesis, budget_s=budget, seed=args.seed, scheduler=args.scheduler, max_evaluations=evaluations,
                       progress=bar.update if bar else None, low_noise=cap or False, objective=objective,
-                      grid=grid, grow=grow)
+                      grid=grid, grow=grow, box=roa_limits(synthesis) if map_box else None)
     finally:
         if bar:
             bar.close()

@@ -117,6 +117,7 @@ def write_tune_outputs(synthesis: Synthesis, result: TuneResult, folder: Path, a
                + ("" if cap is None else " --low-noise" + ("" if cap == 1.0 else f" {cap:g}"))
                + (f" --objective {objective}" if objective != "scenarios" else "")
                + (f" --grid {args.grid}" if getattr(args, "grid", None) else "")
+               + (" --map-box" if getattr(args, "map_box", False) else "")
                + (f" --grow-box {args.grow_box}" if getattr(args, "grow_box", None) else ""))
     data = {"model": m.name, "command": command, "budget_s": budget if math.isfinite(budget) else None,
             "evaluations_budget": evaluations, "seed": args.seed, "low_noise": low_noise, "noise_cap": cap,

@@ -25,7 +25,7 @@ import numpy as np
 
 from ibismc_sym.analysis.tuning.evaluator import Evaluator
 from ibismc_sym.analysis.tuning.objective import Evaluation
-from ibismc_sym.analysis.tuning.region import box_limits, grow_box, region_grid
+from ibismc_sym.analysis.tuning.region import Box, box_limits, grow_box, region_grid
 from ibismc_sym.core.symbols import GAIN_NAMES
 from ibismc_sym.model.scenarios import Scenarios
 from ibismc_sym.synthesis.lqr import significant
@@ -119,7 +119,7 @@ def tune(synthesis: Synthesis, scenarios: Scenarios | None = None, *, budget_s: 
          bounds: Mapping[str, tuple[float, float]] | None = None,
          progress: Callable[[dict], None] | None = None, init: Sequence[Mapping[str, float]] = (),
          max_evaluations: int | None = None, low_noise: bool | float = False, objective: str = "scenarios",
-         grid: tuple[int, int] | None = None, grow: float | None = None) -> TuneResult:
+         grid: tuple[int, int] | None = None, grow: float | None = None, box: Box | None = None) -> TuneResult:
     """Search the gains of the model's design on its scenarios within a time budget.
 
     Parameters
@@ -157,6 +157,9 @@ def tune(synthesis: Synthesis, scenarios: Scenarios | None = None, *, budget_s: 
     grow : float, optional
         After the search, grow the box while the tuned gains hold this share of it (``roa`` and
         ``mixed``; `grow_box`).
+    box : ((float, float), (float, float)), optional
+        The region grid's (p1(0), p2(0)) box (``roa`` and ``mixed``; default the scenario box,
+        which keeps within 90 % of the domain: `region_grid`).
 
     Returns
     -------
@@ -172,7 +175,8 @@ def tune(synthesis: Synthesis, scenarios: Scenarios | None = None, *, budget_s: 
         scenarios = synthesis.model.scenarios
     # the default objective builds the Evaluator as it always has (a stand-in in the tests takes no more)
     ev = (Evaluator(synthesis, scenarios, backend, scheduler, low_noise=low_noise) if objective == "scenarios" else
-          Evaluator(synthesis, scenarios, backend, scheduler, low_noise=low_noise, kind=objective, grid=grid))
+          Evaluator(synthesis, scenarios, backend, scheduler, low_noise=low_noise, kind=objective, grid=grid,
+                    box=box))
     explicit = bounds is not None
     bounds = dict(BOUNDS if bounds is None else bounds)
     shipped = np.array([[synthesis.model.gains[n] for n in GAIN_NAMES]])
