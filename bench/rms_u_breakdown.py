@@ -3,6 +3,7 @@
     nice -n 10 .venv/bin/python bench/rms_u_breakdown.py [MODEL.yaml ...] [--phi 0.01 0.001] [--json PATH]
 
 For each gain set (default: examples/cart_pendulum_roa.yaml, examples/cart_pendulum.yaml's own,
+examples/cart_pendulum_roa_quiet.yaml,
 and LQR with the file's weights), from the model's start and through the batch engine of
 bench/comparison_tables.py (the same plant, limit, settling rule and sensor: the report's noisy
 positions and the filtered difference, comparison_tables' seed 1):
@@ -48,7 +49,7 @@ from ibismc_sym.simulation.scenario_runs import settle_bands  # noqa: E402
 from ibismc_sym.synthesis import conditions  # noqa: E402
 from ibismc_sym.synthesis.stages import Synthesis, synthesize  # noqa: E402
 
-MODELS = ("examples/cart_pendulum_roa.yaml", "examples/cart_pendulum.yaml")
+MODELS = ("examples/cart_pendulum_roa.yaml", "examples/cart_pendulum.yaml", "examples/cart_pendulum_roa_quiet.yaml")
 SEED = 1  # comparison_tables' sensor seed
 
 
