@@ -7,6 +7,7 @@ import math
 import re
 from pathlib import Path
 
+from ibismc_sym.analysis.robustness import roa_limits
 from ibismc_sym.analysis.tuning import GRID, OBJECTIVES, tune
 from ibismc_sym.core.errors import UsageError
 from ibismc_sym.pipeline import staged_output
@@ -43,9 +44,10 @@ def tune_options(p: argparse.ArgumentParser) -> None:
                         "gains however fast or loaded the machine (with --budget too, whichever comes first)")
     p.add_argument("--seed", type=int, default=0, help="seed of the search (default 0)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on a dask.distributed scheduler (tcp://host:port)")
-    p.add_argument("--low-noise", action="store_true",
-                   help="rank first that the law amplifies sensor noise no more than the LQR baseline "
-                        "(its gains on the estimated velocities), then robustness as usual")
+    p.add_argument("--low-noise", nargs="?", type=float, const=1.0, default=None, metavar="RATIO",
+                   help="rank first that the law amplifies sensor noise no more than RATIO (default 1) times the "
+                        "LQR baseline (its gains on the estimated velocities), then robustness as usual; a RATIO "
+                        "below 1 leaves a margin for what that linear measure leaves out")
     p.add_argument("--objective", default="scenarios", metavar="|".join(OBJECTIVES),
                    help="what to rank by: scenarios (default: settled share, settling, ITAE, margin, effort on "
                         "the scenarios), roa (the share of a grid of starts over the scenario box held, on the "
@@ -56,6 +58,9 @@ def tune_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--roa-rates", metavar="HZ[,HZ...]",
                    help="the controller rates every start of the roa grid must settle at, e.g. 1000,100 "
                         "(default: the model's own)")
+    p.add_argument("--map-box", action="store_true",
+                   help="the roa grid over the robustness map's box (98 %% of the domain, p1 over five times the "
+                        "model's start) instead of the scenario box, which keeps within 90 %% of the domain")
     p.add_argument("--grow-box", type=str, metavar="SHARE",
                    help="after the search, grow the box by 10%% steps while the tuned gains hold SHARE (0 to 1) "
                         "of its grid, and report the largest box held (with --objective roa or mixed)")
@@ -171,12 +176,17 @@ def run_tune(args: argparse.Namespace) -> int:
     budget, evaluations = search_budget(args.budget, getattr(args, "evaluations", None))
     args.budget, args.evaluations = budget, evaluations  # as the outputs record the command
     objective = getattr(args, "objective", "scenarios")
+    cap = getattr(args, "low_noise", None)
+    if cap is not None and not (math.isfinite(cap) and cap > 0):
+        raise UsageError(f"--low-noise {cap:g}: the ratio to the LQR baseline's noise gain must be a positive number")
     if objective not in OBJECTIVES:
         raise UsageError(f"--objective {objective}: choose one of {', '.join(OBJECTIVES)}")
     grid_text, grow_text = getattr(args, "grid", None), getattr(args, "grow_box", None)
     rates_text = getattr(args, "roa_rates", None)
-    if objective == "scenarios" and (grid_text or grow_text or rates_text):
-        flag = "--grid" if grid_text else "--grow-box" if grow_text else "--roa-rates"
+    map_box = getattr(args, "map_box", False)
+    if objective == "scenarios" and (grid_text or grow_text or rates_text or map_box):
+        flag = ("--grid" if grid_text else "--grow-box" if grow_text else "--roa-rates" if rates_text
+                else "--map-box")
         raise UsageError(f"{flag} is for the region grid: give --objective roa or mixed")
     rates = parse_rates(rates_text) if rates_text else ()
     grid = parse_grid(grid_text) if grid_text else None
@@ -186,12 +196,13 @@ def run_tune(args: argparse.Namespace) -> int:
     what = "" if objective == "scenarios" else f", objective {objective} on a {'x'.join(map(str, grid or GRID))} grid"
     limit = " and ".join(([f"{evaluations} gain sets"] if evaluations is not None else [])
                          + ([f"{budget:g} s"] if math.isfinite(budget) else []))
-    report(f"tuning (budget {limit}, seed {args.seed}{', low noise' if args.low_noise else ''}{what})")
+    quiet = "" if cap is None else f", low noise (at most {cap:g} x LQR)"
+    report(f"tuning (budget {limit}, seed {args.seed}{quiet}{what})")
     bar = tune_progress(budget, args.quiet, evaluations)
     try:
         result = tune(synthesis, budget_s=budget, seed=args.seed, scheduler=args.scheduler, max_evaluations=evaluations,
-                      progress=bar.update if bar else None, low_noise=args.low_noise, objective=objective,
-                      grid=grid, grow=grow, rates=rates)
+                      progress=bar.update if bar else None, low_noise=cap or False, objective=objective,
+                      grid=grid, grow=grow, box=roa_limits(synthesis) if map_box else None, rates=rates)
     finally:
         if bar:
             bar.close()
