@@ -14,41 +14,43 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import importlib
 import sys
 import textwrap
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, NoReturn, Sequence
+from typing import Any, Callable, NoReturn, Sequence
 
 import numpy as np
 
-from ibismc_sym import controllers, targets
+from ibismc_sym import controllers
 from ibismc_sym.analysis.linearization.summary import linearization_dict, sampled_dict
-from ibismc_sym.analysis.robustness_tests import robustness_tests
-from ibismc_sym.analysis.swing_up_study import swing_up_study
-from ibismc_sym.cli.identify_command import IDENTIFY_DESCRIPTION, IDENTIFY_WRITES, identify_options, run_identify
-from ibismc_sym.cli.tune_command import TUNE_DESCRIPTION, run_tune, tune_options
-from ibismc_sym.codegen import write_code
 from ibismc_sym.controllers.base import BACKENDS as CONTROLLER_BACKENDS
-from ibismc_sym.controllers.nmpc import NMPC_VARIANTS
 from ibismc_sym.core.errors import ExitStatus, IbismcError, ModelError, exit_statuses_table
-from ibismc_sym.core.outputs import write_atomic
 from ibismc_sym.core.version import __version__
-from ibismc_sym.model.importers.mjcf import import_mjcf
 from ibismc_sym.model.names import closest
-from ibismc_sym.pipeline import Terminated, run_pipeline, staged_output
+from ibismc_sym.pipeline import Terminated, run_pipeline
 from ibismc_sym.reports.console import Progress, TuneProgress, outcome_line, tune_progress
-from ibismc_sym.reports.robustness_report import robustness_summary, write_robustness_report
-from ibismc_sym.reports.swing_up_report import write_swing_up
-from ibismc_sym.reports.synthesis_report import write_synthesis
-from ibismc_sym.simulation.sweep_cache import CACHE_ENV, sweep_cache
-from ibismc_sym.synthesis.stages import synthesize_file
 
 __all__ = ["main", "run", "run_firmware", "run_import", "run_tune", "run_robustness", "run_identify", "Command",
            "COMMANDS", "SUBCOMMANDS", "MODEL_SUFFIXES"]
 
 BACKENDS = ("auto", *CONTROLLER_BACKENDS)
+TUNE_DESCRIPTION = (
+    "Search the gains of the model's IBISMC on its scenarios (starts, parameter error, rates, disturbances, "
+    "noise: the model file's `scenarios` section or its defaults), ranked by the share that settle, worst "
+    "and median settling time, ITAE, the margin from the singular law and effort; with --objective roa, by the "
+    "share of a grid of starts over the scenario box that settle on the nominal plant and on each parameter "
+    "draw (the region of attraction, under the input limit), beside LQR's share of the same grid.")
+IDENTIFY_DESCRIPTION = (
+    "Fit a model file's parameters to logged runs (CSV: time, the physical input, the measured signals named as in "
+    "the model file): the model's own dynamics by multiple shooting and IPOPT, 95 % confidence intervals, the "
+    "parameters or combinations the runs cannot separate, the fit on held-out runs (NRMSE %, measured against "
+    "simulated). With --excite, it writes a chirp or PRBS to replay on the rig instead.")
+IDENTIFY_WRITES = ("identified.yaml (the model file with the fitted values and scenarios.uncertainty from the "
+                   "intervals), identify.md, identify.json and plots into OUTDIR/<name>/; with --excite, "
+                   "excitation_KIND.csv there.")
 MODEL_SUFFIXES = (".yaml", ".yml")  # what a model file is named: anything else is a command or a mistake
 _Reporter, _TuneBar, _tune_bar = Progress, TuneProgress, tune_progress  # their names before they moved
 
@@ -196,135 +198,29 @@ def run(args: argparse.Namespace, simulate_only: bool = False) -> int:
     return 0
 
 
-def _synthesize(args: argparse.Namespace, report: Progress):
-    """The model file of `args`, read and synthesized under one symbolic budget, with progress."""
-    return synthesize_file(args.model, progress=report)
+def _deferred(reference: str) -> Callable[..., Any]:
+    """The function ``module:name`` of a command's own module, imported when it is first called: each
+    command's imports (identification, tuning, the robustness sweeps, MuJoCo, the targets) are paid
+    by that command, not by every run of `ibismc-synth`."""
+    module, name = reference.split(":")
+
+    def call(*args: Any) -> Any:
+        return getattr(importlib.import_module(f"ibismc_sym.cli.{module}"), name)(*args)
+    call.__name__ = call.__qualname__ = name
+    return call
 
 
-def _firmware_options(p: argparse.ArgumentParser) -> None:
-    for t in targets.TARGETS.values():
-        for option in t.options:
-            p.add_argument(f"--{option.name}", action="store_true", help=option.help)
+# What the command modules define, by the names the package gave them before they had modules of their own.
+_MOVED = {"run_tune": "tune_command", "run_identify": "identify_command", "run_firmware": "firmware_command",
+          "run_robustness": "robustness_command", "run_import": "import_command", "_nmpc_list": "robustness_command"}
 
 
-def run_firmware(args: argparse.Namespace) -> int:
-    """`ibismc-synth firmware MODEL.yaml [-o OUTDIR]`: every deployment target (ibismc_sym.targets) in turn.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-
-    Returns
-    -------
-    int
-    """
-    report = Progress(args.quiet)
-    for t in targets.TARGETS.values():  # before the synthesis: a missing tool is told at once
-        t.check_tools()
-    synthesis = _synthesize(args, report)
-    options = vars(args)
-    for t in targets.TARGETS.values():
-        t.check(synthesis, options)
-    with staged_output(args.outdir, synthesis.model.name, model_path=args.model) as folder:
-        write_synthesis(synthesis, folder.parent)
-        write_code(synthesis, folder)
-        if synthesis.model.swing_up is not None:  # the targets run the supervisor: its code beside the law's
-            report("swing-up: measuring the hand-over region")
-            write_swing_up(swing_up_study(synthesis, simulate=False), folder)
-        for t in targets.TARGETS.values():
-            report(t.progress)
-            outcome = t.build(synthesis, folder, options)
-            for text in outcome.warnings:
-                report.info(f"warning: {text}")  # -q: errors only
-            for line in outcome.summary:
-                report.info(line)
-    report.info(f"wrote {Path(args.outdir) / synthesis.model.name}")
-    return 0
-
-
-def _robustness_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--scheduler", metavar="ADDRESS", help="run on a dask.distributed scheduler (tcp://host:port)")
-    p.add_argument("--quick", action="store_true", help="smaller grids (for a first look)")
-    p.add_argument("--compare", type=_nmpc_list, default=(), metavar="LIST",
-                   help="NMPC variants beside the IBISMC and the LQR, from nmpc,nmpc-rti (default none: an NMPC "
-                        "solves an NLP every sample; it runs on a subgrid and ten parameter draws)")
-    p.add_argument("--no-cache", action="store_true",
-                   help=f"run every sweep afresh, without reading or storing finished runs (the cache: "
-                        f"${CACHE_ENV}, default ~/.cache/ibismc-sym/sweeps; an interrupted run resumes from it)")
-
-
-def _nmpc_list(text: str) -> tuple[str, ...]:
-    names = tuple(n.strip() for n in text.split(",") if n.strip())
-    unknown = [n for n in names if n not in NMPC_VARIANTS]
-    if unknown:
-        raise argparse.ArgumentTypeError(f"unknown NMPC variant {unknown[0]!r} "
-                                         f"(choose from {', '.join(NMPC_VARIANTS)})")
-    return names
-
-
-def run_robustness(args: argparse.Namespace) -> int:
-    """`ibismc-synth robustness MODEL.yaml`: the robustness report.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-
-    Returns
-    -------
-    int
-    """
-
-    report = Progress(args.quiet)
-    synthesis = _synthesize(args, report)
-    report("simulating the robustness scenarios")
-    with staged_output(args.outdir, synthesis.model.name, keep_existing=True) as folder, \
-            sweep_cache(enabled=not args.no_cache, report=report.info) as cache:
-        result = robustness_tests(synthesis, scheduler=args.scheduler, quick=args.quick, progress=not args.quiet,
-                                  nmpc=args.compare)
-        write_robustness_report(synthesis, result, folder)
-    if cache is not None:
-        report.info(f"  reused {cache.stats.reused} of {cache.stats.total} runs from the cache ({cache.folder})")
-    for line in robustness_summary(result):
-        report.info(f"  {line}")
-    report.info(f"wrote {Path(args.outdir) / synthesis.model.name / 'robustness.md'}")
-    return 0
-
-
-def _import_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("-o", "--output", metavar="FILE",
-                   help="the model file to write (default: <model name>.yaml in the current folder; - for stdout)")
-    p.add_argument("--unactuated", metavar="JOINT", help="the MJCF joint that is p1 (default: see --actuated)")
-    p.add_argument("--actuated", metavar="JOINT",
-                   help="the MJCF joint that is p2 (default: the actuator's joint, unless only the other way round "
-                        "is in the method's class, as for a cart-pole)")
-    p.add_argument("--actuator", metavar="NAME",
-                   help="the MJCF actuator that is the input (needed if there are several)")
-    p.add_argument("--name", help="the model's name (default: the MJCF's model name)")
-
-
-def run_import(args: argparse.Namespace) -> int:
-    """`ibismc-synth import MODEL.xml`: a MuJoCo MJCF model -> a `mechanics`-form model file.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-
-    Returns
-    -------
-    int
-    """
-    report = Progress(args.quiet)
-    report(f"reading {args.model} with MuJoCo")
-    text = import_mjcf(args.model, unactuated=args.unactuated, actuated=args.actuated, actuator=args.actuator,
-                       name=args.name)
-    if args.output == "-":
-        sys.stdout.write(text)
-        return 0
-    name = text.split("\n", 1)[0].split(":", 1)[1].strip()
-    path = Path(args.output or f"{name}.yaml")
-    write_atomic(path, text)
-    report.info(f"wrote {path}; next: ibismc-synth tune {path}")
-    return 0
+def __getattr__(name: str) -> Any:
+    """A command module's function by its former name here (`_MOVED`), imported on first use."""
+    if name not in _MOVED:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    module = importlib.import_module(f"ibismc_sym.cli.{_MOVED[name]}")
+    return getattr(module, name.lstrip("_"))
 
 
 # The first form, `ibismc-synth MODEL.yaml`: the whole pipeline.
@@ -345,19 +241,21 @@ COMMANDS: dict[str, Command] = {c.name: c for c in (
     Command("tune", "search the gains on the model's scenarios",
             TUNE_DESCRIPTION,
             "tuned.yaml (the model file with only the gains changed), tune.md with a before/after table and a "
-            "convergence plot, and tune.json into OUTDIR/<name>/.", run_tune, tune_options),
+            "convergence plot, and tune.json into OUTDIR/<name>/.", _deferred("tune_command:run_tune"),
+            _deferred("tune_command:tune_options")),
     Command("robustness", "judge the controller beside LQR: region of attraction, parameter errors, rates, noise",
             "Judge the model's IBISMC beside LQR: a region-of-attraction map over the (p1_0, p2_0) box, a Monte "
             "Carlo of parameter errors, a sweep of controller rates and measurement noise with a velocity estimator.",
-            "robustness.md, robustness.json and the plots into OUTDIR/<name>/.", run_robustness,
-            _robustness_options),
+            "robustness.md, robustness.json and the plots into OUTDIR/<name>/.",
+            _deferred("robustness_command:run_robustness"), _deferred("robustness_command:robustness_options")),
     Command("firmware", "build every deployment target: the Cortex-M4F image on QEMU, the FMU",
             "Synthesize, then build lib<name>.a and a bare-metal Cortex-M4F image running the closed loop on QEMU's "
             "mps2-an386 (processor in the loop), and <name>.fmu. Where the model declares its sensors the library "
             "holds the estimator too, and a second image runs the loop with <name>_step_measured (estimator and "
             "law), reported beside the law alone. A missing cross compiler or emulator names its Debian package.",
             "firmware.md (flash, RAM, stack and instructions per step), the images and <name>.fmu into "
-            "OUTDIR/<name>/.", run_firmware, _firmware_options),
+            "OUTDIR/<name>/.", _deferred("firmware_command:run_firmware"),
+            _deferred("firmware_command:firmware_options")),
     Command("import", "read a MuJoCo MJCF two-joint chain into a model file",
             "Read a MuJoCo MJCF model of a chain of two joints (slides or hinges, the hinges' axes in any "
             "direction) with one actuator: the energies from MuJoCo's compiled masses, centres of mass, full "
@@ -367,10 +265,10 @@ COMMANDS: dict[str, Command] = {c.name: c for c in (
             "before it is written (docs/mjcf.md). Without MuJoCo (pip install 'ibismc-sym[mujoco]') the command "
             "exits 5.",
             "a commented model file in the `mechanics` form: FILE, or <model name>.yaml in the current folder.",
-            run_import, _import_options,
+            _deferred("import_command:run_import"), _deferred("import_command:import_options"),
             takes="MODEL.xml: the MJCF file (XML), e.g. examples/mujoco/cart_pole.xml", outdir=False),
     Command("identify", "fit the model file's parameters to logged runs", IDENTIFY_DESCRIPTION, IDENTIFY_WRITES,
-            run_identify, identify_options),
+            _deferred("identify_command:run_identify"), _deferred("identify_command:identify_options")),
 )}
 SUBCOMMANDS = COMMANDS  # the name before 0.2
 

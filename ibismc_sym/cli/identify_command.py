@@ -18,17 +18,7 @@ from ibismc_sym.pipeline import staged_output
 from ibismc_sym.reports.console import Progress
 from ibismc_sym.reports.identify_report import write_identification
 
-__all__ = ["IDENTIFY_DESCRIPTION", "IDENTIFY_WRITES", "identify_options", "run_identify"]
-
-
-IDENTIFY_DESCRIPTION = (
-    "Fit a model file's parameters to logged runs (CSV: time, the physical input, the measured signals named as in "
-    "the model file): the model's own dynamics by multiple shooting and IPOPT, 95 % confidence intervals, the "
-    "parameters or combinations the runs cannot separate, the fit on held-out runs (NRMSE %, measured against "
-    "simulated). With --excite, it writes a chirp or PRBS to replay on the rig instead.")
-IDENTIFY_WRITES = ("identified.yaml (the model file with the fitted values and scenarios.uncertainty from the "
-                   "intervals), identify.md, identify.json and plots into OUTDIR/<name>/; with --excite, "
-                   "excitation_KIND.csv there.")
+__all__ = ["identify_options", "run_identify"]
 
 
 def identify_options(p: argparse.ArgumentParser) -> None:

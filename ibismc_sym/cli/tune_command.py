@@ -14,15 +14,9 @@ from ibismc_sym.reports.console import Progress, tune_progress
 from ibismc_sym.reports.tune_report import write_tune_outputs
 from ibismc_sym.synthesis.stages import synthesize_file
 
-__all__ = ["TUNE_DESCRIPTION", "tune_options", "run_tune", "parse_grid", "MAX_GRID_STARTS", "DEFAULT_BUDGET_S",
+__all__ = ["tune_options", "run_tune", "parse_grid", "MAX_GRID_STARTS", "DEFAULT_BUDGET_S",
            "search_budget"]
 
-TUNE_DESCRIPTION = (
-    "Search the gains of the model's IBISMC on its scenarios (starts, parameter error, rates, disturbances, "
-    "noise: the model file's `scenarios` section or its defaults), ranked by the share that settle, worst "
-    "and median settling time, ITAE, the margin from the singular law and effort; with --objective roa, by the "
-    "share of a grid of starts over the scenario box that settle on the nominal plant and on each parameter "
-    "draw (the region of attraction, under the input limit), beside LQR's share of the same grid.")
 MAX_GRID_STARTS = 10_000  # a grid beyond this is a typing mistake, not a tune that ends
 DEFAULT_BUDGET_S = 240.0  # the wall-time budget when neither --budget nor --evaluations is given
 

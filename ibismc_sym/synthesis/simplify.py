@@ -14,6 +14,9 @@ trigonometric ones (sin(2x) = 2 sin(x) cos(x), sin^2 + cos^2 = 1) included.
 
 from __future__ import annotations
 
+import functools
+from typing import Iterable
+
 import sympy
 
 from ibismc_sym.synthesis.zero_test import zero_test
@@ -51,7 +54,7 @@ def _factored_by(expr: sympy.Expr, factor: sympy.Expr) -> sympy.Expr | None:
     terms = sympy.Add.make_args(sympy.expand(expr))
     if not _divides_every_term(terms, factor):
         return None
-    return factor * sympy.Add(*[sympy.simplify(term / factor) for term in terms])
+    return factor * sympy.Add(*[_simplify(term / factor) for term in terms])
 
 
 def tan_as_sin_cos(expr: sympy.Expr) -> sympy.Expr:
@@ -130,25 +133,39 @@ def compact(expr: sympy.Expr) -> sympy.Expr:
     # 0.25 s on the DC-motor cart's H1): it starts from the cheapest of a few rational forms.
     rational = sympy.cancel(sympy.together(expr))
     cheap = [expr, rational, sympy.factor_terms(rational)]
-    sizes: dict[sympy.Expr, tuple[int, int]] = {}  # a candidate is often another's equal: sized once
-    smallest = min(cheap, key=lambda c: _size(c, sizes))
-    if _size(smallest, sizes)[0] > SIMPLIFY_MAX_OPS:
+    ops: dict[sympy.Expr, int] = {}  # a candidate is often another's equal: counted once
+    smallest = _smallest(cheap, ops)
+    if _ops(smallest, ops) > SIMPLIFY_MAX_OPS:
         return smallest
-    simplified = sympy.simplify(smallest)
+    simplified = _simplify(smallest)
     candidates = [simplified, sympy.factor_terms(simplified), sympy.factor(simplified), sympy.cancel(simplified),
                   *cheap]
     if isinstance(simplified, sympy.Add):
         candidates += [_factored_by(simplified, f) for f in _trig_atoms(simplified)]
-    return min((c for c in candidates if c is not None), key=lambda c: _size(c, sizes))
+    return _smallest((c for c in candidates if c is not None), ops)
 
 
-def _size(expr: sympy.Expr, known: dict[sympy.Expr, tuple[int, int]] | None = None) -> tuple[int, int]:
-    if known is not None and expr in known:
-        return known[expr]
-    size = sympy.count_ops(expr), len(str(expr))
-    if known is not None:
-        known[expr] = size
-    return size
+# sympy.simplify is deterministic and its results are exact: the same expression met again in one
+# process (a compacted H2 simplified again by the friction sentences, equal terms of two sums) is
+# simplified once.  Bounded, and in memory only: nothing is kept between runs.
+@functools.lru_cache(maxsize=1024)
+def _simplify(expr: sympy.Expr) -> sympy.Expr:
+    return sympy.simplify(expr)
+
+
+def _ops(expr: sympy.Expr, known: dict[sympy.Expr, int]) -> int:
+    if expr not in known:
+        known[expr] = sympy.count_ops(expr)
+    return known[expr]
+
+
+def _smallest(candidates: Iterable[sympy.Expr], ops: dict[sympy.Expr, int]) -> sympy.Expr:
+    """The first candidate with the fewest operations, the shortest text breaking ties: the text is
+    printed only for the tied ones (printing costs more than counting)."""
+    listed = list(candidates)
+    fewest = min(_ops(c, ops) for c in listed)
+    tied = [c for c in listed if _ops(c, ops) == fewest]
+    return tied[0] if len(tied) == 1 else min(tied, key=lambda c: len(str(c)))
 
 
 def bounded_simplify(expr: sympy.Expr) -> sympy.Expr:
@@ -165,7 +182,7 @@ def bounded_simplify(expr: sympy.Expr) -> sympy.Expr:
     """
     expr = sympy.sympify(expr)
     if sympy.count_ops(expr) <= SIMPLIFY_MAX_OPS:
-        return sympy.simplify(expr)
+        return _simplify(expr)
     return sympy.cancel(sympy.together(expr))
 
 
