@@ -10,14 +10,14 @@ computed) is rewritten, and the temporaries are ordered so that the libm calls c
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Mapping, Sequence
+from typing import AbstractSet, Mapping, Sequence
 
 import sympy
 from sympy.simplify import cse_opts
 
 from ibismc_sym.codegen.law_symbols import INLINE_FUNCTIONS, CodegenError
 
-__all__ = ["CSE_OPTIMIZATIONS", "Stage", "tan_to_sin_cos", "cse_stage"]
+__all__ = ["CSE_OPTIMIZATIONS", "Stage", "computed_angles", "tan_to_sin_cos", "cse_stage"]
 
 
 def _collect_factors(expr):
@@ -93,23 +93,40 @@ class Stage:
         return int(sum(sympy.count_ops(v) for _, v in self.temps) + sum(sympy.count_ops(r) for r in self.reduced))
 
 
-def tan_to_sin_cos(expr: sympy.Expr, context: Sequence[sympy.Expr]) -> sympy.Expr:
+def computed_angles(context: Sequence[sympy.Expr]) -> frozenset[sympy.Expr]:
+    """The arguments a of every sin(a) and cos(a) in the expressions.
+
+    Parameters
+    ----------
+    context : sequence of sympy.Expr
+        Every expression the generated code computes.
+
+    Returns
+    -------
+    frozenset of sympy.Expr
+    """
+    have: set[sympy.Expr] = set()
+    for e in context:
+        have |= {f.args[0] for f in sympy.sympify(e).atoms(sympy.sin, sympy.cos)}
+    return frozenset(have)
+
+
+def tan_to_sin_cos(expr: sympy.Expr, context: Sequence[sympy.Expr] | AbstractSet[sympy.Expr]) -> sympy.Expr:
     """tan(a) -> sin(a)/cos(a) where sin(a) or cos(a) is computed anyway: one libm call less.
 
     Parameters
     ----------
     expr : sympy.Expr
         The expression to rewrite.
-    context : sequence of sympy.Expr
-        Every expression the generated code computes (where sin(a), cos(a) are looked for).
+    context : sequence of sympy.Expr, or set
+        Every expression the generated code computes (where sin(a), cos(a) are looked for), or
+        the angles `computed_angles` found in them (a set: scanned once for many expressions).
 
     Returns
     -------
     sympy.Expr
     """
-    have = set()
-    for e in context:
-        have |= {f.args[0] for f in sympy.sympify(e).atoms(sympy.sin, sympy.cos)}
+    have = context if isinstance(context, AbstractSet) else computed_angles(context)
 
     def tan2(t):  # (c, a) if t is c*tan(a)**2 with a number c and sin(a) or cos(a) computed anyway
         c, rest = t.as_coeff_Mul()
@@ -175,14 +192,16 @@ def cse_stage(outputs: Sequence[str], exprs: Sequence[sympy.Expr], prefix: str,
     # and what they share with the rest is found now; stop when nothing improves.
     def ops(temps, reduced):
         return sum(sympy.count_ops(v) for _, v in temps) + sum(sympy.count_ops(r) for r in reduced)
+    best = ops(temps, reduced)
     for _ in range(3):
         syms = [sym for sym, _ in temps]
         more, values = sympy.cse([*(v for _, v in temps), *reduced], symbols=symbols,
                                  optimizations=CSE_OPTIMIZATIONS, order="canonical")
         new = _reuse([*more, *zip(syms, values[:len(syms)])], values[len(syms):], keep={*named, *defs})
-        if ops(*new) >= ops(temps, reduced):
+        count = ops(*new)
+        if count >= best:
             break
-        temps, reduced = new
+        (temps, reduced), best = new, count
     return Stage(tuple(outputs), tuple(exprs), _schedule(temps), tuple(reduced))
 
 

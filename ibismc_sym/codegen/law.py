@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Mapping
 
 import sympy
 
-from ibismc_sym.codegen.cse import CSE_OPTIMIZATIONS, Stage, cse_stage, tan_to_sin_cos
+from ibismc_sym.codegen.cse import CSE_OPTIMIZATIONS, Stage, computed_angles, cse_stage, tan_to_sin_cos
 from ibismc_sym.codegen.law_symbols import (
     B_MIN,
     E4,
@@ -233,8 +233,9 @@ def _build(synthesis: Synthesis) -> LawExpressions:
     # One CSE over x(q) and the law: x3, x4 are the actuated coordinate and its velocity, so
     # sin(q[2]) etc. are shared; x1, x2 become temporaries the law uses by name.
     identity = {X[i]: x_exprs[i] for i in (2, 3) if x_exprs[i] in q_syms}
-    law_q = [tan_to_sin_cos(e.xreplace(to_errors).xreplace(identity), [*x_exprs, *law]) for e in law]
-    defs = {X[i]: tan_to_sin_cos(x_exprs[i], [*x_exprs, *law]) for i in (0, 1, 2, 3) if X[i] not in identity}
+    angles = computed_angles([*x_exprs, *law])  # scanned once for every expression below
+    law_q = [tan_to_sin_cos(e.xreplace(to_errors).xreplace(identity), angles) for e in law]
+    defs = {X[i]: tan_to_sin_cos(x_exprs[i], angles) for i in (0, 1, 2, 3) if X[i] not in identity}
     defs.update(error_defs)
     x_stage = Stage(tuple(f"x{i}" for i in range(1, 5)), tuple(x_exprs), (),
                     tuple(identity.get(X[i], X[i]) for i in range(4)))
