@@ -29,9 +29,16 @@ and from a rig's logs back to the model file (docs/identify.md)::
     write_identification(result, folder)          # identified.yaml, identify.md, identify.json, plots
 """
 
+import os
+
 from ibismc_sym.core import moved
 from ibismc_sym.core.version import __version__
 
+# sympy keeps 1000 results per cached function by default; a synthesis recomputes what a larger cache
+# keeps (the Furuta pendulum's basic command spends 7 % less CPU with 20000, for 7 MB more; the
+# results are the same, a cache only spares recomputing them).  sympy reads the size once, when it is
+# first imported, which no module above does; a size the user set wins.
+os.environ.setdefault("SYMPY_CACHE_SIZE", "20000")
 moved.install()  # the modules that moved in 0.2 still import, with a DeprecationWarning (docs/CHANGELOG.md)
 
 __all__ = ["__version__", "load_model", "synthesize", "write_code", "make_controller", "simulate",
