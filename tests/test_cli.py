@@ -198,3 +198,19 @@ def test_quiet_prints_nothing_on_success(tmp_path):
     proc = run_cli(ROOT / "examples" / "cart_pendulum.yaml", "-o", tmp_path / "out", "-q", "--no-simulate")
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout == "" and proc.stderr == ""
+
+
+def test_the_basic_command_does_not_import_the_other_commands_modules():
+    """Each command's own module (tuning, identification, robustness, the MJCF importer) is imported
+    when that command runs, not by every `ibismc-synth FILE`; its function is still reachable by
+    the name it had in ibismc_sym.cli."""
+    own = ("ibismc_sym.cli.tune_command", "ibismc_sym.cli.identify_command", "ibismc_sym.cli.robustness_command",
+           "ibismc_sym.cli.firmware_command", "ibismc_sym.cli.import_command",
+           "ibismc_sym.analysis.identification", "ibismc_sym.analysis.tuning", "ibismc_sym.model.importers.mjcf")
+    probe = ("import json, sys; import ibismc_sym.cli as cli; before = sorted(sys.modules); "
+             "name = cli.run_identify.__name__; print(json.dumps([before, name, sorted(sys.modules)]))")
+    before, name, after = json.loads(subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                                                    check=True, timeout=120).stdout)
+    assert not set(own) & set(before)
+    assert name == "run_identify"
+    assert {"ibismc_sym.cli.identify_command", "ibismc_sym.analysis.identification"} <= set(after)
