@@ -2,6 +2,7 @@
 supervisor to 1e-12 along a swing-up run, and stays finite under hostile inputs."""
 
 import math
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -49,6 +50,8 @@ def folder(synthesis, tmp_path_factory):
 @pytest.mark.parametrize("precision", ["double", "single"])
 @pytest.mark.parametrize("cc", ["gcc", "clang"])
 def test_builds_strict(folder, synthesis, precision, cc):
+    if not shutil.which(cc):
+        pytest.skip(f"{cc} is not installed (CI installs it: apt-get install {cc})")
     name = synthesis.model.name
     extra = single(name) if precision == "single" else []
     proc = subprocess.run([cc, "-c", *STRICT, *extra, f"{name}_supervisor.c", "-o", "sup.o"], cwd=folder,

@@ -307,6 +307,17 @@ def test_a_budget_that_finds_nothing_better_returns_the_start_saying_so(monkeypa
     assert "returned the start" in r.message
 
 
+def test_better_gains_that_settle_nothing_are_not_called_a_working_controller(monkeypatch):
+    """A search whose best still settles no scenario (a hopeless start, say a wheel listed first) says so
+    beside its "better" objective: the message alone read as a success."""
+    from ibismc_sym.analysis.tuning import search
+    monkeypatch.setattr(search, "Evaluator", _CountingEvaluator)  # J falls towards gains of 1, nothing settles
+    synthesis = SimpleNamespace(model=SimpleNamespace(gains={n: 50.0 for n in GAIN_NAMES}))
+    r = tune(synthesis, Scenarios(), budget_s=600.0, seed=0, population=8, max_evaluations=40)
+    assert r.improved and "returned better gains" in r.message
+    assert [w for w in r.warnings if w.startswith("no scenario settles with the tuned gains (")]
+
+
 @pytest.mark.slow
 def test_a_tiny_budget_returns_the_start_and_warns_with_the_budget_it_suggests(cart):
     r = tune(cart, SMALL, budget_s=0.01, seed=0)

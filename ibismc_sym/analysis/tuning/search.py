@@ -287,6 +287,11 @@ def tune(synthesis: Synthesis, scenarios: Scenarios | None = None, *, budget_s: 
             f"the budget of {budget_s:g} s is short for this plant: one gain set on the {len(ev.set.runs)} "
             f"scenarios takes {evaluation_s:.3g} s, and a search needs about {SEARCH_STEPS} steps of {population} "
             f"({SEARCH_STEPS * population} gain sets); give --budget {suggested:g} or more")
+    if not after["settled"] > 0:  # "better" by the objective, but nothing a user can ship
+        warnings.append(
+            f"no scenario settles with the {'tuned' if improved else 'starting'} gains ({n} gain sets scored): the "
+            "search ranks unsettled runs by how far they got, so 'better' here is not a working controller. Look "
+            "at the gain proposal's notes, the coordinates' order and the domain before tuning longer")
     region = {} if objective == "scenarios" else _region(ev, synthesis, scenarios, written, before, after, grow)
     return TuneResult(gains, before, dict(after), history, n, time.perf_counter() - start, len(ev.set.runs),
                       improved, message, warnings, evaluation_s, suggested, region)
