@@ -1,9 +1,14 @@
-# examples/cart_pendulum_friction.yaml with the gains of the region-of-attraction objective; reproduce with
-#   ibismc-synth tune examples/cart_pendulum_friction.yaml --budget 600 --seed 0 --objective roa --grid 9x11
-# (tuned.yaml's gains, this file's name). On its 9 x 11 grid over the default scenario box (the
-# file has no scenarios section: x +-0.25 m, theta +-0.98 rad), two draws per start: 92.9 % held
-# (the file's gains 90.9 %, LQR 81.8 %), 130 gain sets in 570 s on two shared cores;
-# docs/comparisons.md judges it on the robustness map's grid.
+# examples/cart_pendulum_friction.yaml with the gains of the region-of-attraction objective at 1 kHz and
+# 100 Hz; reproduce with this file's gains set to the start
+#   {kappa1: 2.5343, kappa2: 0.37185, kappa3: 18.692, kappa4: 0.15226, kappa5: 0.034828,
+#    eta1: 4.6853, eta2: 5.2891, eta3: 2.134, eta4: 0.72756}
+# (a geometric blend of two earlier searches' results) and
+#   ibismc-synth tune examples/cart_pendulum_friction_roa.yaml --objective roa --grid 9x11 --map-box \
+#       --roa-rates 1000,100 --evaluations 200 --seed 1
+# (tuned.yaml's gains). On its 9 x 11 grid over the robustness map's box, at both rates, with the
+# default scenarios' draw: 78.8 % held (the start 65.7 %, LQR 71.7 %), 194 gain sets in 841 s on two
+# cores shared with the test suite; docs/comparisons.md judges it on the nominal plant: 81.8 % at
+# 1 kHz and at 100 Hz (LQR 75.8 % at both), all 200 draws.
 name: cart_pendulum_friction_roa # identifier; prefix of every generated symbol
 description: Cart with an inverted rod pendulum and viscous friction on the cart and the pivot
 # The cart (mass M, position x) carries a uniform rod (mass m, half-length l, inertia m l^2/3
@@ -42,7 +47,7 @@ design:
   # attraction 80.0 % (79.3 %), 98.5 % of +-20 % parameter draws (100 %), RMS u under 1 mm / 0.1 deg
   # of noise 7.90 N (7.88 N), down to 100 Hz.  From the model's start: cart 9.4 s, pendulum 5.0 s
   # in the 2 % band, peak |u| 100 N (the limit).
-  gains: {kappa1: 2.8271, kappa2: 0.45058, kappa3: 11.228, kappa4: 0.24075, kappa5: 0.022725, eta1: 4.3542, eta2: 7.3816, eta3: 2.4065, eta4: 1.0653}
+  gains: {kappa1: 5.0674, kappa2: 0.14086, kappa3: 34.205, kappa4: 0.087114, kappa5: 0.020954, eta1: 4.3283, eta2: 2.009, eta3: 1.3662, eta4: 1.6515}
   switching: sign
 reference: {x: 0}
 simulation:
