@@ -65,7 +65,8 @@ def test_every_example_is_in_the_table():
 # The encoder examples' plants are the robust cart's and the DC-motor cart's in its hand-derived
 # M-form, with other gains and a sensor; the certificate's methods do not depend on the gains, so
 # they are not synthesized again here (the table still names them: a new example cannot be missed).
-SAME_PLANT = {"cart_pendulum_encoders", "cart_pendulum_encoders_roa", "cart_pendulum_dc_motor_encoders", "cart_pendulum_roa",
+SAME_PLANT = {"cart_pendulum_encoders", "cart_pendulum_encoders_roa", "cart_pendulum_dc_motor_encoders",
+              "cart_pendulum_roa",
               "cart_pendulum_roa_quiet",
               "ball_and_beam_roa", "cart_pendulum_friction_roa",
               "ball_and_beam_friction_roa"}
