@@ -1,8 +1,14 @@
-# examples/ball_and_beam_friction.yaml with the gains of the region-of-attraction objective; reproduce with
-#   ibismc-synth tune examples/ball_and_beam_friction.yaml --budget 600 --seed 0 --objective roa --grid 9x11
-# (tuned.yaml's gains, this file's name). On its 9 x 11 grid over scenarios.box, one draw per
-# start: 88.9 % held (the file's gains 84.8 %, LQR 89.9 %), 354 gain sets in 586 s on two shared
-# cores; docs/comparisons.md judges it on the robustness map's grid.
+# examples/ball_and_beam_friction.yaml with the region-of-attraction gains of
+# examples/ball_and_beam_roa.yaml (its header gives their command, on the plant without friction). From
+# them, on this plant,
+#   ibismc-synth tune examples/ball_and_beam_friction_roa.yaml --objective roa --grid 9x11 --map-box \
+#       --roa-rates 1000,100 --evaluations 160 --seed 1
+# found no better gain set (130 sets in 110 s on two shared cores; 85.9 % of its grid at both rates),
+# nor the same search from the earlier roa-tuned gains
+#   {kappa1: 1.3747, kappa2: 1.0988, kappa3: 46.703, kappa4: 7.529, kappa5: 0.045866,
+#    eta1: 0.58444, eta2: 6.8034, eta3: 29.946, eta4: 0.47108}
+# (83.8 %, seed 0). docs/comparisons.md judges it on the nominal plant: 85.9 % at 1 kHz and at
+# 100 Hz, LQR's 85.9 % at 1 kHz (1 % at 100 Hz).
 name: ball_and_beam_friction_roa
 description: >
   Ball and beam with viscous rolling friction on the ball and friction at the beam's pivot.
@@ -36,7 +42,7 @@ design:
   # the noisy run.  Beside LQR (`ibismc-synth robustness`): region of attraction 85.9 % (88.8 %;
   # 82.3 % with the earlier gains), every +-20 % parameter draw (100 %), down to 50 Hz (LQR 500 Hz),
   # RMS tau under noise 0.37 N m (LQR 4.23, not settled); slowest integral mode 1.5 s.
-  gains: {kappa1: 1.3747, kappa2: 1.0988, kappa3: 46.703, kappa4: 7.529, kappa5: 0.045866, eta1: 0.58444, eta2: 6.8034, eta3: 29.946, eta4: 0.47108}
+  gains: {kappa1: 2.3734, kappa2: 0.039068, kappa3: 34.674, kappa4: 0.50949, kappa5: 0.005805, eta1: 0.01331, eta2: 2.9645, eta3: 0.21307, eta4: 2.0003}
   switching: tanh
   boundary_layer: 0.05
 simulation:

@@ -1,8 +1,13 @@
-# examples/ball_and_beam.yaml with the gains of the region-of-attraction objective; reproduce with
-#   ibismc-synth tune examples/ball_and_beam.yaml --budget 600 --seed 0 --objective roa --grid 9x11
-# (tuned.yaml's gains, this file's name). On its 9 x 11 grid over scenarios.box, one draw per
-# start: 87.9 % held (the file's gains 80.8 %, LQR 87.9 %), 322 gain sets in 592 s on two shared
-# cores; docs/comparisons.md judges it on the robustness map's grid.
+# examples/ball_and_beam.yaml with the gains of the region-of-attraction objective at 1 kHz and 100 Hz;
+# reproduce with
+#   ibismc-synth tune examples/ball_and_beam_roa.yaml --objective roa --grid 9x11 --map-box \
+#       --roa-rates 1000,100 --evaluations 160 --seed 0
+# with this file's gains set to the start, the earlier search's result (on the scenario box)
+#   {kappa1: 2.1274, kappa2: 0.037655, kappa3: 16.21, kappa4: 0.63621, kappa5: 0.045077,
+#    eta1: 0.0225, eta2: 2.6112, eta3: 0.28884, eta4: 1.1753}
+# (tuned.yaml's gains). On its 9 x 11 grid over the robustness map's box, at both rates: 85.9 % held
+# (the start 81.8 %), 130 gain sets in 113 s on two shared cores; docs/comparisons.md judges it on the
+# nominal plant: 85.9 % at 1 kHz and at 100 Hz, LQR's 85.9 % at 1 kHz (1 % at 100 Hz).
 name: ball_and_beam_roa
 description: >
   Ball rolling on a beam (unactuated ball position rb) tilted by a motor
@@ -36,7 +41,7 @@ design:
   # region of attraction 83.6 % (88.5 %; 81.3 % with the earlier gains), every +-20 % parameter
   # draw (100 %), down to 50 Hz (LQR 500 Hz), RMS tau under noise 0.30 N m (LQR 4.46, not settled);
   # slowest integral mode 2.3 s.
-  gains: {kappa1: 2.1274, kappa2: 0.037655, kappa3: 16.21, kappa4: 0.63621, kappa5: 0.045077, eta1: 0.0225, eta2: 2.6112, eta3: 0.28884, eta4: 1.1753}
+  gains: {kappa1: 2.3734, kappa2: 0.039068, kappa3: 34.674, kappa4: 0.50949, kappa5: 0.005805, eta1: 0.01331, eta2: 2.9645, eta3: 0.21307, eta4: 2.0003}
   switching: tanh
   boundary_layer: 0.05
 simulation:

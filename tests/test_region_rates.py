@@ -33,10 +33,23 @@ def test_region_rates_measures_each_rate_and_writes_its_own_table(tmp_path):
     assert row["lqr"]["100"] < 0.05 < row["ibismc"]["100"]
     text = md.read_text()
     assert "kept" in text and text.index("<!-- region by rate: begin -->") < text.index("## In MuJoCo's own")
-    assert "| ball_and_beam |" in text and "no (-4.0 points) | yes (" in text
+    assert "| ball_and_beam |" in text and "yes (+0.0 points) | yes (+84.8 points)" in text  # a tie is reached
     again = text
     subprocess.run([sys.executable, str(ROOT / "bench" / "comparison_tables.py"), "ball_and_beam", "--region-rates",
                     "1000", "100", "--md", str(md), "--rates-json", str(out)], check=True, capture_output=True,
                    cwd=tmp_path, timeout=600)
     assert md.read_text() == again  # the table replaced between its markers, not added twice
     assert np.isclose(json.loads(out.read_text())["rates_hz"], [1000, 100]).all()
+
+
+def test_the_verdict_is_the_best_ibismc_against_lqr_at_each_rate():
+    """A miss reads "no" with its gap, a tie "yes"; the roa-tuned column counts where it is better."""
+    sys.path.insert(0, str(ROOT / "bench"))
+    from region_rates import rates_table
+
+    ex = {"example": "plant", "command": "c", "controllers": {
+        "ibismc": {"1000": 0.80, "100": 0.50}, "ibismc_roa": {"1000": 0.70, "100": 0.60},
+        "lqr": {"1000": 0.80, "100": 0.70}}}
+    row = rates_table([ex], [1000, 100]).splitlines()[2]
+    assert "| yes (+0.0 points) | no (-10.0 points) |" in row
+    assert "| 80.0 % | 50.0 % | 70.0 % | 60.0 % | 80.0 % | 70.0 % |" in row
