@@ -46,7 +46,9 @@ EXPECTED = {
     "cart_pendulum_swing_up": FRICTION,
     "furuta_qube_swing_up": PROVED,
     "inertia_wheel_pendulum": PROVED,
+    "inertia_wheel_pendulum_roa": PROVED,
     "inertia_wheel_pendulum_friction": PROVED,
+    "inertia_wheel_pendulum_friction_roa": PROVED,
     "tora": PROVED,
     "tora_friction": PROVED,
 }
@@ -69,7 +71,8 @@ SAME_PLANT = {"cart_pendulum_encoders", "cart_pendulum_encoders_roa", "cart_pend
               "cart_pendulum_roa",
               "cart_pendulum_roa_quiet",
               "ball_and_beam_roa", "cart_pendulum_friction_roa",
-              "ball_and_beam_friction_roa"}
+              "ball_and_beam_friction_roa", "inertia_wheel_pendulum_roa",
+              "inertia_wheel_pendulum_friction_roa"}
 
 
 @pytest.mark.slow
