@@ -1,15 +1,16 @@
 # examples/cart_pendulum_roa.yaml with gains from the region-of-attraction objective under the noise
-# constraint, at 1 kHz and 100 Hz; reproduce with this file's gains set to the start
-#   {kappa1: 1.1697, kappa2: 0.0094242, kappa3: 9.5833, kappa4: 0.1, kappa5: 0.0044792,
-#    eta1: 3.1791, eta2: 0.73315, eta3: 0.69848, eta4: 0.56597}
-# (the earlier search's result, from examples/cart_pendulum_quiet.yaml's gains with
-# `tune --evaluations 200 --seed 0 --low-noise 0.95 --objective roa --grid 9x11` on scenarios.box), then
+# constraint; reproduce with this file's gains set to the start
+#   {kappa1: 1.2256, kappa2: 0.0077065, kappa3: 11.742, kappa4: 0.050119, kappa5: 0.0069897,
+#    eta1: 2.7122, eta2: 0.93924, eta3: 0.55215, eta4: 0.70616}
+# (two earlier searches' result: from examples/cart_pendulum_quiet.yaml's gains, `tune --evaluations 200
+# --seed 0 --low-noise 0.95 --objective roa --grid 9x11` on scenarios.box, then on the map's box at
+# 1 kHz and 100 Hz, `--map-box --roa-rates 1000,100 --low-noise 0.95 --evaluations 160 --seed 0`), then
 #   ibismc-synth tune examples/cart_pendulum_roa_quiet.yaml --objective roa --grid 9x11 --map-box \
-#       --roa-rates 1000,100 --low-noise 0.95 --evaluations 160 --seed 0
-# (tuned.yaml's gains). On its 9 x 11 grid over the robustness map's box, at both rates, with the
-# scenarios' draw: 72.7 % held (the start 66.7 %, LQR 73.7 %), 130 gain sets in 103 s on two shared
-# cores. docs/comparisons.md ("RMS u with the sensor, taken apart") says why the noise constraint,
-# and judges these gains on the nominal plant: 87.9 % at 1 kHz, 79.8 % at 100 Hz (LQR 75.8 %).
+#       --low-noise 0.95 --evaluations 200 --seed 2
+# (tuned.yaml's gains). On its 9 x 11 grid over the robustness map's box, with the scenarios' draw:
+# 84.8 % held (the start 83.8 %, LQR 73.7 %), 194 gain sets in 279 s on two shared cores.
+# docs/comparisons.md ("RMS u with the sensor, taken apart") says why the noise constraint, and
+# judges these gains on the nominal plant: 91.9 % at 1 kHz, 79.8 % at 100 Hz (LQR 75.8 %).
 name: cart_pendulum_roa_quiet        # identifier; prefix of every generated symbol
 description: Cart with an inverted rod pendulum (Ullah et al., section 4)
 coordinates: {x: dx, theta: dtheta}   # each coordinate with its velocity; the tool finds their roles
@@ -30,7 +31,7 @@ design:
   lqr: {Q: {x: 10, dx: 1, theta: 100, dtheta: 1}, R: 0.01}   # the weights of every LQR comparison (docs/model-file.md)
   # The region's gains as quiet as LQR: their gains on the estimated velocities (du/dx', du/dtheta'
   # at rest) amplify the sensor noise no more than 0.95 times LQR's K does (the file's header).
-  gains: {kappa1: 1.2256, kappa2: 0.0077065, kappa3: 11.742, kappa4: 0.050119, kappa5: 0.0069897, eta1: 2.7122, eta2: 0.93924, eta3: 0.55215, eta4: 0.70616}
+  gains: {kappa1: 1.6641, kappa2: 0.0038624, kappa3: 11.266, kappa4: 0.054697, kappa5: 0.016635, eta1: 2.5245, eta2: 1.3535, eta3: 0.28108, eta4: 0.62035}
   switching: sign                   # sign | sat | tanh (with boundary_layer)
 reference: {x: 0}                   # number, or expression of t
 simulation:
