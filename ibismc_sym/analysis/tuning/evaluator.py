@@ -103,11 +103,10 @@ class Evaluator:
         self.gain_index = [self.engine.param_names.index(n) for n in GAIN_NAMES]
         self.base = np.array(self.engine.runs().ctrl_params[0], dtype=float)
         self.noise_std: np.ndarray | None = None
-        self.lqr_noise_gain = math.nan
+        self.noise_allowance = math.nan  # the noise gain allowed: LQR's times the ratio (True: 1)
         if low_noise:
             self.noise_std = position_noise(synthesis)
-            # the allowance: LQR's gain times the ratio (True: 1)
-            self.lqr_noise_gain = lqr_noise_gain(synthesis, self.noise_std) * float(low_noise)
+            self.noise_allowance = lqr_noise_gain(synthesis, self.noise_std) * float(low_noise)
             self._du_dq = functions(law_expressions(synthesis))["du_dq"]
         self.scheduler = scheduler
         self._client = None
@@ -152,7 +151,7 @@ class Evaluator:
                        tau_slow=integral_time_constants(self.synthesis, gains),
                        disturbed=self.set.kind == "disturbance", noise_limit=self.noise_limit,
                        noise_ratio=None if self.noise_std is None
-                       else noise_gains(self.synthesis, gains, self.noise_std, self._du_dq) / self.lqr_noise_gain)
+                       else noise_gains(self.synthesis, gains, self.noise_std, self._du_dq) / self.noise_allowance)
         if self.region is None:
             return ev
         on_grid = result if self.kind == "roa" else run_sweep(self.engine, self._region_runs.cross(P), self.bands,
