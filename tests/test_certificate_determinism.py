@@ -64,9 +64,10 @@ def test_every_example_is_in_the_table():
     assert set(EXPECTED) == {p.stem for p in (ROOT / "examples").glob("*.yaml")}
 
 
-# The encoder examples' plants are the robust cart's and the DC-motor cart's in its hand-derived
-# M-form, with other gains and a sensor; the certificate's methods do not depend on the gains, so
-# they are not synthesized again here (the table still names them: a new example cannot be missed).
+# Examples whose plant is another example's: the encoder ones (the robust cart's and the DC-motor
+# cart's hand-derived M-form, with other gains and a sensor) and the *_roa ones (other gains only).
+# The certificate's methods do not depend on the gains, so they are not synthesized again here (the
+# table still names them: a new example cannot be missed).
 SAME_PLANT = {"cart_pendulum_encoders", "cart_pendulum_encoders_roa", "cart_pendulum_dc_motor_encoders",
               "cart_pendulum_roa",
               "cart_pendulum_roa_quiet",

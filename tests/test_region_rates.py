@@ -42,9 +42,9 @@ def test_region_rates_measures_each_rate_and_writes_its_own_table(tmp_path):
     assert np.isclose(json.loads(out.read_text())["rates_hz"], [1000, 100]).all()
 
 
-def test_the_verdict_is_the_best_ibismc_against_lqr_at_each_rate():
+def test_the_verdict_is_the_best_ibismc_against_lqr_at_each_rate(monkeypatch):
     """A miss reads "no" with its gap, a tie "yes"; the roa-tuned column counts where it is better."""
-    sys.path.insert(0, str(ROOT / "bench"))
+    monkeypatch.syspath_prepend(str(ROOT / "bench"))  # bench/'s modules, for this test only
     from region_rates import rates_table
 
     ex = {"example": "plant", "command": "c", "controllers": {
